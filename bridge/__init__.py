@@ -1,0 +1,1 @@
+"""Frame sinks (MCAP, Rerun, Zenoh). Knows the Frame type, nothing of robots."""

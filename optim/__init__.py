@@ -1,0 +1,1 @@
+"""Optimisers over any `sim.problem.Problem`: pymoo GA first, CasADi refinement second."""

@@ -1,0 +1,1 @@
+"""User-facing layer: runner, CLI, benchmarks and example clients."""
