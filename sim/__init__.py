@@ -1,1 +1,1 @@
-"""Scenario kinds: configs, vectorised problems and Exudyn models. Imports none of optim/bridge/tools."""
+"""Scenario kinds: configs, vectorised problems, Exudyn models. Imports no other package."""

@@ -1,0 +1,326 @@
+"""Rerun .rrd view of a run: scene in 2D, objective plots, Pareto front, state time series."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from types import TracebackType
+from typing import Any, Self
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from bridge import rerun_map as rmap
+from sim.frames import Frame, Timeline
+
+_Y_UP = rr.Transform3D(scale=[1.0, -1.0, 1.0])  # Rerun's 2D views draw y down
+_LOG_LEVELS = {0: "TRACE", 1: "DEBUG", 2: "INFO", 3: "WARN", 4: "ERROR", 5: "CRITICAL"}
+_PARETO_RADIUS = rr.Radius.ui_points(3.0)
+_TEXT_RADIUS = rr.Radius.ui_points(2.0)
+_CUBE_RADIUS = rr.Radius.ui_points(1.0)
+_KINDS = ("lines", "arrows", "spheres", "cubes", "texts")
+
+
+def _time_column(timeline: Timeline, times: list[int]) -> rr.TimeColumn:
+    if timeline == "generation":
+        return rr.TimeColumn("generation", sequence=np.asarray(times, dtype=np.int64))
+    return rr.TimeColumn("sim_time", duration=np.asarray(times, dtype="timedelta64[ns]"))
+
+
+class _Rows:
+    """Rows of one entity path's primitives, sent as columns (one `send_columns` per flush)."""
+
+    def __init__(self, kind: str, timeline: Timeline) -> None:
+        self.kind = kind
+        self.timeline = timeline
+        self.last: list = []
+        self.clear()
+
+    def clear(self) -> None:
+        self.times: list[int] = []
+        self.lengths: list[int] = []
+        self.parts: dict[str, list] = {}
+
+    def add(self, t: int, prims: list) -> None:
+        self.last = prims
+        fields = _fields(self.kind, prims)
+        self.times.append(t)
+        self.lengths.append(len(fields["colors"]))
+        for name, value in fields.items():
+            self.parts.setdefault(name, []).append(value)
+
+    def columns(self) -> Any:
+        out: dict[str, Any] = {}
+        for name, values in self.parts.items():
+            if name in ("strips", "labels"):
+                out[name] = [item for row in values for item in row]
+            else:
+                out[name] = np.concatenate(values)
+        archetype = rr.Points2D
+        if self.kind in ("lines", "cubes"):
+            archetype = rr.LineStrips2D
+        elif self.kind == "arrows":
+            archetype = rr.Arrows2D
+        return archetype.columns(**out).partition(self.lengths)
+
+
+def _colors(colors: list[tuple]) -> np.ndarray:
+    return np.array(colors, dtype=np.uint8).reshape(-1, 4)
+
+
+def _radii(radii: list[float]) -> np.ndarray:
+    return np.array(radii, dtype=np.float32)
+
+
+def _fields(kind: str, prims: list[dict[str, Any]]) -> dict[str, Any]:
+    """Component arrays of one row; every array has one entry per instance."""
+    if kind == "lines":
+        strips, colors, radii = rmap.line_strips(prims)
+        return {"strips": strips, "colors": _colors(colors), "radii": _radii(radii)}
+    if kind == "arrows":
+        origins, vectors, colors, radii = rmap.arrows(prims)
+        return {
+            "origins": origins,
+            "vectors": vectors,
+            "colors": _colors(colors),
+            "radii": _radii(radii),
+        }
+    if kind == "spheres":
+        centers, radii, colors = rmap.spheres(prims)
+        return {"positions": centers, "radii": _radii(radii), "colors": _colors(colors)}
+    if kind == "cubes":
+        strips, colors = rmap.cubes(prims)
+        radii = [float(_CUBE_RADIUS)] * len(strips)
+        return {"strips": strips, "colors": _colors(colors), "radii": _radii(radii)}
+    positions, labels, colors = rmap.texts(prims)
+    radii = [float(_TEXT_RADIUS)] * len(labels)
+    return {
+        "positions": positions,
+        "labels": labels,
+        "colors": _colors(colors),
+        "radii": _radii(radii),
+    }
+
+
+class RerunSink:
+    """Maps frames to Rerun archetypes, by schema, into one recording saved to `path`.
+
+    Scalars (objective bests, generic state leaves) and scene geometry are buffered and sent
+    as columns (`send_columns`, ~100x faster than one `log` per row) when `max_pending` rows
+    are waiting and at `close()`; a scene row equal to the previous one at its path is
+    skipped. The blueprint is sent at `close()`, once the topics are known. The .rrd is not
+    crash-safe (a truncated one cannot be read back): it is a view, the MCAP is the record.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        recording_id: str,
+        application_id: str = "cosim",
+        max_pending: int = 200_000,
+    ) -> None:
+        self.path = Path(path)
+        self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
+        self.rec.set_log_time_enabled(False)
+        self.rec.save(self.path)
+        self.rec.log("world", _Y_UP, static=True)
+        self.rec.log("optim/pareto", _Y_UP, static=True)
+        self._handlers: dict[str, Callable[[Frame], None]] = {
+            "foxglove.SceneUpdate": self._scene,
+            "foxglove.Log": self._log,
+            "foxglove.PosesInFrame": self._poses,
+            "cosim.Generation": self._generation,
+        }
+        self._pending: dict[str, tuple[Timeline, list[int], list[float]]] = {}
+        self._n_pending = 0
+        self._max_pending = max_pending
+        self._rows: dict[str, _Rows] = {}  # geometry not yet sent, by entity path
+        self._scene_paths: dict[str, set[str]] = {}  # topic -> entity paths it drew
+        self._series_roots: dict[str, Timeline] = {}
+        self._timelines: set[Timeline] = set()
+        self._last_front: np.ndarray | None = None
+        self._objective_names: list[str] = []
+        self._has_world = False
+        self._has_log = False
+        self._closed = False
+        self.frames_written = 0
+
+    # -- writing ----------------------------------------------------------------------------
+
+    def write(self, frame: Frame) -> None:
+        if self._closed:
+            raise ValueError(f"RerunSink {self.path} is closed")
+        self._timelines.add(frame.timeline)
+        self._handlers.get(frame.schema, self._generic)(frame)
+        self.frames_written += 1
+
+    def _set_time(self, frame: Frame) -> None:
+        # Time is stateful per thread: reset so a generation frame does not carry a stale
+        # sim_time (or the other way round).
+        self.rec.reset_time()
+        if frame.timeline == "generation":
+            self.rec.set_time("generation", sequence=frame.log_time_ns)
+        else:
+            self.rec.set_time("sim_time", duration=np.timedelta64(frame.log_time_ns, "ns"))
+
+    def _scalar(self, path: str, timeline: Timeline, t: int, value: float) -> None:
+        entry = self._pending.get(path)
+        if entry is None:
+            entry = self._pending[path] = (timeline, [], [])
+        entry[1].append(t)
+        entry[2].append(value)
+        self._n_pending += 1
+        if self._n_pending >= self._max_pending:
+            self._flush_pending()
+
+    def _flush_pending(self) -> None:
+        for path, rows in self._rows.items():
+            if rows.times:
+                self.rec.send_columns(
+                    path, indexes=[_time_column(rows.timeline, rows.times)], columns=rows.columns()
+                )
+                rows.clear()
+        for path, (timeline, times, values) in self._pending.items():
+            if times:
+                self.rec.send_columns(
+                    path,
+                    indexes=[_time_column(timeline, times)],
+                    columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)),
+                )
+        self._pending.clear()
+        self._n_pending = 0
+
+    def _scene(self, frame: Frame) -> None:
+        drawn = self._scene_paths.setdefault(frame.topic, set())
+        t = frame.log_time_ns
+        for deletion in frame.data.get("deletions") or []:
+            if deletion.get("type") == 1:  # ALL entities of this topic
+                doomed = set(drawn)
+            else:
+                doomed = {f"world/{deletion.get('id', '')}"} & drawn
+            for base in doomed:  # an empty row hides every kind that entity had drawn
+                for kind in _KINDS:
+                    self._geometry(f"{base}/{kind}", kind, frame.timeline, t, [])
+                drawn.discard(base)
+        for entity in frame.data.get("entities") or []:
+            base = f"world/{entity.get('id', '')}"
+            drawn.add(base)
+            self._has_world = True
+            for kind in _KINDS:
+                prims = entity.get(kind) or []
+                self._geometry(f"{base}/{kind}", kind, frame.timeline, t, prims)
+
+    def _geometry(self, path: str, kind: str, timeline: Timeline, t: int, prims: list) -> None:
+        """Buffer one row of `kind` primitives at `path`, unless it repeats the last one."""
+        rows = self._rows.get(path)
+        if rows is None:
+            if not prims:
+                return  # nothing drawn there yet, nothing to hide
+            rows = self._rows[path] = _Rows(kind, timeline)
+            if kind == "texts":
+                self.rec.log(path, rr.Points2D.from_fields(show_labels=True), static=True)
+        if rows.last == prims:
+            return
+        rows.add(t, prims)
+        self._n_pending += 1
+        if self._n_pending >= self._max_pending:
+            self._flush_pending()
+
+    def _poses(self, frame: Frame) -> None:
+        self._set_time(frame)
+        self._has_world = True
+        path = f"world/{frame.topic.strip('/')}"
+        self.rec.log(path, rr.Points2D(rmap.poses_xy(frame.data.get("poses") or [])))
+
+    def _log(self, frame: Frame) -> None:
+        self._set_time(frame)
+        self._has_log = True
+        level = _LOG_LEVELS.get(frame.data.get("level", 2), "INFO")
+        text = str(frame.data.get("message", ""))
+        self.rec.log(frame.topic.strip("/"), rr.TextLog(text, level=level))
+
+    def _generation(self, frame: Frame) -> None:
+        data = frame.data
+        names = [str(n) for n in data.get("objectives") or []]
+        self._objective_names = names or self._objective_names
+        front = np.asarray(data.get("front") or [], dtype=np.float64)
+        if front.ndim == 2 and front.shape[1] >= 2:
+            self._set_time(frame)
+            self._last_front = front[:, :2]
+            self.rec.log("optim/pareto", rr.Points2D(front[:, :2], radii=_PARETO_RADIUS))
+        for name, value in (data.get("best") or {}).items():
+            if isinstance(value, int | float):
+                path = f"optim/objectives/{name}"
+                self._scalar(path, "generation", frame.log_time_ns, float(value))
+
+    def _generic(self, frame: Frame) -> None:
+        root = frame.topic.strip("/")
+        self._series_roots.setdefault(root, frame.timeline)
+        for leaf, value in rmap.numeric_leaves(frame.data):
+            self._scalar(f"{root}/{leaf}", frame.timeline, frame.log_time_ns, value)
+
+    # -- closing ----------------------------------------------------------------------------
+
+    def blueprint(self) -> rrb.Blueprint:
+        """Scene left; state, objective and Pareto plots right; on the timeline that has data."""
+        sim_views: list[rrb.View] = []
+        optim_views: list[rrb.View] = []
+        if self._objective_names:
+            name = "objectives (generation)"
+            optim_views.append(rrb.TimeSeriesView(origin="optim/objectives", name=name))
+        if self._last_front is not None:
+            pareto = " vs ".join(self._objective_names[:2]) or "objective 1 vs 2"
+            optim_views.append(
+                rrb.Spatial2DView(
+                    origin="/",
+                    contents=["optim/pareto", "optim/pareto_final"],
+                    name=f"Pareto front: {pareto}",
+                )
+            )
+        for root, timeline in sorted(self._series_roots.items()):
+            views = optim_views if timeline == "generation" else sim_views
+            views.append(rrb.TimeSeriesView(origin=root, name=f"{root} ({timeline})"))
+        if self._has_log:
+            sim_views.append(rrb.TextLogView(origin="log", name="log"))
+        right = rrb.Vertical(*sim_views, *optim_views)
+        scene = rrb.Spatial2DView(origin="/", contents="world/**", name="scene (sim_time)")
+        layout = rrb.Horizontal(scene, right, column_shares=[3, 2]) if self._has_world else right
+        timeline = "sim_time" if "sim_time" in self._timelines else "generation"
+        return rrb.Blueprint(
+            layout,
+            rrb.BlueprintPanel(state="collapsed"),
+            rrb.SelectionPanel(state="collapsed"),
+            rrb.TimePanel(timeline=timeline, state="expanded"),  # play and scrub stay at hand
+        )
+
+    def close(self) -> None:
+        """Send buffered scalars, the final front (static: visible on every timeline), blueprint."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self._flush_pending()
+            if self._last_front is not None:
+                self.rec.log("optim/pareto_final", _Y_UP, static=True)
+                self.rec.log(
+                    "optim/pareto_final",
+                    rr.Points2D(self._last_front, radii=_PARETO_RADIUS, colors=(230, 140, 20)),
+                    static=True,
+                )
+            self.rec.send_blueprint(self.blueprint())
+            self.rec.flush()
+        finally:
+            self.rec.disconnect()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()

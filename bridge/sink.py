@@ -1,0 +1,60 @@
+"""The sink contract every frame consumer follows, and a fan-out over several of them."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from types import TracebackType
+from typing import Protocol, Self, runtime_checkable
+
+from sim.frames import Frame
+
+
+@runtime_checkable
+class Sink(Protocol):
+    """Anything that takes frames: producers write to one sink and do not care which."""
+
+    def write(self, frame: Frame) -> None: ...
+
+    def close(self) -> None: ...
+
+
+class FanOut:
+    """Writes every frame to each of several sinks, so one run records to MCAP, Rerun and Zenoh.
+
+    `close()` closes every sink even when some raise (a broken viewer must not leave the MCAP
+    record unfinished) and re-raises the first error afterwards.
+    """
+
+    def __init__(self, sinks: Iterable[Sink]) -> None:
+        self.sinks: list[Sink] = list(sinks)
+        self._closed = False
+
+    def write(self, frame: Frame) -> None:
+        for sink in self.sinks:
+            sink.write(frame)
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        errors: list[BaseException] = []
+        for sink in self.sinks:
+            try:
+                sink.close()
+            except Exception as exc:  # collected and re-raised below
+                errors.append(exc)
+        if len(errors) == 1:
+            raise errors[0]
+        if errors:
+            raise ExceptionGroup("several sinks failed to close", errors)
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()

@@ -1,0 +1,138 @@
+"""Run pymoo's NSGA-II (several objectives) or GA (one) on a `sim.problem.Problem`.
+
+The loop is stepped by hand so each generation can be reported (frames, progress bars) and
+interrupted. Maximised objectives are negated for pymoo and reported back in natural sense.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from pymoo.algorithms.moo.nsga2 import NSGA2
+from pymoo.algorithms.soo.nonconvex.ga import GA
+from pymoo.core.problem import Problem as PymooProblem
+
+from optim.operators import KOnesCrossover, KOnesMutation, KOnesSampling
+from sim.problem import Problem
+
+
+class _Adapter(PymooProblem):
+    """pymoo view of a cosim Problem: minimise everything, count evaluations."""
+
+    def __init__(self, problem: Problem):
+        self.inner = problem
+        self.sign = np.array([-1.0 if o.sense == "max" else 1.0 for o in problem.objectives])
+        self.n_evals = 0
+        kwargs: dict[str, Any] = {"vtype": bool} if problem.k_ones else {}
+        super().__init__(
+            n_var=problem.n_var,
+            n_obj=len(problem.objectives),
+            n_ieq_constr=len(problem.constraints),
+            xl=problem.xl if problem.xl is not None else 0,
+            xu=problem.xu if problem.xu is not None else 1,
+            **kwargs,
+        )
+
+    def _evaluate(self, X, out, *args, **kwargs):
+        ev = self.inner.evaluate(np.asarray(X))
+        self.n_evals += len(X)
+        out["F"] = ev.F * self.sign
+        if self.n_ieq_constr:
+            out["G"] = ev.G
+
+
+@dataclass(frozen=True)
+class GenerationReport:
+    """What one generation gives to the outside: the current best set in natural units."""
+
+    generation: int
+    n_evals: int
+    X: np.ndarray
+    F: np.ndarray
+    feasible: np.ndarray
+    cv_min: float
+
+
+@dataclass(frozen=True)
+class GAResult:
+    """The final non-dominated (or best-first) set, feasible ones first."""
+
+    X: np.ndarray
+    F: np.ndarray
+    G: np.ndarray
+    feasible: np.ndarray
+    n_evals: int
+    generations: int
+
+
+def run_ga(
+    problem: Problem,
+    *,
+    population: int,
+    generations: int,
+    seed: int,
+    on_generation: Callable[[GenerationReport], None] | None = None,
+) -> GAResult:
+    """Optimise `problem`; calls `on_generation` after each generation."""
+    adapter = _Adapter(problem)
+    ops: dict[str, Any] = {}
+    if problem.k_ones:
+        k = problem.k_ones
+        ops = {
+            "sampling": KOnesSampling(k),
+            "crossover": KOnesCrossover(k),
+            "mutation": KOnesMutation(),
+        }
+    if len(problem.objectives) > 1:
+        algorithm = NSGA2(pop_size=population, eliminate_duplicates=True, **ops)
+    else:
+        algorithm = GA(pop_size=population, eliminate_duplicates=True, **ops)
+    algorithm.setup(adapter, termination=("n_gen", generations), seed=seed, verbose=False)
+    generation = 0
+    while algorithm.has_next():
+        algorithm.next()
+        generation += 1
+        if on_generation is not None:
+            on_generation(_report(algorithm, adapter, generation))
+    return _final(algorithm, adapter, generation)
+
+
+def _opt_arrays(algorithm, adapter: _Adapter) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    opt = algorithm.opt
+    X = np.asarray(opt.get("X"))
+    F = np.asarray(opt.get("F"), dtype=float) * adapter.sign
+    G = np.asarray(opt.get("G"), dtype=float) if adapter.n_ieq_constr else np.zeros((len(X), 0))
+    return X, F, G
+
+
+def _report(algorithm, adapter: _Adapter, generation: int) -> GenerationReport:
+    X, F, G = _opt_arrays(algorithm, adapter)
+    feasible = np.all(G <= 0, axis=1) if G.size else np.ones(len(X), bool)
+    cv = np.maximum(G, 0).sum(axis=1) if G.size else np.zeros(len(X))
+    return GenerationReport(
+        generation=generation,
+        n_evals=adapter.n_evals,
+        X=X,
+        F=F,
+        feasible=feasible,
+        cv_min=float(cv.min()) if len(cv) else 0.0,
+    )
+
+
+def _final(algorithm, adapter: _Adapter, generations: int) -> GAResult:
+    X, F, G = _opt_arrays(algorithm, adapter)
+    feasible = np.all(G <= 0, axis=1) if G.size else np.ones(len(X), bool)
+    # deterministic order: feasible first, then by first objective (best first), then bits
+    key_first = F[:, 0] * adapter.sign[0]
+    order = np.lexsort((key_first, ~feasible))
+    return GAResult(
+        X=X[order],
+        F=F[order],
+        G=G[order],
+        feasible=feasible[order],
+        n_evals=adapter.n_evals,
+        generations=generations,
+    )

@@ -1,0 +1,81 @@
+"""pymoo operators for bit strings with exactly k ones (k fingers on n candidate points).
+
+pymoo's bit-flip operators drift the number of ones; these keep it exact, and draw only from
+the `random_state` Generator pymoo passes in, so one seed gives one result.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pymoo.core.crossover import Crossover
+from pymoo.core.mutation import Mutation
+from pymoo.core.sampling import Sampling
+
+
+def random_k_ones(n_rows: int, n: int, k: int, rng: np.random.Generator) -> np.ndarray:
+    """n_rows bit strings of length n, each with k ones at uniformly random places."""
+    keys = rng.random((n_rows, n))
+    idx = np.argpartition(keys, k - 1, axis=1)[:, :k]
+    X = np.zeros((n_rows, n), dtype=bool)
+    np.put_along_axis(X, idx, True, axis=1)
+    return X
+
+
+class KOnesSampling(Sampling):
+    """Uniform random placements of k ones."""
+
+    def __init__(self, k: int):
+        super().__init__()
+        self.k = k
+
+    def _do(self, problem, n_samples, random_state=None, **kwargs):
+        return random_k_ones(n_samples, problem.n_var, self.k, random_state)
+
+
+class KOnesCrossover(Crossover):
+    """Two parents give two children; each child keeps the ones both parents share and fills
+    the rest at random from the ones only one parent has, so children have exactly k ones."""
+
+    def __init__(self, k: int, prob: float = 0.9):
+        super().__init__(2, 2, prob=prob)
+        self.k = k
+
+    def _do(self, problem, X, random_state=None, **kwargs):
+        a, b = X[0].astype(bool), X[1].astype(bool)
+        n_matings, n = a.shape
+        both = a & b
+        either = a ^ b
+        need = self.k - both.sum(axis=1)  # ones still to place per mating
+        children = np.empty((2, n_matings, n), dtype=bool)
+        for c in range(2):
+            # random keys on the candidates, pick the `need` smallest per row
+            keys = np.where(either, random_state.random((n_matings, n)), np.inf)
+            rank = np.argsort(np.argsort(keys, axis=1), axis=1)
+            children[c] = both | (rank < need[:, None])
+        return children
+
+
+class KOnesMutation(Mutation):
+    """Moves one finger: with probability `local` to a free neighbour within `reach` places
+    (a small step along the boundary), otherwise to any free place."""
+
+    def __init__(self, prob: float = 0.9, local: float = 0.5, reach: int = 3):
+        super().__init__(prob=prob)
+        self.local = local
+        self.reach = reach
+
+    def _do(self, problem, X, random_state=None, **kwargs):
+        X = X.astype(bool).copy()
+        n_ind, n = X.shape
+        rng = random_state
+        rows = np.arange(n_ind)
+        src = np.argmax(np.where(X, rng.random((n_ind, n)), -1.0), axis=1)
+        anywhere = np.argmax(np.where(~X, rng.random((n_ind, n)), -1.0), axis=1)
+        step = rng.integers(1, self.reach + 1, n_ind) * rng.choice([-1, 1], n_ind)
+        near = (src + step) % n
+        local = (rng.random(n_ind) < self.local) & ~X[rows, near]
+        dst = np.where(local, near, anywhere)
+        movable = X.any(axis=1) & (~X).any(axis=1)
+        X[rows[movable], src[movable]] = False
+        X[rows[movable], dst[movable]] = True
+        return X

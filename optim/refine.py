@@ -1,0 +1,88 @@
+"""Gradient-based refinement of GA solutions with CasADi/IPOPT.
+
+Each GA seed is refined by an epsilon-constraint scalarisation: minimise the normalised sum of
+objectives while no objective may get worse than the seed's. The optimum is then re-judged
+with the Problem's own (exact, non-smooth) evaluation; if the smooth model over-promised, a
+backtracking line search towards the seed finds the longest step that still dominates or
+equals it. So a refined solution never loses to its seed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from optim.select import as_min
+from sim.problem import NLP, Objective
+
+
+@dataclass(frozen=True)
+class Refined:
+    w: np.ndarray
+    F: np.ndarray
+    G: np.ndarray
+    feasible: bool
+    decoded: dict[str, Any]
+    improved: bool
+    status: str
+    iterations: int
+    step: float
+
+
+def dominates_or_equals(
+    a: np.ndarray, b: np.ndarray, objectives: Sequence[Objective], rtol: float = 1e-9
+) -> bool:
+    """True when objective vector a is nowhere worse than b (natural senses)."""
+    am, bm = as_min(a, objectives), as_min(b, objectives)
+    return bool(np.all(am <= bm + rtol * np.maximum(1.0, np.abs(bm))))
+
+
+def refine(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Refined:
+    """Refine one solution; returns the accepted point (possibly the seed itself)."""
+    sign = [(-1.0 if o.sense == "max" else 1.0) for o in objectives]
+    no_worse = ca.vertcat(*[s * o for s, o in zip(sign, nlp.objectives, strict=True)])
+    # bounds from the smooth model's own values at the seed (it may use stand-ins), tightened
+    # by a hair so that solver tolerances cannot turn "no worse" into "slightly worse"
+    smooth_seed = np.asarray(ca.Function("o", [nlp.w], [no_worse])(nlp.w0), float).ravel()
+    scale = np.maximum(np.abs(smooth_seed), 1e-6)
+    f = sum(o / sc for o, sc in zip(ca.vertsplit(no_worse), scale, strict=True))
+    g = ca.vertcat(nlp.g, no_worse)
+    lbg = np.concatenate([nlp.lbg, np.full(len(objectives), -np.inf)])
+    ubg = np.concatenate([nlp.ubg, smooth_seed - 1e-7 * scale])
+    solver = ca.nlpsol(
+        "refine",
+        "ipopt",
+        {"x": nlp.w, "f": f, "g": g},
+        {
+            "print_time": False,
+            "ipopt": {"print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": 1e-10},
+        },
+    )
+    sol = solver(x0=nlp.w0, lbx=nlp.lbw, ubx=nlp.ubw, lbg=lbg, ubg=ubg)
+    stats = solver.stats()
+    w_opt = np.asarray(sol["x"], dtype=float).ravel()
+
+    steps = [1.0, 0.5, 0.25, 0.125, 0.0625, 0.03125]
+    candidates = np.array([nlp.w0 + t * (w_opt - nlp.w0) for t in steps] + [nlp.w0])
+    ev = nlp.exact(candidates)
+    seed_ev = ev.F[-1]
+    for i, t in enumerate([*steps, 0.0]):
+        ok = bool(ev.feasible[i]) or not bool(ev.feasible[-1])
+        if ok and dominates_or_equals(ev.F[i], seed_ev, objectives):
+            w = candidates[i]
+            return Refined(
+                w=w,
+                F=ev.F[i],
+                G=ev.G[i],
+                feasible=bool(ev.feasible[i]),
+                decoded=nlp.decode(w),
+                improved=t > 0 and not np.allclose(ev.F[i], seed_ev, rtol=1e-12, atol=0),
+                status=str(stats.get("return_status", "")),
+                iterations=int(stats.get("iter_count", 0)),
+                step=t,
+            )
+    raise AssertionError("the seed always dominates-or-equals itself")  # pragma: no cover

@@ -1,0 +1,144 @@
+"""The `grasp` kind: synthesis problem, and the Exudyn verification of chosen grasps as frames.
+
+Each verified grasp occupies its own window of simulated time, one after the other, so one
+recording holds all of them on a single `sim_time` timeline.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from sim import foxglove as fg
+from sim.frames import Frame, seconds_to_ns
+from sim.grasp_config import GraspConfig
+from sim.grasp_problem import GraspProblem
+from sim.grasp_verify import VerifyResult, VerifySettings, verify_grasp
+
+OBJECT_RGBA = fg.color(0.85, 0.25, 0.2)
+FINGER_RGBA = fg.color(0.15, 0.35, 0.85)
+FORCE_RGBA = fg.color(0.1, 0.7, 0.3)
+LOAD_RGBA = fg.color(0.95, 0.6, 0.1)
+
+
+@dataclass(frozen=True)
+class Simulated:
+    """Frames of one verification run and its figures for result.json."""
+
+    frames: list[Frame]
+    summary: dict[str, Any]
+    duration: float
+
+
+class GraspKind:
+    """Everything the runner needs from the grasp kind."""
+
+    state_topic = "/grasp/state"
+
+    def __init__(self, config: GraspConfig):
+        self.config = config
+        self.problem = GraspProblem(config)
+        v = config.verify
+        torque = v.torque if v.torque is not None else 0.25 * v.force * self.problem.scale
+        self.settings = VerifySettings(
+            force=v.force,
+            torque=torque,
+            directions=v.directions,
+            phase_s=v.phase_s,
+            stiffness=v.stiffness,
+            mass=v.mass,
+            disp_tol=v.disp_tol,
+            rot_tol=v.rot_tol,
+        )
+
+    def describe(self) -> dict[str, Any]:
+        """Kind-level facts for result.json: the polygon actually used."""
+        return {
+            "object": {
+                "vertices": [[float(x), float(y)] for x, y in self.problem.vertices],
+                "centroid": [float(c) for c in self.problem.centroid],
+            }
+        }
+
+    def static_frames(self) -> list[Frame]:
+        """The candidate points, drawn once at t = 0."""
+        pts = self.problem.boundary.points
+        ent = fg.entity(
+            "candidates",
+            0,
+            spheres=[
+                fg.sphere(p, 0.15 * self.config.spacing, rgba=fg.color(0.5, 0.5, 0.5, 0.6))
+                for p in pts
+            ],
+        )
+        return [Frame("/scene", "foxglove.SceneUpdate", 0, fg.scene_update([ent]))]
+
+    def simulate(self, solution: dict[str, Any], index: int, t0: float) -> Simulated:
+        """Verify one grasp in Exudyn; frames are stamped from `t0` on."""
+        contacts = solution["contacts"]
+        P = np.array([c["point"] for c in contacts], dtype=float)
+        N = np.array([c["normal"] for c in contacts], dtype=float)
+        mu = solution.get("mu")
+        res = verify_grasp(self.problem.vertices, self.problem.centroid, P, N, mu, self.settings)
+        frames = self._frames(res, P, index, t0)
+        summary = {
+            "max_displacement": float(res.max_displacement),
+            "max_rotation": float(res.max_rotation),
+            "passed": bool(res.passed),
+            "disp_tol": self.settings.disp_tol,
+            "rot_tol": self.settings.rot_tol,
+        }
+        duration = float(res.t[-1] - res.t[0]) if len(res.t) else 0.0
+        verdict = "holds" if res.passed else "does NOT hold"
+        msg = (
+            f"solution {index}: grasp {verdict} (max displacement "
+            f"{1e3 * res.max_displacement:.2f} mm, rotation {np.degrees(res.max_rotation):.2f} deg)"
+        )
+        t_end = seconds_to_ns(t0 + duration)
+        level = "info" if res.passed else "warning"
+        frames.append(Frame("/log", "foxglove.Log", t_end, fg.log(t_end, msg, level=level)))
+        return Simulated(frames=frames, summary=summary, duration=duration)
+
+    def _frames(self, res: VerifyResult, P: np.ndarray, index: int, t0: float) -> list[Frame]:
+        frames: list[Frame] = []
+        outline = self.problem.vertices - self.problem.centroid
+        c0 = self.problem.centroid
+        force_scale = 0.25 * self.problem.scale / max(self.settings.force, 1e-12)
+        finger_r = 0.2 * self.config.spacing
+        fingers = [fg.sphere(p, finger_r, rgba=FINGER_RGBA) for p in P]
+        for k, t in enumerate(res.t):
+            ns = seconds_to_ns(t0 + float(t - res.t[0]))
+            x, y, th = (float(v) for v in res.pose[k])
+            rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+            centre = c0 + np.array([x, y])
+            world = outline @ rot.T + centre
+            forces = res.contact_forces[k]
+            wrench = res.wrench[k]
+            state = {
+                "t": float(t0 + t - res.t[0]),
+                "solution": index,
+                "pose": [x, y, th],
+                "wrench": [float(w) for w in wrench],
+                "contact_forces": [[float(f[0]), float(f[1])] for f in forces],
+                "displacement": float(np.hypot(x, y)),
+                "rotation": abs(th),
+            }
+            frames.append(Frame(self.state_topic, "cosim.GraspState", ns, state))
+            arrows = [
+                fg.arrow(p, f * force_scale, rgba=FORCE_RGBA)
+                for p, f in zip(P, forces, strict=True)
+                if np.hypot(*f) * force_scale > 1e-4
+            ]
+            if np.hypot(wrench[0], wrench[1]) > 1e-9:
+                arrows.append(fg.arrow(centre, wrench[:2] * force_scale, rgba=LOAD_RGBA))
+            entities = [
+                fg.entity(
+                    "object", ns, lines=[fg.line(world, rgba=OBJECT_RGBA, kind=fg.LINE_LOOP)]
+                ),
+                fg.entity("fingers", ns, spheres=fingers),
+                fg.entity("forces", ns, arrows=arrows),
+            ]
+            frames.append(Frame("/scene", "foxglove.SceneUpdate", ns, fg.scene_update(entities)))
+        return frames

@@ -1,0 +1,171 @@
+"""Schema of the `grasp` scenario kind (units: metres, newtons, seconds, radians)."""
+
+from __future__ import annotations
+
+from functools import cached_property
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from sim import geometry
+from sim.scenario import FieldValueError, ScenarioBase
+
+Strict = ConfigDict(extra="forbid", frozen=True)
+Length = Annotated[float, Field(gt=0, le=100, description="m")]
+
+
+class PolygonShape(BaseModel):
+    model_config = Strict
+    shape: Literal["polygon"]
+    vertices: list[tuple[float, float]] = Field(description="m, object frame, counter-clockwise")
+
+
+class RectangleShape(BaseModel):
+    model_config = Strict
+    shape: Literal["rectangle"]
+    width: Length
+    height: Length
+
+
+class StarShape(BaseModel):
+    model_config = Strict
+    shape: Literal["star"]
+    points: int = Field(ge=3, le=64)
+    r_outer: Length
+    r_inner: Length
+
+    @model_validator(mode="after")
+    def _inner_smaller(self) -> StarShape:
+        if self.r_inner >= self.r_outer:
+            raise FieldValueError("r_inner", "must be smaller than r_outer")
+        return self
+
+
+class EllipseShape(BaseModel):
+    model_config = Strict
+    shape: Literal["ellipse"]
+    a: Length
+    b: Length
+    segments: int = Field(default=64, ge=8, le=4096, description="polygon edges")
+
+
+ObjectShape = Annotated[
+    PolygonShape | RectangleShape | StarShape | EllipseShape, Field(discriminator="shape")
+]
+
+
+def shape_vertices(shape: BaseModel) -> np.ndarray:
+    """The counter-clockwise polygon an object shape stands for."""
+    if isinstance(shape, PolygonShape):
+        return np.asarray(shape.vertices, dtype=float).reshape(-1, 2)
+    if isinstance(shape, RectangleShape):
+        return geometry.rectangle(shape.width, shape.height)
+    if isinstance(shape, StarShape):
+        return geometry.star(shape.points, shape.r_outer, shape.r_inner)
+    assert isinstance(shape, EllipseShape)
+    return geometry.ellipse(shape.a, shape.b, shape.segments)
+
+
+class GAConfig(BaseModel):
+    model_config = Strict
+    population: int = Field(default=100, ge=4, le=5000)
+    generations: int = Field(default=200, ge=1, le=5000)
+
+    @model_validator(mode="after")
+    def _budget(self) -> GAConfig:
+        if self.population * self.generations > 5_000_000:
+            raise FieldValueError(
+                "generations", "population x generations exceeds the budget cap of 5,000,000"
+            )
+        return self
+
+
+class RefineConfig(BaseModel):
+    model_config = Strict
+    solutions: int = Field(default=4, ge=0, le=50, description="GA solutions refined by IPOPT")
+    max_iter: int = Field(default=200, ge=1, le=5000)
+
+
+class VerifyConfig(BaseModel):
+    model_config = Strict
+    solutions: int = Field(default=4, ge=0, le=50, description="chosen grasps simulated")
+    force: float = Field(default=1.0, gt=0, le=1e4, description="N, disturbance force")
+    torque: float | None = Field(
+        default=None, gt=0, le=1e4, description="N m, disturbance torque; default force x 0.25 size"
+    )
+    directions: int = Field(default=8, ge=8, le=64)
+    phase_s: float = Field(default=0.25, gt=0.01, le=10, description="s per disturbance")
+    stiffness: float = Field(default=1e4, gt=0, le=1e8, description="N/m")
+    mass: float = Field(default=0.5, gt=0, le=1e3, description="kg")
+    disp_tol: float = Field(default=0.005, gt=0, description="m")
+    rot_tol: float = Field(default=0.05, gt=0, description="rad")
+
+
+class GraspConfig(ScenarioBase):
+    """Multifinger grasp synthesis on a 2D object (lecture 20, form and force closure)."""
+
+    kind: Literal["grasp"]
+    object: ObjectShape
+    closure: Literal["form", "force"] = Field(
+        description="form: frictionless fingers; force: fingers with friction"
+    )
+    fingers: int | None = Field(default=None, ge=2, le=8, description="default 4 form, 3 force")
+    mu: float = Field(default=0.0, ge=0, le=2, description="finger friction coefficient")
+    boundary_points: int = Field(default=64, ge=8, le=4096)
+    min_spacing: float | None = Field(
+        default=None, gt=0, description="m between fingers; default 1.5 x sample spacing"
+    )
+    min_closure_margin: float = Field(
+        default=0.02,
+        ge=0,
+        le=1,
+        description="how far from losing closure a grasp must be (escape score, unitless)",
+    )
+    ga: GAConfig = GAConfig()
+    refine: RefineConfig = RefineConfig()
+    verify: VerifyConfig = VerifyConfig()
+
+    @model_validator(mode="after")
+    def _consistent(self) -> GraspConfig:
+        problem = geometry.polygon_problem(self.vertices)
+        if problem:
+            field = "object.vertices" if isinstance(self.object, PolygonShape) else "object"
+            raise FieldValueError(field, f"polygon {problem}")
+        if self.closure == "form":
+            if self.mu != 0:
+                raise FieldValueError("mu", "form closure uses frictionless fingers: must be 0")
+            if self.finger_count < 4:
+                raise FieldValueError("fingers", "form closure in the plane needs at least 4")
+        else:
+            if self.mu <= 0:
+                raise FieldValueError("mu", "force closure needs friction: must be > 0")
+            if self.finger_count < 3:
+                raise FieldValueError("fingers", "force closure in the plane needs at least 3")
+        if self.boundary_points < 2 * self.finger_count:
+            raise FieldValueError(
+                "boundary_points",
+                f"{self.boundary_points} must be at least twice the "
+                f"number of fingers ({self.finger_count})",
+            )
+        if self.finger_count * self.spacing > geometry.perimeter(self.vertices):
+            raise FieldValueError(
+                "min_spacing",
+                f"{self.finger_count} fingers {self.spacing:g} m apart do not fit on a "
+                f"perimeter of {geometry.perimeter(self.vertices):g} m",
+            )
+        return self
+
+    @cached_property
+    def vertices(self) -> np.ndarray:
+        return shape_vertices(self.object)
+
+    @property
+    def finger_count(self) -> int:
+        return self.fingers or (4 if self.closure == "form" else 3)
+
+    @property
+    def spacing(self) -> float:
+        if self.min_spacing is not None:
+            return self.min_spacing
+        return 1.5 * geometry.perimeter(self.vertices) / self.boundary_points

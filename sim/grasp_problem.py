@@ -1,0 +1,238 @@
+"""The grasp synthesis problem: bit strings over boundary candidates, vectorised objectives,
+and its smooth CasADi twin for refinement (contacts sliding along their edges)."""
+
+from __future__ import annotations
+
+import itertools
+from typing import Any
+
+import casadi as ca
+import numpy as np
+from scipy.optimize import linprog
+
+from sim import geometry
+from sim import grasp_closure as gc
+from sim.grasp_config import GraspConfig
+from sim.problem import NLP, Evaluation, Objective, Problem
+
+FORM_OBJECTIVES = (
+    Objective("moment_sum", "max", "m"),
+    Objective("angle_sum", "min", "rad"),
+)
+FORCE_OBJECTIVES = (
+    Objective("triangle_area", "max", "m^2"),
+    Objective("force_focus", "min", "m"),
+    Objective("angle_sum", "min", "rad"),
+)
+FORM_CONSTRAINTS = ("spacing", "area", "balance", "accessibility", "closure")
+FORCE_CONSTRAINTS = ("spacing", "area", "friction_cones", "accessibility", "closure")
+
+
+class GraspProblem(Problem):
+    """Place k fingers on n boundary candidates (exactly k ones in a bit string)."""
+
+    def __init__(self, config: GraspConfig):
+        self.config = config
+        self.form = config.closure == "form"
+        self.vertices = config.vertices
+        self.centroid = geometry.centroid(self.vertices)
+        self.boundary = geometry.sample_boundary(self.vertices, config.boundary_points)
+        self.outline = geometry.as_polygon(self.vertices)
+        self.k_ones = config.finger_count
+        self.n_var = self.boundary.n
+        self.mu = config.mu
+        self.objectives = FORM_OBJECTIVES if self.form else FORCE_OBJECTIVES
+        self.constraints = FORM_CONSTRAINTS if self.form else FORCE_CONSTRAINTS
+        self.scale = float(np.max(np.linalg.norm(self.vertices - self.centroid, axis=1)))
+        self.min_area = 1e-3 * geometry.signed_area(self.vertices)
+        self.moment_tol = 1e-6 * self.scale
+        self.spacing = config.spacing
+        self.margin = config.min_closure_margin
+        self.edge_start, self.edge_dir, self.edge_len = geometry.edge_frames(self.vertices)
+        k_pi = self.k_ones * np.pi
+        self.hv_reference = (
+            np.array([0.0, k_pi]) if self.form else np.array([0.0, 2 * self.scale, k_pi])
+        )
+
+    # -- exact, vectorised -------------------------------------------------------------
+    def indices(self, X: np.ndarray) -> np.ndarray:
+        """Candidate indices of the ones, in boundary order (pop, k)."""
+        X = np.asarray(X, dtype=bool)
+        return np.nonzero(X)[1].reshape(len(X), self.k_ones)
+
+    def evaluate(self, X: np.ndarray) -> Evaluation:
+        idx = self.indices(X)
+        return self.evaluate_contacts(self.boundary.points[idx], self.boundary.normals[idx])
+
+    def evaluate_contacts(self, P: np.ndarray, N: np.ndarray) -> Evaluation:
+        """Objectives and constraints of grasps given directly as contact arrays (pop, k, 2)."""
+        c = self.centroid
+        angles = gc.force_line_angles(P, N, c).sum(axis=1)
+        area = gc.contact_polygon_area(P)
+        spacing = self.spacing - gc.min_pairwise_distance(P)
+        g_area = self.min_area - area
+        if self.form:
+            access = gc.largest_normal_gap(N) - (np.pi - 1e-6)
+            m = gc.moments(P, N, c)
+            closure = gc.closure_margin(gc.wrenches(P, N, c, self.scale)) + self.margin
+            F = np.column_stack([np.abs(m).sum(axis=1), angles])
+            G = np.column_stack([spacing, g_area, gc.balance(m, self.moment_tol), access, closure])
+        else:
+            # with friction a finger blocks every translation its cone can push against
+            E = gc.friction_edges(N, self.mu)
+            access = gc.largest_normal_gap(E) - (np.pi - 1e-6)
+            W = gc.wrenches(np.repeat(P, 2, axis=1), E, c, self.scale)
+            closure = gc.closure_margin(W) + self.margin
+            cone_area, focus_xy = gc.cone_intersection(P, N, self.mu, self.outline, 4 * self.scale)
+            focus = np.where(cone_area > 0, np.linalg.norm(focus_xy - c, axis=1), 2 * self.scale)
+            cones = 1e-6 * self.min_area - cone_area
+            F = np.column_stack([area, focus, angles])
+            G = np.column_stack([spacing, g_area, cones, access, closure])
+        return Evaluation(F=F, G=G)
+
+    def decode(self, x: np.ndarray) -> dict[str, Any]:
+        idx = self.indices(np.asarray(x)[None])[0]
+        out = self.contacts_json(self.boundary.points[idx], self.boundary.normals[idx])
+        out["candidates"] = [int(i) for i in idx]
+        return out
+
+    def contacts_json(self, P: np.ndarray, N: np.ndarray) -> dict[str, Any]:
+        """DESIGN.md's contact description: object frame, metres, inward unit normals."""
+        contacts = [
+            {"point": [float(p[0]), float(p[1])], "normal": [float(n[0]), float(n[1])]}
+            for p, n in zip(P, N, strict=True)
+        ]
+        out: dict[str, Any] = {"contacts": contacts}
+        if not self.form:
+            out["mu"] = self.mu
+        return out
+
+    # -- smooth twin for CasADi ----------------------------------------------------------
+    def refinement(self, x: np.ndarray) -> NLP:
+        idx = self.indices(np.asarray(x)[None])[0]
+        edges = self.boundary.edge[idx]
+        a, u, L = self.edge_start[edges], self.edge_dir[edges], self.edge_len[edges]
+        N = self.boundary.normals[idx]
+        k = self.k_ones
+        h = geometry.perimeter(self.vertices) / self.boundary.n
+        clearance = np.minimum(0.25 * h, 0.25 * L)
+        lbs, ubs = clearance, L - clearance
+        s0 = np.clip(self.boundary.s[idx], lbs, ubs)
+
+        s = ca.SX.sym("s", k)
+        P = [a[i] + s[i] * u[i] for i in range(k)]
+        c = self.centroid
+        r = [P[i] - c for i in range(k)]
+        m = [r[i][0] * N[i][1] - r[i][1] * N[i][0] for i in range(k)]
+        eps = 1e-9 * self.scale
+        angle = sum(
+            ca.atan2(ca.sqrt(m[i] ** 2 + eps**2), -(N[i][0] * r[i][0] + N[i][1] * r[i][1]))
+            for i in range(k)
+        )
+        P0 = a + s0[:, None] * u
+        m0 = gc.moments(P0[None], N[None], c)[0]
+        msign = np.where(np.abs(m0) > self.moment_tol, np.sign(m0), 0.0)
+        area_expr = 0.5 * sum(
+            P[i][0] * P[(i + 1) % k][1] - P[(i + 1) % k][0] * P[i][1] for i in range(k)
+        )
+        area_sign = 1.0 if geometry.signed_area(P0) >= 0 else -1.0
+
+        g, lbg, ubg = [], [], []
+        for i, j in itertools.combinations(range(k), 2):
+            d = P[i] - P[j]
+            g.append(d[0] ** 2 + d[1] ** 2)
+            lbg.append(self.spacing**2)
+            ubg.append(np.inf)
+        g.append(area_sign * area_expr)
+        lbg.append(self.min_area)
+        ubg.append(np.inf)
+
+        # closure: strictly positive multipliers lam >= 1 with W(s) lam = 0, and W full rank
+        if self.form:
+            dirs = [N[i] for i in range(k)]
+            pts = P
+        else:
+            E = gc.friction_edges(N[None], self.mu)[0]
+            dirs = [E[j] for j in range(2 * k)]
+            pts = [P[j // 2] for j in range(2 * k)]
+        W = ca.horzcat(
+            *[
+                ca.vertcat(d[0], d[1], ((p[0] - c[0]) * d[1] - (p[1] - c[1]) * d[0]) / self.scale)
+                for d, p in zip(dirs, pts, strict=True)
+            ]
+        )
+        W_fn = ca.Function("W", [s], [W])
+        W0 = np.asarray(W_fn(s0))
+        lam0 = _positive_null_vector(W0)
+        w_sym, w0, lbw, ubw = s, s0, lbs, ubs
+        if lam0 is not None:
+            lam = ca.SX.sym("lam", W.shape[1])
+            w_sym = ca.vertcat(s, lam)
+            w0 = np.concatenate([s0, lam0])
+            lbw = np.concatenate([lbs, np.ones(len(lam0))])
+            ubw = np.concatenate([ubs, np.full(len(lam0), 1e3)])
+            g.append(W @ lam)
+            lbg += [0.0] * 3
+            ubg += [0.0] * 3
+            gram = ca.det(W @ W.T)
+            g.append(gram)
+            lbg.append(0.5 * float(np.linalg.det(W0 @ W0.T)))
+            ubg.append(np.inf)
+
+        if self.form:
+            for i in range(k):
+                if msign[i] != 0:
+                    g.append(msign[i] * m[i])
+                    lbg.append(self.moment_tol)
+                    ubg.append(np.inf)
+            moment_sum = sum(
+                msign[i] * m[i] if msign[i] != 0 else ca.sqrt(m[i] ** 2 + eps**2) for i in range(k)
+            )
+            objectives = [moment_sum, angle]
+        else:
+            # force lines meet, in the least-squares sense, at q: a smooth stand-in for the
+            # centroid of the cone intersection (the exact focus re-judges the result)
+            A = sum(np.eye(2) - np.outer(N[i], N[i]) for i in range(k))
+            Ainv = np.linalg.inv(A)
+            rhs = sum(ca.mtimes(np.eye(2) - np.outer(N[i], N[i]), P[i]) for i in range(k))
+            q = ca.mtimes(Ainv, rhs)
+            focus = ca.sqrt((q[0] - c[0]) ** 2 + (q[1] - c[1]) ** 2 + eps**2)
+            objectives = [area_sign * area_expr, focus, angle]
+
+        n_s = k
+
+        def exact(Wv: np.ndarray) -> Evaluation:
+            S = np.asarray(Wv)[:, :n_s]
+            Pv = a[None] + S[..., None] * u[None]
+            return self.evaluate_contacts(Pv, np.broadcast_to(N, Pv.shape).copy())
+
+        def decode(wv: np.ndarray) -> dict[str, Any]:
+            S = np.asarray(wv)[:n_s]
+            out = self.contacts_json(a + S[:, None] * u, N)
+            out["edges"] = [int(e) for e in edges]
+            out["arc"] = [float(v) for v in S]
+            return out
+
+        return NLP(
+            w=w_sym,
+            w0=np.asarray(w0, float),
+            lbw=np.asarray(lbw, float),
+            ubw=np.asarray(ubw, float),
+            objectives=objectives,
+            g=ca.vertcat(*g),
+            lbg=np.asarray(lbg, float),
+            ubg=np.asarray(ubg, float),
+            exact=exact,
+            decode=decode,
+        )
+
+
+def _positive_null_vector(W: np.ndarray) -> np.ndarray | None:
+    """lam >= 1 with W lam = 0 (an LP), or None when the wrenches are not in closure."""
+    n = W.shape[1]
+    res = linprog(
+        np.ones(n), A_eq=W, b_eq=np.zeros(W.shape[0]), bounds=[(1, None)] * n, method="highs"
+    )
+    if not res.success:
+        return None
+    return np.minimum(res.x, 1e3)

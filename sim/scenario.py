@@ -1,0 +1,252 @@
+"""Load a scenario YAML into its kind's pydantic model, with errors that point at file:line:col.
+
+YAML is parsed with the safe loader into a node tree first, so that every validation error can be
+traced back to the line and column of the offending key or value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from sim import registry
+
+MAX_SCENARIO_BYTES = 256 * 1024
+
+
+class ScenarioBase(BaseModel):
+    """Fields every scenario has; kinds extend it. Unknown keys are errors."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$", description="run-folder name")
+    kind: str
+    description: str = Field(default="", max_length=500)
+    seed: int = Field(default=0, ge=0, le=2**32 - 1, description="the one seed of every draw")
+
+
+class FieldValueError(ValueError):
+    """A cross-field check failing on one named field: `FieldValueError("ga.population", msg)`.
+
+    Raised in model validators so that the error points at the field, not the whole file.
+    """
+
+    def __init__(self, field: str, message: str):
+        super().__init__(f"{_FIELD_TAG}{field}{_FIELD_TAG}{message}")
+
+
+_FIELD_TAG = "\x1f"
+
+
+@dataclass(frozen=True)
+class ScenarioIssue:
+    """One problem in a scenario, located in its source."""
+
+    file: str
+    line: int
+    col: int
+    field: str
+    message: str
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.col}: {self.field}: {self.message}"
+
+
+class ScenarioError(Exception):
+    """A scenario that cannot be used; carries every issue found."""
+
+    def __init__(self, issues: list[ScenarioIssue]):
+        self.issues = issues
+        super().__init__("\n".join(str(i) for i in issues))
+
+
+def _real_path(loc: tuple[Any, ...], data: Any) -> tuple[Any, ...]:
+    """Drop the parts of a pydantic error location that are not in the data (union tags such
+    as the `shape` discriminator's value); a missing last key is kept."""
+    out: list[Any] = []
+    cur = data
+    for n, part in enumerate(loc):
+        last = n == len(loc) - 1
+        if isinstance(cur, dict):
+            if part in cur:
+                out.append(part)
+                cur = cur[part]
+            elif last:
+                out.append(part)
+        elif isinstance(cur, list) and isinstance(part, int) and part < len(cur):
+            out.append(part)
+            cur = cur[part]
+        elif last and not isinstance(cur, (dict, list)):
+            break
+    return tuple(out)
+
+
+def _node_at(root: yaml.Node | None, path: tuple[Any, ...]) -> yaml.Node | None:
+    """The node at a path of keys and indices; for a missing key, its parent mapping."""
+    node = root
+    for part in path:
+        if isinstance(node, yaml.MappingNode):
+            nxt = next((v for k, v in node.value if k.value == str(part)), None)
+            if nxt is None:
+                return node
+            node = nxt
+        elif isinstance(node, yaml.SequenceNode) and isinstance(part, int):
+            if part >= len(node.value):
+                return node
+            node = node.value[part]
+    return node
+
+
+def _key_node(root: yaml.Node | None, path: tuple[Any, ...]) -> yaml.Node | None:
+    """The key node of the last path element (for unknown-key errors)."""
+    parent = _node_at(root, path[:-1])
+    if isinstance(parent, yaml.MappingNode):
+        for key_node, _value in parent.value:
+            if key_node.value == str(path[-1]):
+                return key_node
+    return parent
+
+
+def _field_path(path: tuple[Any, ...]) -> str:
+    """Dotted field path, list indices in brackets."""
+    text = ""
+    for part in path:
+        text += f"[{part}]" if isinstance(part, int) else (f".{part}" if text else str(part))
+    return text or "<root>"
+
+
+def _issues_from_validation(
+    err: ValidationError, file: str, root: yaml.Node | None, data: Any
+) -> list[ScenarioIssue]:
+    issues = []
+    seen = set()
+    for e in err.errors(include_url=False):
+        loc = tuple(e["loc"])
+        msg = e["msg"]
+        if _FIELD_TAG in msg:
+            _, field, msg = msg.split(_FIELD_TAG, 2)
+            loc = loc + tuple(int(p) if p.isdigit() else p for p in field.split("."))
+        path = _real_path(loc, data)
+        node = _key_node(root, path) if e["type"] == "extra_forbidden" else _node_at(root, path)
+        mark = node.start_mark if node is not None else None
+        line, col = (mark.line + 1, mark.column + 1) if mark else (1, 1)
+        if e["type"] == "extra_forbidden":
+            msg = "unknown key"
+        elif msg.startswith("Value error, "):
+            msg = msg[len("Value error, ") :]
+        issue = ScenarioIssue(file, line, col, _field_path(path), msg)
+        if str(issue) not in seen:
+            seen.add(str(issue))
+            issues.append(issue)
+    return issues
+
+
+def _parse_overrides(overrides: list[str]) -> list[tuple[list[str], Any, str]]:
+    out = []
+    for text in overrides:
+        key, sep, raw = text.partition("=")
+        label = f"--set {text}"
+        if not sep or not key.strip():
+            raise ScenarioError([ScenarioIssue(label, 1, 1, "<override>", "expected a.b=value")])
+        try:
+            value = yaml.safe_load(raw) if raw.strip() else ""
+        except yaml.YAMLError as exc:
+            raise ScenarioError(
+                [ScenarioIssue(label, 1, 1, key, f"value is not valid YAML: {exc}")]
+            ) from None
+        out.append((key.strip().split("."), value, label))
+    return out
+
+
+def _apply_override(data: dict, path: list[str], value: Any, label: str) -> None:
+    cur: Any = data
+    for i, part in enumerate(path[:-1]):
+        nxt = cur.get(part) if isinstance(cur, dict) else None
+        if nxt is None:
+            nxt = {}
+            cur[part] = nxt
+        elif not isinstance(nxt, dict):
+            raise ScenarioError(
+                [ScenarioIssue(label, 1, 1, ".".join(path[: i + 1]), "is not a mapping")]
+            )
+        cur = nxt
+    cur[path[-1]] = value
+
+
+def parse_scenario(
+    text: str, file: str = "<scenario>", overrides: list[str] | None = None
+) -> BaseModel:
+    """Parse and validate scenario text; raise ScenarioError with located issues."""
+    if len(text.encode()) > MAX_SCENARIO_BYTES:
+        raise ScenarioError(
+            [ScenarioIssue(file, 1, 1, "<file>", f"larger than {MAX_SCENARIO_BYTES} bytes")]
+        )
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+        line, col = (mark.line + 1, mark.column + 1) if mark else (1, 1)
+        problem = getattr(exc, "problem", None) or str(exc)
+        if "'\\t'" in problem:
+            problem = "tab character in indentation; indent YAML with spaces"
+        raise ScenarioError([ScenarioIssue(file, line, col, "<yaml>", problem)]) from None
+    if not isinstance(data, dict):
+        raise ScenarioError([ScenarioIssue(file, 1, 1, "<root>", "expected a mapping of fields")])
+
+    parsed_overrides = _parse_overrides(overrides or [])
+    for path, value, label in parsed_overrides:
+        _apply_override(data, path, value, label)
+
+    kind = data.get("kind")
+    kind_node = _node_at(root, ("kind",)) if "kind" in data else None
+    mark = kind_node.start_mark if kind_node is not None else None
+    kline, kcol = (mark.line + 1, mark.column + 1) if mark else (1, 1)
+    if kind is None:
+        raise ScenarioError([ScenarioIssue(file, 1, 1, "kind", "Field required")])
+    if not isinstance(kind, str) or kind not in registry.KINDS:
+        raise ScenarioError(
+            [ScenarioIssue(file, kline, kcol, "kind", registry.unknown_kind_message(kind))]
+        )
+    config_cls = registry.config_class(kind)
+    try:
+        return config_cls.model_validate(data)
+    except ValidationError as err:
+        issues = _issues_from_validation(err, file, root, data)
+        # an error in an overridden field points at the override, not the file
+        relabelled = []
+        for issue in issues:
+            for path, _value, label in parsed_overrides:
+                dotted = ".".join(path)
+                if (
+                    issue.field == dotted
+                    or f"{issue.field}.".startswith(f"{dotted}.")
+                    or (dotted.startswith(f"{issue.field}."))
+                ):
+                    issue = ScenarioIssue(label, 1, 1, issue.field, issue.message)
+            relabelled.append(issue)
+        raise ScenarioError(relabelled) from None
+
+
+def load_scenario(path: str | Path, overrides: list[str] | None = None) -> BaseModel:
+    """Read a scenario file from disk and validate it."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as exc:
+        issue = ScenarioIssue(str(p), 1, 1, "<file>", exc.strerror or str(exc))
+        raise ScenarioError([issue]) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ScenarioError([ScenarioIssue(str(p), 1, 1, "<file>", "not UTF-8 text")]) from None
+    return parse_scenario(text, str(p), overrides)
+
+
+def dump_scenario(config: BaseModel) -> str:
+    """The resolved scenario (defaults filled in) as YAML text."""
+    return yaml.safe_dump(config.model_dump(mode="json"), sort_keys=False, allow_unicode=True)

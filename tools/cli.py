@@ -1,0 +1,263 @@
+"""`cosim`: the command line (typer + rich). Exit codes: 0 ok, 2 bad input, 1 other, 130 Ctrl-C."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from sim.scenario import ScenarioError, load_scenario
+
+app = typer.Typer(
+    name="cosim",
+    help="Co-simulation testbed for optimisation in robot motion planning.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+out = Console()
+err = Console(stderr=True)
+
+EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130
+
+
+def _fail(message: str, code: int = 1) -> typer.Exit:
+    err.print(f"[red]error:[/red] {message}", highlight=False, markup=True, soft_wrap=True)
+    return typer.Exit(code)
+
+
+def _scenario_error(exc: ScenarioError) -> typer.Exit:
+    for issue in exc.issues:
+        err.print(str(issue), highlight=False, markup=False, soft_wrap=True)
+    return typer.Exit(EXIT_BAD_INPUT)
+
+
+@app.command("list")
+def list_scenarios(
+    folder: Annotated[Path, typer.Argument(help="folder of scenario files")] = Path("scenarios"),
+) -> None:
+    """Scenarios in a folder, with kind and one-line description."""
+    files = sorted(folder.glob("*.yaml")) if folder.is_dir() else []
+    if not files:
+        raise _fail(f"no scenario files in {folder}", EXIT_BAD_INPUT)
+    table = Table("file", "name", "kind", "description")
+    for f in files:
+        try:
+            cfg = load_scenario(f)
+            table.add_row(str(f), cfg.name, cfg.kind, cfg.description)
+        except ScenarioError as exc:
+            table.add_row(str(f), "", "[red]invalid[/red]", str(exc.issues[0]))
+    out.print(table)
+
+
+@app.command()
+def validate(files: Annotated[list[Path], typer.Argument(help="scenario files")]) -> None:
+    """Check scenarios against their schema; errors as FILE:LINE:COL: field: message."""
+    bad = False
+    for f in files:
+        try:
+            cfg = load_scenario(f)
+            out.print(f"{f}: ok ({cfg.kind})", highlight=False)
+        except ScenarioError as exc:
+            bad = True
+            for issue in exc.issues:
+                err.print(str(issue), highlight=False, markup=False, soft_wrap=True)
+    if bad:
+        raise typer.Exit(EXIT_BAD_INPUT)
+
+
+def _progress_bar() -> Progress:
+    return Progress(
+        TextColumn("{task.description:<8}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=err,
+        transient=False,
+    )
+
+
+def _summary(result: dict, run_dir: Path) -> None:
+    sols = result["solutions"]
+    shown = [s for s in sols if s["stage"] == "refined" or s.get("verification")] or sols[:8]
+    names = list(sols[0]["objectives"]) if sols else []
+    table = Table(title=f"{result['scenario']} (seed {result['seed']}): {len(sols)} solutions")
+    table.add_column("#", justify="right")
+    table.add_column("stage")
+    for n in names:
+        table.add_column(n + (" [deg]" if n == "angle_sum" else ""), justify="right")
+    table.add_column("feasible")
+    table.add_column("Exudyn check")
+    for s in shown:
+        i = sols.index(s)
+        vals = [
+            f"{(v * 57.29577951308232 if k == 'angle_sum' else v):.4g}"
+            for k, v in s["objectives"].items()
+        ]
+        ver = s.get("verification")
+        check = (
+            ""
+            if not ver
+            else (
+                f"{'holds' if ver['passed'] else 'FAILS'} "
+                f"({ver['max_displacement'] * 1e3:.2f} mm, {ver['max_rotation'] * 57.2958:.2f} deg)"
+            )
+        )
+        table.add_row(str(i), s["stage"], *vals, "yes" if s["feasible"] else "no", check)
+    out.print(table)
+    t = result.get("timing", {})
+    out.print(
+        f"GA {t.get('ga_s', 0):.2f} s ({int(t.get('ga_evals', 0))} evaluations), refine "
+        f"{t.get('refine_s', 0):.2f} s, verify {t.get('verify_s', 0):.2f} s",
+        highlight=False,
+    )
+    out.print(f"run folder: {run_dir}", highlight=False)
+
+
+@app.command()
+def run(
+    file: Annotated[Path, typer.Argument(help="scenario file")],
+    seed: Annotated[int | None, typer.Option(help="override the scenario seed")] = None,
+    out_dir: Annotated[Path | None, typer.Option("--out", help="run folder")] = None,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="override a field: a.b=value")
+    ] = None,
+    mcap: Annotated[bool, typer.Option("--mcap/--no-mcap", help="write recording.mcap")] = True,
+    rerun: Annotated[bool, typer.Option("--rerun/--no-rerun", help="write recording.rrd")] = True,
+    runs_dir: Annotated[Path, typer.Option(help="parent folder of run folders")] = Path("runs"),
+) -> None:
+    """Optimise, refine, simulate the chosen solution(s) and record them."""
+    from tools.runner import RunOptions, load_config, run_config
+
+    options = RunOptions(
+        seed=seed,
+        out=out_dir,
+        overrides=list(set_ or []),
+        mcap=mcap,
+        rerun=rerun,
+        runs_dir=runs_dir,
+    )
+    try:
+        config = load_config(file, options)
+    except ScenarioError as exc:
+        raise _scenario_error(exc) from None
+    if out_dir is not None and out_dir.exists():
+        raise _fail(f"--out {out_dir} already exists", EXIT_BAD_INPUT)
+    bar = _progress_bar()
+    tasks: dict[str, int] = {}
+
+    def progress(stage: str, done: int, total: int) -> None:
+        if stage not in tasks:
+            tasks[stage] = bar.add_task(stage, total=total)
+        bar.update(tasks[stage], completed=done, total=total)
+
+    options.progress = progress
+    try:
+        with bar:
+            outcome = run_config(config, options)
+    except KeyboardInterrupt:
+        err.print("interrupted: recordings closed, run folder left as .partial")
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    except Exception as exc:  # a run that fails says why, without a traceback
+        if os.environ.get("COSIM_DEBUG"):
+            raise
+        raise _fail(f"run failed: {type(exc).__name__}: {exc}") from None
+    _summary(outcome.result, outcome.run_dir)
+
+
+def _mcap_of(path: Path) -> Path:
+    if path.is_dir():
+        path = path / "recording.mcap"
+    if not path.is_file():
+        raise _fail(f"no MCAP recording at {path}", EXIT_BAD_INPUT)
+    return path
+
+
+@app.command()
+def inspect(file: Annotated[Path, typer.Argument(help="an MCAP file or a run folder")]) -> None:
+    """Topics, message counts, time range and metadata of a recording (truncated ones too)."""
+    from bridge.mcap_read import inspect as inspect_mcap
+
+    path = _mcap_of(file)
+    try:
+        summary = inspect_mcap(path)
+    except Exception as exc:
+        raise _fail(f"{path}: not a readable MCAP file ({exc})", EXIT_BAD_INPUT) from None
+    out.print(summary.render(), highlight=False)
+
+
+@app.command()
+def replay(
+    source: Annotated[Path, typer.Argument(help="a run folder or an MCAP file")],
+    to: Annotated[str, typer.Option(help="rerun")] = "rerun",
+    out_file: Annotated[Path | None, typer.Option("--out", help="where to write (.rrd)")] = None,
+    verify: Annotated[
+        bool, typer.Option("--verify", help="re-run from the recorded scenario and compare")
+    ] = False,
+) -> None:
+    """Replay a recording into Rerun, or re-simulate it and check it is identical."""
+    path = _mcap_of(source)
+    if verify:
+        raise typer.Exit(_verify(path, source if source.is_dir() else None))
+    if to != "rerun":
+        raise _fail(f"--to {to}: only 'rerun' is supported", EXIT_BAD_INPUT)
+    from bridge.mcap_read import read_metadata
+    from bridge.replay import replay_to_rerun
+
+    target = out_file or path.with_name(path.stem + ".replay.rrd")
+    run_id = read_metadata(path).get("run_id", path.stem)
+    n = replay_to_rerun(path, target, recording_id=run_id)
+    out.print(f"replayed {n} frames from {path} into {target}", highlight=False)
+
+
+def _verify(mcap_path: Path, run_dir: Path | None) -> int:
+    from bridge.mcap_read import read_attachment, read_frames, read_metadata
+    from bridge.replay import frames_equal
+    from sim.scenario import parse_scenario
+    from tools.runner import RunOptions, run_config
+
+    meta = read_metadata(mcap_path)
+    text = read_attachment(mcap_path, "scenario.yaml").decode()
+    config = parse_scenario(text, f"{mcap_path}:scenario.yaml")
+    with tempfile.TemporaryDirectory() as tmp:
+        redo = run_config(config, RunOptions(out=Path(tmp) / "run", rerun=False, plots=False))
+        diff = frames_equal(read_frames(mcap_path), read_frames(redo.run_dir / "recording.mcap"))
+        if diff is None and run_dir is not None and (run_dir / "result.json").is_file():
+            old = json.loads((run_dir / "result.json").read_text())
+            new = redo.result
+            for key in ("scenario", "kind", "seed", "version", "status", "solutions"):
+                if old.get(key) != json.loads(json.dumps(new.get(key))):
+                    diff = f"result.json differs in {key!r}"
+                    break
+    if meta.get("version") and meta["version"] != redo.result["version"]:
+        out.print(
+            f"note: recorded with cosim {meta['version']}, re-run with {redo.result['version']}",
+            highlight=False,
+        )
+    if diff is None:
+        out.print(
+            f"identical: every solution and frame of {mcap_path} was reproduced", highlight=False
+        )
+        return 0
+    err.print(f"DIFFERENT: {diff}", highlight=False, markup=False)
+    return 1
+
+
+def main() -> None:  # pragma: no cover - console entry for `python -m tools.cli`
+    try:
+        app()
+    except KeyboardInterrupt:
+        sys.exit(EXIT_INTERRUPTED)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,284 @@
+"""One run, end to end: load → GA → refine → simulate → sinks → run folder.
+
+The runner owns the order of the steps and the run folder; the kind owns the physics, optim/
+the search, bridge/ the recordings. The folder is `<dir>.partial` until the run completes.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bridge.mcap_sink import McapSink
+from bridge.rerun_sink import RerunSink
+from bridge.sink import FanOut, Sink
+from optim.ga import GenerationReport, run_ga
+from optim.refine import refine
+from optim.select import hypervolume, spread, unique_rows
+from sim import registry
+from sim.frames import Frame
+from sim.scenario import dump_scenario, load_scenario, parse_scenario
+
+Progress = Callable[[str, int, int], None]
+
+
+def cosim_version() -> str:
+    try:
+        return version("cosim")
+    except PackageNotFoundError:  # pragma: no cover - running from a bare checkout
+        return "0+unknown"
+
+
+@dataclass
+class RunOptions:
+    seed: int | None = None
+    out: Path | None = None
+    overrides: list[str] = field(default_factory=list)
+    mcap: bool = True
+    rerun: bool = True
+    plots: bool = True
+    runs_dir: Path = Path("runs")
+    extra_sinks: list[Sink] = field(default_factory=list)
+    progress: Progress | None = None
+
+
+@dataclass
+class RunOutcome:
+    run_dir: Path
+    result: dict[str, Any]
+
+
+def run_id_for(name: str, seed: int, now: datetime | None = None) -> str:
+    stamp = (now or datetime.now(UTC)).strftime("%Y%m%d-%H%M%S")
+    return f"{name}-{stamp}-s{seed}"
+
+
+def load_config(path: str | Path, options: RunOptions):
+    """The validated scenario with overrides (and --seed) applied."""
+    overrides = list(options.overrides)
+    if options.seed is not None:
+        overrides.append(f"seed={options.seed}")
+    return load_scenario(path, overrides)
+
+
+def run_scenario(path: str | Path, options: RunOptions) -> RunOutcome:
+    """Run a scenario file; see `run_config`."""
+    return run_config(load_config(path, options), options)
+
+
+def run_text(text: str, options: RunOptions, file: str = "<scenario>") -> RunOutcome:
+    """Run scenario YAML text (e.g. received over Zenoh)."""
+    return run_config(parse_scenario(text, file, options.overrides), options)
+
+
+def run_config(config, options: RunOptions) -> RunOutcome:
+    """Run a validated scenario and write its run folder."""
+    run_id = run_id_for(config.name, config.seed)
+    final_dir = Path(options.out) if options.out else Path(options.runs_dir) / run_id
+    if final_dir.exists():
+        raise FileExistsError(f"run folder {final_dir} already exists")
+    work_dir = final_dir.with_name(final_dir.name + ".partial")
+    work_dir.mkdir(parents=True, exist_ok=False)
+    scenario_text = dump_scenario(config)
+    (work_dir / "scenario.yaml").write_text(scenario_text)
+
+    meta = {"scenario": config.name, "kind": config.kind, "seed": str(config.seed)}
+    meta |= {"version": cosim_version(), "run_id": run_id}
+    sinks: list[Sink] = []
+    if options.mcap:
+        sinks.append(
+            McapSink(
+                work_dir / "recording.mcap",
+                metadata=meta,
+                attachments={"scenario.yaml": scenario_text.encode()},
+            )
+        )
+    if options.rerun:
+        sinks.append(RerunSink(work_dir / "recording.rrd", recording_id=run_id))
+    sinks.extend(options.extra_sinks)
+    out = FanOut(sinks)
+    result: dict[str, Any] = {
+        "scenario": config.name,
+        "kind": config.kind,
+        "seed": config.seed,
+        "version": cosim_version(),
+        "status": "running",
+    }
+    try:
+        result |= _execute(config, out, options, work_dir)
+        result["status"] = "ok"
+    except KeyboardInterrupt:
+        result["status"] = "interrupted"
+        raise
+    except BaseException as exc:
+        result["status"] = "failed"
+        result["error"] = f"{type(exc).__name__}: {exc}"
+        raise
+    finally:
+        out.close()
+        _write_json(work_dir / "result.json", result)
+        if result["status"] == "ok":
+            os.replace(work_dir, final_dir)
+    return RunOutcome(run_dir=final_dir, result=result)
+
+
+def _write_json(path: Path, data: dict[str, Any]) -> None:
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
+    os.replace(tmp, path)
+
+
+def _objectives(problem, F: np.ndarray) -> dict[str, float]:
+    return {o.name: float(v) for o, v in zip(problem.objectives, F, strict=True)}
+
+
+def _generation_frame(problem, rep: GenerationReport) -> Frame:
+    idx = unique_rows(rep.F[rep.feasible]) if rep.feasible.any() else np.array([], int)
+    front = rep.F[rep.feasible][idx]
+    best = {}
+    for j, o in enumerate(problem.objectives):
+        if len(front):
+            col = front[:, j]
+            best[o.name] = float(col.max() if o.sense == "max" else col.min())
+    hv = None
+    if problem.hv_reference is not None:
+        hv = hypervolume(front, problem.objectives, problem.hv_reference)
+    data = {
+        "generation": rep.generation,
+        "n_evals": rep.n_evals,
+        "objectives": [o.name for o in problem.objectives],
+        "senses": [o.sense for o in problem.objectives],
+        "front": [[float(v) for v in row] for row in front],
+        "best": best,
+        "feasible": int(rep.feasible.sum()),
+        "cv_min": rep.cv_min,
+        "hypervolume": hv,
+    }
+    return Frame("/optim/generation", "cosim.Generation", rep.generation, data)
+
+
+def _execute(config, out: FanOut, options: RunOptions, work_dir: Path) -> dict[str, Any]:
+    progress = options.progress or (lambda stage, done, total: None)
+    timing: dict[str, float] = {}
+    kind = registry.kind_class(config.kind)(config)
+    problem = kind.problem
+    for frame in kind.static_frames():
+        out.write(frame)
+
+    history: list[dict[str, Any]] = []
+
+    def on_generation(rep: GenerationReport) -> None:
+        frame = _generation_frame(problem, rep)
+        history.append(frame.data)
+        out.write(frame)
+        progress("ga", rep.generation, config.ga.generations)
+
+    t = time.perf_counter()
+    ga = run_ga(
+        problem,
+        population=config.ga.population,
+        generations=config.ga.generations,
+        seed=config.seed,
+        on_generation=on_generation,
+    )
+    timing["ga_s"] = time.perf_counter() - t
+    timing["ga_evals"] = ga.n_evals
+    last_gen = ga.generations
+
+    keep = unique_rows(ga.F)
+    solutions: list[dict[str, Any]] = []
+    for i in keep:
+        sol = {
+            "objectives": _objectives(problem, ga.F[i]),
+            "feasible": bool(ga.feasible[i]),
+            "stage": "ga",
+        }
+        sol |= problem.decode(ga.X[i])
+        solutions.append(sol)
+    feasible_idx = [j for j, s in enumerate(solutions) if s["feasible"]]
+    F_keep = ga.F[keep]
+    out.write(
+        Frame(
+            "/optim/solutions",
+            "cosim.Solutions",
+            last_gen,
+            {"stage": "ga", "solutions": solutions},
+        )
+    )
+
+    # refine a spread of the feasible front
+    t = time.perf_counter()
+    picks = (
+        [
+            feasible_idx[j]
+            for j in spread(F_keep[feasible_idx], problem.objectives, config.refine.solutions)
+        ]
+        if feasible_idx
+        else []
+    )
+    refined: list[dict[str, Any]] = []
+    for n, j in enumerate(picks):
+        nlp = problem.refinement(ga.X[keep[j]])
+        if nlp is None:
+            continue
+        r = refine(nlp, problem.objectives, max_iter=config.refine.max_iter)
+        sol = {
+            "objectives": _objectives(problem, r.F),
+            "feasible": r.feasible,
+            "stage": "refined",
+            "seed_solution": j,
+            "improved": r.improved,
+            "solver": {"status": r.status, "iterations": r.iterations, "step": r.step},
+        }
+        sol |= r.decoded
+        refined.append(sol)
+        progress("refine", n + 1, len(picks))
+    timing["refine_s"] = time.perf_counter() - t
+    if refined:
+        out.write(
+            Frame(
+                "/optim/solutions",
+                "cosim.Solutions",
+                last_gen,
+                {"stage": "refined", "solutions": refined},
+            )
+        )
+    solutions.extend(refined)
+
+    # verify the chosen grasps in Exudyn
+    t = time.perf_counter()
+    base = len(solutions) - len(refined)
+    chosen = list(range(base, len(solutions))) or [
+        feasible_idx[j]
+        for j in spread(F_keep[feasible_idx], problem.objectives, config.verify.solutions)
+    ]
+    chosen = chosen[: config.verify.solutions]
+    t0 = 0.0
+    for n, j in enumerate(chosen):
+        sim = kind.simulate(solutions[j], j, t0)
+        for frame in sim.frames:
+            out.write(frame)
+        solutions[j]["verification"] = sim.summary | {"t_start": t0}
+        t0 += sim.duration + 0.1
+        progress("verify", n + 1, len(chosen))
+    timing["verify_s"] = time.perf_counter() - t
+    for s in solutions:
+        s.setdefault("verification", None)
+
+    if options.plots:
+        from tools import plots
+
+        t = time.perf_counter()
+        plots.write_all(work_dir, problem, solutions, history, kind.describe())
+        timing["plots_s"] = time.perf_counter() - t
+
+    return kind.describe() | {"solutions": solutions, "timing": timing}
