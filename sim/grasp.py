@@ -6,7 +6,6 @@ recording holds all of them on a single `sim_time` timeline.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -16,20 +15,12 @@ from sim.frames import Frame, seconds_to_ns
 from sim.grasp_config import GraspConfig
 from sim.grasp_problem import GraspProblem
 from sim.grasp_verify import VerifyResult, VerifySettings, verify_grasp
+from sim.kind import Simulated
 
 OBJECT_RGBA = fg.color(0.85, 0.25, 0.2)
 FINGER_RGBA = fg.color(0.15, 0.35, 0.85)
 FORCE_RGBA = fg.color(0.1, 0.7, 0.3)
 LOAD_RGBA = fg.color(0.95, 0.6, 0.1)
-
-
-@dataclass(frozen=True)
-class Simulated:
-    """Frames of one verification run and its figures for result.json."""
-
-    frames: list[Frame]
-    summary: dict[str, Any]
-    duration: float
 
 
 class GraspKind:
