@@ -1,0 +1,213 @@
+"""Whole runs through the runner and the CLI, read back with the official readers."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from mcap.reader import make_reader
+from rerun.chunk import RrdReader
+
+from bridge.mcap_read import inspect, read_frames
+from tools.runner import RunOptions, run_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIOS = sorted((ROOT / "scenarios").glob("*.yaml"))
+TINY = ["ga.population=16", "ga.generations=6", "refine.solutions=1", "verify.solutions=1"]
+
+
+def _no_nan(value) -> None:
+    if isinstance(value, float):
+        assert math.isfinite(value)
+    elif isinstance(value, dict):
+        for v in value.values():
+            _no_nan(v)
+    elif isinstance(value, list):
+        for v in value:
+            _no_nan(v)
+
+
+def cli(*args: str, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "tools.cli", *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=300,
+        **kw,
+    )
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> None:
+    out = run_scenario(path, RunOptions(out=tmp_path / "run", overrides=TINY))
+    run = out.run_dir
+    assert run.is_dir() and not (tmp_path / "run.partial").exists()
+    result = json.loads((run / "result.json").read_text())
+    assert result["status"] == "ok"
+    assert set(result) >= {"scenario", "kind", "seed", "version", "status", "solutions", "timing"}
+    _no_nan(result)
+    assert result["solutions"] and all(s["stage"] in ("ga", "refined") for s in result["solutions"])
+    for name in ("scenario.yaml", "recording.mcap", "recording.rrd"):
+        assert (run / name).stat().st_size > 0
+    assert (run / "pareto.png").read_bytes()[:4] == b"\x89PNG"
+    # the MCAP opens with the official reader and holds what DESIGN.md promises
+    with open(run / "recording.mcap", "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        topics = {c.topic for c in summary.channels.values()}
+        schemas = {s.name for s in summary.schemas.values()}
+        meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        attachments = {a.name for a in reader.iter_attachments()}
+    kind = result["kind"]
+    assert {f"/{kind}/state", "/optim/generation", "/optim/solutions", "/scene", "/log"} <= topics
+    assert {"foxglove.SceneUpdate", "foxglove.Log", "cosim.Generation"} <= schemas
+    assert meta["cosim"]["scenario"] == result["scenario"]
+    assert meta["cosim"]["seed"] == str(result["seed"])
+    assert "scenario.yaml" in attachments
+    # the .rrd opens with rerun's reader, with both timelines
+    chunks = list(RrdReader(str(run / "recording.rrd")).stream())
+    paths = {c.entity_path for c in chunks}
+    timelines = {t for c in chunks for t in c.timeline_names}
+    assert {"sim_time", "generation"} <= timelines
+    assert any(p.startswith("/world") for p in paths)
+    assert any(p.startswith("/optim") for p in paths)
+
+
+def test_grasp_result_contract(tmp_path: Path) -> None:
+    out = run_scenario(
+        ROOT / "scenarios/grasp_form_rectangle.yaml",
+        RunOptions(out=tmp_path / "run", overrides=TINY),
+    )
+    r = out.result
+    assert len(r["object"]["vertices"]) == 4 and len(r["object"]["centroid"]) == 2
+    for s in r["solutions"]:
+        assert set(s["objectives"]) == {"moment_sum", "angle_sum"}
+        assert len(s["contacts"]) == 4
+        for c in s["contacts"]:
+            assert math.isclose(math.hypot(*c["normal"]), 1.0, rel_tol=1e-9)
+    refined = [s for s in r["solutions"] if s["stage"] == "refined"]
+    assert refined and refined[0]["verification"] is not None
+    assert refined[0]["verification"]["max_displacement"] >= 0
+
+
+def test_same_seed_same_result(tmp_path: Path) -> None:
+    a = run_scenario(
+        ROOT / "scenarios/grasp_force_triangle.yaml",
+        RunOptions(out=tmp_path / "a", overrides=TINY, rerun=False, plots=False),
+    )
+    b = run_scenario(
+        ROOT / "scenarios/grasp_force_triangle.yaml",
+        RunOptions(out=tmp_path / "b", overrides=TINY, rerun=False, plots=False),
+    )
+    ra = json.loads((a.run_dir / "result.json").read_text())
+    rb = json.loads((b.run_dir / "result.json").read_text())
+    assert ra.pop("timing") != {} and rb.pop("timing") != {}
+    assert ra == rb
+    c = run_scenario(
+        ROOT / "scenarios/grasp_force_triangle.yaml",
+        RunOptions(out=tmp_path / "c", overrides=TINY, seed=99, rerun=False, plots=False),
+    )
+    assert c.result["solutions"] != ra["solutions"]
+
+
+def test_replay_verify_and_replay_to_rerun(tmp_path: Path) -> None:
+    run = tmp_path / "run"
+    args = [f"--set={s}" for s in TINY]
+    proc = cli("run", "scenarios/grasp_form_rectangle.yaml", "--out", str(run), *args)
+    assert proc.returncode == 0, proc.stderr
+    assert "run folder" in proc.stdout
+    ok = cli("replay", str(run), "--verify")
+    assert ok.returncode == 0, ok.stderr
+    assert "identical" in ok.stdout
+    # tamper with the recorded result: --verify must notice
+    result = json.loads((run / "result.json").read_text())
+    result["solutions"][0]["objectives"]["moment_sum"] += 1e-6
+    (run / "result.json").write_text(json.dumps(result))
+    bad = cli("replay", str(run), "--verify")
+    assert bad.returncode == 1 and "DIFFERENT" in bad.stderr
+    rrd = tmp_path / "replay.rrd"
+    rep = cli("replay", str(run / "recording.mcap"), "--out", str(rrd))
+    assert rep.returncode == 0, rep.stderr
+    assert sum(c.num_rows for c in RrdReader(str(rrd)).stream()) > 0
+    shown = cli("inspect", str(run))
+    assert shown.returncode == 0 and "/grasp/state" in shown.stdout and "complete" in shown.stdout
+
+
+LONG_RUN = """
+import sys
+from tools.runner import RunOptions, run_scenario
+def progress(stage, done, total):
+    print(stage, done, flush=True)
+run_scenario(sys.argv[1], RunOptions(out=sys.argv[2], rerun=False, plots=False,
+             overrides=["ga.generations=3000", "ga.population=100"], progress=progress))
+"""
+
+
+def _start_long_run(tmp_path: Path) -> tuple[subprocess.Popen, Path]:
+    out = tmp_path / "run"
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            LONG_RUN,
+            str(ROOT / "scenarios/grasp_form_rectangle.yaml"),
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+    )
+    return proc, out
+
+
+def _read_until(proc: subprocess.Popen, generation: int) -> list[tuple[float, int]]:
+    seen = []
+    for line in proc.stdout:
+        stage, done = line.split()
+        seen.append((time.monotonic(), int(done)))
+        if stage == "ga" and int(done) >= generation:
+            return seen
+    raise AssertionError(proc.stderr.read())
+
+
+@pytest.mark.slow
+def test_sigint_leaves_a_readable_recording_and_a_partial_folder(tmp_path: Path) -> None:
+    proc, out = _start_long_run(tmp_path)
+    _read_until(proc, 150)
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=60)
+    assert proc.returncode != 0
+    partial = out.with_name("run.partial")
+    assert partial.is_dir() and not out.exists()
+    assert json.loads((partial / "result.json").read_text())["status"] == "interrupted"
+    summary = inspect(partial / "recording.mcap")
+    assert summary.complete
+    gens = [f for f in read_frames(partial / "recording.mcap") if f.topic == "/optim/generation"]
+    assert len(gens) >= 150
+
+
+@pytest.mark.slow
+def test_sigkill_loses_at_most_the_last_second(tmp_path: Path) -> None:
+    proc, out = _start_long_run(tmp_path)
+    seen = _read_until(proc, 300)
+    killed_at = time.monotonic()
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=30)
+    mcap = out.with_name("run.partial") / "recording.mcap"
+    summary = inspect(mcap)
+    assert not summary.complete
+    gens = next(t for t in summary.topics if t.topic == "/optim/generation")
+    # every generation reported more than a second before the kill was recovered
+    safe = max(g for t, g in seen if t < killed_at - 1.0)
+    assert gens.message_count >= safe, (gens.message_count, safe)
+    shown = cli("inspect", str(mcap))
+    assert shown.returncode == 0 and "TRUNCATED" in shown.stdout and "recovered" in shown.stdout
