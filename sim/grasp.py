@@ -21,6 +21,7 @@ OBJECT_RGBA = fg.color(0.85, 0.25, 0.2)
 FINGER_RGBA = fg.color(0.15, 0.35, 0.85)
 FORCE_RGBA = fg.color(0.1, 0.7, 0.3)
 LOAD_RGBA = fg.color(0.95, 0.6, 0.1)
+SCENE_PERIOD_S = 0.02  # 50 Hz is smooth to watch; the state topic keeps every sample
 
 
 class GraspKind:
@@ -99,16 +100,25 @@ class GraspKind:
         force_scale = 0.25 * self.problem.scale / max(self.settings.force, 1e-12)
         finger_r = 0.2 * self.config.spacing
         fingers = [fg.sphere(p, finger_r, rgba=FINGER_RGBA) for p in P]
+        ns0 = seconds_to_ns(t0)
+        frames.append(
+            Frame(
+                "/scene",
+                "foxglove.SceneUpdate",
+                ns0,
+                fg.scene_update([fg.entity("fingers", ns0, spheres=fingers)]),
+            )
+        )
+        # the state at every sample; the scene (heavier) at most every SCENE_PERIOD_S
+        next_scene = -1.0
         for k, t in enumerate(res.t):
-            ns = seconds_to_ns(t0 + float(t - res.t[0]))
+            rel = float(t - res.t[0])
+            ns = seconds_to_ns(t0 + rel)
             x, y, th = (float(v) for v in res.pose[k])
-            rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
-            centre = c0 + np.array([x, y])
-            world = outline @ rot.T + centre
             forces = res.contact_forces[k]
             wrench = res.wrench[k]
             state = {
-                "t": float(t0 + t - res.t[0]),
+                "t": t0 + rel,
                 "solution": index,
                 "pose": [x, y, th],
                 "wrench": [float(w) for w in wrench],
@@ -117,6 +127,12 @@ class GraspKind:
                 "rotation": abs(th),
             }
             frames.append(Frame(self.state_topic, "cosim.GraspState", ns, state))
+            if rel + 1e-9 < next_scene and k != len(res.t) - 1:
+                continue
+            next_scene = rel + SCENE_PERIOD_S
+            rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+            centre = c0 + np.array([x, y])
+            world = outline @ rot.T + centre
             arrows = [
                 fg.arrow(p, f * force_scale, rgba=FORCE_RGBA)
                 for p, f in zip(P, forces, strict=True)
@@ -128,7 +144,6 @@ class GraspKind:
                 fg.entity(
                     "object", ns, lines=[fg.line(world, rgba=OBJECT_RGBA, kind=fg.LINE_LOOP)]
                 ),
-                fg.entity("fingers", ns, spheres=fingers),
                 fg.entity("forces", ns, arrows=arrows),
             ]
             frames.append(Frame("/scene", "foxglove.SceneUpdate", ns, fg.scene_update(entities)))

@@ -1,0 +1,123 @@
+"""A Sink that streams every frame of a run live over Zenoh (wire format: `bridge.zenoh_wire`).
+
+Why these choices:
+
+- One publisher per topic, declared on first use with `CongestionControl.BLOCK`: Zenoh's
+  default (DROP) silently loses messages under a burst, and a recorder must get every frame.
+  BLOCK means the run waits for the network instead of queueing: memory stays bounded by
+  Zenoh's fixed transmit queues, whatever a subscriber does. A subscriber that stalls
+  completely is disconnected by the router after `congestion_control/block/wait_before_close`
+  (5 s by default), so it slows a run down but cannot stop it.
+- Publishing never fails the run: a Zenoh error (router gone, session closed) is counted and
+  reported once on the `warn` callback. While the router is down puts find no route and are
+  lost; the client reconnects by itself (≈1 s) and publishing resumes. The local MCAP is the
+  record, the stream is a view.
+- A liveliness token `cosim/@live/<run_id>` is declared while the sink is open, so clients see
+  runs appear and end (also when the process dies: the router drops the token with its link).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+from types import TracebackType
+from typing import Self
+
+import zenoh
+
+from bridge import codec, zenoh_wire
+from sim.frames import Frame
+
+
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr)
+
+
+class ZenohSink:
+    """Publishes `codec.encode(frame)` to `cosim/<run_id>/<topic>` with the frame attachment.
+
+    `session` is borrowed unless `owns_session` (then `close()` closes it too).
+    """
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        run_id: str,
+        *,
+        owns_session: bool = False,
+        liveliness: bool = True,
+        warn: Callable[[str], None] = _stderr,
+    ) -> None:
+        self.session = session
+        self.run_id = zenoh_wire.check_run_id(run_id)
+        self._owns_session = owns_session
+        self._warn = warn
+        self._publishers: dict[str, tuple[zenoh.Publisher, str]] = {}
+        self._token = (
+            session.liveliness().declare_token(zenoh_wire.live_key(run_id)) if liveliness else None
+        )
+        self._closed = False
+        self.frames_published = 0
+        self.errors = 0
+        self.last_error: str | None = None
+
+    def _publisher(self, frame: Frame) -> zenoh.Publisher:
+        found = self._publishers.get(frame.topic)
+        if found is not None:
+            publisher, schema = found
+            if schema != frame.schema:
+                raise ValueError(f"topic {frame.topic} carries {schema}, got a frame of {frame.schema}")
+            return publisher
+        publisher = self.session.declare_publisher(
+            zenoh_wire.key_for(self.run_id, frame.topic),
+            encoding=zenoh_wire.encoding_for(frame.schema),
+            congestion_control=zenoh.CongestionControl.BLOCK,
+            reliability=zenoh.Reliability.RELIABLE,
+        )
+        self._publishers[frame.topic] = (publisher, frame.schema)
+        return publisher
+
+    def write(self, frame: Frame) -> None:
+        if self._closed:
+            raise ValueError(f"ZenohSink for run {self.run_id} is closed")
+        payload = codec.encode(frame)  # a bad frame raises, like every other sink
+        try:
+            self._publisher(frame).put(payload, attachment=zenoh_wire.attachment_for(frame))
+        except Exception as exc:  # any Zenoh failure: counted, the run goes on
+            self.errors += 1
+            self.last_error = str(exc)
+            if self.errors == 1:
+                self._warn(f"zenoh: publishing {frame.topic} failed ({exc}); the run goes on")
+            return
+        self.frames_published += 1
+
+    def close(self) -> None:
+        """Undeclare publishers and the liveliness token (and close an owned session)."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            for publisher, _ in self._publishers.values():
+                try:
+                    publisher.undeclare()
+                except zenoh.ZError:
+                    pass  # the session may already be closed
+            if self._token is not None:
+                try:
+                    self._token.undeclare()
+                except zenoh.ZError:
+                    pass
+        finally:
+            if self._owns_session and not self.session.is_closed():
+                self.session.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()

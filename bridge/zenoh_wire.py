@@ -1,0 +1,94 @@
+"""How a Frame travels over Zenoh, defined once for the sink, the recorder and the live viewer.
+
+- Key: `cosim/<run_id>/<topic without its leading slash>` (DESIGN.md), e.g.
+  `cosim/grasp_form_rectangle-20261212-190000-s1/grasp/state`.
+- Payload: `codec.encode(frame)`, byte for byte what the MCAP message holds.
+- Encoding: `application/json;<schema>` so generic Zenoh tools see JSON and the schema name.
+- Attachment (the part a recorder needs to rebuild the Frame exactly): 8 bytes of
+  `log_time_ns` as a little-endian signed int64, then the schema name in UTF-8. The schema is
+  repeated here rather than read from the encoding because an attachment is one opaque field
+  we fully control, while an encoding's schema suffix may be rewritten by other tools.
+
+Reserved first chunks under `cosim/`: `ctl` (control queryables) and `@live` (liveliness
+tokens); a run id can be neither, nor contain Zenoh's special characters.
+"""
+
+from __future__ import annotations
+
+import re
+import struct
+
+import zenoh
+
+from bridge import codec
+from sim.frames import Frame
+
+PREFIX = "cosim"
+CTL = f"{PREFIX}/ctl"
+LIVE = f"{PREFIX}/@live"
+_LOG_TIME = struct.Struct("<q")
+_RUN_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,199}$")
+_RESERVED = {"ctl"}
+
+
+def check_run_id(run_id: str) -> str:
+    """The run id, if it can be a single key chunk that is not reserved; else ValueError."""
+    if not _RUN_ID.match(run_id) or run_id in _RESERVED:
+        raise ValueError(
+            f"run id {run_id!r} cannot be a Zenoh key chunk: use letters, digits, _ . - "
+            "(not 'ctl', at most 200 characters)"
+        )
+    return run_id
+
+
+def key_for(run_id: str, topic: str) -> str:
+    """`cosim/<run_id>/<topic without leading slash>`."""
+    suffix = topic.lstrip("/")
+    if not suffix or any(c in suffix for c in "*$#?") or "//" in suffix or suffix.endswith("/"):
+        raise ValueError(f"topic {topic!r} cannot be a Zenoh key suffix")
+    return f"{PREFIX}/{run_id}/{suffix}"
+
+
+def live_key(run_id: str) -> str:
+    return f"{LIVE}/{run_id}"
+
+
+def split_key(key: str) -> tuple[str, str] | None:
+    """(run_id, MCAP topic) of a frame key, or None for keys that carry no run frames."""
+    parts = key.split("/", 2)
+    if len(parts) < 3 or parts[0] != PREFIX:
+        return None
+    run_id, rest = parts[1], parts[2]
+    if run_id in _RESERVED or run_id.startswith("@") or not rest:
+        return None
+    return run_id, "/" + rest
+
+
+def encoding_for(schema: str) -> zenoh.Encoding:
+    return zenoh.Encoding.APPLICATION_JSON.with_schema(schema)
+
+
+def attachment_for(frame: Frame) -> bytes:
+    return _LOG_TIME.pack(frame.log_time_ns) + frame.schema.encode("utf-8")
+
+
+def parse_attachment(data: bytes) -> tuple[int, str]:
+    """(log_time_ns, schema); ValueError when the bytes are not a cosim frame attachment."""
+    if len(data) < _LOG_TIME.size + 1:
+        raise ValueError("attachment too short for log_time_ns + schema")
+    (log_time_ns,) = _LOG_TIME.unpack_from(data)
+    return log_time_ns, data[_LOG_TIME.size :].decode("utf-8")
+
+
+def frame_from_sample(sample: zenoh.Sample) -> tuple[str, Frame] | None:
+    """(run_id, Frame) for a cosim frame sample; None for anything else (ctl, lock-step, …)."""
+    where = split_key(str(sample.key_expr))
+    if where is None or sample.attachment is None or sample.kind != zenoh.SampleKind.PUT:
+        return None
+    try:
+        log_time_ns, schema = parse_attachment(sample.attachment.to_bytes())
+        data = codec.decode(sample.payload.to_bytes())
+    except ValueError:  # json errors are ValueErrors too
+        return None
+    run_id, topic = where
+    return run_id, Frame(topic, schema, log_time_ns, data)
