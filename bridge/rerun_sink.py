@@ -20,6 +20,7 @@ _PARETO_RADIUS = rr.Radius.ui_points(3.0)
 _TEXT_RADIUS = rr.Radius.ui_points(2.0)
 _CUBE_RADIUS = rr.Radius.ui_points(1.0)
 _KINDS = ("lines", "arrows", "spheres", "cubes", "texts")
+_STAGE_COLOURS = {"ga": (40, 110, 200), "refined": (210, 40, 40)}
 
 
 def _time_column(timeline: Timeline, times: list[int]) -> rr.TimeColumn:
@@ -132,6 +133,7 @@ class RerunSink:
             "foxglove.Log": self._log,
             "foxglove.PosesInFrame": self._poses,
             "cosim.Generation": self._generation,
+            "cosim.Solutions": self._solutions,
         }
         self._pending: dict[str, tuple[Timeline, list[int], list[float]]] = {}
         self._n_pending = 0
@@ -255,6 +257,27 @@ class RerunSink:
                 path = f"optim/objectives/{name}"
                 self._scalar(path, "generation", frame.log_time_ns, float(value))
 
+    def _solutions(self, frame: Frame) -> None:
+        """A stage's solutions as labelled points in the Pareto plane (first two objectives),
+        static so they stay visible on both timelines; the full records live in the MCAP."""
+        stage = str(frame.data.get("stage", "solutions"))
+        points, labels = [], []
+        for i, sol in enumerate(frame.data.get("solutions") or []):
+            values = list((sol.get("objectives") or {}).values())[:2]
+            if len(values) == 2 and all(isinstance(v, int | float) for v in values):
+                points.append(values)
+                labels.append(f"{stage} {i}")
+        if not points:
+            return
+        path = f"optim/solutions/{stage}"
+        colour = _STAGE_COLOURS.get(stage, (120, 120, 120))
+        self.rec.log(path, _Y_UP, static=True)
+        self.rec.log(
+            path,
+            rr.Points2D(points, radii=_PARETO_RADIUS, colors=colour, labels=labels),
+            static=True,
+        )
+
     def _generic(self, frame: Frame) -> None:
         root = frame.topic.strip("/")
         self._series_roots.setdefault(root, frame.timeline)
@@ -275,7 +298,7 @@ class RerunSink:
             optim_views.append(
                 rrb.Spatial2DView(
                     origin="/",
-                    contents=["optim/pareto", "optim/pareto_final"],
+                    contents=["optim/pareto", "optim/pareto_final", "optim/solutions/**"],
                     name=f"Pareto front: {pareto}",
                 )
             )

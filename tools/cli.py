@@ -192,7 +192,7 @@ def inspect(file: Annotated[Path, typer.Argument(help="an MCAP file or a run fol
         summary = inspect_mcap(path)
     except Exception as exc:
         raise _fail(f"{path}: not a readable MCAP file ({exc})", EXIT_BAD_INPUT) from None
-    out.print(summary.render(), highlight=False)
+    typer.echo(summary.render())
 
 
 @app.command()
