@@ -13,6 +13,7 @@ the key expression; `close()` finishes it (an empty, valid file if nothing arriv
 
 from __future__ import annotations
 
+import contextlib
 import threading
 from pathlib import Path
 from types import TracebackType
@@ -71,10 +72,8 @@ class ZenohRecorder:
 
     def close(self) -> None:
         """Stop subscribing, then finish the MCAP (summary and index)."""
-        try:
+        with contextlib.suppress(Exception):  # the session may already be closed
             self._subscriber.undeclare()
-        except Exception:
-            pass  # session already closed
         with self._lock:
             if self._closed:
                 return

@@ -111,9 +111,7 @@ def client_config(connect: str, config_file: str | Path | None = None) -> zenoh.
     return config
 
 
-def open_router(
-    listen: str | None = None, config_file: str | Path | None = None
-) -> OpenedSession:
+def open_router(listen: str | None = None, config_file: str | Path | None = None) -> OpenedSession:
     """Start an in-process router; `listen=None` picks a free loopback TCP port."""
     endpoint = listen or f"tcp/127.0.0.1:{free_port()}"
     try:

@@ -18,6 +18,7 @@ Why these choices:
 
 from __future__ import annotations
 
+import contextlib
 import sys
 from collections.abc import Callable
 from types import TracebackType
@@ -66,7 +67,9 @@ class ZenohSink:
         if found is not None:
             publisher, schema = found
             if schema != frame.schema:
-                raise ValueError(f"topic {frame.topic} carries {schema}, got a frame of {frame.schema}")
+                raise ValueError(
+                    f"topic {frame.topic} carries {schema}, got a frame of {frame.schema}"
+                )
             return publisher
         publisher = self.session.declare_publisher(
             zenoh_wire.key_for(self.run_id, frame.topic),
@@ -98,15 +101,11 @@ class ZenohSink:
         self._closed = True
         try:
             for publisher, _ in self._publishers.values():
-                try:
+                with contextlib.suppress(zenoh.ZError):  # the session may already be closed
                     publisher.undeclare()
-                except zenoh.ZError:
-                    pass  # the session may already be closed
             if self._token is not None:
-                try:
+                with contextlib.suppress(zenoh.ZError):
                     self._token.undeclare()
-                except zenoh.ZError:
-                    pass
         finally:
             if self._owns_session and not self.session.is_closed():
                 self.session.close()
