@@ -92,18 +92,45 @@ def inward_normals(directions: np.ndarray) -> np.ndarray:
     return np.column_stack([-directions[:, 1], directions[:, 0]])
 
 
-def sample_boundary(vertices: np.ndarray, n: int) -> Boundary:
-    """n points spread by arc length, each edge getting its share (largest remainder) at the
-    midpoints of equal sub-segments, so no point falls on a vertex."""
-    start, direction, length = edge_frames(vertices)
-    share = n * length / length.sum()
+#: a vertex whose edges turn by more than this (either way) is a corner a fingertip keeps off
+SHARP_CORNER_RAD = np.deg2rad(30.0)
+
+
+def corner_clearance(vertices: np.ndarray, clearance: float) -> np.ndarray:
+    """Per vertex, how far contacts stay from it: `clearance` at sharp corners, 0 where the
+    outline is nearly straight (a polygonised ellipse), so round objects keep their candidates."""
+    _, direction, _ = edge_frames(vertices)
+    before = np.roll(direction, 1, axis=0)
+    cross = before[:, 0] * direction[:, 1] - before[:, 1] * direction[:, 0]
+    turn = np.abs(np.arctan2(cross, np.sum(before * direction, axis=1)))
+    return np.where(turn > SHARP_CORNER_RAD, clearance, 0.0)
+
+
+def usable_span(vertices: np.ndarray, clearance: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per edge, the arc-length interval [lo, hi] where a fingertip of radius `clearance` sits
+    fully on the edge, clear of sharp corners (hi < lo: no room on that edge)."""
+    _, _, length = edge_frames(vertices)
+    keep = corner_clearance(vertices, clearance)
+    return keep, length - np.roll(keep, -1)
+
+
+def sample_boundary(vertices: np.ndarray, n: int, clearance: float = 0.0) -> Boundary:
+    """n points spread by arc length over the usable part of each edge (see `usable_span`),
+    each edge getting its share (largest remainder) at the midpoints of equal sub-segments, so
+    no point falls on a vertex."""
+    start, direction, _ = edge_frames(vertices)
+    lo, hi = usable_span(vertices, clearance)
+    usable = np.maximum(hi - lo, 0.0)
+    if usable.sum() <= 0.0:
+        raise ValueError(f"no edge is longer than twice the corner clearance {clearance:g} m")
+    share = n * usable / usable.sum()
     counts = np.floor(share).astype(int)
     rest = n - counts.sum()
     order = np.argsort(-(share - counts), kind="stable")
     counts[order[:rest]] += 1
     edge = np.repeat(np.arange(len(vertices)), counts)
     j = np.concatenate([np.arange(c) for c in counts]) if n else np.zeros(0)
-    s = (j + 0.5) / counts[edge] * length[edge]
+    s = lo[edge] + (j + 0.5) / counts[edge] * usable[edge]
     points = start[edge] + s[:, None] * direction[edge]
     normals = inward_normals(direction)[edge]
     return Boundary(points=points, normals=normals, edge=edge, s=s)

@@ -43,6 +43,9 @@ class GraspKind:
             mass=v.mass,
             disp_tol=v.disp_tol,
             rot_tol=v.rot_tol,
+            preload=v.squeeze * max(v.force, torque / self.problem.scale),
+            preload_cone=config.friction_margin,
+            finger_radius=config.fingertip,
         )
 
     def describe(self) -> dict[str, Any]:

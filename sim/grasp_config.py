@@ -97,6 +97,13 @@ class VerifyConfig(BaseModel):
     directions: int = Field(default=8, ge=8, le=64)
     phase_s: float = Field(default=0.25, gt=0.01, le=10, description="s per disturbance")
     stiffness: float = Field(default=1e4, gt=0, le=1e8, description="N/m")
+    squeeze: float = Field(
+        default=2.0,
+        ge=0,
+        le=100,
+        description="largest finger force at rest, in units of the disturbance (force, or "
+        "torque / object radius if larger); 0: the fingers just touch",
+    )
     mass: float = Field(default=0.5, gt=0, le=1e3, description="kg")
     disp_tol: float = Field(default=0.005, gt=0, description="m")
     rot_tol: float = Field(default=0.05, gt=0, description="rad")
@@ -115,6 +122,19 @@ class GraspConfig(ScenarioBase):
     boundary_points: int = Field(default=64, ge=8, le=4096)
     min_spacing: float | None = Field(
         default=None, gt=0, description="m between fingers; default 1.5 x sample spacing"
+    )
+    finger_radius: float | None = Field(
+        default=None,
+        gt=0,
+        description="m, fingertip radius: contacts keep this far from sharp corners and the "
+        "Exudyn fingers are spheres of it; default 5 % of the object's radius about its CG",
+    )
+    friction_margin: float = Field(
+        default=0.7,
+        gt=0,
+        le=1,
+        description="share of mu the synthesis may rely on (force closure with friction "
+        "coefficient friction_margin x mu), so that a squeeze stays inside the real cones",
     )
     min_closure_margin: float = Field(
         default=0.02,
@@ -154,7 +174,27 @@ class GraspConfig(ScenarioBase):
                 f"{self.finger_count} fingers {self.spacing:g} m apart do not fit on a "
                 f"perimeter of {geometry.perimeter(self.vertices):g} m",
             )
+        lo, hi = geometry.usable_span(self.vertices, self.fingertip)
+        if np.sum(np.maximum(hi - lo, 0.0)) < self.finger_count * self.spacing:
+            raise FieldValueError(
+                "finger_radius",
+                f"fingertips of {self.fingertip:g} m, kept clear of the corners, leave too "
+                f"little of the edges for {self.finger_count} fingers {self.spacing:g} m apart",
+            )
         return self
+
+    @property
+    def fingertip(self) -> float:
+        """Fingertip radius in metres (finger_radius or its default)."""
+        if self.finger_radius is not None:
+            return self.finger_radius
+        c = geometry.centroid(self.vertices)
+        return 0.05 * float(np.max(np.linalg.norm(self.vertices - c, axis=1)))
+
+    @property
+    def design_mu(self) -> float:
+        """The friction coefficient the synthesis works with."""
+        return self.friction_margin * self.mu
 
     @cached_property
     def vertices(self) -> np.ndarray:

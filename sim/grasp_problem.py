@@ -36,11 +36,14 @@ class GraspProblem(Problem):
         self.form = config.closure == "form"
         self.vertices = config.vertices
         self.centroid = geometry.centroid(self.vertices)
-        self.boundary = geometry.sample_boundary(self.vertices, config.boundary_points)
+        self.boundary = geometry.sample_boundary(
+            self.vertices, config.boundary_points, config.fingertip
+        )
+        self.span_lo, self.span_hi = geometry.usable_span(self.vertices, config.fingertip)
         self.outline = geometry.as_polygon(self.vertices)
         self.k_ones = config.finger_count
         self.n_var = self.boundary.n
-        self.mu = config.mu
+        self.mu = config.design_mu  # synthesis relies on part of the friction only
         self.objectives = FORM_OBJECTIVES if self.form else FORCE_OBJECTIVES
         self.constraints = FORM_CONSTRAINTS if self.form else FORCE_CONSTRAINTS
         self.scale = float(np.max(np.linalg.norm(self.vertices - self.centroid, axis=1)))
@@ -104,7 +107,7 @@ class GraspProblem(Problem):
         ]
         out: dict[str, Any] = {"contacts": contacts}
         if not self.form:
-            out["mu"] = self.mu
+            out["mu"] = self.config.mu
         return out
 
     # -- smooth twin for CasADi ----------------------------------------------------------
@@ -116,7 +119,8 @@ class GraspProblem(Problem):
         k = self.k_ones
         h = geometry.perimeter(self.vertices) / self.boundary.n
         clearance = np.minimum(0.25 * h, 0.25 * L)
-        lbs, ubs = clearance, L - clearance
+        lbs = np.maximum(clearance, self.span_lo[edges])
+        ubs = np.minimum(L - clearance, self.span_hi[edges])
         s0 = np.clip(self.boundary.s[idx], lbs, ubs)
 
         s = ca.SX.sym("s", k)

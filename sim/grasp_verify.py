@@ -89,7 +89,7 @@ RK_REAL_LIMIT = 2.0
 #: largest h*omega for the (worst-case estimated) contact frequency
 RK_OMEGA_LIMIT = 1.0
 #: the step is never reduced below this fraction of settings.step for friction (v_reg grows)
-MIN_STEP_FRACTION = 0.5
+MIN_STEP_FRACTION = 0.1
 
 
 @dataclass(frozen=True)
@@ -107,6 +107,8 @@ class VerifySettings:
     rot_tol: float = 0.05  # rad
     output_period: float = 0.01  # s between stored samples
     preload: float | None = None  # N, largest finger force at rest; None: force; 0: none
+    preload_cone: float = 0.5  # share of mu a tangential squeeze component may use
+    finger_radius: float | None = None  # m, default FINGER_RADIUS_FRACTION x object radius
 
 
 @dataclass(frozen=True)
@@ -198,33 +200,53 @@ def _wrench_profile(t: np.ndarray, s: VerifySettings) -> np.ndarray:
     return w
 
 
-def _balanced_preload(points: np.ndarray, normals: np.ndarray, scale: float) -> np.ndarray:
-    """Penetration weights w_i >= 0, max 1, whose normal forces w_i*n_i are in equilibrium.
+def _balanced_preload(
+    points: np.ndarray, normals: np.ndarray, scale: float, mu: float = 0.0, cone: float = 0.5
+) -> np.ndarray:
+    """Normal penetration weights w_i >= 0, max 1, of a squeeze in equilibrium.
 
-    Maximises the smallest weight (most even squeeze); returns zeros if only w = 0 balances."""
+    Each finger force is w_i*n_i + t_i*tangent_i with |t_i| <= cone*mu*w_i (inside the
+    friction cone with a margin; t = 0 without friction). Maximises the smallest normal weight
+    (the most even squeeze); returns zeros if only the zero squeeze balances. Only the normal
+    parts are set up as penetrations: the tangential parts are built by friction once the
+    object settles, which is why they must stay well inside the cone."""
     k = len(points)
-    g = np.vstack([normals[:, 0], normals[:, 1], _cross2(points, normals) / scale])  # (3, k)
-    # variables [w_1..w_k, t]; maximise t s.t. G w = 0, sum w = 1, w_i >= t, w >= 0
-    c = np.zeros(k + 1)
-    c[-1] = -1.0
-    a_eq = np.zeros((4, k + 1))
-    a_eq[:3, :k] = g
+    tang = np.stack([-normals[:, 1], normals[:, 0]], axis=1)
+    m_n = _cross2(points, normals) / scale
+    m_t = _cross2(points, tang) / scale
+    # variables [w_1..w_k, t_1..t_k, s]; maximise s s.t. equilibrium, sum w = 1, w_i >= s,
+    # |t_i| <= c*w_i
+    c_mu = cone * mu
+    nv = 2 * k + 1
+    cost = np.zeros(nv)
+    cost[-1] = -1.0
+    a_eq = np.zeros((4, nv))
+    a_eq[:3, :k] = np.vstack([normals[:, 0], normals[:, 1], m_n])
+    a_eq[:3, k : 2 * k] = np.vstack([tang[:, 0], tang[:, 1], m_t])
     a_eq[3, :k] = 1.0
     b_eq = np.array([0.0, 0.0, 0.0, 1.0])
-    a_ub = np.hstack([-np.eye(k), np.ones((k, 1))])  # t - w_i <= 0
+    eye = np.eye(k)
+    zero = np.zeros((k, 1))
+    a_ub = np.vstack(
+        [
+            np.hstack([-eye, np.zeros((k, k)), np.ones((k, 1))]),  # s - w_i <= 0
+            np.hstack([-c_mu * eye, eye, zero]),  # t_i - c w_i <= 0
+            np.hstack([-c_mu * eye, -eye, zero]),  # -t_i - c w_i <= 0
+        ]
+    )
     res = linprog(
-        c,
+        cost,
         A_ub=a_ub,
-        b_ub=np.zeros(k),
+        b_ub=np.zeros(3 * k),
         A_eq=a_eq,
         b_eq=b_eq,
-        bounds=[(0.0, None)] * k + [(None, None)],
+        bounds=[(0.0, None)] * k + [(None, None)] * (k + 1),
         method="highs",
     )
     if res.status != 0:
         return np.zeros(k)
     w = np.clip(res.x[:k], 0.0, None)
-    if np.linalg.norm(g @ w) > 1e-9 * max(1.0, float(np.sum(w))):
+    if np.linalg.norm(a_eq[:3] @ res.x) > 1e-9 * max(1.0, float(np.sum(w))):
         return np.zeros(k)
     return w / np.max(w)
 
@@ -299,7 +321,7 @@ def verify_grasp(
     off = np.min(d_p, axis=1) > tol
     if np.any(off):
         raise ValueError(f"fingers {np.flatnonzero(off).tolist()}: point not on the boundary")
-    r_f = FINGER_RADIUS_FRACTION * radius_obj
+    r_f = s.finger_radius or FINGER_RADIUS_FRACTION * radius_obj
     while True:
         bad = _bad_normals(p, n, v, r_f, tol)
         if not np.any(bad) or r_f < MIN_FINGER_RADIUS_FRACTION * radius_obj:
@@ -320,7 +342,11 @@ def verify_grasp(
 
     # preload: penetrations in equilibrium, largest force = preload
     preload = max(s.force, s.torque / radius_obj) if s.preload is None else s.preload
-    w = _balanced_preload(p, n, radius_obj) if preload > 0.0 else np.zeros(k_f)
+    w = (
+        _balanced_preload(p, n, radius_obj, mu_eff, s.preload_cone)
+        if preload > 0.0
+        else np.zeros(k_f)
+    )
     delta = w * preload / s.stiffness
     f_pre = s.stiffness * delta
 
@@ -348,7 +374,10 @@ def verify_grasp(
             h_max = min(h_max, h_target)
     t_end = (s.directions + 2) * s.phase_s
     h = min(s.step, h_max)
-    n_steps = math.ceil(t_end / h - 1e-9)
+    # a whole number of steps per output period keeps the samples evenly spaced
+    per_output = max(1, math.ceil(s.output_period / h - 1e-9))
+    n_outputs = max(1, round(t_end / s.output_period))
+    n_steps = per_output * n_outputs
     h = t_end / n_steps
 
     # ------------------------------------------------------------------ Exudyn model

@@ -94,25 +94,27 @@ def _summary(result: dict, run_dir: Path) -> None:
     table.add_column("#", justify="right")
     table.add_column("stage")
     for n in names:
-        table.add_column(n + (" [deg]" if n == "angle_sum" else ""), justify="right")
-    table.add_column("feasible")
-    table.add_column("Exudyn check")
+        table.add_column(n.replace("_", " "), justify="right")
+    table.add_column("feas.")
+    table.add_column("Exudyn")
+    table.add_column("disp", justify="right")
+    table.add_column("rot", justify="right")
+    table.caption = "angles in degrees, displacement (disp) in mm; Exudyn: the disturbance check"
     for s in shown:
         i = sols.index(s)
         vals = [
-            f"{(v * 57.29577951308232 if k == 'angle_sum' else v):.4g}"
+            f"{(v * 57.29577951308232 if k == 'angle_sum' else v):.3g}"
             for k, v in s["objectives"].items()
         ]
         ver = s.get("verification")
-        check = (
-            ""
-            if not ver
-            else (
-                f"{'holds' if ver['passed'] else 'FAILS'} "
-                f"({ver['max_displacement'] * 1e3:.2f} mm, {ver['max_rotation'] * 57.2958:.2f} deg)"
-            )
-        )
-        table.add_row(str(i), s["stage"], *vals, "yes" if s["feasible"] else "no", check)
+        check = ["", "", ""]
+        if ver:
+            check = [
+                "holds" if ver["passed"] else "[red]FAILS[/red]",
+                f"{ver['max_displacement'] * 1e3:.3g}",
+                f"{ver['max_rotation'] * 57.2958:.2g}",
+            ]
+        table.add_row(str(i), s["stage"], *vals, "yes" if s["feasible"] else "no", *check)
     out.print(table)
     t = result.get("timing", {})
     out.print(

@@ -108,7 +108,10 @@ def grasps(path: Path, solutions: list[dict[str, Any]], scene: dict[str, Any]) -
             ax.annotate("", xy=p, xytext=tail, arrowprops=dict(arrowstyle="->", color="tab:blue"))
         ver = sol.get("verification")
         verdict = "" if not ver else ("holds" if ver["passed"] else "FAILS")
-        obj = ", ".join(f"{k}={v:.3g}" for k, v in sol["objectives"].items())
+        obj = ", ".join(
+            f"{k.replace('_', ' ')} {v:.3g}" if k != "angle_sum" else f"angle sum {v:.3g} rad"
+            for k, v in sol["objectives"].items()
+        )
         ax.set_title(f"{sol['stage']} {verdict}\n{obj}", fontsize=7)
         ax.set_aspect("equal")
         ax.axis("off")

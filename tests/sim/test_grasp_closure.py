@@ -104,3 +104,18 @@ def test_boundary_samples_avoid_vertices_and_point_inwards() -> None:
             for p, n in zip(b.points, b.normals, strict=True)
         ]
         assert all(inside)
+
+
+def test_candidates_keep_a_fingertip_off_sharp_corners_but_not_off_round_ones() -> None:
+    rect = geometry.rectangle(0.2, 0.1)
+    b = geometry.sample_boundary(rect, 64, clearance=0.01)
+    assert b.n == 64
+    d = np.linalg.norm(b.points[:, None] - rect[None], axis=-1).min(axis=1)
+    assert d.min() >= 0.01
+    # a polygonised ellipse turns by at most ~18 degrees per vertex: no corner, all edges usable
+    ell = geometry.ellipse(0.1, 0.05, 40)
+    lo, hi = geometry.usable_span(ell, 0.01)
+    assert np.all(lo == 0.0)
+    assert np.allclose(hi, np.linalg.norm(np.roll(ell, -1, axis=0) - ell, axis=1))
+    with pytest.raises(ValueError, match="corner clearance"):
+        geometry.sample_boundary(rect, 64, clearance=0.2)

@@ -8,6 +8,7 @@ from functools import cache
 import numpy as np
 import pytest
 
+import sim.grasp_verify as gv
 from sim.grasp_verify import (
     GROUND_DAMPING_TIME,
     VerifyResult,
@@ -263,3 +264,21 @@ def test_fingers_in_a_concave_notch_are_accepted():
     assert np.all(np.sum(f0 * nrm, axis=1) > 0.5)
     assert np.linalg.norm(f0.sum(axis=0)) < 1e-6
     assert res.passed
+
+
+def test_frictional_squeeze_stays_inside_the_cones_and_balances():
+    # three fingers whose normals do not meet in one point: no normal-only squeeze exists,
+    # but one with tangential parts inside the friction cones does
+    p = np.array([[0.0, -0.05], [0.06, 0.03], [-0.06, 0.02]])
+    n = np.array([[0.2, 1.0], [-1.0, -0.3], [1.0, -0.5]])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    assert not np.any(gv._balanced_preload(p, n, 0.1, mu=0.0))
+    cone = 0.5
+    w = gv._balanced_preload(p, n, 0.1, mu=0.8, cone=cone)
+    assert w.max() == pytest.approx(1.0) and w.min() > 0.0
+    # recover the tangential parts: the equilibrium is linear in them once w is fixed
+    t = np.stack([-n[:, 1], n[:, 0]], axis=1)
+    a_t = np.vstack([t.T, gv._cross2(p, t) / 0.1])
+    rhs = -np.vstack([n.T, gv._cross2(p, n) / 0.1]) @ w
+    tang = np.linalg.solve(a_t, rhs)
+    assert np.all(np.abs(tang) <= cone * 0.8 * w + 1e-9)

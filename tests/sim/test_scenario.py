@@ -130,6 +130,12 @@ BAD = [
     ),
     ("too few fingers", GOOD + "fingers: 3\n", "13:10: fingers", "at least 4"),
     ("fingers do not fit", GOOD + "min_spacing: 0.5\n", "13:14: min_spacing", "do not fit"),
+    (
+        "fingertips too big for the edges",
+        GOOD + "finger_radius: 0.08\n",
+        "13:16: finger_radius",
+        "too little of the edges",
+    ),
     ("bad seed", GOOD.replace("seed: 1", "seed: -4"), "3:7: seed", "greater than or equal"),
     ("bad name", GOOD.replace("name: t", "name: ../etc"), "1:7: name", "pattern"),
     (
