@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 from types import TracebackType
@@ -256,6 +257,11 @@ class RerunSink:
             if isinstance(value, int | float):
                 path = f"optim/objectives/{name}"
                 self._scalar(path, "generation", frame.log_time_ns, float(value))
+        # always present, so the generation timeline exists before anything is feasible
+        for key in ("feasible", "cv_min", "hypervolume"):
+            value = data.get(key)
+            if isinstance(value, int | float) and math.isfinite(value):
+                self._scalar(f"optim/{key}", "generation", frame.log_time_ns, float(value))
 
     def _solutions(self, frame: Frame) -> None:
         """A stage's solutions as labelled points in the Pareto plane (first two objectives),

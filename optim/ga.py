@@ -15,7 +15,14 @@ from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.algorithms.soo.nonconvex.ga import GA
 from pymoo.core.problem import Problem as PymooProblem
 
-from optim.operators import KOnesCrossover, KOnesMutation, KOnesSampling
+from optim.operators import (
+    KOnesCrossover,
+    KOnesMutation,
+    KOnesSampling,
+    RangeOnesCrossover,
+    RangeOnesMutation,
+    RangeOnesSampling,
+)
 from sim.problem import Problem
 
 
@@ -26,7 +33,8 @@ class _Adapter(PymooProblem):
         self.inner = problem
         self.sign = np.array([-1.0 if o.sense == "max" else 1.0 for o in problem.objectives])
         self.n_evals = 0
-        kwargs: dict[str, Any] = {"vtype": bool} if problem.k_ones else {}
+        bits = problem.k_ones or problem.ones_range
+        kwargs: dict[str, Any] = {"vtype": bool} if bits else {}
         super().__init__(
             n_var=problem.n_var,
             n_obj=len(problem.objectives),
@@ -85,6 +93,13 @@ def run_ga(
             "sampling": KOnesSampling(k),
             "crossover": KOnesCrossover(k),
             "mutation": KOnesMutation(),
+        }
+    elif problem.ones_range:
+        lo, hi = problem.ones_range
+        ops = {
+            "sampling": RangeOnesSampling(lo, hi),
+            "crossover": RangeOnesCrossover(lo, hi),
+            "mutation": RangeOnesMutation(lo, hi),
         }
     if len(problem.objectives) > 1:
         algorithm = NSGA2(pop_size=population, eliminate_duplicates=True, **ops)

@@ -1,4 +1,5 @@
-"""pymoo operators for bit strings with exactly k ones (k fingers on n candidate points).
+"""pymoo operators for bit strings with exactly k ones (k fingers on n candidate points), or
+with a number of ones in a range (a swarm whose size the GA chooses).
 
 pymoo's bit-flip operators drift the number of ones; these keep it exact, and draw only from
 the `random_state` Generator pymoo passes in, so one seed gives one result.
@@ -78,4 +79,73 @@ class KOnesMutation(Mutation):
         movable = X.any(axis=1) & (~X).any(axis=1)
         X[rows[movable], src[movable]] = False
         X[rows[movable], dst[movable]] = True
+        return X
+
+
+class RangeOnesSampling(Sampling):
+    """Bit strings whose count of ones is uniform in [lo, hi], placed uniformly (swarm size N
+    chosen by the GA itself, lecture 20)."""
+
+    def __init__(self, lo: int, hi: int):
+        super().__init__()
+        self.lo, self.hi = lo, hi
+
+    def _do(self, problem, n_samples, random_state=None, **kwargs):
+        rng = random_state
+        n = problem.n_var
+        counts = rng.integers(self.lo, min(self.hi, n) + 1, n_samples)
+        rank = np.argsort(np.argsort(rng.random((n_samples, n)), axis=1), axis=1)
+        return rank < counts[:, None]
+
+
+class RangeOnesCrossover(Crossover):
+    """Two parents give two children with a count of ones drawn between the parents' counts:
+    shared ones are kept first, then ones only one parent has, then (if still short) free
+    places, so the count never leaves [lo, hi]."""
+
+    def __init__(self, lo: int, hi: int, prob: float = 0.9):
+        super().__init__(2, 2, prob=prob)
+        self.lo, self.hi = lo, hi
+
+    def _do(self, problem, X, random_state=None, **kwargs):
+        rng = random_state
+        a, b = X[0].astype(bool), X[1].astype(bool)
+        n_matings, n = a.shape
+        ca, cb = a.sum(axis=1), b.sum(axis=1)
+        lo_c, hi_c = np.minimum(ca, cb), np.maximum(ca, cb)
+        children = np.empty((2, n_matings, n), dtype=bool)
+        for c in range(2):
+            count = np.clip(rng.integers(lo_c, hi_c + 1), self.lo, self.hi)
+            # priority: shared (0..1), one parent (1..2), neither (2..3), random within a class
+            key = rng.random((n_matings, n)) + np.where(a & b, 0.0, np.where(a ^ b, 1.0, 2.0))
+            rank = np.argsort(np.argsort(key, axis=1), axis=1)
+            children[c] = rank < count[:, None]
+        return children
+
+
+class RangeOnesMutation(Mutation):
+    """Moves one of the ones (as KOnesMutation), then with probability `resize` adds or drops
+    one, staying within [lo, hi]."""
+
+    def __init__(self, lo: int, hi: int, prob: float = 0.9, resize: float = 0.3, reach: int = 3):
+        super().__init__(prob=prob)
+        self.lo, self.hi = lo, hi
+        self.resize = resize
+        self.move = KOnesMutation(prob=1.0, reach=reach)
+
+    def _do(self, problem, X, random_state=None, **kwargs):
+        rng = random_state
+        X = self.move._do(problem, X, random_state=rng)
+        n_ind, n = X.shape
+        rows = np.arange(n_ind)
+        count = X.sum(axis=1)
+        change = rng.random(n_ind) < self.resize
+        grow = rng.random(n_ind) < 0.5
+        grow = np.where(count <= self.lo, True, np.where(count >= self.hi, False, grow))
+        add = np.argmax(np.where(~X, rng.random((n_ind, n)), -1.0), axis=1)
+        drop = np.argmax(np.where(X, rng.random((n_ind, n)), -1.0), axis=1)
+        do_add = change & grow & (count < min(self.hi, n))
+        do_drop = change & ~grow & (count > self.lo)
+        X[rows[do_add], add[do_add]] = True
+        X[rows[do_drop], drop[do_drop]] = False
         return X

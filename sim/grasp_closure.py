@@ -10,6 +10,7 @@ import itertools
 
 import numpy as np
 import shapely
+from scipy.optimize import linprog
 
 
 def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -120,3 +121,13 @@ def cone_intersection(
     if ok.any():
         xy[ok] = shapely.get_coordinates(cent[ok])
     return area, xy
+
+
+def positive_null_vector(W: np.ndarray) -> np.ndarray | None:
+    """lam >= 1 with W lam = 0 (an LP), or None when the wrenches are not in closure; the
+    refinements start their closure multipliers from it."""
+    n = W.shape[1]
+    res = linprog(
+        np.ones(n), A_eq=W, b_eq=np.zeros(W.shape[0]), bounds=[(1, None)] * n, method="highs"
+    )
+    return np.minimum(res.x, 1e3) if res.success else None

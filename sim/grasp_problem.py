@@ -8,7 +8,6 @@ from typing import Any
 
 import casadi as ca
 import numpy as np
-from scipy.optimize import linprog
 
 from sim import geometry
 from sim import grasp_closure as gc
@@ -167,7 +166,7 @@ class GraspProblem(Problem):
         )
         W_fn = ca.Function("W", [s], [W])
         W0 = np.asarray(W_fn(s0))
-        lam0 = _positive_null_vector(W0)
+        lam0 = gc.positive_null_vector(W0)
         w_sym, w0, lbw, ubw = s, s0, lbs, ubs
         if lam0 is not None:
             lam = ca.SX.sym("lam", W.shape[1])
@@ -229,14 +228,3 @@ class GraspProblem(Problem):
             exact=exact,
             decode=decode,
         )
-
-
-def _positive_null_vector(W: np.ndarray) -> np.ndarray | None:
-    """lam >= 1 with W lam = 0 (an LP), or None when the wrenches are not in closure."""
-    n = W.shape[1]
-    res = linprog(
-        np.ones(n), A_eq=W, b_eq=np.zeros(W.shape[0]), bounds=[(1, None)] * n, method="highs"
-    )
-    if not res.success:
-        return None
-    return np.minimum(res.x, 1e3)

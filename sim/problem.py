@@ -35,13 +35,15 @@ class Evaluation:
 
 
 class Problem(ABC):
-    """Decision variables are either a bit string with exactly `k_ones` ones (vtype bool) or
-    real vectors within [xl, xu]."""
+    """Decision variables are either a bit string with exactly `k_ones` ones (vtype bool), a bit
+    string whose number of ones lies in `ones_range` (inclusive; vtype bool), or real vectors
+    within [xl, xu]."""
 
     objectives: tuple[Objective, ...]
     constraints: tuple[str, ...]
     n_var: int
     k_ones: int | None = None
+    ones_range: tuple[int, int] | None = None
     xl: np.ndarray | None = None
     xu: np.ndarray | None = None
     hv_reference: np.ndarray | None = None  # minimisation-form point every sane solution beats

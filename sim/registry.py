@@ -12,6 +12,9 @@ from typing import Any
 
 KINDS: dict[str, tuple[str, str]] = {
     "grasp": ("sim.grasp_config:GraspConfig", "sim.grasp:GraspKind"),
+    "swarm_capture": ("sim.swarm_config:SwarmCaptureConfig", "sim.swarm:SwarmCaptureKind"),
+    "push": ("sim.swarm_config:PushKindConfig", "sim.push:PushKind"),
+    "capture_and_push": ("sim.swarm_config:CaptureAndPushConfig", "sim.push:CaptureAndPushKind"),
 }
 
 

@@ -87,6 +87,9 @@ def _progress_bar() -> Progress:
 
 
 def _summary(result: dict, run_dir: Path) -> None:
+    if result["kind"] != "grasp":
+        _swarm_summary(result, run_dir)
+        return
     sols = result["solutions"]
     shown = [s for s in sols if s["stage"] == "refined" or s.get("verification")] or sols[:8]
     names = list(sols[0]["objectives"]) if sols else []
@@ -120,6 +123,48 @@ def _summary(result: dict, run_dir: Path) -> None:
     out.print(
         f"GA {t.get('ga_s', 0):.2f} s ({int(t.get('ga_evals', 0))} evaluations), refine "
         f"{t.get('refine_s', 0):.2f} s, verify {t.get('verify_s', 0):.2f} s",
+        highlight=False,
+    )
+    out.print(f"run folder: {run_dir}", highlight=False)
+
+
+def _swarm_summary(result: dict, run_dir: Path) -> None:
+    """The swarm kinds: what the simulation of the chosen placement gave."""
+    sim = next((s["verification"] for s in result["solutions"] if s.get("verification")), None)
+    table = Table(title=f"{result['scenario']} (seed {result['seed']})", show_header=False)
+    robots = result.get("robots") or {}
+    rows = [("robots", str(robots.get("count", "")))]
+    if sim:
+
+        def fmt(v, unit=""):
+            return "-" if v is None else f"{v:.3g}{unit}"
+
+        rows += [
+            ("captured", f"{sim['captured']} at {fmt(sim.get('capture_time'), ' s')}"),
+            ("sim time", fmt(sim["sim_time"], " s")),
+            ("energy", fmt(sim["energy_J"], " J")),
+            ("avoidance events", str(sim["avoidance_events"])),
+            (
+                "max penetration",
+                ", ".join(f"{k} {v * 1e3:.2g} mm" for k, v in sim["max_penetration"].items()),
+            ),
+        ]
+        if "min_obstacle_gap" in sim:
+            rows.append(("min obstacle gap", fmt(sim["min_obstacle_gap"], " m")))
+        if "reached" in sim:
+            rows += [
+                ("goal reached", str(sim["reached"])),
+                ("final distance", fmt(sim["final_distance"], " m")),
+                ("push time", fmt(sim.get("push_time"), " s")),
+                ("decisions / repositions", f"{sim['decisions']} / {sim['repositions']}"),
+            ]
+    for k, v in rows:
+        table.add_row(k, v)
+    out.print(table)
+    t = result.get("timing", {})
+    out.print(
+        f"GA {t.get('ga_s', 0):.2f} s ({int(t.get('ga_evals', 0))} evaluations), refine "
+        f"{t.get('refine_s', 0):.2f} s, simulation {t.get('verify_s', 0):.2f} s",
         highlight=False,
     )
     out.print(f"run folder: {run_dir}", highlight=False)

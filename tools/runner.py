@@ -166,22 +166,8 @@ def _generation_frame(problem, rep: GenerationReport) -> Frame:
     return Frame("/optim/generation", "cosim.Generation", rep.generation, data)
 
 
-def _execute(config, out: FanOut, options: RunOptions, work_dir: Path) -> dict[str, Any]:
-    progress = options.progress or (lambda stage, done, total: None)
-    timing: dict[str, float] = {}
-    kind = registry.kind_class(config.kind)(config)
-    problem = kind.problem
-    for frame in kind.static_frames():
-        out.write(frame)
-
-    history: list[dict[str, Any]] = []
-
-    def on_generation(rep: GenerationReport) -> None:
-        frame = _generation_frame(problem, rep)
-        history.append(frame.data)
-        out.write(frame)
-        progress("ga", rep.generation, config.ga.generations)
-
+def _optimise(config, problem, on_generation, out: FanOut, progress, timing: dict[str, float]):
+    """GA, then the IPOPT refinement of a spread of its feasible front (solutions in place)."""
     t = time.perf_counter()
     ga = run_ga(
         problem,
@@ -254,13 +240,49 @@ def _execute(config, out: FanOut, options: RunOptions, work_dir: Path) -> dict[s
         )
     solutions.extend(refined)
 
-    # verify the chosen grasps in Exudyn
+    solutions.extend(refined)
+    return solutions, refined, feasible_idx, F_keep
+
+
+def _execute(config, out: FanOut, options: RunOptions, work_dir: Path) -> dict[str, Any]:
+    progress = options.progress or (lambda stage, done, total: None)
+    timing: dict[str, float] = {}
+    kind = registry.kind_class(config.kind)(config)
+    problem = kind.problem
+    for frame in kind.static_frames():
+        out.write(frame)
+
+    history: list[dict[str, Any]] = []
+
+    def on_generation(rep: GenerationReport) -> None:
+        frame = _generation_frame(problem, rep)
+        history.append(frame.data)
+        out.write(frame)
+        progress("ga", rep.generation, config.ga.generations)
+
+    solutions: list[dict[str, Any]] = []
+    refined: list[dict[str, Any]] = []
+    feasible_idx: list[int] = []
+    F_keep = np.zeros((0, 0))
+    if problem is None:
+        # nothing to optimise (e.g. push from given places): one given solution is simulated
+        solutions.append({"objectives": {}, "feasible": True, "stage": "given"})
+    else:
+        solutions, refined, feasible_idx, F_keep = _optimise(
+            config, problem, on_generation, out, progress, timing
+        )
+
+    # simulate the chosen solutions in Exudyn: the refined ones, else a spread of the front
     t = time.perf_counter()
     base = len(solutions) - len(refined)
-    chosen = list(range(base, len(solutions))) or [
-        feasible_idx[j]
-        for j in spread(F_keep[feasible_idx], problem.objectives, config.verify.solutions)
-    ]
+    chosen = list(range(base, len(solutions)))
+    if not chosen and feasible_idx:
+        chosen = [
+            feasible_idx[j]
+            for j in spread(F_keep[feasible_idx], problem.objectives, config.verify.solutions)
+        ]
+    elif not chosen and solutions:
+        chosen = [0]  # nothing feasible: the least violating solution shows why
     chosen = chosen[: config.verify.solutions]
     t0 = 0.0
     for n, j in enumerate(chosen):
@@ -269,7 +291,7 @@ def _execute(config, out: FanOut, options: RunOptions, work_dir: Path) -> dict[s
             out.write(frame)
         solutions[j]["verification"] = sim.summary | {"t_start": t0}
         t0 += sim.duration + 0.1
-        progress("verify", n + 1, len(chosen))
+        progress("verify" if config.kind == "grasp" else "simulate", n + 1, len(chosen))
     timing["verify_s"] = time.perf_counter() - t
     for s in solutions:
         s.setdefault("verification", None)
@@ -278,7 +300,7 @@ def _execute(config, out: FanOut, options: RunOptions, work_dir: Path) -> dict[s
         from tools import plots
 
         t = time.perf_counter()
-        plots.write_all(work_dir, problem, solutions, history, kind.describe())
+        plots.write_all(work_dir, kind, solutions, history)
         timing["plots_s"] = time.perf_counter() - t
 
     return kind.describe() | {"solutions": solutions, "timing": timing}

@@ -54,10 +54,16 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
     assert result["status"] == "ok"
     assert set(result) >= {"scenario", "kind", "seed", "version", "status", "solutions", "timing"}
     _no_nan(result)
-    assert result["solutions"] and all(s["stage"] in ("ga", "refined") for s in result["solutions"])
+    stages = {s["stage"] for s in result["solutions"]}
+    assert result["solutions"] and stages <= {"ga", "refined", "given"}
     for name in ("scenario.yaml", "recording.mcap", "recording.rrd"):
         assert (run / name).stat().st_size > 0
-    assert (run / "pareto.png").read_bytes()[:4] == b"\x89PNG"
+    pictures = {
+        "grasp": ["pareto.png", "convergence.png", "grasps.png"],
+        "swarm_capture": ["convergence.png", "arena.png"],
+    }.get(result["kind"], ["arena.png", "push.png"])
+    for name in pictures:
+        assert (run / name).read_bytes()[:4] == b"\x89PNG", name
     # the MCAP opens with the official reader and holds what DESIGN.md promises
     with open(run / "recording.mcap", "rb") as f:
         reader = make_reader(f)

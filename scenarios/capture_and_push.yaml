@@ -1,0 +1,55 @@
+# Lecture 20: capture a moving object with a swarm, then push it to a goal (active/passive).
+name: capture_and_push
+kind: capture_and_push
+description: Capture the moving rectangle with the GA-chosen swarm, then push it to a goal
+seed: 3
+arena: {width: 10.0, height: 10.0}     # m, centred at the origin
+object:
+  shape: {shape: rectangle, width: 0.6, height: 0.4}   # m
+  mass: 3.0              # kg
+  ground_mu: 0.2
+  start: [-1.5, -0.5, 0.0]   # x, y (m), heading (rad)
+  trajectory: {type: line, velocity: [0.08, 0.03]}     # m/s, until captured
+robots:
+  min: 3
+  max: 8
+  radius: 0.1            # m
+  mass: 2.0              # kg
+  wheel_radius: 0.05     # m
+  wheel_base: 0.16       # m
+  max_wheel_speed: 10.0  # rad/s (0.5 m/s top speed)
+  max_wheel_torque: 0.5  # N m per wheel
+  scatter_radius: [1.5, 3.0]   # m about the object's start
+obstacles:
+  - {radius: 0.25, center: [0.5, 0.8], orbit: 0.9, speed: 0.25, phase: 0.0}
+placement:
+  k: 2.0                 # N^k in the lecture's objective
+  eps: 0.1
+  boundary_points: 48
+  margin: 0.3            # m, expanded boundary
+capture:
+  place_tol: 0.1
+  approach_timeout: 25.0
+  hold_s: 0.3
+goal:
+  position: [1.5, -1.5]   # m
+  tolerance: 0.1
+push:
+  decision_s: 0.5
+  population: 16
+  generations: 8
+  push_speed: 0.3
+  passive_gap: 0.04
+  min_gain: 0.5
+  moment_tol: 0.3
+sim:
+  duration: 60.0
+  control_hz: 20.0
+  step: 0.002
+ga:
+  population: 60
+  generations: 60
+refine:
+  solutions: 1           # CasADi/IPOPT slides the GA's places along their edges
+verify:
+  solutions: 1           # simulated in Exudyn (the refined one when refinement ran)
