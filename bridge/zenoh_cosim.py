@@ -1,0 +1,188 @@
+"""Lock-step co-simulation over Zenoh: the simulation waits each control step for its agents.
+
+Protocol (JSON payloads, keys under the run):
+
+- the simulation puts `cosim/<run_id>/cosim/obs`: `{"step": k, "t": t, "obs": {...}}`;
+- each agent answers on `cosim/<run_id>/cosim/act/<agent>`: `{"step": k, "action": ...}`.
+
+An action is used only for the step it names, so a late answer to step k cannot be mistaken
+for step k+1. Missing answers after `timeout_s` follow `on_timeout`: `hold` reuses the agent's
+last action (or `default_action` before it has sent one; with neither, it aborts), `abort`
+raises `LockStepTimeout` naming the agent and step.
+
+`LockStepController` is a plain callable `controller(step, t, obs) -> {agent: action}`, so a
+simulation (which must not import `bridge`) takes it injected like any other controller.
+`AgentClient` is the other side, for external controllers and tests.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import Any, Literal
+
+import zenoh
+
+from bridge import zenoh_wire
+
+OnTimeout = Literal["hold", "abort"]
+Policy = Callable[[int, float, dict[str, Any]], Any]
+
+
+class LockStepTimeout(RuntimeError):
+    """An agent did not answer a control step in time (and the policy could not cover it)."""
+
+    def __init__(self, agent: str, step: int, timeout_s: float, why: str) -> None:
+        self.agent, self.step = agent, step
+        super().__init__(
+            f"lock-step: agent {agent!r} sent no action for step {step} within {timeout_s:g} s "
+            f"({why})"
+        )
+
+
+def obs_key(run_id: str) -> str:
+    return f"{zenoh_wire.PREFIX}/{run_id}/cosim/obs"
+
+
+def act_key(run_id: str, agent: str) -> str:
+    return f"{zenoh_wire.PREFIX}/{run_id}/cosim/act/{agent}"
+
+
+class LockStepController:
+    """Publishes observations and blocks until every agent has answered the same step."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        run_id: str,
+        agents: Sequence[str],
+        *,
+        timeout_s: float = 1.0,
+        on_timeout: OnTimeout = "hold",
+        default_action: Any = None,
+    ) -> None:
+        if on_timeout not in ("hold", "abort"):
+            raise ValueError(f"on_timeout must be 'hold' or 'abort', got {on_timeout!r}")
+        if not agents:
+            raise ValueError("lock-step needs at least one agent")
+        for agent in agents:
+            zenoh_wire.check_run_id(agent)  # one key chunk, same rules as a run id
+        self.run_id = zenoh_wire.check_run_id(run_id)
+        self.agents = list(agents)
+        self.timeout_s = timeout_s
+        self.on_timeout = on_timeout
+        self.default_action = default_action
+        self.timeouts: list[tuple[int, str]] = []  # (step, agent) covered by `hold`
+        self._last: dict[str, Any] = {}
+        self._answers: dict[str, Any] = {}
+        self._step: int | None = None
+        self._cond = threading.Condition()
+        self._publisher = session.declare_publisher(
+            obs_key(run_id),
+            encoding=zenoh.Encoding.APPLICATION_JSON,
+            congestion_control=zenoh.CongestionControl.BLOCK,
+        )
+        self._subscriber = session.declare_subscriber(
+            f"{zenoh_wire.PREFIX}/{run_id}/cosim/act/*", self._on_action
+        )
+
+    def _on_action(self, sample: zenoh.Sample) -> None:
+        agent = str(sample.key_expr).rsplit("/", 1)[-1]
+        try:
+            message = json.loads(sample.payload.to_bytes())
+            step = message["step"]
+            action = message["action"]
+        except (ValueError, KeyError, TypeError):
+            return  # malformed answers are ignored; the step times out if none is valid
+        with self._cond:
+            if agent in self.agents and step == self._step:
+                self._answers[agent] = action
+                self._cond.notify_all()
+
+    def wait_for_agents(self, timeout_s: float = 5.0) -> bool:
+        """True once some subscriber matches the observation key (an agent is listening)."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self._publisher.matching_status.matching:
+                return True
+            time.sleep(0.01)
+        return False
+
+    def __call__(self, step: int, t: float, obs: dict[str, Any]) -> dict[str, Any]:
+        with self._cond:
+            self._step = step
+            self._answers = {}
+        payload = json.dumps({"step": step, "t": t, "obs": obs}, allow_nan=False)
+        self._publisher.put(payload.encode())
+        deadline = time.monotonic() + self.timeout_s
+        with self._cond:
+            while len(self._answers) < len(self.agents):
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    break
+                self._cond.wait(left)
+            answers = dict(self._answers)
+            self._step = None
+        actions: dict[str, Any] = {}
+        for agent in self.agents:
+            if agent in answers:
+                actions[agent] = answers[agent]
+            elif self.on_timeout == "abort":
+                raise LockStepTimeout(agent, step, self.timeout_s, "on_timeout: abort")
+            elif agent in self._last:
+                actions[agent] = self._last[agent]
+                self.timeouts.append((step, agent))
+            elif self.default_action is not None:
+                actions[agent] = self.default_action
+                self.timeouts.append((step, agent))
+            else:
+                raise LockStepTimeout(
+                    agent, step, self.timeout_s, "on_timeout: hold, but no action to hold yet"
+                )
+        self._last.update(actions)
+        return actions
+
+    def close(self) -> None:
+        for entity in (self._publisher, self._subscriber):
+            with contextlib.suppress(Exception):  # the session may already be closed
+                entity.undeclare()
+
+
+class AgentClient:
+    """An external controller for one agent: answers each observation with `policy(step, t, obs)`.
+
+    The policy runs on a Zenoh callback thread; keep it quick (it is the step's critical path).
+    """
+
+    def __init__(self, session: zenoh.Session, run_id: str, agent: str, policy: Policy) -> None:
+        self.agent = agent
+        self.policy = policy
+        self.steps_answered = 0
+        self.errors: list[str] = []
+        self._publisher = session.declare_publisher(
+            act_key(run_id, agent),
+            encoding=zenoh.Encoding.APPLICATION_JSON,
+            congestion_control=zenoh.CongestionControl.BLOCK,
+        )
+        self._subscriber = session.declare_subscriber(obs_key(run_id), self._on_obs)
+
+    def _on_obs(self, sample: zenoh.Sample) -> None:
+        try:
+            message = json.loads(sample.payload.to_bytes())
+            step = message["step"]
+            action = self.policy(step, message["t"], message["obs"])
+            if action is None:
+                return  # the policy chose not to answer (tests use this to go silent)
+            reply = json.dumps({"step": step, "action": action}, allow_nan=False)
+            self._publisher.put(reply.encode())
+            self.steps_answered += 1
+        except Exception as exc:  # a broken policy shows up as timeouts on the sim side
+            self.errors.append(f"{type(exc).__name__}: {exc}")
+
+    def close(self) -> None:
+        for entity in (self._subscriber, self._publisher):
+            with contextlib.suppress(Exception):
+                entity.undeclare()
