@@ -181,9 +181,19 @@ def run(
     mcap: Annotated[bool, typer.Option("--mcap/--no-mcap", help="write recording.mcap")] = True,
     rerun: Annotated[bool, typer.Option("--rerun/--no-rerun", help="write recording.rrd")] = True,
     runs_dir: Annotated[Path, typer.Option(help="parent folder of run folders")] = Path("runs"),
+    zenoh: Annotated[
+        str | None,
+        typer.Option(
+            help="also stream every frame to cosim/<run_id>/<topic> over Zenoh: a router "
+            "endpoint (tcp/127.0.0.1:7447) or 'embedded' for an in-process loopback router"
+        ),
+    ] = None,
+    zenoh_config: Annotated[
+        Path | None, typer.Option(help="Zenoh JSON5 config (TLS, user/password)")
+    ] = None,
 ) -> None:
     """Optimise, refine, simulate the chosen solution(s) and record them."""
-    from tools.runner import RunOptions, load_config, run_config
+    from tools.runner import RunOptions, load_config, run_id_for
 
     options = RunOptions(
         seed=seed,
@@ -199,6 +209,36 @@ def run(
         raise _scenario_error(exc) from None
     if out_dir is not None and out_dir.exists():
         raise _fail(f"--out {out_dir} already exists", EXIT_BAD_INPUT)
+    options.run_id = run_id_for(config.name, config.seed)
+    opened = _open_zenoh(zenoh, zenoh_config, options) if zenoh else None
+    try:
+        outcome = _run_with_progress(config, options)
+    finally:
+        if opened is not None:
+            opened.close()
+    _summary(outcome.result, outcome.run_dir)
+
+
+def _open_zenoh(endpoint: str, config_file: Path | None, options):
+    """The Zenoh session of `run --zenoh`, its sink factory, and the lock-step controller
+    when the scenario asks for one."""
+    from bridge.zenoh_session import ZenohSessionError, open_session
+    from bridge.zenoh_sink import ZenohSink
+
+    try:
+        opened = open_session(endpoint, config_file)
+    except ZenohSessionError as exc:
+        raise _fail(str(exc), EXIT_BAD_INPUT) from None
+    if endpoint == "embedded":
+        err.print(f"zenoh: embedded router listening on {opened.endpoint}", highlight=False)
+    err.print(f"zenoh: streaming to cosim/{options.run_id}/**", highlight=False)
+    options.sink_factories.append(lambda run_id: ZenohSink(opened.session, run_id))
+    return opened
+
+
+def _run_with_progress(config, options):
+    from tools.runner import run_config
+
     bar = _progress_bar()
     tasks: dict[str, int] = {}
 
@@ -210,7 +250,7 @@ def run(
     options.progress = progress
     try:
         with bar:
-            outcome = run_config(config, options)
+            return run_config(config, options)
     except KeyboardInterrupt:
         err.print("interrupted: recordings closed, run folder left as .partial")
         raise typer.Exit(EXIT_INTERRUPTED) from None
@@ -218,7 +258,6 @@ def run(
         if os.environ.get("COSIM_DEBUG"):
             raise
         raise _fail(f"run failed: {type(exc).__name__}: {exc}") from None
-    _summary(outcome.result, outcome.run_dir)
 
 
 def _mcap_of(path: Path) -> Path:
@@ -245,25 +284,123 @@ def inspect(file: Annotated[Path, typer.Argument(help="an MCAP file or a run fol
 @app.command()
 def replay(
     source: Annotated[Path, typer.Argument(help="a run folder or an MCAP file")],
-    to: Annotated[str, typer.Option(help="rerun")] = "rerun",
+    to: Annotated[str, typer.Option(help="rerun (an .rrd file) or zenoh (live)")] = "rerun",
     out_file: Annotated[Path | None, typer.Option("--out", help="where to write (.rrd)")] = None,
     verify: Annotated[
         bool, typer.Option("--verify", help="re-run from the recorded scenario and compare")
     ] = False,
+    connect: Annotated[
+        str, typer.Option(help="--to zenoh: router endpoint, or 'embedded'")
+    ] = "tcp/127.0.0.1:7447",
+    speed: Annotated[
+        float, typer.Option(help="--to zenoh: playback speed (2 = twice as fast)", min=1e-3)
+    ] = 1.0,
+    zenoh_config: Annotated[
+        Path | None, typer.Option(help="Zenoh JSON5 config (TLS, user/password)")
+    ] = None,
 ) -> None:
-    """Replay a recording into Rerun, or re-simulate it and check it is identical."""
+    """Replay a recording into Rerun or onto Zenoh, or re-simulate it and check it is identical."""
     path = _mcap_of(source)
     if verify:
         raise typer.Exit(_verify(path, source if source.is_dir() else None))
-    if to != "rerun":
-        raise _fail(f"--to {to}: only 'rerun' is supported", EXIT_BAD_INPUT)
+    if to not in ("rerun", "zenoh"):
+        raise _fail(f"--to {to}: use 'rerun' or 'zenoh'", EXIT_BAD_INPUT)
     from bridge.mcap_read import read_metadata
+
+    if to == "zenoh":
+        raise typer.Exit(_replay_to_zenoh(path, connect, zenoh_config, speed))
     from bridge.replay import replay_to_rerun
 
     target = out_file or path.with_name(path.stem + ".replay.rrd")
     run_id = read_metadata(path).get("run_id", path.stem)
     n = replay_to_rerun(path, target, recording_id=run_id)
     out.print(f"replayed {n} frames from {path} into {target}", highlight=False)
+
+
+def _replay_to_zenoh(path: Path, endpoint: str, config_file: Path | None, speed: float) -> int:
+    from bridge.mcap_read import read_metadata
+    from bridge.zenoh_replay import replay as replay_frames
+    from bridge.zenoh_session import ZenohSessionError, open_session
+    from bridge.zenoh_sink import ZenohSink
+
+    run_id = read_metadata(path).get("run_id", path.stem)
+    try:
+        opened = open_session(endpoint, config_file)
+    except ZenohSessionError as exc:
+        raise _fail(str(exc), EXIT_BAD_INPUT) from None
+    try:
+        err.print(
+            f"replaying {path} to cosim/{run_id}/** via {opened.endpoint} at {speed:g}x",
+            highlight=False,
+        )
+        with ZenohSink(opened.session, run_id) as sink:
+            n = replay_frames(path, sink, speed=speed)
+    except KeyboardInterrupt:
+        return EXIT_INTERRUPTED
+    finally:
+        opened.close()
+    out.print(f"replayed {n} frames of {run_id}", highlight=False)
+    return 0
+
+
+@app.command()
+def serve(
+    listen: Annotated[str, typer.Option(help="router endpoint to listen on")] = (
+        "tcp/127.0.0.1:7447"
+    ),
+    max_runs: Annotated[int, typer.Option(help="runs at once", min=1, max=64)] = 2,
+    max_queued: Annotated[int, typer.Option(help="runs waiting", min=0, max=1000)] = 16,
+    run_timeout: Annotated[float, typer.Option(help="s before a run is killed", min=1)] = 600.0,
+    zenoh_config: Annotated[
+        Path | None, typer.Option(help="Zenoh JSON5 config (TLS, user/password)")
+    ] = None,
+    runs_dir: Annotated[Path, typer.Option(help="parent folder of run folders")] = Path("runs"),
+    scenarios_dir: Annotated[Path, typer.Option(help="listed on cosim/ctl/scenarios")] = Path(
+        "scenarios"
+    ),
+) -> None:
+    """A Zenoh router with control queryables cosim/ctl/** that start and watch runs."""
+    from bridge.zenoh_session import ZenohSessionError
+    from tools.serve import serve as run_server
+
+    try:
+        run_server(
+            listen,
+            config_file=zenoh_config,
+            max_runs=max_runs,
+            max_queued=max_queued,
+            run_timeout_s=run_timeout,
+            runs_dir=runs_dir,
+            scenarios_dir=scenarios_dir,
+        )
+    except ZenohSessionError as exc:
+        raise _fail(str(exc), EXIT_BAD_INPUT) from None
+
+
+@app.command()
+def record(
+    keyexpr: Annotated[str, typer.Argument(help="key expression, e.g. cosim/<run_id>/**")] = (
+        "cosim/**"
+    ),
+    connect: Annotated[str, typer.Option(help="router endpoint")] = "tcp/127.0.0.1:7447",
+    out_file: Annotated[Path, typer.Option("--out", help="MCAP file to write")] = Path(
+        "recording.mcap"
+    ),
+    duration: Annotated[float | None, typer.Option(help="s, then stop", min=0)] = None,
+    zenoh_config: Annotated[
+        Path | None, typer.Option(help="Zenoh JSON5 config (TLS, user/password)")
+    ] = None,
+) -> None:
+    """Record the frames of one run from Zenoh into an MCAP file until Ctrl-C."""
+    from bridge.zenoh_session import ZenohSessionError
+    from tools.record import record as run_recorder
+
+    if out_file.exists():
+        raise _fail(f"--out {out_file} already exists", EXIT_BAD_INPUT)
+    try:
+        run_recorder(connect, out_file, keyexpr, config_file=zenoh_config, duration_s=duration)
+    except ZenohSessionError as exc:
+        raise _fail(str(exc), EXIT_BAD_INPUT) from None
 
 
 def _verify(mcap_path: Path, run_dir: Path | None) -> int:

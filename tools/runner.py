@@ -48,6 +48,10 @@ class RunOptions:
     plots: bool = True
     runs_dir: Path = Path("runs")
     extra_sinks: list[Sink] = field(default_factory=list)
+    # sinks that need the run id (e.g. a Zenoh stream under cosim/<run_id>/...)
+    sink_factories: list[Callable[[str], Sink]] = field(default_factory=list)
+    run_id: str | None = None  # default: <name>-<UTC stamp>-s<seed>
+    controller: Any = None  # handed to kinds that take one (lock-step co-simulation)
     progress: Progress | None = None
 
 
@@ -82,7 +86,7 @@ def run_text(text: str, options: RunOptions, file: str = "<scenario>") -> RunOut
 
 def run_config(config, options: RunOptions) -> RunOutcome:
     """Run a validated scenario and write its run folder."""
-    run_id = run_id_for(config.name, config.seed)
+    run_id = options.run_id or run_id_for(config.name, config.seed)
     final_dir = Path(options.out) if options.out else Path(options.runs_dir) / run_id
     if final_dir.exists():
         raise FileExistsError(f"run folder {final_dir} already exists")
@@ -105,6 +109,11 @@ def run_config(config, options: RunOptions) -> RunOutcome:
     if options.rerun:
         sinks.append(RerunSink(work_dir / "recording.rrd", recording_id=run_id))
     sinks.extend(options.extra_sinks)
+    try:
+        sinks.extend(make(run_id) for make in options.sink_factories)
+    except BaseException:
+        FanOut(sinks).close()
+        raise
     out = FanOut(sinks)
     result: dict[str, Any] = {
         "scenario": config.name,
@@ -247,7 +256,10 @@ def _optimise(config, problem, on_generation, out: FanOut, progress, timing: dic
 def _execute(config, out: FanOut, options: RunOptions, work_dir: Path) -> dict[str, Any]:
     progress = options.progress or (lambda stage, done, total: None)
     timing: dict[str, float] = {}
-    kind = registry.kind_class(config.kind)(config)
+    kind_class = registry.kind_class(config.kind)
+    kind = (
+        kind_class(config) if options.controller is None else kind_class(config, options.controller)
+    )
     problem = kind.problem
     for frame in kind.static_frames():
         out.write(frame)

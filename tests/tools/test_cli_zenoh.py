@@ -1,0 +1,185 @@
+"""The Zenoh commands as a user runs them: `cosim serve`, `cosim record`, `cosim run --zenoh`,
+`cosim replay --to zenoh`, each a real process on loopback."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import pytest
+
+from bridge.mcap_read import is_complete, read_frames
+from bridge.zenoh_session import ZenohSessionError, free_port, open_client
+
+ROOT = Path(__file__).resolve().parents[2]
+SMALL = ["ga.population=20", "ga.generations=10", "refine.solutions=1", "verify.solutions=1"]
+COSIM = [sys.executable, "-m", "tools.cli"]
+
+
+def start(*args: str, cwd: Path = ROOT) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.Popen(
+        [*COSIM, *args], cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+
+
+def cosim(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [*COSIM, *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout
+    )
+
+
+def wait_for_router(endpoint: str, timeout_s: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while True:
+        try:
+            open_client(endpoint).close()
+            return
+        except ZenohSessionError:
+            if time.monotonic() > deadline:
+                raise
+            time.sleep(0.2)
+
+
+def stop(proc: subprocess.Popen, sig: int = signal.SIGINT) -> tuple[str, str]:
+    if proc.poll() is None:
+        proc.send_signal(sig)
+    out, err = proc.communicate(timeout=30)
+    return out, err
+
+
+def wait_for_file_text(proc: subprocess.Popen, needle: str, timeout_s: float = 30.0) -> None:
+    """Read the process's stderr until a line contains `needle` (the recorder says when it is
+    subscribed)."""
+    deadline = time.monotonic() + timeout_s
+    assert proc.stderr is not None
+    while time.monotonic() < deadline:
+        line = proc.stderr.readline()
+        if needle in line:
+            return
+        if not line and proc.poll() is not None:
+            raise AssertionError(f"process ended before saying {needle!r}")
+    raise AssertionError(f"no {needle!r} within {timeout_s} s")
+
+
+def per_topic(frames) -> dict[str, list]:
+    out: dict[str, list] = defaultdict(list)
+    for f in frames:
+        out[f.topic].append((f.schema, f.log_time_ns, f.data))
+    return dict(out)
+
+
+@pytest.fixture
+def server(tmp_path: Path):
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    proc = start("serve", "--listen", endpoint, "--runs-dir", str(tmp_path / "served"))
+    try:
+        wait_for_router(endpoint)
+        yield endpoint
+    finally:
+        stop(proc, signal.SIGTERM)
+
+
+@pytest.mark.slow
+def test_recording_a_run_over_zenoh_equals_its_own_mcap_and_replay_too(server, tmp_path):
+    bag = tmp_path / "bag.mcap"
+    rec = start("record", "--connect", server, "--out", str(bag))
+    wait_for_file_text(rec, "recording")
+    time.sleep(0.5)  # the subscription has reached the router
+    run_dir = tmp_path / "run"
+    args = ["scenarios/grasp_form_rectangle.yaml", "--out", str(run_dir), "--zenoh", server]
+    done = cosim("run", *args, *[f"--set={s}" for s in SMALL])
+    assert done.returncode == 0, done.stderr
+    time.sleep(0.5)
+    stop(rec)
+    assert is_complete(bag)
+    own = per_topic(read_frames(run_dir / "recording.mcap"))
+    got = per_topic(read_frames(bag))
+    assert set(got) == set(own)
+    for topic in own:
+        assert got[topic] == own[topic], topic  # same messages, same order per topic
+
+    # replay the run's MCAP onto Zenoh (fast) and record it again
+    bag2 = tmp_path / "bag2.mcap"
+    rec2 = start("record", "--connect", server, "--out", str(bag2))
+    wait_for_file_text(rec2, "recording")
+    time.sleep(0.5)
+    done = cosim("replay", str(run_dir), "--to", "zenoh", "--connect", server, "--speed", "50")
+    assert done.returncode == 0, done.stderr
+    time.sleep(0.5)
+    stop(rec2)
+    assert per_topic(read_frames(bag2)) == own
+
+
+def test_run_with_embedded_router_prints_its_endpoint(tmp_path):
+    args = ["scenarios/grasp_form_rectangle.yaml", "--out", str(tmp_path / "r"), "--no-rerun"]
+    done = cosim("run", *args, "--zenoh", "embedded", *[f"--set={s}" for s in SMALL])
+    assert done.returncode == 0, done.stderr
+    assert "embedded router listening on tcp/127.0.0.1:" in done.stderr
+    assert json.loads((tmp_path / "r" / "result.json").read_text())["status"] == "ok"
+
+
+def test_zenoh_commands_without_a_router_fail_clearly(tmp_path):
+    nobody = f"tcp/127.0.0.1:{free_port()}"
+    args = ["scenarios/grasp_form_rectangle.yaml", "--out", str(tmp_path / "r"), "--zenoh"]
+    done = cosim("run", *args, nobody)
+    assert done.returncode == 2
+    assert "could not connect to a Zenoh router" in done.stderr
+    assert "Traceback" not in done.stderr
+    assert not (tmp_path / "r").exists() and not (tmp_path / "r.partial").exists()
+    done = cosim("record", "--connect", nobody, "--out", str(tmp_path / "x.mcap"))
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+
+
+@pytest.mark.slow
+def test_router_restart_while_a_run_publishes(tmp_path):
+    """The run completes with a complete local MCAP, and frames reach the restarted router."""
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    serve = start("serve", "--listen", endpoint, "--runs-dir", str(tmp_path / "served"))
+    wait_for_router(endpoint)
+    run_dir = tmp_path / "run"
+    run = start(
+        "run",
+        "scenarios/grasp_form_rectangle.yaml",
+        "--out",
+        str(run_dir),
+        "--zenoh",
+        endpoint,
+        "--set=ga.generations=1500",
+        "--set=verify.solutions=4",
+    )
+    try:
+        wait_for_file_text(run, "streaming to")
+        time.sleep(1.0)
+        stop(serve, signal.SIGKILL)  # the router dies mid-run
+        time.sleep(0.5)
+        serve = start("serve", "--listen", endpoint, "--runs-dir", str(tmp_path / "served"))
+        wait_for_router(endpoint)
+        bag = tmp_path / "after.mcap"
+        rec = start("record", "--connect", endpoint, "--out", str(bag))
+        wait_for_file_text(rec, "recording")
+        _, run_err = run.communicate(timeout=180)
+        assert run.returncode == 0, run_err
+        time.sleep(0.3)
+        stop(rec)
+    finally:
+        for p in (run, serve):
+            if p.poll() is None:
+                p.kill()
+                p.communicate()
+    assert is_complete(run_dir / "recording.mcap")
+    assert json.loads((run_dir / "result.json").read_text())["status"] == "ok"
+    after = list(read_frames(bag))
+    assert after, "publishing did not resume after the router restarted"
+    own = {
+        (f.topic, f.log_time_ns, json.dumps(f.data, sort_keys=True))
+        for f in read_frames(run_dir / "recording.mcap")
+    }
+    assert all((f.topic, f.log_time_ns, json.dumps(f.data, sort_keys=True)) in own for f in after)
