@@ -186,3 +186,53 @@ class AgentClient:
         for entity in (self._subscriber, self._publisher):
             with contextlib.suppress(Exception):
                 entity.undeclare()
+
+
+class SwarmLockStep:
+    """The swarm kinds' controller for `controller: {kind: zenoh}`: one agent answers every
+    control step with `{"wheels": {robot_id: [w1, w2]}, "avoidances": n}` (the count of
+    sidesteps its planner took, reported in result.json like the built-in planner's)."""
+
+    def __init__(self, session: zenoh.Session, run_id: str, config: Any) -> None:
+        self.agent = config.agent
+        self.wait_s = config.wait_s
+        self.lockstep = LockStepController(
+            session,
+            run_id,
+            [self.agent],
+            timeout_s=config.timeout_s,
+            on_timeout=config.on_timeout,
+        )
+        self.avoidances = 0
+
+    def wait_for_agent(self) -> bool:
+        return self.lockstep.wait_for_agents(self.wait_s)
+
+    def __call__(self, step: int, t: float, obs: dict[str, Any]) -> dict[str, Any]:
+        action = self.lockstep(step, t, obs)[self.agent]
+        wheels = action.get("wheels") if isinstance(action, dict) else None
+        if not isinstance(wheels, dict) or not all(
+            isinstance(w, list) and len(w) == 2 and all(isinstance(v, int | float) for v in w)
+            for w in wheels.values()
+        ):
+            raise ValueError(
+                f"lock-step agent {self.agent!r} answered step {step} without "
+                '{"wheels": {robot_id: [w1, w2]}}'
+            )
+        self.avoidances = int(action.get("avoidances", self.avoidances))
+        return wheels
+
+    def close(self) -> None:
+        self.lockstep.close()
+
+
+def lockstep_for(config: Any, session: zenoh.Session | None, run_id: str) -> SwarmLockStep | None:
+    """The lock-step controller a scenario asks for (`controller.kind: zenoh`), else None.
+
+    ValueError when it asks for one and there is no Zenoh session to run it on."""
+    ctl = getattr(config, "controller", None)
+    if ctl is None or ctl.kind != "zenoh":
+        return None
+    if session is None:
+        raise ValueError("controller.kind is zenoh: the run needs --zenoh ENDPOINT")
+    return SwarmLockStep(session, run_id, ctl)

@@ -207,6 +207,22 @@ class PushConfig(BaseModel):
     moment_tol: float = Field(default=0.3, ge=0, le=64, description="|sum M| / size allowed")
 
 
+class ControllerConfig(BaseModel):
+    """Who turns the supervisor's tasks into wheel speeds: the built-in projective planner, or
+    an external agent over Zenoh in lock step (`cosim run --zenoh`, see bridge/zenoh_cosim.py)."""
+
+    model_config = Strict
+    kind: Literal["builtin", "zenoh"] = "builtin"
+    agent: str = Field(
+        default="swarm", pattern=r"^[A-Za-z0-9_-]{1,64}$", description="agent name in the keys"
+    )
+    timeout_s: float = Field(default=1.0, gt=0, le=3600, description="s per control step")
+    on_timeout: Literal["hold", "abort"] = Field(
+        default="abort", description="hold: reuse the agent's last action; abort: fail the run"
+    )
+    wait_s: float = Field(default=30.0, ge=0, le=3600, description="s to wait for the agent")
+
+
 class SwarmBase(ScenarioBase):
     """Fields shared by the swarm kinds."""
 
@@ -221,6 +237,7 @@ class SwarmBase(ScenarioBase):
     ga: GAConfig = GAConfig(population=60, generations=60)
     refine: RefineConfig = RefineConfig(solutions=0)
     verify: VerifyConfig = VerifyConfig()
+    controller: ControllerConfig = ControllerConfig()
 
     @model_validator(mode="after")
     def _swarm_consistent(self) -> SwarmBase:

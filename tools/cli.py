@@ -210,10 +210,19 @@ def run(
     if out_dir is not None and out_dir.exists():
         raise _fail(f"--out {out_dir} already exists", EXIT_BAD_INPUT)
     options.run_id = run_id_for(config.name, config.seed)
+    lockstep = getattr(config, "controller", None)
+    if lockstep is not None and lockstep.kind == "zenoh" and not zenoh:
+        raise _fail(
+            f"{file}: controller.kind is zenoh (lock-step): give --zenoh ENDPOINT", EXIT_BAD_INPUT
+        )
     opened = _open_zenoh(zenoh, zenoh_config, options) if zenoh else None
     try:
+        if opened is not None:
+            _attach_lockstep(config, opened.session, options)
         outcome = _run_with_progress(config, options)
     finally:
+        if options.controller is not None:
+            options.controller.close()
         if opened is not None:
             opened.close()
     _summary(outcome.result, outcome.run_dir)
@@ -234,6 +243,27 @@ def _open_zenoh(endpoint: str, config_file: Path | None, options):
     err.print(f"zenoh: streaming to cosim/{options.run_id}/**", highlight=False)
     options.sink_factories.append(lambda run_id: ZenohSink(opened.session, run_id))
     return opened
+
+
+def _attach_lockstep(config, session, options) -> None:
+    """Lock-step co-simulation: wait for the external agent, then let it drive the robots."""
+    from bridge.zenoh_cosim import lockstep_for, obs_key
+
+    ctl = lockstep_for(config, session, options.run_id)
+    if ctl is None:
+        return
+    options.controller = ctl
+    err.print(
+        f"lock-step: waiting up to {ctl.wait_s:g} s for agent {ctl.agent!r} on "
+        f"{obs_key(options.run_id)}",
+        highlight=False,
+    )
+    if not ctl.wait_for_agent():
+        raise _fail(
+            f"lock-step: no agent subscribed to {obs_key(options.run_id)} within "
+            f"{ctl.wait_s:g} s (start e.g. `python -m tools.swarm_agent SCENARIO --connect "
+            "ENDPOINT` first)"
+        )
 
 
 def _run_with_progress(config, options):

@@ -147,9 +147,11 @@ def _worker(
         raise KeyboardInterrupt
 
     signal.signal(signal.SIGTERM, on_term)
+    from bridge.zenoh_cosim import lockstep_for, obs_key
     from bridge.zenoh_session import open_client
     from bridge.zenoh_sink import ZenohSink
-    from tools.runner import RunOptions, run_text
+    from sim.scenario import parse_scenario
+    from tools.runner import RunOptions, run_config
 
     try:
         opened = open_client(endpoint, config_file)
@@ -158,10 +160,23 @@ def _worker(
         def progress(stage: str, done: int, total: int) -> None:
             events.put((run_id, stage, done, total))
 
+        config = parse_scenario(text, f"<{run_id}>")
+        controller = lockstep_for(config, opened.session, run_id)
+        if controller is not None and not controller.wait_for_agent():
+            raise RuntimeError(
+                f"lock-step: no agent subscribed to {obs_key(run_id)} within "
+                f"{controller.wait_s:g} s"
+            )
         options = RunOptions(
-            out=Path(run_dir), rerun=rerun, plots=plots, extra_sinks=[sink], progress=progress
+            out=Path(run_dir),
+            rerun=rerun,
+            plots=plots,
+            extra_sinks=[sink],
+            progress=progress,
+            run_id=run_id,
+            controller=controller,
         )
-        run_text(text, options, file=f"<{run_id}>")
+        run_config(config, options)
     except KeyboardInterrupt:
         sys.exit(130)
     except BaseException as exc:

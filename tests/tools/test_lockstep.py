@@ -1,0 +1,124 @@
+"""Lock-step co-simulation of a swarm run with the example external controller, over a real
+router on loopback."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from bridge.zenoh_cosim import lockstep_for
+from bridge.zenoh_session import open_client, open_router
+from sim.scenario import load_scenario
+from tools.runner import RunOptions, run_config
+from tools.swarm_agent import SwarmAgent, projective_policy
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIO = ROOT / "scenarios/swarm_capture.yaml"
+TINY = ["ga.population=16", "ga.generations=6", "sim.duration=6"]
+
+
+@pytest.fixture(scope="module")
+def net():
+    router = open_router()
+    sim, agents = open_client(router.endpoint), open_client(router.endpoint)
+    yield sim.session, agents.session
+    sim.close()
+    agents.close()
+    router.close()
+
+
+def run(tmp: Path, name: str, overrides: list[str], session=None, run_id="lockstep-test"):
+    config = load_scenario(SCENARIO, TINY + overrides)
+    options = RunOptions(out=tmp / name, rerun=False, plots=False, run_id=run_id)
+    options.controller = lockstep_for(config, session, run_id)
+    if options.controller is not None:
+        assert options.controller.wait_for_agent()
+    try:
+        return run_config(config, options).result
+    finally:
+        if options.controller is not None:
+            options.controller.close()
+
+
+def comparable(result: dict) -> str:
+    return json.dumps({k: v for k, v in result.items() if k != "timing"}, sort_keys=True)
+
+
+def test_external_controller_gives_the_same_result_as_the_built_in_one(net, tmp_path):
+    sim, agents = net
+    config = load_scenario(SCENARIO, TINY)
+    agent = SwarmAgent(agents, lambda: projective_policy(config), run_id="same-result")
+    try:
+        remote = run(tmp_path, "remote", ["controller.kind=zenoh"], sim, "same-result")
+    finally:
+        agent.close()
+    local = run(tmp_path, "local", [])
+    assert agent.steps["same-result"] > 50 and not agent.errors
+    assert comparable(remote) == comparable(local)
+
+
+def silent_after(config, n: int):
+    def make():
+        inner = projective_policy(config)
+        return lambda step, t, obs: inner(step, t, obs) if step <= n else None
+
+    return make
+
+
+def test_agent_that_stops_answering_aborts_with_a_clear_message(net, tmp_path):
+    sim, agents = net
+    config = load_scenario(SCENARIO, TINY)
+    agent = SwarmAgent(agents, silent_after(config, 20), run_id="abort-test")
+    try:
+        with pytest.raises(Exception, match=r"swarm.*step 21") as info:
+            run(
+                tmp_path,
+                "abort",
+                ["controller.kind=zenoh", "controller.timeout_s=0.2"],
+                sim,
+                "abort-test",
+            )
+    finally:
+        agent.close()
+    assert "abort" in str(info.value)
+    result = json.loads((tmp_path / "abort.partial" / "result.json").read_text())
+    assert result["status"] == "failed" and "LockStepTimeout" in result["error"]
+
+
+def test_hold_keeps_the_last_wheel_speeds_and_finishes(net, tmp_path):
+    sim, agents = net
+    config = load_scenario(SCENARIO, TINY)
+    agent = SwarmAgent(agents, silent_after(config, 20), run_id="hold-test")
+    overrides = ["controller.kind=zenoh", "controller.timeout_s=0.01", "controller.on_timeout=hold"]
+    try:
+        result = run(tmp_path, "hold", overrides, sim, "hold-test")
+    finally:
+        agent.close()
+    assert result["status"] == "ok"
+
+
+def test_cli_refuses_a_lockstep_scenario_without_zenoh(tmp_path):
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "tools.cli",
+            "run",
+            str(SCENARIO),
+            "--out",
+            str(tmp_path / "r"),
+            "--set",
+            "controller.kind=zenoh",
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert done.returncode == 2
+    assert "controller.kind is zenoh" in done.stderr and "--zenoh" in done.stderr
+    assert "Traceback" not in done.stderr
