@@ -113,6 +113,10 @@ class RerunSink:
     are waiting and at `close()`; a scene row equal to the previous one at its path is
     skipped. The blueprint is sent at `close()`, once the topics are known. The .rrd is not
     crash-safe (a truncated one cannot be read back): it is a view, the MCAP is the record.
+
+    `target`, when given, connects the recording instead of saving it to `path` (which then
+    only names the sink in messages), e.g. `lambda rec: rec.connect_grpc(url)` or
+    `lambda rec: rec.spawn()` for a live viewer (`tools/viewer.py`).
     """
 
     def __init__(
@@ -122,11 +126,15 @@ class RerunSink:
         recording_id: str,
         application_id: str = "cosim",
         max_pending: int = 200_000,
+        target: Callable[[rr.RecordingStream], None] | None = None,
     ) -> None:
         self.path = Path(path)
         self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
         self.rec.set_log_time_enabled(False)
-        self.rec.save(self.path)
+        if target is None:
+            self.rec.save(self.path)
+        else:
+            target(self.rec)
         self.rec.log("world", _Y_UP, static=True)
         self.rec.log("optim/pareto", _Y_UP, static=True)
         self._handlers: dict[str, Callable[[Frame], None]] = {
@@ -144,6 +152,7 @@ class RerunSink:
         self._series_roots: dict[str, Timeline] = {}
         self._timelines: set[Timeline] = set()
         self._last_front: np.ndarray | None = None
+        self._fronts: list[tuple[int, np.ndarray]] = []  # (generation, front) not yet sent
         self._objective_names: list[str] = []
         self._has_world = False
         self._has_log = False
@@ -179,6 +188,17 @@ class RerunSink:
             self._flush_pending()
 
     def _flush_pending(self) -> None:
+        if self._fronts:
+            times = [t for t, _ in self._fronts]
+            points = np.concatenate([f for _, f in self._fronts])
+            self.rec.send_columns(
+                "optim/pareto",
+                indexes=[_time_column("generation", times)],
+                columns=rr.Points2D.columns(
+                    positions=points, radii=np.full(len(points), _PARETO_RADIUS, np.float32)
+                ).partition([len(f) for _, f in self._fronts]),
+            )
+            self._fronts.clear()
         for path, rows in self._rows.items():
             if rows.times:
                 self.rec.send_columns(
@@ -250,9 +270,9 @@ class RerunSink:
         self._objective_names = names or self._objective_names
         front = np.asarray(data.get("front") or [], dtype=np.float64)
         if front.ndim == 2 and front.shape[1] >= 2:
-            self._set_time(frame)
             self._last_front = front[:, :2]
-            self.rec.log("optim/pareto", rr.Points2D(front[:, :2], radii=_PARETO_RADIUS))
+            self._fronts.append((frame.log_time_ns, self._last_front))
+            self._n_pending += len(front)
         for name, value in (data.get("best") or {}).items():
             if isinstance(value, int | float):
                 path = f"optim/objectives/{name}"

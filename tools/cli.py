@@ -118,14 +118,7 @@ def _summary(result: dict, run_dir: Path) -> None:
                 f"{ver['max_rotation'] * 57.2958:.2g}",
             ]
         table.add_row(str(i), s["stage"], *vals, "yes" if s["feasible"] else "no", *check)
-    out.print(table)
-    t = result.get("timing", {})
-    out.print(
-        f"GA {t.get('ga_s', 0):.2f} s ({int(t.get('ga_evals', 0))} evaluations), refine "
-        f"{t.get('refine_s', 0):.2f} s, verify {t.get('verify_s', 0):.2f} s",
-        highlight=False,
-    )
-    out.print(f"run folder: {run_dir}", highlight=False)
+    _footer(table, result, run_dir, "verify")
 
 
 def _swarm_summary(result: dict, run_dir: Path) -> None:
@@ -160,11 +153,15 @@ def _swarm_summary(result: dict, run_dir: Path) -> None:
             ]
     for k, v in rows:
         table.add_row(k, v)
+    _footer(table, result, run_dir, "simulation")
+
+
+def _footer(table: Table, result: dict, run_dir: Path, sim_label: str) -> None:
     out.print(table)
     t = result.get("timing", {})
     out.print(
         f"GA {t.get('ga_s', 0):.2f} s ({int(t.get('ga_evals', 0))} evaluations), refine "
-        f"{t.get('refine_s', 0):.2f} s, simulation {t.get('verify_s', 0):.2f} s",
+        f"{t.get('refine_s', 0):.2f} s, {sim_label} {t.get('verify_s', 0):.2f} s",
         highlight=False,
     )
     out.print(f"run folder: {run_dir}", highlight=False)
