@@ -187,6 +187,10 @@ class RerunSink:
         if self._n_pending >= self._max_pending:
             self._flush_pending()
 
+    def flush(self) -> None:
+        """Send what is buffered now (a live viewer shows it); `close()` does this too."""
+        self._flush_pending()
+
     def _flush_pending(self) -> None:
         if self._fronts:
             times = [t for t, _ in self._fronts]

@@ -430,6 +430,59 @@ def record(
         raise _fail(str(exc), EXIT_BAD_INPUT) from None
 
 
+@app.command()
+def view(
+    keyexpr: Annotated[str, typer.Argument(help="key expression, e.g. cosim/<run_id>/**")] = (
+        "cosim/**"
+    ),
+    connect: Annotated[str, typer.Option(help="router endpoint")] = "tcp/127.0.0.1:7447",
+    save: Annotated[
+        Path | None, typer.Option(help="write .rrd file(s) (one per run: NAME-<run_id>.rrd)")
+    ] = None,
+    rerun_url: Annotated[
+        str | None,
+        typer.Option(help="a running Rerun viewer, e.g. rerun+http://127.0.0.1:9876/proxy"),
+    ] = None,
+    spawn: Annotated[bool, typer.Option(help="start a Rerun viewer (needs a display)")] = False,
+    duration: Annotated[float | None, typer.Option(help="s, then stop", min=0)] = None,
+    zenoh_config: Annotated[
+        Path | None, typer.Option(help="Zenoh JSON5 config (TLS, user/password)")
+    ] = None,
+) -> None:
+    """Live viewer: frames from Zenoh into Rerun as they arrive, one recording per run."""
+    from bridge.zenoh_session import ZenohSessionError
+    from tools.viewer import view as run_viewer
+
+    if sum([save is not None, rerun_url is not None, spawn]) != 1:
+        raise _fail("give exactly one of --save FILE.rrd, --rerun-url URL, --spawn", EXIT_BAD_INPUT)
+    import threading
+
+    ready = threading.Event()
+    target = save or rerun_url or "a spawned viewer"
+    threading.Thread(
+        target=lambda: (
+            ready.wait()
+            and err.print(f"viewing {keyexpr} from {connect} into {target} (Ctrl-C to stop)")
+        ),
+        daemon=True,
+    ).start()
+    try:
+        stats = run_viewer(
+            connect,
+            keyexpr,
+            save=save,
+            connect=rerun_url,
+            spawn=spawn,
+            duration_s=duration,
+            config_file=str(zenoh_config) if zenoh_config else None,
+            ready=ready,
+        )
+    except ZenohSessionError as exc:
+        raise _fail(str(exc), EXIT_BAD_INPUT) from None
+    runs = ", ".join(f"{run} ({n} frames)" for run, n in stats.frames.items()) or "no runs"
+    err.print(f"viewed {runs}", highlight=False)  # Ctrl-C is the normal stop: exit 0
+
+
 def _verify(mcap_path: Path, run_dir: Path | None) -> int:
     from bridge.mcap_read import read_attachment, read_frames, read_metadata
     from bridge.replay import frames_equal

@@ -13,6 +13,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import pytest
+from rerun.chunk import RrdReader
 
 from bridge.mcap_read import is_complete, read_frames
 from bridge.zenoh_session import ZenohSessionError, free_port, open_client
@@ -91,6 +92,9 @@ def test_recording_a_run_over_zenoh_equals_its_own_mcap_and_replay_too(server, t
     bag = tmp_path / "bag.mcap"
     rec = start("record", "--connect", server, "--out", str(bag))
     wait_for_file_text(rec, "recording")
+    live = tmp_path / "live.rrd"
+    viewer = start("view", "--connect", server, "--save", str(live))
+    wait_for_file_text(viewer, "viewing")
     time.sleep(0.5)  # the subscription has reached the router
     run_dir = tmp_path / "run"
     args = ["scenarios/grasp_form_rectangle.yaml", "--out", str(run_dir), "--zenoh", server]
@@ -98,6 +102,10 @@ def test_recording_a_run_over_zenoh_equals_its_own_mcap_and_replay_too(server, t
     assert done.returncode == 0, done.stderr
     time.sleep(0.5)
     stop(rec)
+    _, view_err = stop(viewer)
+    assert "frames)" in view_err, view_err
+    chunks = list(RrdReader(str(live)).stream())
+    assert {"sim_time", "generation"} <= {t for c in chunks for t in c.timeline_names}
     assert is_complete(bag)
     own = per_topic(read_frames(run_dir / "recording.mcap"))
     got = per_topic(read_frames(bag))
