@@ -21,7 +21,7 @@ robots:
   max_wheel_torque: 0.5  # N m per wheel
   scatter_radius: [1.5, 3.0]   # m about the object's start
 obstacles:
-  - {radius: 0.25, center: [0.5, 0.8], orbit: 0.9, speed: 0.25, phase: 0.0}
+  - {radius: 0.25, center: [-1.0, 0.4], orbit: 0.7, speed: 0.25, phase: 0.0}   # crosses the robots' paths
 placement:
   k: 2.0                 # N^k in the lecture's objective
   eps: 0.1
