@@ -72,6 +72,8 @@ import exudyn.itemInterface as eii
 import numpy as np
 from scipy.optimize import linprog
 
+from sim.exudyn_contact import add_polygon_walls
+
 __all__ = ["GROUND_DAMPING_TIME", "VerifyResult", "VerifySettings", "verify_grasp"]
 
 #: time constant m/c (and I/c_rot) of the light viscous damping to ground, s
@@ -407,19 +409,8 @@ def verify_grasp(
     box = 3.0 * radius_obj + 2.0 * r_f
     gc.SetSearchTreeBox(pMin=[-box, -box, -2.0 * h_z], pMax=[box, box, 2.0 * h_z])
     gc.SetSearchTreeCellSize(numberOfCells=[4, 4, 1])
-    pts3, trigs = [], []
-    for i, (a, b) in enumerate(zip(a_edges, b_edges, strict=True)):
-        pts3 += [[a[0], a[1], -h_z], [b[0], b[1], -h_z], [b[0], b[1], h_z], [a[0], a[1], h_z]]
-        trigs += [[4 * i, 4 * i + 1, 4 * i + 2], [4 * i, 4 * i + 2, 4 * i + 3]]
     k_side, d_side = 2.0 * s.stiffness, 0.5 * s.damping  # series stiffness, parallel damping
-    gc.AddTrianglesRigidBodyBased(
-        rigidBodyMarkerIndex=m_body,
-        contactStiffness=k_side,
-        contactDamping=d_side,
-        frictionMaterialIndex=0,
-        pointList=pts3,
-        triangleList=trigs,
-    )
+    add_polygon_walls(gc, m_body, v, h_z, k_side, d_side)
     centres = p - n * (r_f - delta)[:, None]
     for c_i in centres:
         # a rigid (not position) marker: GeneralContact needs the orientation for friction

@@ -42,6 +42,7 @@ import exudyn.itemInterface as eii
 import numpy as np
 
 from sim.diffdrive import DiffDrive
+from sim.exudyn_contact import add_polygon_walls
 from sim.swarm_config import ObjectConfig, SimConfig
 from sim.swarm_geometry import PathMotion
 
@@ -156,19 +157,7 @@ class World:
         node = self._body(np.asarray(obj.start, float), obj.mass, inertia)
         self.obj_node_index = len(self._nodes) - 1
         mk = mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=node))
-        pts3, trigs = [], []
-        for i, a in enumerate(vertices):
-            b = vertices[(i + 1) % len(vertices)]
-            pts3 += [[a[0], a[1], -h_z], [b[0], b[1], -h_z], [b[0], b[1], h_z], [a[0], a[1], h_z]]
-            trigs += [[4 * i, 4 * i + 1, 4 * i + 2], [4 * i, 4 * i + 2, 4 * i + 3]]
-        gc.AddTrianglesRigidBodyBased(
-            rigidBodyMarkerIndex=mk,
-            contactStiffness=k_side,
-            contactDamping=d_side,
-            frictionMaterialIndex=0,
-            pointList=pts3,
-            triangleList=trigs,
-        )
+        add_polygon_walls(gc, mk, vertices, h_z, k_side, d_side)
         self.friction_force = obj.ground_mu * obj.mass * G
         if self.friction_force > 0:
             f_rot = self.friction_force * mean_r

@@ -248,8 +248,6 @@ def _optimise(config, problem, on_generation, out: FanOut, progress, timing: dic
             )
         )
     solutions.extend(refined)
-
-    solutions.extend(refined)
     return solutions, refined, feasible_idx, F_keep
 
 

@@ -56,6 +56,12 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
     _no_nan(result)
     stages = {s["stage"] for s in result["solutions"]}
     assert result["solutions"] and stages <= {"ga", "refined", "given"}
+    # every solution once; a refined one points at its GA seed
+    keys = [json.dumps(s, sort_keys=True) for s in result["solutions"]]
+    assert len(set(keys)) == len(keys)
+    for s in result["solutions"]:
+        if s["stage"] == "refined":
+            assert result["solutions"][s["seed_solution"]]["stage"] == "ga"
     for name in ("scenario.yaml", "recording.mcap", "recording.rrd"):
         assert (run / name).stat().st_size > 0
     pictures = {
