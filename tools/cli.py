@@ -49,13 +49,15 @@ def list_scenarios(
     files = sorted(folder.glob("*.yaml")) if folder.is_dir() else []
     if not files:
         raise _fail(f"no scenario files in {folder}", EXIT_BAD_INPUT)
-    table = Table("file", "name", "kind", "description")
+    table = Table("file", "kind", "description", title=f"scenarios in {folder}")
+    table.columns[0].no_wrap = True
     for f in files:
         try:
             cfg = load_scenario(f)
-            table.add_row(str(f), cfg.name, cfg.kind, cfg.description)
+            name = f.name if cfg.name == f.stem else f"{f.name} ({cfg.name})"
+            table.add_row(name, cfg.kind, cfg.description)
         except ScenarioError as exc:
-            table.add_row(str(f), "", "[red]invalid[/red]", str(exc.issues[0]))
+            table.add_row(f.name, "[red]invalid[/red]", str(exc.issues[0]))
     out.print(table)
 
 
