@@ -135,7 +135,12 @@ def _swarm_summary(result: dict, run_dir: Path) -> None:
             return "-" if v is None else f"{v:.3g}{unit}"
 
         rows += [
-            ("captured", f"{sim['captured']} at {fmt(sim.get('capture_time'), ' s')}"),
+            (
+                "captured",
+                "at the start (push)"
+                if result["kind"] == "push"
+                else f"{sim['captured']} at {fmt(sim.get('capture_time'), ' s')}",
+            ),
             ("sim time", fmt(sim["sim_time"], " s")),
             ("energy", fmt(sim["energy_J"], " J")),
             ("avoidance events", str(sim["avoidance_events"])),
