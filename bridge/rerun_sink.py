@@ -21,6 +21,8 @@ _PARETO_RADIUS = rr.Radius.ui_points(3.0)
 _TEXT_RADIUS = rr.Radius.ui_points(2.0)
 _CUBE_RADIUS = rr.Radius.ui_points(1.0)
 _KINDS = ("lines", "arrows", "spheres", "cubes", "texts")
+#: state leaves worth a plot of their own in the blueprint (the push kinds' progress)
+HEADLINE_LEAVES = ("distance_to_goal", "active_set")
 _STAGE_COLOURS = {"ga": (40, 110, 200), "refined": (210, 40, 40)}
 
 
@@ -150,6 +152,7 @@ class RerunSink:
         self._rows: dict[str, _Rows] = {}  # geometry not yet sent, by entity path
         self._scene_paths: dict[str, set[str]] = {}  # topic -> entity paths it drew
         self._series_roots: dict[str, Timeline] = {}
+        self._headline: dict[str, str] = {}  # headline leaf -> its path (own plot each)
         self._timelines: set[Timeline] = set()
         self._last_front: np.ndarray | None = None
         self._fronts: list[tuple[int, np.ndarray]] = []  # (generation, front) not yet sent
@@ -313,6 +316,9 @@ class RerunSink:
         self._series_roots.setdefault(root, frame.timeline)
         for leaf, value in rmap.numeric_leaves(frame.data):
             self._scalar(f"{root}/{leaf}", frame.timeline, frame.log_time_ns, value)
+        for leaf in HEADLINE_LEAVES:
+            if leaf in frame.data and leaf not in self._headline:
+                self._headline[leaf] = f"{root}/{leaf}"
 
     # -- closing ----------------------------------------------------------------------------
 
@@ -332,6 +338,8 @@ class RerunSink:
                     name=f"Pareto front: {pareto}",
                 )
             )
+        for leaf, path in self._headline.items():
+            sim_views.append(rrb.TimeSeriesView(origin=path, name=leaf.replace("_", " ")))
         for root, timeline in sorted(self._series_roots.items()):
             views = optim_views if timeline == "generation" else sim_views
             views.append(rrb.TimeSeriesView(origin=root, name=f"{root} ({timeline})"))
