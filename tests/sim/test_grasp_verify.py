@@ -282,3 +282,27 @@ def test_frictional_squeeze_stays_inside_the_cones_and_balances():
     rhs = -np.vstack([n.T, gv._cross2(p, n) / 0.1]) @ w
     tang = np.linalg.solve(a_t, rhs)
     assert np.all(np.abs(tang) <= cone * 0.8 * w + 1e-9)
+
+
+def _scenario_check(points: np.ndarray, normals: np.ndarray) -> dict:
+    """The check exactly as `cosim run` applies it, with the scenario's settings."""
+    from pathlib import Path
+
+    from sim.grasp import GraspKind
+    from sim.scenario import load_scenario
+
+    root = Path(__file__).resolve().parents[2]
+    kind = GraspKind(load_scenario(root / "scenarios/grasp_form_rectangle.yaml"))
+    solution = {
+        "contacts": [
+            {"point": p.tolist(), "normal": list(n)} for p, n in zip(points, normals, strict=True)
+        ]
+    }
+    return kind.simulate(solution, 0, 0.0).summary
+
+
+def test_the_run_check_passes_a_closed_grasp_and_fails_an_open_one():
+    assert _scenario_check(PINWHEEL_P, PINWHEEL_N)["passed"]
+    open_grasp = _scenario_check(BOTTOM_P, BOTTOM_N)
+    assert not open_grasp["passed"]
+    assert open_grasp["max_displacement"] > 10 * open_grasp["disp_tol"]
