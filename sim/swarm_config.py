@@ -128,7 +128,8 @@ class RobotsConfig(BaseModel):
 
 
 class ObstacleConfig(BaseModel):
-    """A disc moving on a circle about `center` (orbit 0: standing still)."""
+    """A disc moving on a circle about `center` (orbit 0: standing still), or starting at
+    `center` and looping through `waypoints` at `speed`."""
 
     model_config = Strict
     radius: Length
@@ -136,7 +137,29 @@ class ObstacleConfig(BaseModel):
     orbit: float = Field(default=0.0, ge=0, le=100, description="m, radius of the circle")
     speed: float = Field(default=0.0, ge=-10, le=10, description="m/s, > 0 counter-clockwise")
     phase: float = Field(default=0.0, description="rad, start angle on the circle")
+    waypoints: list[XY] | None = Field(
+        default=None, min_length=1, max_length=64, description="loop after center (m)"
+    )
     mass: float = Field(default=50.0, gt=0, le=1e5, description="kg (heavy: hardly pushed)")
+
+    @model_validator(mode="after")
+    def _one_motion(self) -> ObstacleConfig:
+        if self.waypoints is not None:
+            if self.orbit != 0:
+                raise FieldValueError("orbit", "give either an orbit or waypoints, not both")
+            if self.speed == 0:
+                raise FieldValueError("speed", "a waypoint loop needs a speed")
+        return self
+
+    def path(self) -> np.ndarray:
+        """The closed polyline the obstacle's centre travels (one point if it stands still)."""
+        c = np.asarray(self.center, float)
+        if self.waypoints is not None:
+            return np.vstack([c, np.asarray(self.waypoints, float), c])
+        if self.orbit <= 0 or self.speed == 0:
+            return c[None]
+        a = np.linspace(0.0, 2 * np.pi, 65)
+        return c + self.orbit * np.column_stack([np.cos(a), np.sin(a)])
 
 
 class PlacementConfig(BaseModel):
@@ -266,8 +289,10 @@ class SwarmBase(ScenarioBase):
         if not self.arena.contains(self.object.start[:2], self.circumradius):
             raise FieldValueError("object.start", "the object does not fit in the arena there")
         for i, ob in enumerate(self.obstacles):
-            if not self.arena.contains(ob.center, ob.orbit + ob.radius):
-                raise FieldValueError(f"obstacles.{i}.center", "the orbit leaves the arena")
+            if not all(self.arena.contains(q, ob.radius) for q in ob.path()):
+                raise FieldValueError(
+                    f"obstacles.{i}.center", "its path (orbit or waypoints) leaves the arena"
+                )
         if self.robots.start is not None:
             for i, p in enumerate(self.robots.start):
                 if not self.arena.contains(p[:2], r):

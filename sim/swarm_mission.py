@@ -85,16 +85,34 @@ def scatter_starts(config: SwarmBase, rng: np.random.Generator) -> np.ndarray:
             continue
         if any(np.linalg.norm(p - q[:2]) < 2 * r + 0.15 for q in out):
             continue
-        clear = True
-        for ob in config.obstacles:
-            d = abs(np.linalg.norm(p - np.asarray(ob.center)) - ob.orbit)
-            if d < ob.radius + r + 0.15:
-                clear = False
-        if clear:
+        if all(distance_to_path(p, ob.path()) >= ob.radius + r + 0.15 for ob in config.obstacles):
             out.append(np.array([p[0], p[1], th]))
     if len(out) < config.robots.max:
         raise ValueError("could not scatter the robots; widen robots.scatter_radius")
     return np.array(out)
+
+
+def distance_to_path(p: np.ndarray, path: np.ndarray) -> float:
+    """Distance from p to a polyline (or to its only point)."""
+    if len(path) == 1:
+        return float(np.linalg.norm(p - path[0]))
+    a, b = path[:-1], path[1:]
+    d = b - a
+    s = np.clip(np.sum((p - a) * d, axis=1) / np.maximum(np.sum(d * d, axis=1), 1e-300), 0, 1)
+    return float(np.min(np.linalg.norm(a + s[:, None] * d - p, axis=1)))
+
+
+def obstacle_motion(ob) -> PathMotion:
+    """An obstacle's prescribed motion: its circle, or its waypoint loop."""
+    if ob.waypoints is not None:
+        return PathMotion(
+            "waypoints",
+            np.asarray(ob.center, float),
+            points=ob.waypoints,
+            speed=abs(ob.speed),
+            loop=True,
+        )
+    return orbit(np.asarray(ob.center), ob.orbit, ob.speed, ob.phase)
 
 
 def object_motion(config: SwarmBase) -> PathMotion:
@@ -148,10 +166,7 @@ class Mission:
             starts = np.zeros((n, 3))
             starts[cols] = pool[rows]
         self.starts = starts
-        obstacles = [
-            Obstacle(ob.radius, ob.mass, orbit(np.asarray(ob.center), ob.orbit, ob.speed, ob.phase))
-            for ob in config.obstacles
-        ]
+        obstacles = [Obstacle(ob.radius, ob.mass, obstacle_motion(ob)) for ob in config.obstacles]
         self.obstacle_radii = np.array([ob.radius for ob in config.obstacles])
         extent = 0.5 * max(config.arena.width, config.arena.height) + 1.0
         self.world = World(

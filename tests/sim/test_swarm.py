@@ -216,6 +216,18 @@ goal:
 
 BAD = [
     (
+        "orbit and waypoints",
+        GOOD.replace("orbit: 0.9,", "orbit: 0.9, waypoints: [[1, 1]],"),
+        "10:47: obstacles[0].orbit",
+        "either an orbit or waypoints",
+    ),
+    (
+        "waypoint loop leaves the arena",
+        GOOD.replace("orbit: 0.9,", "waypoints: [[1, 1], [6, 0]],"),
+        "10:28: obstacles[0].center",
+        "leaves the arena",
+    ),
+    (
         "negative robot radius",
         GOOD.replace("radius: 0.1", "radius: -0.1"),
         "8:11: robots.radius",
@@ -307,3 +319,20 @@ def test_scene_and_log_frames_validate_against_foxglove_schemas():
     frames = kind.static_frames() + [f for f in sim.frames if f.topic in ("/scene", "/log")][:50]
     for f in frames:
         assert schemas.errors(f.schema, f.data) == [], f.topic
+
+
+def test_obstacle_on_a_waypoint_loop_visits_its_points():
+    from sim.swarm_mission import obstacle_motion
+
+    cfg = parse_scenario(
+        GOOD.replace("orbit: 0.9,", "waypoints: [[1.5, 0.8], [1.5, 1.8]],"), "t.yaml"
+    )
+    ob = cfg.obstacles[0]
+    motion = obstacle_motion(ob)
+    p0, v0 = motion.state(0.0)
+    assert np.allclose(p0, [0.5, 0.8]) and np.allclose(v0, [0.25, 0.0])
+    loop = 1.0 + 1.0 + np.hypot(1.0, 1.0)
+    back, _ = motion.state(loop / 0.25)
+    assert np.allclose(back, [0.5, 0.8], atol=1e-9)
+    up, _ = motion.state(1.5 / 0.25)
+    assert np.allclose(up, [1.5, 1.3])
