@@ -90,6 +90,11 @@ def run_config(config, options: RunOptions) -> RunOutcome:
     final_dir = Path(options.out) if options.out else Path(options.runs_dir) / run_id
     if final_dir.exists():
         raise FileExistsError(f"run folder {final_dir} already exists")
+    kind_class = registry.kind_class(config.kind)
+    extra = () if options.controller is None else (options.controller,)
+    kind = kind_class(config, *extra)
+    # the kind's facts (object outline, robot radius, ...) so a recording draws without code
+    facts = json.dumps(kind.describe(), indent=1, sort_keys=True).encode()
     work_dir = final_dir.with_name(final_dir.name + ".partial")
     work_dir.mkdir(parents=True, exist_ok=False)
     scenario_text = dump_scenario(config)
@@ -103,7 +108,7 @@ def run_config(config, options: RunOptions) -> RunOutcome:
             McapSink(
                 work_dir / "recording.mcap",
                 metadata=meta,
-                attachments={"scenario.yaml": scenario_text.encode()},
+                attachments={"scenario.yaml": scenario_text.encode(), "object.json": facts},
             )
         )
     if options.rerun:
@@ -123,7 +128,7 @@ def run_config(config, options: RunOptions) -> RunOutcome:
         "status": "running",
     }
     try:
-        result |= _execute(config, out, options, work_dir)
+        result |= _execute(config, kind, out, options, work_dir)
         result["status"] = "ok"
     except KeyboardInterrupt:
         result["status"] = "interrupted"
@@ -251,13 +256,9 @@ def _optimise(config, problem, on_generation, out: FanOut, progress, timing: dic
     return solutions, refined, feasible_idx, F_keep
 
 
-def _execute(config, out: FanOut, options: RunOptions, work_dir: Path) -> dict[str, Any]:
+def _execute(config, kind, out: FanOut, options: RunOptions, work_dir: Path) -> dict[str, Any]:
     progress = options.progress or (lambda stage, done, total: None)
     timing: dict[str, float] = {}
-    kind_class = registry.kind_class(config.kind)
-    kind = (
-        kind_class(config) if options.controller is None else kind_class(config, options.controller)
-    )
     problem = kind.problem
     for frame in kind.static_frames():
         out.write(frame)

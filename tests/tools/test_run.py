@@ -15,7 +15,7 @@ import pytest
 from mcap.reader import make_reader
 from rerun.chunk import RrdReader
 
-from bridge.mcap_read import inspect, read_frames
+from bridge.mcap_read import inspect, read_attachment, read_frames
 from tools.runner import RunOptions, run_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -83,7 +83,11 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
     assert {"foxglove.SceneUpdate", "foxglove.Log", "cosim.Generation"} <= schemas
     assert meta["cosim"]["scenario"] == result["scenario"]
     assert meta["cosim"]["seed"] == str(result["seed"])
-    assert "scenario.yaml" in attachments
+    assert {"scenario.yaml", "object.json"} <= attachments
+    facts = json.loads(read_attachment(run / "recording.mcap", "object.json"))
+    assert len(facts["object"]["vertices"]) >= 3
+    if kind != "grasp":
+        assert facts["robot_radius"] > 0
     # the .rrd opens with rerun's reader, with both timelines
     chunks = list(RrdReader(str(run / "recording.rrd")).stream())
     paths = {c.entity_path for c in chunks}
