@@ -284,6 +284,15 @@ class SwarmBase(ScenarioBase):
             )
         if self.robots.max < 4 and self.kind != "push":
             raise FieldValueError("robots.max", "planar form closure needs at least 4 robots")
+        from sim.swarm_problem import most_that_fit  # here: it needs this module's models
+
+        most = most_that_fit(v, self.placement, r)
+        if most < self.robots.min:
+            raise FieldValueError(
+                "robots.min",
+                f"at most {most} robots of radius {r:g} m fit on the object's usable boundary "
+                f"places ({2 * r + self.placement.clearance:g} m apart)",
+            )
         if self.placement.boundary_points < self.robots.max:
             raise FieldValueError("placement.boundary_points", "fewer places than robots.max")
         if not self.arena.contains(self.object.start[:2], self.circumradius):

@@ -197,6 +197,25 @@ def candidates(
     return geometry.Boundary(b.points[keep], b.normals[keep], b.edge[keep], b.s[keep])
 
 
+def most_that_fit(vertices: np.ndarray, placement: PlacementConfig, radius: float) -> int:
+    """How many robot discs the usable places take at most without overlapping (greedy from
+    every start along the boundary: exact for convex outlines up to the sampling)."""
+    b = candidates(vertices, placement, radius)
+    centres = b.points - b.normals * radius
+    gap = 2 * radius + placement.clearance
+    ok = np.linalg.norm(centres[:, None] - centres[None], axis=-1) >= gap * (1 - 1e-9)
+    n = len(centres)
+    best = 0
+    for start in range(n):
+        chosen = [start]
+        for j in range(start + 1, start + n):
+            j %= n
+            if all(ok[j, c] for c in chosen):
+                chosen.append(j)
+        best = max(best, len(chosen))
+    return best
+
+
 def places_json(P: np.ndarray, N: np.ndarray, radius: float, margin: float) -> dict[str, Any]:
     """The decoded placement: object frame, metres, inward unit normals; where each robot's
     centre touches (`centre`) and waits on the expanded boundary (`standby`)."""

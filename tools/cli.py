@@ -125,10 +125,15 @@ def _summary(result: dict, run_dir: Path) -> None:
 
 def _swarm_summary(result: dict, run_dir: Path) -> None:
     """The swarm kinds: what the simulation of the chosen placement gave."""
-    sim = next((s["verification"] for s in result["solutions"] if s.get("verification")), None)
+    chosen = next((s for s in result["solutions"] if s.get("verification")), None)
+    sim = chosen["verification"] if chosen else None
     table = Table(title=f"{result['scenario']} (seed {result['seed']})", show_header=False)
     robots = result.get("robots") or {}
     rows = [("robots", str(robots.get("count", "")))]
+    if chosen is not None and not chosen["feasible"]:
+        rows.append(
+            ("placement", "[red]INFEASIBLE: none met the constraints; ran the least bad[/red]")
+        )
     if sim:
 
         def fmt(v, unit=""):
@@ -153,7 +158,7 @@ def _swarm_summary(result: dict, run_dir: Path) -> None:
             rows.append(("min obstacle gap", fmt(sim["min_obstacle_gap"], " m")))
         if "reached" in sim:
             rows += [
-                ("goal reached", str(sim["reached"])),
+                ("goal reached", "yes" if sim["reached"] else "[red]NO[/red]"),
                 ("final distance", fmt(sim["final_distance"], " m")),
                 ("push time", fmt(sim.get("push_time"), " s")),
                 ("decisions / repositions", f"{sim['decisions']} / {sim['repositions']}"),

@@ -216,6 +216,12 @@ goal:
 
 BAD = [
     (
+        "more robots than the places take",
+        GOOD.replace("min: 3\n  max: 8", "min: 9\n  max: 9"),
+        "6:8: robots.min",
+        "at most 8 robots",
+    ),
+    (
         "orbit and waypoints",
         GOOD.replace("orbit: 0.9,", "orbit: 0.9, waypoints: [[1, 1]],"),
         "10:47: obstacles[0].orbit",
