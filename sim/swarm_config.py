@@ -334,6 +334,15 @@ class _GoalMixin(SwarmBase):
                 f"unreachable: the object and its robots ({pad:.3g} m about the goal) do not "
                 f"fit in the {self.arena.width:g} x {self.arena.height:g} m arena there",
             )
+        goal = np.asarray(self.goal.position, float)
+        for i, ob in enumerate(self.obstacles):
+            path = ob.path()
+            if len(path) == 1 and np.linalg.norm(goal - path[0]) < ob.radius + pad:
+                raise FieldValueError(
+                    "goal.position",
+                    f"unreachable: standing obstacle {i} (at {list(ob.center)}, radius "
+                    f"{ob.radius:g} m) leaves no room for the object and its robots there",
+                )
         return self
 
 

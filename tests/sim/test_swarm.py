@@ -258,6 +258,12 @@ BAD = [
         "unreachable",
     ),
     (
+        "goal on a standing obstacle",
+        PUSH + "obstacles:\n  - {radius: 0.4, center: [1.2, 0.5]}\n",
+        "7:13: goal.position",
+        "standing obstacle 0",
+    ),
+    (
         "goal at the wall",
         PUSH.replace("[1.0, 0.5]", "[4.8, 0.5]"),
         "7:13: goal.position",
