@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -63,6 +64,7 @@ class LockStepController:
         timeout_s: float = 1.0,
         on_timeout: OnTimeout = "hold",
         default_action: Any = None,
+        warn: Callable[[str], None] = lambda m: print(m, file=sys.stderr, flush=True),
     ) -> None:
         if on_timeout not in ("hold", "abort"):
             raise ValueError(f"on_timeout must be 'hold' or 'abort', got {on_timeout!r}")
@@ -75,6 +77,7 @@ class LockStepController:
         self.timeout_s = timeout_s
         self.on_timeout = on_timeout
         self.default_action = default_action
+        self.warn = warn
         self.timeouts: list[tuple[int, str]] = []  # (step, agent) covered by `hold`
         self._last: dict[str, Any] = {}
         self._answers: dict[str, Any] = {}
@@ -117,7 +120,9 @@ class LockStepController:
             self._answers = {}
         payload = json.dumps({"step": step, "t": t, "obs": obs}, allow_nan=False)
         self._publisher.put(payload.encode())
-        deadline = time.monotonic() + self.timeout_s
+        # nobody subscribed any more (the agent is gone): do not wait for it every step
+        wait = self.timeout_s if self._publisher.matching_status.matching else 0.0
+        deadline = time.monotonic() + wait
         with self._cond:
             while len(self._answers) < len(self.agents):
                 left = deadline - time.monotonic()
@@ -134,16 +139,24 @@ class LockStepController:
                 raise LockStepTimeout(agent, step, self.timeout_s, "on_timeout: abort")
             elif agent in self._last:
                 actions[agent] = self._last[agent]
-                self.timeouts.append((step, agent))
+                self._held(step, agent)
             elif self.default_action is not None:
                 actions[agent] = self.default_action
-                self.timeouts.append((step, agent))
+                self._held(step, agent)
             else:
                 raise LockStepTimeout(
                     agent, step, self.timeout_s, "on_timeout: hold, but no action to hold yet"
                 )
         self._last.update(actions)
         return actions
+
+    def _held(self, step: int, agent: str) -> None:
+        if not self.timeouts:
+            self.warn(
+                f"lock-step: agent {agent!r} sent no action for step {step} within "
+                f"{self.timeout_s:g} s; holding its last action (on_timeout: hold)"
+            )
+        self.timeouts.append((step, agent))
 
     def close(self) -> None:
         for entity in (self._publisher, self._subscriber):
@@ -221,6 +234,12 @@ class SwarmLockStep:
             )
         self.avoidances = int(action.get("avoidances", self.avoidances))
         return wheels
+
+    @property
+    def held(self) -> dict[str, int] | None:
+        """Steps covered by `hold` (for result.json), None while the agent answered all."""
+        t = self.lockstep.timeouts
+        return {"held_steps": len(t), "first_held_step": t[0][0]} if t else None
 
     def close(self) -> None:
         self.lockstep.close()

@@ -430,12 +430,18 @@ def verify_grasp(
     t_mid = (np.arange(n_steps + 1) - 0.5) * h
     w_steps = _wrench_profile(t_mid, s).tolist()
 
+    interrupted: list[BaseException] = []
+
     def pre_step(mbs_, t):
-        i = min(max(round(t / h), 1), n_steps)
-        wi = w_steps[i]
-        mbs_.SetLoadParameter(l_force, "loadVector", [wi[0], wi[1], 0.0])
-        mbs_.SetLoadParameter(l_torque, "loadVector", [0.0, 0.0, wi[2]])
-        return True
+        try:
+            i = min(max(round(t / h), 1), n_steps)
+            wi = w_steps[i]
+            mbs_.SetLoadParameter(l_force, "loadVector", [wi[0], wi[1], 0.0])
+            mbs_.SetLoadParameter(l_torque, "loadVector", [0.0, 0.0, wi[2]])
+            return True
+        except BaseException as exc:  # Ctrl-C lands here: stop cleanly, re-raise after
+            interrupted.append(exc)
+            return False
 
     mbs.SetPreStepUserFunction(pre_step)
 
@@ -465,6 +471,8 @@ def verify_grasp(
     ss.show.computationTime = False
     ss.parallel.numberOfThreads = 1
     ok = mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.RK44)
+    if interrupted:
+        raise interrupted[0]
 
     qd = np.asarray(mbs.GetSensorStoredData(s_q))
     vd = np.asarray(mbs.GetSensorStoredData(s_v))

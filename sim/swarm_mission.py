@@ -528,6 +528,11 @@ class Mission:
             "capture_time": self.capture_time,
             "max_penetration": {k: float(v) for k, v in self.max_pen.items()},
             "avoidance_events": int(getattr(self.controller, "avoidances", 0)),
+            **(
+                {"lockstep": held}
+                if (held := getattr(self.controller, "held", None)) is not None
+                else {}
+            ),
             "energy_J": float(self.energy),
             "events": [{"t": t, "event": e} for t, e in self.events],
         }

@@ -294,6 +294,7 @@ class World:
         h, dt = self.h, self.dt
         nxt = [0.0]
         k = [0]
+        failure: list[BaseException] = []  # raised by on_control: re-raised after the solver
 
         def pre_step(mbs_, t_end: float) -> bool:
             t = t_end - h  # the state seen here is at the start of the step
@@ -302,7 +303,11 @@ class World:
             state = self.read(k[0] * dt)
             k[0] += 1
             nxt[0] = k[0] * dt
-            return bool(on_control(state))
+            try:
+                return bool(on_control(state))
+            except BaseException as exc:  # Exudyn would wrap it in a ModelError with its stack
+                failure.append(exc)
+                return False
 
         self.mbs.SetPreStepUserFunction(pre_step)
         n_steps = math.ceil(duration / h - 1e-9)
@@ -315,4 +320,7 @@ class World:
         ss.timeIntegration.explicit.computeEndOfStepAccelerations = False
         ss.show.computationTime = False
         ss.parallel.numberOfThreads = 1
-        return bool(self.mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.RK44))
+        ok = bool(self.mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.RK44))
+        if failure:
+            raise failure[0]
+        return ok

@@ -154,6 +154,15 @@ def _swarm_summary(result: dict, run_dir: Path) -> None:
                 ", ".join(f"{k} {v * 1e3:.2g} mm" for k, v in sim["max_penetration"].items()),
             ),
         ]
+        if sim.get("lockstep"):
+            held = sim["lockstep"]
+            rows.append(
+                (
+                    "lock-step",
+                    f"[red]agent silent: {held['held_steps']} steps held from step "
+                    f"{held['first_held_step']}[/red]",
+                )
+            )
         if "min_obstacle_gap" in sim:
             rows.append(("min obstacle gap", fmt(sim["min_obstacle_gap"], " m")))
         if "reached" in sim:

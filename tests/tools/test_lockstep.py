@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from bridge.zenoh_cosim import lockstep_for
+from bridge.zenoh_cosim import LockStepTimeout, lockstep_for
 from bridge.zenoh_session import open_client, open_router
 from sim.scenario import load_scenario
 from tools.runner import RunOptions, run_config
@@ -74,7 +74,7 @@ def test_agent_that_stops_answering_aborts_with_a_clear_message(net, tmp_path):
     config = load_scenario(SCENARIO, TINY)
     agent = SwarmAgent(agents, silent_after(config, 20), run_id="abort-test")
     try:
-        with pytest.raises(Exception, match=r"swarm.*step 21") as info:
+        with pytest.raises(LockStepTimeout, match=r"swarm.*step 21") as info:
             run(
                 tmp_path,
                 "abort",
@@ -87,6 +87,7 @@ def test_agent_that_stops_answering_aborts_with_a_clear_message(net, tmp_path):
     assert "abort" in str(info.value)
     result = json.loads((tmp_path / "abort.partial" / "result.json").read_text())
     assert result["status"] == "failed" and "LockStepTimeout" in result["error"]
+    assert "ModelError" not in result["error"] and "Traceback" not in result["error"]
 
 
 def test_hold_keeps_the_last_wheel_speeds_and_finishes(net, tmp_path):
@@ -99,6 +100,8 @@ def test_hold_keeps_the_last_wheel_speeds_and_finishes(net, tmp_path):
     finally:
         agent.close()
     assert result["status"] == "ok"
+    sim = next(s["verification"] for s in result["solutions"] if s.get("verification"))
+    assert sim["lockstep"]["held_steps"] > 0 and sim["lockstep"]["first_held_step"] == 21
 
 
 def test_cli_refuses_a_lockstep_scenario_without_zenoh(tmp_path):
