@@ -445,6 +445,9 @@ def record(
 
     if out_file.exists():
         raise _fail(f"--out {out_file} already exists", EXIT_BAD_INPUT)
+    if not out_file.parent.is_dir():
+        raise _fail(f"--out {out_file}: folder {out_file.parent} does not exist", EXIT_BAD_INPUT)
+    _check_keyexpr(keyexpr)
     try:
         run_recorder(connect, out_file, keyexpr, config_file=zenoh_config, duration_s=duration)
     except ZenohSessionError as exc:
@@ -474,6 +477,9 @@ def view(
     from bridge.zenoh_session import ZenohSessionError
     from tools.viewer import view as run_viewer
 
+    _check_keyexpr(keyexpr)
+    if save is not None and not save.parent.is_dir():
+        raise _fail(f"--save {save}: folder {save.parent} does not exist", EXIT_BAD_INPUT)
     if sum([save is not None, rerun_url is not None, spawn]) != 1:
         raise _fail("give exactly one of --save FILE.rrd, --rerun-url URL, --spawn", EXIT_BAD_INPUT)
     import threading
@@ -504,6 +510,16 @@ def view(
     err.print(f"viewed {runs}", highlight=False)  # Ctrl-C is the normal stop: exit 0
 
 
+def _check_keyexpr(keyexpr: str) -> None:
+    import zenoh
+
+    try:
+        zenoh.KeyExpr(keyexpr)
+    except Exception as exc:
+        why = str(exc).split(" at /")[0]  # drop zenoh's Rust source location
+        raise _fail(f"{keyexpr!r} is not a Zenoh key expression ({why})", EXIT_BAD_INPUT) from None
+
+
 def _verify(mcap_path: Path, run_dir: Path | None) -> int:
     from bridge.mcap_read import read_attachment, read_frames, read_metadata
     from bridge.replay import frames_equal
@@ -511,7 +527,14 @@ def _verify(mcap_path: Path, run_dir: Path | None) -> int:
     from tools.runner import RunOptions, run_config
 
     meta = read_metadata(mcap_path)
-    text = read_attachment(mcap_path, "scenario.yaml").decode()
+    try:
+        text = read_attachment(mcap_path, "scenario.yaml").decode()
+    except KeyError:
+        raise _fail(
+            f"{mcap_path} has no scenario.yaml attachment (recorded over Zenoh?): verify the "
+            "run folder or the run's own recording.mcap instead",
+            EXIT_BAD_INPUT,
+        ) from None
     config = parse_scenario(text, f"{mcap_path}:scenario.yaml")
     with tempfile.TemporaryDirectory() as tmp:
         redo = run_config(config, RunOptions(out=Path(tmp) / "run", rerun=False, plots=False))

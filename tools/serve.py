@@ -55,6 +55,10 @@ class Caps:
     max_evaluations: int = 200_000  # population x generations
     max_refine: int = 8
     max_verify: int = 8
+    max_sim_steps: int = 2_000_000  # integration steps of one simulation (duration / step)
+    max_control_steps: int = 50_000  # control steps of one simulation (duration x control_hz)
+    max_lockstep_wait_s: float = 60.0  # controller.wait_s and timeout_s
+    max_flow_depth: int = 32  # nesting of [ and { in the YAML text
 
 
 @dataclass
@@ -107,7 +111,14 @@ def check_request(payload: bytes | None, parameters: str, caps: Caps) -> Any:
     except UnicodeDecodeError:
         raise RequestError("payload is not UTF-8 text") from None
     try:
+        depth = 0
         for token in yaml.scan(text, Loader=yaml.SafeLoader):
+            if isinstance(token, yaml.FlowSequenceStartToken | yaml.FlowMappingStartToken):
+                depth += 1
+                if depth > caps.max_flow_depth:
+                    raise RequestError(f"YAML nested deeper than {caps.max_flow_depth} levels")
+            elif isinstance(token, yaml.FlowSequenceEndToken | yaml.FlowMappingEndToken):
+                depth -= 1
             if isinstance(token, yaml.TagToken):
                 raise RequestError("YAML tags (!!python/..., !tag) are not accepted")
             if isinstance(token, yaml.AnchorToken | yaml.AliasToken):
@@ -128,7 +139,31 @@ def check_request(payload: bytes | None, parameters: str, caps: Caps) -> Any:
         section = getattr(config, name, None)
         if section is not None and getattr(section, "solutions", 0) > cap:
             raise RequestError(f"{name}.solutions = {section.solutions} is over the cap of {cap}")
+    _check_sim_budget(config, caps)
     return config
+
+
+def _check_sim_budget(config: Any, caps: Caps) -> None:
+    """Simulation length caps (the swarm kinds' `sim`, lock-step waits)."""
+    sim = getattr(config, "sim", None)
+    if sim is not None:
+        steps = sim.duration / sim.step
+        if steps > caps.max_sim_steps:
+            raise RequestError(
+                f"budget over the server cap: sim.duration / sim.step = {steps:.3g} "
+                f"integration steps > {caps.max_sim_steps}"
+            )
+        control = sim.duration * sim.control_hz
+        if control > caps.max_control_steps:
+            raise RequestError(
+                f"budget over the server cap: sim.duration x sim.control_hz = {control:.3g} "
+                f"control steps > {caps.max_control_steps}"
+            )
+    ctl = getattr(config, "controller", None)
+    if ctl is not None and max(ctl.wait_s, ctl.timeout_s) > caps.max_lockstep_wait_s:
+        raise RequestError(
+            f"controller.wait_s and timeout_s are capped at {caps.max_lockstep_wait_s:g} s here"
+        )
 
 
 def _worker(

@@ -107,6 +107,8 @@ def test_recording_a_run_over_zenoh_equals_its_own_mcap_and_replay_too(server, t
     chunks = list(RrdReader(str(live)).stream())
     assert {"sim_time", "generation"} <= {t for c in chunks for t in c.timeline_names}
     assert is_complete(bag)
+    done = cosim("replay", str(bag), "--verify")  # a bag has no scenario to re-run
+    assert done.returncode == 2 and "no scenario.yaml attachment" in done.stderr
     own = per_topic(read_frames(run_dir / "recording.mcap"))
     got = per_topic(read_frames(bag))
     assert set(got) == set(own)
@@ -143,6 +145,15 @@ def test_zenoh_commands_without_a_router_fail_clearly(tmp_path):
     assert not (tmp_path / "r").exists() and not (tmp_path / "r.partial").exists()
     done = cosim("record", "--connect", nobody, "--out", str(tmp_path / "x.mcap"))
     assert done.returncode == 2 and "Traceback" not in done.stderr
+    for args in (
+        ["record", "bad key//x", "--out", str(tmp_path / "y.mcap")],
+        ["record", "--out", str(tmp_path / "no" / "such" / "x.mcap")],
+        ["view", "a//b", "--save", str(tmp_path / "v.rrd")],
+        ["view", "--save", str(tmp_path / "v.rrd"), "--spawn"],
+    ):
+        done = cosim(*args, "--connect", nobody)
+        assert done.returncode == 2, args
+        assert "Traceback" not in done.stderr and "error:" in done.stderr, args
 
 
 @pytest.mark.slow

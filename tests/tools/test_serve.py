@@ -101,6 +101,19 @@ HOSTILE = {
     "not a mapping": (b"- 1\n- 2\n", "invalid"),
     "unknown kind": (b"name: x\nkind: rm -rf\n", "invalid"),
     "empty": (b"", "empty request"),
+    "deep nesting": (b"a: " + b"[" * 5000 + b"]" * 5000 + b"\n", "nested deeper"),
+    "huge simulation": (
+        (ROOT / "scenarios/swarm_capture.yaml")
+        .read_text()
+        .replace("  step: 0.002", "  step: 0.0000001")
+        .encode(),
+        "integration steps",
+    ),
+    "endless lock-step wait": (
+        (ROOT / "scenarios/swarm_capture.yaml").read_text().encode()
+        + b"controller: {kind: zenoh, wait_s: 3600}\n",
+        "capped",
+    ),
 }
 
 
