@@ -217,6 +217,8 @@ class GoalConfig(BaseModel):
     model_config = Strict
     position: XY
     tolerance: float = Field(default=0.1, gt=0, le=10, description="m")
+    heading: float | None = Field(default=None, description="rad, the object's final heading")
+    heading_tol: float = Field(default=0.15, gt=0, le=3.2, description="rad")
 
 
 class PushConfig(BaseModel):
@@ -228,6 +230,9 @@ class PushConfig(BaseModel):
     passive_gap: float = Field(default=0.04, ge=0, le=10, description="m kept by passive robots")
     min_gain: float = Field(default=0.5, ge=0, le=64, description="least D . sum F to push")
     moment_tol: float = Field(default=0.3, ge=0, le=64, description="|sum M| / size allowed")
+    turn_moment: float = Field(
+        default=0.1, ge=0, le=64, description="least sum M / size that turns to goal.heading"
+    )
 
 
 class ControllerConfig(BaseModel):

@@ -28,7 +28,7 @@ from scipy.optimize import linear_sum_assignment
 from sim.diffdrive import DiffDrive
 from sim.push_ga import choose_active
 from sim.swarm_config import SwarmBase
-from sim.swarm_geometry import Outline, PathMotion, orbit, rot, to_world
+from sim.swarm_geometry import Outline, PathMotion, orbit, rot, to_world, wrap
 from sim.swarm_planning import ProjectiveController
 from sim.swarm_problem import candidates
 from sim.swarm_world import Obstacle, World, WorldState
@@ -63,6 +63,13 @@ class _Push:
     movers: np.ndarray = field(default_factory=lambda: np.zeros(0, bool))
     start_time: float | None = None
     end_time: float | None = None
+    turning: bool = False  # turning in place at the goal (only the heading is left)
+
+
+#: |sum F| (unit pushes) allowed while the object turns in place at the goal
+TURN_IN_PLACE_FORCE = 0.5
+#: bound of |sum M| / size for the robots that turn the object in place (only its sign counts)
+TURN_MAX_MOMENT = 1e3
 
 
 def scatter_starts(config: SwarmBase, rng: np.random.Generator) -> np.ndarray:
@@ -293,18 +300,25 @@ class Mission:
         if self.push.start_time is None:
             self.push.start_time = t
         dist = float(np.linalg.norm(self.goal - s.object[:2]))
-        if dist <= self.cfg.goal.tolerance:
+        turn = self._heading_error(s)
+        tol = self.cfg.goal.tolerance
+        # turning in place near the goal, with a margin so the turn may drift a little
+        in_place = dist <= (2.0 * tol if self.push.turning else tol)
+        self.push.turning = in_place and abs(turn) > self.cfg.goal.heading_tol
+        if dist <= tol and abs(turn) <= self.cfg.goal.heading_tol:
             self.phase = "at_goal"
             self.push.end_time = t
             self.push.active[:] = False
             self.done_time = t
-            self._event(t, f"at the goal (distance {dist:.3f} m)")
+            extra = "" if self.cfg.goal.heading is None else f", heading error {turn:+.3f} rad"
+            self._event(t, f"at the goal (distance {dist:.3f} m{extra})")
             return
         if self.phase == "reposition":
             movers = self.push.movers
             cap = self.cfg.capture
             err = np.linalg.norm(s.robots[:, :2] - self._world_places(s, 0.0), axis=1)
-            if np.all(gaps[movers] < cap.contact_tol) and np.all(err[movers] < 0.5 * cap.place_tol):
+            near = (1.0 if self.push.turning else 0.5) * cap.place_tol  # a turning place moves
+            if np.all(gaps[movers] < cap.contact_tol) and np.all(err[movers] < near):
                 self.phase = "push"
                 self.push.next_decision = t
                 self._event(t, "repositioned")
@@ -314,21 +328,45 @@ class Mission:
             return
         self.push.next_decision = t + pc.decision_s
         D, F, M = self._push_terms(s)
+        target, tol = 0.0, pc.moment_tol
+        if self.push.turning:
+            # translate first, then turn in place: a couple of robots, little net force,
+            # the full turning moment from a quarter turn off; the band keeps its sign
+            # any moment of the right sign (the push speed slows the turn near the heading)
+            D = np.zeros(2)
+            hi = TURN_MAX_MOMENT
+            target = math.copysign(0.5 * (pc.turn_moment + hi), turn)
+            tol = 0.5 * (hi - pc.turn_moment)
         seed = (self.seed * 7919 + self.push.decisions) % (2**32)
         choice = choose_active(
             D,
             F,
             M,
-            pc.moment_tol,
+            tol,
             population=pc.population,
             generations=pc.generations,
             seed=seed,
+            moment_target=target,
+            max_force=TURN_IN_PLACE_FORCE if self.push.turning else None,
         )
         self.push.decisions += 1
-        if choice.feasible and choice.gain >= pc.min_gain:
+        if choice.feasible and (choice.gain >= pc.min_gain or self.push.turning):
             self.push.active = choice.active.copy()
+        elif self.push.turning:
+            self._reposition(s, D, turn=float(np.sign(turn)))
         else:
             self._reposition(s, D)
+
+    def _heading_summary(self, last: dict[str, Any] | None) -> dict[str, float]:
+        heading = self.cfg.goal.heading
+        if heading is None or not last:
+            return {}
+        return {"heading_error": float(wrap(heading - last["object"]["pose"][2]))}
+
+    def _heading_error(self, s: WorldState) -> float:
+        """Goal heading minus the object's heading, wrapped (0 without a goal heading)."""
+        heading = self.cfg.goal.heading
+        return 0.0 if heading is None else float(wrap(heading - float(s.object[2])))
 
     def _push_terms(self, s: WorldState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         d = self.goal - s.object[:2]
@@ -340,9 +378,11 @@ class Mission:
         ) / self.scale
         return D, F, M
 
-    def _reposition(self, s: WorldState, D: np.ndarray) -> None:
+    def _reposition(self, s: WorldState, D: np.ndarray, turn: float = 0.0) -> None:
         """Move the two robots nearest (along the boundary) to the best pushing pair of places
-        for direction D: largest D . (n_a + n_b) with a small net moment, robots fitting."""
+        for direction D: largest D . (n_a + n_b) with a small net moment, robots fitting; or,
+        to turn in place (`turn` = +-1), the pair with the largest moment of that sign whose
+        net force is small (a couple)."""
         th = float(s.object[2])
         D_loc = rot(th).T @ D
         P, N = self.cands.points, self.cands.normals
@@ -351,10 +391,14 @@ class Mission:
         C = P - N * self.r
         ia, ib = np.triu_indices(len(P), 1)
         min_gap = 2 * self.r + self.cfg.placement.clearance
-        ok = (np.linalg.norm(C[ia] - C[ib], axis=1) >= min_gap) & (
-            np.abs(m[ia] + m[ib]) <= self.cfg.push.moment_tol
-        )
-        score = np.where(ok, gain[ia] + gain[ib], -np.inf)
+        fits = np.linalg.norm(C[ia] - C[ib], axis=1) >= min_gap
+        if turn:
+            net = np.linalg.norm(N[ia] + N[ib], axis=1)
+            ok = fits & (net <= TURN_IN_PLACE_FORCE)
+            score = np.where(ok, turn * (m[ia] + m[ib]), -np.inf)
+        else:
+            ok = fits & (np.abs(m[ia] + m[ib]) <= self.cfg.push.moment_tol)
+            score = np.where(ok, gain[ia] + gain[ib], -np.inf)
         best = int(np.argmax(score))
         new = np.array([ia[best], ib[best]])
         cur = self.places.centres(self.r)
@@ -439,11 +483,14 @@ class Mission:
         return along > -1e-3 and lateral < 0.5 * self.cfg.capture.place_tol
 
     def _push_speed(self, s: WorldState) -> float:
-        """Full push speed far from the goal, slowing within half a metre, but never below
-        the speed at which one robot's drive force just overcomes the ground friction."""
+        """Full push speed far from the goal, slowing within half a metre (or within half a
+        radian of the goal heading when turning in place), but never below the speed at which
+        one robot's drive force just overcomes the ground friction."""
         dist = float(np.linalg.norm(self.goal - s.object[:2]))
         v = self.cfg.push.push_speed
         v_min = min(v, self.world.friction_force / self.drive.c_lin + 0.05)
+        if dist <= self.cfg.goal.tolerance:  # turning in place: the heading sets the pace
+            return max(v * float(np.clip(abs(self._heading_error(s)) / 0.5, 0.0, 1.0)), v_min)
         return max(v * float(np.clip(dist / 0.5, 0.0, 1.0)), v_min)
 
     def _task(self, mode: str, target: np.ndarray, s: WorldState, speed: float = 0.0) -> dict:
@@ -549,6 +596,15 @@ class Mission:
                 "reached": reached,
                 "final_distance": float(dist),
                 "goal_tolerance": self.cfg.goal.tolerance,
+                **(
+                    {
+                        "heading_error": float(
+                            wrap(self.cfg.goal.heading - last["object"]["pose"][2])
+                        )
+                    }
+                    if self.cfg.goal.heading is not None and last
+                    else {}
+                ),
                 "push_time": (self.push.end_time - t0) if reached and t0 is not None else None,
                 "total_time": self.push.end_time if reached else t_end,
                 "decisions": self.push.decisions,

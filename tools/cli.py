@@ -169,6 +169,11 @@ def _swarm_summary(result: dict, run_dir: Path) -> None:
             rows += [
                 ("goal reached", "yes" if sim["reached"] else "[red]NO[/red]"),
                 ("final distance", fmt(sim["final_distance"], " m")),
+                *(
+                    [("heading error", fmt(sim["heading_error"], " rad"))]
+                    if "heading_error" in sim
+                    else []
+                ),
                 ("push time", fmt(sim.get("push_time"), " s")),
                 ("decisions / repositions", f"{sim['decisions']} / {sim['repositions']}"),
             ]

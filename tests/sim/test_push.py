@@ -120,3 +120,15 @@ def test_capture_then_push():
     phases = [st["phase"] for st in states(sim, "/capture_and_push/state")]
     assert phases[0] == "approach" and "push" in phases and phases[-1] == "at_goal"
     assert max(s["max_penetration"].values()) < 2e-3
+
+
+def test_push_turns_the_object_to_the_goal_heading():
+    kind, sim = pushed(PUSH, ("goal.heading=-0.8",))
+    summary = sim.summary
+    assert summary["reached"], summary["final_distance"]
+    assert summary["final_distance"] <= kind.config.goal.tolerance
+    # translate first, then turn in place: within the tolerance when the goal is declared
+    at_goal = next(e["t"] for e in summary["events"] if e["event"].startswith("at the goal"))
+    rec = next(r for r in states(sim) if r["t"] >= at_goal)
+    assert abs(-0.8 - rec["object"]["pose"][2]) <= kind.config.goal.heading_tol + 1e-6
+    assert abs(summary["heading_error"]) < 2 * kind.config.goal.heading_tol  # settles there
