@@ -2,7 +2,7 @@
 name: swarm_capture
 kind: swarm_capture
 description: GA picks N in [3, 8] and places; robots wait on the expanded boundary, then capture
-seed: 3
+seed: 2
 arena: {width: 10.0, height: 10.0}     # m, centred at the origin
 object:
   shape: {shape: rectangle, width: 0.6, height: 0.4}   # m

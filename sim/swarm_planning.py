@@ -66,19 +66,26 @@ class ProjectiveController:
         OV = np.array([o.get("velocity", [0.0, 0.0]) for o in obstacles], float).reshape(-1, 2)
         OR = np.array([o["radius"] for o in obstacles], float)
         dt = float(obs["dt"])
+        # the moving object's pose a horizon ahead: a way that is free now may not stay free
+        o_vel = np.asarray(obj.get("velocity", (0.0, 0.0, 0.0)), float)
+        o_ahead = o_pose + self.planning.horizon_steps * dt * o_vel
         out: dict[str, list[float]] = {}
         for k, rid in enumerate(ids):
             task = robots[rid]["task"]
-            vd = self._desired(P[k], task, o_pose)
+            vd = self._desired(P[k], task, o_pose, o_ahead)
             if self.avoid and task["mode"] == "go":
                 others = np.delete(np.arange(len(ids)), k)
-                vd = self._project(P[k, :2], vd, task, P[others, :2], V[others, :2], OP, OV, OR, dt)
+                vd = self._project(
+                    P[k, :2], vd, task, P[others, :2], V[others, :2], OP, OV, OR, dt, o_pose, o_vel
+                )
             w1, w2 = self.drive.track(float(P[k, 2]), vd)
             out[rid] = [w1, w2]
         return out
 
     # -- desired world velocity per task ---------------------------------------------------
-    def _desired(self, pose: np.ndarray, task: dict[str, Any], o_pose: np.ndarray) -> np.ndarray:
+    def _desired(
+        self, pose: np.ndarray, task: dict[str, Any], o_pose: np.ndarray, o_ahead: np.ndarray
+    ) -> np.ndarray:
         mode = task["mode"]
         if mode == "stop":
             return np.zeros(2)
@@ -95,13 +102,13 @@ class ProjectiveController:
             rel = _clip(KP * (target - p), float(task["speed"]))
             return _clip(tv + rel, vmax)
         vd = tv + _clip(KP * (target - p), vmax)
-        if mode == "go" and self._blocked(p, target, o_pose):
+        if mode == "go" and (self._blocked(p, target, o_pose) or self._blocked(p, target, o_ahead)):
             vd = self._around(p, target, o_pose, tv, vmax)
         return _clip(vd, vmax)
 
     def _blocked(self, p: np.ndarray, target: np.ndarray, o_pose: np.ndarray) -> bool:
         """Whether the straight way to the target runs into the object (robot disc inflated)."""
-        reach = self.drive.radius + 0.5 * self.planning.clearance
+        reach = self.drive.radius + self.planning.clearance
         # far from the object's circumcircle nothing can block
         c = o_pose[:2]
         seg = target - p
@@ -140,6 +147,8 @@ class ProjectiveController:
         OV: np.ndarray,
         OR: np.ndarray,
         dt: float,
+        o_pose: np.ndarray,
+        o_vel: np.ndarray,
     ) -> np.ndarray:
         H = self.planning.horizon_steps
         j = dt * np.arange(1, H + 1)[:, None, None]  # (H, 1, 1)
@@ -147,15 +156,38 @@ class ProjectiveController:
         centres = np.concatenate([RP, OP])  # (m, 2)
         vels = np.concatenate([RV, OV])
         radii = np.concatenate([np.full(len(RP), r), OR]) + r + c
-        if not len(centres):
-            return vd
         future = centres[None] + j * vels[None]  # (H, m, 2)
         now = np.linalg.norm(centres - p, axis=1)
+        # the object's projected images too (its outline moved along its velocity)
+        o_c = o_pose[:2] + j[:, 0, :] * o_vel[:2]  # (H, 2)
+        o_th = o_pose[2] + j[:, 0, 0] * o_vel[2]  # (H,)
+        cos, sin = np.cos(o_th), np.sin(o_th)
+        reach = r + 0.5 * c
+        rel0 = (p - o_pose[:2]) @ rot(float(o_pose[2]))
+        o_now = float(self.outline.signed_distance(rel0[None])[0])
 
         def collides(v: np.ndarray) -> bool:
             img = p + j[:, :, 0] * v  # (H, 2)
             d = np.linalg.norm(future - img[:, None, :], axis=-1)  # (H, m)
-            return bool(np.any((d < radii) & (d < now[None] - 1e-9)))
+            if np.any((d < radii) & (d < now[None] - 1e-9)):
+                return True
+            rel = img - o_c
+            local = np.column_stack(
+                [cos * rel[:, 0] + sin * rel[:, 1], -sin * rel[:, 0] + cos * rel[:, 1]]
+            )
+            sd = self.outline.signed_distance(local)
+            return bool(np.any((sd < reach) & (sd < o_now - 1e-9)))
+
+        def margin(v: np.ndarray) -> float:
+            """Least predicted clearance over the horizon (negative: a collision)."""
+            img = p + j[:, :, 0] * v
+            d = np.linalg.norm(future - img[:, None, :], axis=-1) - radii[None]
+            rel = img - o_c
+            local = np.column_stack(
+                [cos * rel[:, 0] + sin * rel[:, 1], -sin * rel[:, 0] + cos * rel[:, 1]]
+            )
+            sd = self.outline.signed_distance(local) - reach
+            return float(min(d.min(initial=np.inf), sd.min()))
 
         if not collides(vd):
             return vd
@@ -177,6 +209,15 @@ class ProjectiveController:
                     best, best_cost = v, cost
             if best_cost < math.inf:
                 break
+        if best_cost == math.inf:
+            # boxed in: standing still lets a moving obstacle run into the robot, so take
+            # whichever way (back included) keeps the largest predicted clearance
+            speed = max(float(np.linalg.norm(vd)), 0.5 * TRAVEL * self.drive.max_speed)
+            heading = vd / max(float(np.linalg.norm(vd)), 1e-9) if np.any(vd) else u
+            options = [np.zeros(2)] + [
+                speed * (rot(a) @ heading) for a in np.linspace(-math.pi, math.pi, 16, False)
+            ]
+            best = max(options, key=margin)
         return best
 
 
