@@ -29,6 +29,14 @@ err = Console(stderr=True)
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130
 
+# options the Zenoh commands share
+DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
+ZenohConfigOption = Annotated[
+    Path | None, typer.Option(help="Zenoh JSON5 config (TLS, user/password)")
+]
+KeyExprArgument = Annotated[str, typer.Argument(help="key expression, e.g. cosim/<run_id>/**")]
+ConnectOption = Annotated[str, typer.Option(help="router endpoint")]
+
 
 def _fail(message: str, code: int = 1) -> typer.Exit:
     err.print(f"[red]error:[/red] {message}", highlight=False, markup=True, soft_wrap=True)
@@ -211,9 +219,7 @@ def run(
             "endpoint (tcp/127.0.0.1:7447) or 'embedded' for an in-process loopback router"
         ),
     ] = None,
-    zenoh_config: Annotated[
-        Path | None, typer.Option(help="Zenoh JSON5 config (TLS, user/password)")
-    ] = None,
+    zenoh_config: ZenohConfigOption = None,
 ) -> None:
     """Optimise, refine, simulate the chosen solution(s) and record them."""
     from tools.runner import RunOptions, load_config, run_id_for
@@ -348,9 +354,7 @@ def replay(
     speed: Annotated[
         float, typer.Option(help="--to zenoh: playback speed (2 = twice as fast)", min=1e-3)
     ] = 1.0,
-    zenoh_config: Annotated[
-        Path | None, typer.Option(help="Zenoh JSON5 config (TLS, user/password)")
-    ] = None,
+    zenoh_config: ZenohConfigOption = None,
 ) -> None:
     """Replay a recording into Rerun or onto Zenoh, or re-simulate it and check it is identical."""
     path = _mcap_of(source)
@@ -404,9 +408,7 @@ def serve(
     max_runs: Annotated[int, typer.Option(help="runs at once", min=1, max=64)] = 2,
     max_queued: Annotated[int, typer.Option(help="runs waiting", min=0, max=1000)] = 16,
     run_timeout: Annotated[float, typer.Option(help="s before a run is killed", min=1)] = 600.0,
-    zenoh_config: Annotated[
-        Path | None, typer.Option(help="Zenoh JSON5 config (TLS, user/password)")
-    ] = None,
+    zenoh_config: ZenohConfigOption = None,
     runs_dir: Annotated[Path, typer.Option(help="parent folder of run folders")] = Path("runs"),
     scenarios_dir: Annotated[Path, typer.Option(help="listed on cosim/ctl/scenarios")] = Path(
         "scenarios"
@@ -432,17 +434,13 @@ def serve(
 
 @app.command()
 def record(
-    keyexpr: Annotated[str, typer.Argument(help="key expression, e.g. cosim/<run_id>/**")] = (
-        "cosim/**"
-    ),
-    connect: Annotated[str, typer.Option(help="router endpoint")] = "tcp/127.0.0.1:7447",
+    keyexpr: KeyExprArgument = "cosim/**",
+    connect: ConnectOption = DEFAULT_ENDPOINT,
     out_file: Annotated[Path, typer.Option("--out", help="MCAP file to write")] = Path(
         "recording.mcap"
     ),
     duration: Annotated[float | None, typer.Option(help="s, then stop", min=0)] = None,
-    zenoh_config: Annotated[
-        Path | None, typer.Option(help="Zenoh JSON5 config (TLS, user/password)")
-    ] = None,
+    zenoh_config: ZenohConfigOption = None,
 ) -> None:
     """Record the frames of one run from Zenoh into an MCAP file until Ctrl-C."""
     from bridge.zenoh_session import ZenohSessionError
@@ -461,10 +459,8 @@ def record(
 
 @app.command()
 def view(
-    keyexpr: Annotated[str, typer.Argument(help="key expression, e.g. cosim/<run_id>/**")] = (
-        "cosim/**"
-    ),
-    connect: Annotated[str, typer.Option(help="router endpoint")] = "tcp/127.0.0.1:7447",
+    keyexpr: KeyExprArgument = "cosim/**",
+    connect: ConnectOption = DEFAULT_ENDPOINT,
     save: Annotated[
         Path | None, typer.Option(help="write .rrd file(s) (one per run: NAME-<run_id>.rrd)")
     ] = None,
@@ -474,9 +470,7 @@ def view(
     ] = None,
     spawn: Annotated[bool, typer.Option(help="start a Rerun viewer (needs a display)")] = False,
     duration: Annotated[float | None, typer.Option(help="s, then stop", min=0)] = None,
-    zenoh_config: Annotated[
-        Path | None, typer.Option(help="Zenoh JSON5 config (TLS, user/password)")
-    ] = None,
+    zenoh_config: ZenohConfigOption = None,
 ) -> None:
     """Live viewer: frames from Zenoh into Rerun as they arrive, one recording per run."""
     from bridge.zenoh_session import ZenohSessionError

@@ -15,16 +15,10 @@ from bridge.zenoh_record import ZenohRecorder
 from bridge.zenoh_session import ZenohSessionError, free_port, open_client, open_router
 from bridge.zenoh_sink import ZenohSink
 from sim.frames import Frame
+from tests.conftest import wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["ga.population=20", "ga.generations=10", "refine.solutions=1", "verify.solutions=1"]
-
-
-@pytest.fixture
-def router():
-    opened = open_router()
-    yield opened
-    opened.close()
 
 
 def by_topic(frames):
@@ -32,15 +26,6 @@ def by_topic(frames):
     for f in frames:
         out[f.topic].append(f)
     return dict(out)
-
-
-def wait_until(predicate, timeout_s=10.0):
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.02)
-    return predicate()
 
 
 def test_wire_round_trip_and_keys():

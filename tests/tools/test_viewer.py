@@ -7,33 +7,17 @@ import time
 from collections import Counter
 from pathlib import Path
 
-import pytest
 from rerun.chunk import RrdReader
 
 from bridge import synthetic
-from bridge.zenoh_session import open_client, open_router
+from bridge.zenoh_session import open_client
 from bridge.zenoh_sink import ZenohSink
+from tests.conftest import wait_until
 from tools.runner import RunOptions, run_scenario
 from tools.viewer import ViewerStats, view
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ["ga.population=16", "ga.generations=6", "refine.solutions=1", "verify.solutions=1"]
-
-
-@pytest.fixture
-def router():
-    opened = open_router()
-    yield opened
-    opened.close()
-
-
-def wait_until(predicate, timeout_s=10.0) -> bool:
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.02)
-    return predicate()
 
 
 class Viewer:

@@ -1,0 +1,27 @@
+"""Fixtures shared by the Zenoh tests: a real in-process router on a free loopback port."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import pytest
+
+from bridge.zenoh_session import open_router
+
+
+@pytest.fixture
+def router():
+    opened = open_router()
+    yield opened
+    opened.close()
+
+
+def wait_until(predicate: Callable[[], bool], timeout_s: float = 10.0) -> bool:
+    """Poll `predicate` every 20 ms until it holds or `timeout_s` passes."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.02)
+    return predicate()
