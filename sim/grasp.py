@@ -70,8 +70,11 @@ class GraspKind:
         )
         return [Frame("/scene", "foxglove.SceneUpdate", 0, fg.scene_update([ent]))]
 
-    def simulate(self, solution: dict[str, Any], index: int, t0: float) -> Simulated:
-        """Verify one grasp in Exudyn; frames are stamped from `t0` on."""
+    def simulate(
+        self, solution: dict[str, Any], index: int, t0: float, emit: Any = None
+    ) -> Simulated:
+        """Verify one grasp in Exudyn; frames are stamped from `t0` on. `emit` is not used:
+        the check takes a tenth of a second, its frames are returned at once."""
         contacts = solution["contacts"]
         P = np.array([c["point"] for c in contacts], dtype=float)
         N = np.array([c["normal"] for c in contacts], dtype=float)

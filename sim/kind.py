@@ -3,15 +3,18 @@
     kind = KindClass(config)            # config: the kind's pydantic model
     kind.problem                        # sim.problem.Problem, or None to skip the GA/refinement
     kind.static_frames()                # frames at t = 0 (scene outlines, candidates)
-    kind.simulate(solution, index, t0)  # one chosen solution in Exudyn -> Simulated
+    kind.simulate(solution, index, t0, emit)  # one chosen solution in Exudyn -> Simulated
     kind.describe()                     # kind-level facts merged into result.json
 
 `solution` is the dict the runner put in result.json (objectives, stage, and what
 `problem.decode` returned). Simulations are laid end to end on `sim_time`, each from `t0`.
+`emit(frame)` may be called during the simulation with frames as they are made (a long
+simulation streams live); the frames returned in `Simulated` follow them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -34,6 +37,12 @@ class Kind(Protocol):
 
     def static_frames(self) -> list[Frame]: ...
 
-    def simulate(self, solution: dict[str, Any], index: int, t0: float) -> Simulated: ...
+    def simulate(
+        self,
+        solution: dict[str, Any],
+        index: int,
+        t0: float,
+        emit: Callable[[Frame], None] | None = None,
+    ) -> Simulated: ...
 
     def describe(self) -> dict[str, Any]: ...

@@ -10,6 +10,7 @@ the robots in lock step.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -73,15 +74,25 @@ class SwarmKindBase:
         )
         return [Frame("/scene", "foxglove.SceneUpdate", 0, fg.scene_update([ent]))]
 
-    def run_mission(self, places: Places) -> MissionResult:
+    def run_mission(self, places: Places, on_record=None) -> MissionResult:
         """One deterministic Exudyn run (a fresh Generator from the seed each time)."""
         rng = np.random.default_rng(self.config.seed)
-        return Mission(self.config, places, self.mode, rng, controller=self.controller).run()
+        mission = Mission(
+            self.config, places, self.mode, rng, controller=self.controller, on_record=on_record
+        )
+        return mission.run()
 
-    def simulate(self, solution: dict[str, Any], index: int, t0: float) -> Simulated:
+    def simulate(
+        self,
+        solution: dict[str, Any],
+        index: int,
+        t0: float,
+        emit: Callable[[Frame], None] | None = None,
+    ) -> Simulated:
+        """Run the mission of one placement. With `emit`, state and scene frames go out at
+        every control step as the simulation makes them (live over Zenoh); the returned
+        frames are then only the log lines, written after the run as without `emit`."""
         places = self._places(solution)
-        res = self.run_mission(places)
-        self.last_records = res.records
         c = self.config
         builder = SceneBuilder(
             self.state_topic,
@@ -91,7 +102,16 @@ class SwarmKindBase:
             c.planning.horizon_steps / c.sim.control_hz,
             self._goal(),
         )
-        frames = builder.frames(res.records, t0, index)
+        on_record = None
+        if emit is not None:
+
+            def on_record(rec: dict[str, Any]) -> None:
+                for frame in builder.frames([rec], t0, index):
+                    emit(frame)
+
+        res = self.run_mission(places, on_record)
+        self.last_records = res.records
+        frames = [] if emit is not None else builder.frames(res.records, t0, index)
         for t, text in res.events:
             ns = seconds_to_ns(t0 + t)
             frames.append(

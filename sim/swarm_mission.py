@@ -19,6 +19,7 @@ the reports need at every control step: poses, wheel speeds, gaps and penetratio
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -140,8 +141,10 @@ class Mission:
         rng: np.random.Generator,
         controller: Any = None,
         starts: np.ndarray | None = None,
+        on_record: Callable[[dict[str, Any]], None] | None = None,
     ):
         self.cfg = config
+        self.on_record = on_record  # each state record as it is made (live streaming)
         self.mode = mode
         self.places = places
         self.drive = DiffDrive.from_config(config.robots)
@@ -565,6 +568,8 @@ class Mission:
             if self.step % round(1.0 / self.world.dt) == 0:
                 self.distance_log.append([s.t, rec["distance_to_goal"]])
         self.records.append(rec)
+        if self.on_record is not None:
+            self.on_record(rec)
 
     def _summary(self, ok: bool, t_end: float) -> dict[str, Any]:
         out: dict[str, Any] = {

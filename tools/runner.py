@@ -297,7 +297,7 @@ def _execute(config, kind, out: FanOut, options: RunOptions, work_dir: Path) -> 
     chosen = chosen[: config.verify.solutions]
     t0 = 0.0
     for n, j in enumerate(chosen):
-        sim = kind.simulate(solutions[j], j, t0)
+        sim = kind.simulate(solutions[j], j, t0, out.write)
         for frame in sim.frames:
             out.write(frame)
         solutions[j]["verification"] = sim.summary | {"t_start": t0}

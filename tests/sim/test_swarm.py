@@ -348,3 +348,26 @@ def test_obstacle_on_a_waypoint_loop_visits_its_points():
     assert np.allclose(back, [0.5, 0.8], atol=1e-9)
     up, _ = motion.state(1.5 / 0.25)
     assert np.allclose(up, [1.5, 1.3])
+
+
+def test_frames_stream_while_the_simulation_runs(monkeypatch):
+    import sim.swarm_mission as sm
+
+    kind, solution = solved()
+    missions: list = []
+    original = sm.Mission.__init__
+
+    def spy(self, *args, **kwargs):
+        original(self, *args, **kwargs)
+        missions.append(self)
+
+    monkeypatch.setattr(sm.Mission, "__init__", spy)
+    seen: list = []  # (topic, records the running mission has made when the frame came)
+    sim = kind.simulate(
+        solution, 0, 0.0, lambda f: seen.append((f.topic, len(missions[-1].records)))
+    )
+    states = [n for topic, n in seen if topic == "/swarm_capture/state"]
+    assert states == list(range(1, len(states) + 1))  # one per record, as it is made
+    assert {f.topic for f in sim.frames} == {"/log"}  # the log lines follow the run
+    whole = [f for f in kind.simulate(solution, 0, 0.0).frames if f.topic != "/log"]
+    assert len(whole) == len(seen)
