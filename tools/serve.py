@@ -61,6 +61,11 @@ class Caps:
     max_flow_depth: int = 32  # nesting of [ and { in the YAML text
 
 
+#: states a run does not leave; the server remembers the newest KEEP_FINISHED of them
+FINAL_STATES = ("ok", "failed", "cancelled")
+KEEP_FINISHED = 256
+
+
 @dataclass
 class RunRecord:
     run_id: str
@@ -305,7 +310,14 @@ class Server:
             if waiting >= self.max_queued:
                 raise RequestError(f"server busy: {waiting} runs already queued")
             self.runs[run_id] = RunRecord(run_id, payload.decode(), self.runs_dir / run_id)
+            self._forget_old_runs()
         return {"run_id": run_id, "state": "queued"}
+
+    def _forget_old_runs(self) -> None:
+        """Keep the status of the last KEEP_FINISHED finished runs (their folders stay)."""
+        done = [r for r in self.runs.values() if r.state in FINAL_STATES]
+        for r in sorted(done, key=lambda r: r.finished or 0.0)[:-KEEP_FINISHED]:
+            del self.runs[r.run_id]
 
     def _record(self, query: zenoh.Query) -> RunRecord:
         run_id = str(query.key_expr).rsplit("/", 1)[-1]
