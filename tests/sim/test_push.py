@@ -83,7 +83,16 @@ def test_push_switches_active_sets_and_zig_zags():
     assert len(sets) >= 2  # the GA changed who pushes along the way
     xy = np.array([st["object"]["pose"][:2] for st in states(sim)])
     heading = np.arctan2(*np.diff(xy[::20], axis=0).T[::-1])
-    assert np.ptp(heading) > 0.5  # the path bends (a zig-zag, not a straight line)
+    assert np.ptp(heading) > 0.5  # the path bends
+    # a zig-zag: the sideways velocity (across the start-goal line) changes sign repeatedly
+    push = [st for st in states(sim) if st["phase"] == "push"]
+    p = np.array([st["object"]["pose"][:2] for st in push])
+    t = np.array([st["t"] for st in push])
+    d = np.asarray(push[-1]["object"]["pose"][:2]) - p[0]
+    across = np.array([-d[1], d[0]]) / np.linalg.norm(d)
+    side = np.gradient(p, t, axis=0) @ across
+    signs = np.sign(side[np.abs(side) > 0.005])
+    assert np.count_nonzero(signs[1:] != signs[:-1]) >= 2
 
 
 def test_push_describe_and_frames():
