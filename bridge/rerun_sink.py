@@ -339,7 +339,15 @@ class RerunSink:
                 )
             )
         for leaf, path in self._headline.items():
-            sim_views.append(rrb.TimeSeriesView(origin=path, name=leaf.replace("_", " ")))
+            if leaf == "active_set":  # one 0/1 line per robot reads better than the bitmask
+                root = path.rsplit("/", 1)[0]
+                sim_views.append(
+                    rrb.TimeSeriesView(
+                        origin=f"{root}/robots", contents="$origin/*/active", name="active robots"
+                    )
+                )
+            else:
+                sim_views.append(rrb.TimeSeriesView(origin=path, name=leaf.replace("_", " ")))
         for root, timeline in sorted(self._series_roots.items()):
             views = optim_views if timeline == "generation" else sim_views
             views.append(rrb.TimeSeriesView(origin=root, name=f"{root} ({timeline})"))
