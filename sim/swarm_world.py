@@ -254,8 +254,11 @@ class World:
         self.commands[i] = (w1, w2)
         v, yaw = self.drive.body_speeds(w1, w2)
         dx, dy, dth = self.robot_dampers[i]
-        self.mbs.SetObjectParameter(dx, "velocityOffset", v * math.cos(theta))
-        self.mbs.SetObjectParameter(dy, "velocityOffset", v * math.sin(theta))
+        # the world-frame offsets hold for a control period while the robot turns: aim them
+        # along the heading at mid-period, which halves the sideways slip of the wheels
+        mid = theta + 0.5 * yaw * self.dt
+        self.mbs.SetObjectParameter(dx, "velocityOffset", v * math.cos(mid))
+        self.mbs.SetObjectParameter(dy, "velocityOffset", v * math.sin(mid))
         self.mbs.SetObjectParameter(dth, "velocityOffset", yaw)
 
     def drive_object(self, t: float, pose: np.ndarray, kp: float = 2.0) -> None:
