@@ -209,7 +209,7 @@ class Mission:
     # ------------------------------------------------------------------------------------
     def run(self) -> MissionResult:
         sim = self.cfg.sim
-        ok = self.world.run(sim.duration, self._control)
+        ok = self.world.run(sim.duration, self._control, on_sample=self._gaps)
         t_end = self.records[-1]["t"] if self.records else 0.0
         return MissionResult(self.records, self.events, self._summary(ok, t_end), t_end)
 
@@ -239,7 +239,8 @@ class Mission:
 
     # -- measurements ----------------------------------------------------------------------
     def _gaps(self, s: WorldState) -> np.ndarray:
-        """Gap of each robot disc to the object, m (< 0: penetration); updates maxima."""
+        """Gap of each robot disc to the object, m (< 0: penetration); updates maxima (also
+        between control steps, every few integration steps: contacts peak fast)."""
         local = (s.robots[:, :2] - s.object[:2]) @ rot(float(s.object[2]))
         gaps = self.outline.signed_distance(local) - self.r
         self.max_pen["robot_object"] = max(self.max_pen["robot_object"], float(-gaps.min()))

@@ -291,17 +291,33 @@ class World:
             self.mbs.SetObjectParameter(dy, "velocityOffset", float(v[1]))
 
     # -- integration -----------------------------------------------------------------------
-    def run(self, duration: float, on_control: Callable[[WorldState], bool]) -> bool:
+    def run(
+        self,
+        duration: float,
+        on_control: Callable[[WorldState], bool],
+        on_sample: Callable[[WorldState], None] | None = None,
+        sample_every: int = 5,
+    ) -> bool:
         """Integrate up to `duration`; `on_control` runs at t = 0, dt, 2 dt, ... and returns
-        False to stop. Returns the solver's success flag."""
+        False to stop; `on_sample` sees the state every `sample_every` integration steps in
+        between (measurements that the control rate would sample too coarsely). Returns the
+        solver's success flag."""
         h, dt = self.h, self.dt
+        step = [0]
         nxt = [0.0]
         k = [0]
         failure: list[BaseException] = []  # raised by on_control: re-raised after the solver
 
         def pre_step(mbs_, t_end: float) -> bool:
             t = t_end - h  # the state seen here is at the start of the step
+            step[0] += 1
             if t < nxt[0] - 0.5 * h:
+                if on_sample is not None and step[0] % sample_every == 0:
+                    try:
+                        on_sample(self.read(t))
+                    except BaseException as exc:
+                        failure.append(exc)
+                        return False
                 return True
             state = self.read(k[0] * dt)
             k[0] += 1
