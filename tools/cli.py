@@ -6,6 +6,7 @@ import json
 import os
 import sys
 import tempfile
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
@@ -257,16 +258,25 @@ def run(
     _summary(outcome.result, outcome.run_dir)
 
 
+@contextmanager
+def _zenoh_input():
+    """A router that is not there or a bad Zenoh config file: exit 2 with Zenoh's reason."""
+    from bridge.zenoh_session import ZenohSessionError
+
+    try:
+        yield
+    except ZenohSessionError as exc:
+        raise _fail(str(exc), EXIT_BAD_INPUT) from None
+
+
 def _open_zenoh(endpoint: str, config_file: Path | None, options):
     """The Zenoh session of `run --zenoh`, its sink factory, and the lock-step controller
     when the scenario asks for one."""
-    from bridge.zenoh_session import ZenohSessionError, open_session
+    from bridge.zenoh_session import open_session
     from bridge.zenoh_sink import ZenohSink
 
-    try:
+    with _zenoh_input():
         opened = open_session(endpoint, config_file)
-    except ZenohSessionError as exc:
-        raise _fail(str(exc), EXIT_BAD_INPUT) from None
     if endpoint == "embedded":
         err.print(f"zenoh: embedded router listening on {opened.endpoint}", highlight=False)
     err.print(f"zenoh: streaming to cosim/{options.run_id}/**", highlight=False)
@@ -377,14 +387,12 @@ def replay(
 def _replay_to_zenoh(path: Path, endpoint: str, config_file: Path | None, speed: float) -> int:
     from bridge.mcap_read import read_metadata
     from bridge.zenoh_replay import replay as replay_frames
-    from bridge.zenoh_session import ZenohSessionError, open_session
+    from bridge.zenoh_session import open_session
     from bridge.zenoh_sink import ZenohSink
 
     run_id = read_metadata(path).get("run_id", path.stem)
-    try:
+    with _zenoh_input():
         opened = open_session(endpoint, config_file)
-    except ZenohSessionError as exc:
-        raise _fail(str(exc), EXIT_BAD_INPUT) from None
     try:
         err.print(
             f"replaying {path} to cosim/{run_id}/** via {opened.endpoint} at {speed:g}x",
@@ -415,10 +423,9 @@ def serve(
     ),
 ) -> None:
     """A Zenoh router with control queryables cosim/ctl/** that start and watch runs."""
-    from bridge.zenoh_session import ZenohSessionError
     from tools.serve import serve as run_server
 
-    try:
+    with _zenoh_input():
         run_server(
             listen,
             config_file=zenoh_config,
@@ -428,8 +435,6 @@ def serve(
             runs_dir=runs_dir,
             scenarios_dir=scenarios_dir,
         )
-    except ZenohSessionError as exc:
-        raise _fail(str(exc), EXIT_BAD_INPUT) from None
 
 
 @app.command()
@@ -443,7 +448,6 @@ def record(
     zenoh_config: ZenohConfigOption = None,
 ) -> None:
     """Record the frames of one run from Zenoh into an MCAP file until Ctrl-C."""
-    from bridge.zenoh_session import ZenohSessionError
     from tools.record import record as run_recorder
 
     if out_file.exists():
@@ -451,10 +455,8 @@ def record(
     if not out_file.parent.is_dir():
         raise _fail(f"--out {out_file}: folder {out_file.parent} does not exist", EXIT_BAD_INPUT)
     _check_keyexpr(keyexpr)
-    try:
+    with _zenoh_input():
         run_recorder(connect, out_file, keyexpr, config_file=zenoh_config, duration_s=duration)
-    except ZenohSessionError as exc:
-        raise _fail(str(exc), EXIT_BAD_INPUT) from None
 
 
 @app.command()
@@ -473,7 +475,6 @@ def view(
     zenoh_config: ZenohConfigOption = None,
 ) -> None:
     """Live viewer: frames from Zenoh into Rerun as they arrive, one recording per run."""
-    from bridge.zenoh_session import ZenohSessionError
     from tools.viewer import view as run_viewer
 
     _check_keyexpr(keyexpr)
@@ -492,7 +493,7 @@ def view(
         ),
         daemon=True,
     ).start()
-    try:
+    with _zenoh_input():
         stats = run_viewer(
             connect,
             keyexpr,
@@ -503,8 +504,6 @@ def view(
             config_file=str(zenoh_config) if zenoh_config else None,
             ready=ready,
         )
-    except ZenohSessionError as exc:
-        raise _fail(str(exc), EXIT_BAD_INPUT) from None
     runs = ", ".join(f"{run} ({n} frames)" for run, n in stats.frames.items()) or "no runs"
     err.print(f"viewed {runs}", highlight=False)  # Ctrl-C is the normal stop: exit 0
 
