@@ -74,6 +74,18 @@ class SwarmKindBase:
         )
         return [Frame("/scene", "foxglove.SceneUpdate", 0, fg.scene_update([ent]))]
 
+    def scene_builder(self) -> SceneBuilder:
+        """Turns this kind's mission records into state and scene frames."""
+        c = self.config
+        return SceneBuilder(
+            self.state_topic,
+            c.object.vertices,
+            self.drive,
+            c.placement.margin,
+            c.planning.horizon_steps / c.sim.control_hz,
+            self._goal(),
+        )
+
     def run_mission(self, places: Places, on_record=None) -> MissionResult:
         """One deterministic Exudyn run (a fresh Generator from the seed each time)."""
         rng = np.random.default_rng(self.config.seed)
@@ -94,14 +106,7 @@ class SwarmKindBase:
         frames are then only the log lines, written after the run as without `emit`."""
         places = self._places(solution)
         c = self.config
-        builder = SceneBuilder(
-            self.state_topic,
-            c.object.vertices,
-            self.drive,
-            c.placement.margin,
-            c.planning.horizon_steps / c.sim.control_hz,
-            self._goal(),
-        )
+        builder = self.scene_builder()
         on_record = None
         if emit is not None:
 

@@ -7,7 +7,7 @@ from collections.abc import Callable
 
 import pytest
 
-from bridge.zenoh_session import open_router
+from bridge.zenoh_session import open_client, open_router
 
 
 @pytest.fixture
@@ -15,6 +15,16 @@ def router():
     opened = open_router()
     yield opened
     opened.close()
+
+
+def router_and_two_sessions():
+    """A router and two client sessions on it (simulation side, agent side), closed after."""
+    router = open_router()
+    sim, agents = open_client(router.endpoint), open_client(router.endpoint)
+    yield sim.session, agents.session
+    sim.close()
+    agents.close()
+    router.close()
 
 
 def wait_until(predicate: Callable[[], bool], timeout_s: float = 10.0) -> bool:

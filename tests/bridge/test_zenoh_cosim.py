@@ -6,7 +6,7 @@ import time
 import pytest
 
 from bridge.zenoh_cosim import AgentClient, LockStepController, LockStepTimeout
-from bridge.zenoh_session import open_client, open_router
+from tests.conftest import router_and_two_sessions
 
 DT = 0.01
 AGENTS = ("a", "b")
@@ -36,12 +36,7 @@ def local_controller(step, t, obs):
 
 @pytest.fixture
 def net():
-    router = open_router()
-    sim, agents = open_client(router.endpoint), open_client(router.endpoint)
-    yield sim.session, agents.session
-    sim.close()
-    agents.close()
-    router.close()
+    yield from router_and_two_sessions()
 
 
 def agent_policy(agent, silent_after=None):

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 from bridge.zenoh_cosim import LockStepTimeout, lockstep_for
-from bridge.zenoh_session import open_client, open_router
 from sim.scenario import load_scenario
+from tests.conftest import router_and_two_sessions
 from tools.runner import RunOptions, run_config
 from tools.swarm_agent import SwarmAgent, projective_policy
 
@@ -23,12 +23,7 @@ TINY = ["ga.population=16", "ga.generations=6", "sim.duration=6"]
 
 @pytest.fixture(scope="module")
 def net():
-    router = open_router()
-    sim, agents = open_client(router.endpoint), open_client(router.endpoint)
-    yield sim.session, agents.session
-    sim.close()
-    agents.close()
-    router.close()
+    yield from router_and_two_sessions()
 
 
 def run(tmp: Path, name: str, overrides: list[str], session=None, run_id="lockstep-test"):

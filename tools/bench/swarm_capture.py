@@ -19,7 +19,6 @@ from optim.ga import run_ga
 from sim import swarm_mission
 from sim.scenario import load_scenario
 from sim.swarm import SwarmCaptureKind, places_from_solution
-from sim.swarm_frames import SceneBuilder
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "scenarios" / "swarm_capture.yaml"
@@ -63,14 +62,7 @@ def main() -> None:
     finally:
         swarm_mission.Mission._control = original
     t = time.perf_counter()
-    builder = SceneBuilder(
-        kind.state_topic,
-        config.object.vertices,
-        kind.drive,
-        config.placement.margin,
-        config.planning.horizon_steps / config.sim.control_hz,
-    )
-    frames = builder.frames(res.records, 0.0, 0)
+    frames = kind.scene_builder().frames(res.records, 0.0, 0)
     frames_s = time.perf_counter() - t
     out = {
         "bench": "swarm_capture",
