@@ -304,12 +304,12 @@ class Mission:
         if self.push.start_time is None:
             self.push.start_time = t
         dist = float(np.linalg.norm(self.goal - s.object[:2]))
-        turn = self._heading_error(s)
-        tol = self.cfg.goal.tolerance
+        turn = self._heading_error(float(s.object[2]))
+        reach = self.cfg.goal.tolerance
         # turning in place near the goal, with a margin so the turn may drift a little
-        in_place = dist <= (2.0 * tol if self.push.turning else tol)
+        in_place = dist <= (2.0 * reach if self.push.turning else reach)
         self.push.turning = in_place and abs(turn) > self.cfg.goal.heading_tol
-        if dist <= tol and abs(turn) <= self.cfg.goal.heading_tol:
+        if dist <= reach and abs(turn) <= self.cfg.goal.heading_tol:
             self.phase = "at_goal"
             self.push.end_time = t
             self.push.active[:] = False
@@ -332,21 +332,20 @@ class Mission:
             return
         self.push.next_decision = t + pc.decision_s
         D, F, M = self._push_terms(s)
-        target, tol = 0.0, pc.moment_tol
+        target, band = 0.0, pc.moment_tol  # net moment within target +- band
         if self.push.turning:
-            # translate first, then turn in place: a couple of robots, little net force,
-            # the full turning moment from a quarter turn off; the band keeps its sign
-            # any moment of the right sign (the push speed slows the turn near the heading)
+            # translate first, then turn in place: a couple of robots, little net force, a
+            # moment of the right sign of at least turn_moment (the push speed slows the turn
+            # near the heading)
             D = np.zeros(2)
-            hi = TURN_MAX_MOMENT
-            target = math.copysign(0.5 * (pc.turn_moment + hi), turn)
-            tol = 0.5 * (hi - pc.turn_moment)
+            target = math.copysign(0.5 * (pc.turn_moment + TURN_MAX_MOMENT), turn)
+            band = 0.5 * (TURN_MAX_MOMENT - pc.turn_moment)
         seed = (self.seed * 7919 + self.push.decisions) % (2**32)
         choice = choose_active(
             D,
             F,
             M,
-            tol,
+            band,
             population=pc.population,
             generations=pc.generations,
             seed=seed,
@@ -356,21 +355,18 @@ class Mission:
         self.push.decisions += 1
         if choice.feasible and (choice.gain >= pc.min_gain or self.push.turning):
             self.push.active = choice.active.copy()
-        elif self.push.turning:
-            self._reposition(s, D, turn=float(np.sign(turn)))
         else:
-            self._reposition(s, D)
+            self._reposition(s, D, turn=float(np.sign(turn)) if self.push.turning else 0.0)
 
     def _heading_summary(self, last: dict[str, Any] | None) -> dict[str, float]:
-        heading = self.cfg.goal.heading
-        if heading is None or not last:
+        if self.cfg.goal.heading is None or not last:
             return {}
-        return {"heading_error": float(wrap(heading - last["object"]["pose"][2]))}
+        return {"heading_error": self._heading_error(last["object"]["pose"][2])}
 
-    def _heading_error(self, s: WorldState) -> float:
-        """Goal heading minus the object's heading, wrapped (0 without a goal heading)."""
+    def _heading_error(self, theta: float) -> float:
+        """Goal heading minus the object's heading theta, wrapped (0 without a goal heading)."""
         heading = self.cfg.goal.heading
-        return 0.0 if heading is None else float(wrap(heading - float(s.object[2])))
+        return 0.0 if heading is None else float(wrap(heading - theta))
 
     def _push_terms(self, s: WorldState) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         d = self.goal - s.object[:2]
@@ -494,7 +490,8 @@ class Mission:
         v = self.cfg.push.push_speed
         v_min = min(v, self.world.friction_force / self.drive.c_lin + 0.05)
         if dist <= self.cfg.goal.tolerance:  # turning in place: the heading sets the pace
-            return max(v * float(np.clip(abs(self._heading_error(s)) / 0.5, 0.0, 1.0)), v_min)
+            turn = abs(self._heading_error(float(s.object[2])))
+            return max(v * float(np.clip(turn / 0.5, 0.0, 1.0)), v_min)
         return max(v * float(np.clip(dist / 0.5, 0.0, 1.0)), v_min)
 
     def _task(self, mode: str, target: np.ndarray, s: WorldState, speed: float = 0.0) -> dict:
