@@ -165,38 +165,74 @@ class LockStepController:
 
 
 class AgentClient:
-    """An external controller for one agent: answers each observation with `policy(step, t, obs)`.
+    """An external controller for one agent: answers each observation with `policy(step, t,
+    obs)` (None: no answer).
 
+    With `run_id` it answers that run; with None every run on the router. With `make_policy`
+    instead of `policy` each run gets a fresh policy, made again when a simulation starts
+    (step 0), so a stateful planner never carries state from one simulation to the next.
     The policy runs on a Zenoh callback thread; keep it quick (it is the step's critical path).
     """
 
-    def __init__(self, session: zenoh.Session, run_id: str, agent: str, policy: Policy) -> None:
-        self.agent = agent
-        self.policy = policy
-        self.steps_answered = 0
+    def __init__(
+        self,
+        session: zenoh.Session,
+        run_id: str | None,
+        agent: str,
+        policy: Policy | None = None,
+        *,
+        make_policy: Callable[[], Policy] | None = None,
+    ) -> None:
+        if (policy is None) == (make_policy is None):
+            raise ValueError("give either policy or make_policy")
+        self.session = session
+        self.agent = zenoh_wire.check_run_id(agent)
+        self.make_policy = make_policy
+        self.policies: dict[str, Policy] = {}
+        if policy is not None:
+            self.policies[run_id or "*"] = policy
+        self.steps: dict[str, int] = {}  # answered steps per run id
         self.errors: list[str] = []
-        self._publisher = session.declare_publisher(
-            act_key(run_id, agent),
-            encoding=zenoh.Encoding.APPLICATION_JSON,
-            congestion_control=zenoh.CongestionControl.BLOCK,
-        )
-        self._subscriber = session.declare_subscriber(obs_key(run_id), self._on_obs)
+        self._publishers: dict[str, zenoh.Publisher] = {}
+        run = zenoh_wire.check_run_id(run_id) if run_id else "*"
+        self._subscriber = session.declare_subscriber(obs_key(run), self._on_obs)
+
+    @property
+    def steps_answered(self) -> int:
+        return sum(self.steps.values())
+
+    def _policy(self, run_id: str, step: int) -> Policy:
+        if self.make_policy is None:
+            return self.policies.get(run_id) or self.policies["*"]
+        if step == 0 or run_id not in self.policies:
+            self.policies[run_id] = self.make_policy()  # a new simulation starts
+        return self.policies[run_id]
+
+    def _publisher(self, run_id: str) -> zenoh.Publisher:
+        if run_id not in self._publishers:
+            self._publishers[run_id] = self.session.declare_publisher(
+                act_key(run_id, self.agent),
+                encoding=zenoh.Encoding.APPLICATION_JSON,
+                congestion_control=zenoh.CongestionControl.BLOCK,
+            )
+        return self._publishers[run_id]
 
     def _on_obs(self, sample: zenoh.Sample) -> None:
+        run_id = str(sample.key_expr).split("/")[1]
         try:
             message = json.loads(sample.payload.to_bytes())
             step = message["step"]
-            action = self.policy(step, message["t"], message["obs"])
+            action = self._policy(run_id, step)(step, message["t"], message["obs"])
             if action is None:
                 return  # the policy chose not to answer (tests use this to go silent)
             reply = json.dumps({"step": step, "action": action}, allow_nan=False)
-            self._publisher.put(reply.encode())
-            self.steps_answered += 1
+            self._publisher(run_id).put(reply.encode())
+            self.steps[run_id] = self.steps.get(run_id, 0) + 1
         except Exception as exc:  # a broken policy shows up as timeouts on the sim side
-            self.errors.append(f"{type(exc).__name__}: {exc}")
+            self.errors.append(f"{run_id}: {type(exc).__name__}: {exc}")
 
     def close(self) -> None:
-        for entity in (self._subscriber, self._publisher):
+        for entity in (self._subscriber, *self._publishers.values()):
             with contextlib.suppress(Exception):
                 entity.undeclare()
 

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
-from bridge.zenoh_cosim import LockStepTimeout, lockstep_for
+from bridge.zenoh_cosim import AgentClient, LockStepTimeout, lockstep_for
 from sim.scenario import load_scenario
 from tests.conftest import router_and_two_sessions
 from tools.runner import RunOptions, run_config
-from tools.swarm_agent import SwarmAgent, projective_policy
+from tools.swarm_agent import projective_policy
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "scenarios/swarm_capture.yaml"
@@ -46,7 +46,9 @@ def comparable(result: dict) -> str:
 def test_external_controller_gives_the_same_result_as_the_built_in_one(net, tmp_path):
     sim, agents = net
     config = load_scenario(SCENARIO, TINY)
-    agent = SwarmAgent(agents, lambda: projective_policy(config), run_id="same-result")
+    agent = AgentClient(
+        agents, "same-result", "swarm", make_policy=lambda: projective_policy(config)
+    )
     try:
         remote = run(tmp_path, "remote", ["controller.kind=zenoh"], sim, "same-result")
     finally:
@@ -67,7 +69,7 @@ def silent_after(config, n: int):
 def test_agent_that_stops_answering_aborts_with_a_clear_message(net, tmp_path):
     sim, agents = net
     config = load_scenario(SCENARIO, TINY)
-    agent = SwarmAgent(agents, silent_after(config, 20), run_id="abort-test")
+    agent = AgentClient(agents, "abort-test", "swarm", make_policy=silent_after(config, 20))
     try:
         with pytest.raises(LockStepTimeout, match=r"swarm.*step 21") as info:
             run(
@@ -88,7 +90,7 @@ def test_agent_that_stops_answering_aborts_with_a_clear_message(net, tmp_path):
 def test_hold_keeps_the_last_wheel_speeds_and_finishes(net, tmp_path):
     sim, agents = net
     config = load_scenario(SCENARIO, TINY)
-    agent = SwarmAgent(agents, silent_after(config, 20), run_id="hold-test")
+    agent = AgentClient(agents, "hold-test", "swarm", make_policy=silent_after(config, 20))
     overrides = ["controller.kind=zenoh", "controller.timeout_s=0.01", "controller.on_timeout=hold"]
     try:
         result = run(tmp_path, "hold", overrides, sim, "hold-test")

@@ -17,13 +17,13 @@ from pathlib import Path
 
 import numpy as np
 
-from bridge.zenoh_cosim import lockstep_for
+from bridge.zenoh_cosim import AgentClient, lockstep_for
 from bridge.zenoh_session import open_client, open_router
 from optim.ga import run_ga
 from sim.scenario import load_scenario
 from sim.swarm import SwarmCaptureKind, places_from_solution
 from sim.swarm_mission import Mission
-from tools.swarm_agent import SwarmAgent, projective_policy
+from tools.swarm_agent import projective_policy
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "scenarios" / "swarm_capture.yaml"
@@ -47,7 +47,9 @@ def main() -> None:
     router = open_router()
     sim, other = open_client(router.endpoint), open_client(router.endpoint)
     remote_cfg = load_scenario(SCENARIO, [*EIGHT, "controller.kind=zenoh"])
-    agent = SwarmAgent(other.session, lambda: projective_policy(config), run_id="bench-lockstep")
+    agent = AgentClient(
+        other.session, "bench-lockstep", "swarm", make_policy=lambda: projective_policy(config)
+    )
     ctl = lockstep_for(remote_cfg, sim.session, "bench-lockstep")
     assert ctl is not None and ctl.wait_for_agent()
     time.sleep(0.2)
