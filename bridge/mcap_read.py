@@ -14,7 +14,7 @@ from mcap.stream_reader import StreamReader
 
 from bridge import codec
 from bridge.mcap_sink import METADATA_NAME
-from sim.frames import Frame, timeline_of
+from sim.core.frames import Frame, timeline_of
 
 _MAGIC = b"\x89MCAP0\r\n"
 

@@ -11,7 +11,7 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from bridge import codec, schemas
-from sim.frames import Frame
+from sim.core.frames import Frame
 
 METADATA_NAME = "cosim"
 _MEDIA_TYPES = {

@@ -10,7 +10,7 @@ from typing import Any
 
 from bridge.mcap_read import read_frames
 from bridge.rerun_sink import RerunSink
-from sim.frames import Frame
+from sim.core.frames import Frame
 
 
 def replay_to_rerun(

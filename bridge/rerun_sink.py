@@ -13,7 +13,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from bridge import rerun_map as rmap
-from sim.frames import Frame, Timeline
+from sim.core.frames import Frame, Timeline
 
 _Y_UP = rr.Transform3D(scale=[1.0, -1.0, 1.0])  # Rerun's 2D views draw y down
 _LOG_LEVELS = {0: "TRACE", 1: "DEBUG", 2: "INFO", 3: "WARN", 4: "ERROR", 5: "CRITICAL"}

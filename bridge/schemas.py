@@ -3,7 +3,7 @@
 The `foxglove.*` files in `schemas/` are copied verbatim from Foxglove's published JSON Schemas
 (github.com/foxglove/foxglove-sdk, `schemas/jsonschema/`, commit ca8a1ced73b2, MIT licence).
 They mark every field required: a message Foxglove renders must be complete (see
-`sim.foxglove` for builders that fill every field). A `cosim.<Name>` schema without a file
+`sim.core.foxglove` for builders that fill every field). A `cosim.<Name>` schema without a file
 is a permissive object schema titled with its name.
 """
 

@@ -6,7 +6,7 @@ from collections.abc import Iterable
 from types import TracebackType
 from typing import Protocol, Self, runtime_checkable
 
-from sim.frames import Frame
+from sim.core.frames import Frame
 
 
 @runtime_checkable

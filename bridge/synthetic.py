@@ -9,8 +9,8 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 
-from sim import foxglove as fg
-from sim.frames import Frame
+from sim.core import foxglove as fg
+from sim.core.frames import Frame
 
 GREY, BLUE, RED = fg.color(0.6, 0.6, 0.6), fg.color(0.2, 0.4, 1.0), fg.color(1.0, 0.2, 0.2)
 STEP_NS = 5_000_000  # 200 Hz

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from bridge.mcap_read import read_frames
 from bridge.sink import Sink
-from sim.frames import Frame
+from sim.core.frames import Frame
 
 
 def schedule(

@@ -27,7 +27,7 @@ from typing import Self
 import zenoh
 
 from bridge import codec, zenoh_wire
-from sim.frames import Frame
+from sim.core.frames import Frame
 
 
 def _stderr(message: str) -> None:

@@ -21,7 +21,7 @@ import struct
 import zenoh
 
 from bridge import codec
-from sim.frames import Frame
+from sim.core.frames import Frame
 
 PREFIX = "cosim"
 CTL = f"{PREFIX}/ctl"

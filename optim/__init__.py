@@ -1,1 +1,1 @@
-"""Optimisers over any `sim.problem.Problem`: pymoo GA first, CasADi refinement second."""
+"""Optimisers over any `sim.core.problem.Problem`: pymoo GA first, CasADi refinement second."""

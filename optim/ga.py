@@ -1,4 +1,4 @@
-"""Run pymoo's NSGA-II (several objectives) or GA (one) on a `sim.problem.Problem`.
+"""Run pymoo's NSGA-II (several objectives) or GA (one) on a `sim.core.problem.Problem`.
 
 The loop is stepped by hand so each generation can be reported (frames, progress bars) and
 interrupted. Maximised objectives are negated for pymoo and reported back in natural sense.
@@ -23,7 +23,7 @@ from optim.operators import (
     RangeOnesMutation,
     RangeOnesSampling,
 )
-from sim.problem import Problem
+from sim.core.problem import Problem
 
 
 class _Adapter(PymooProblem):

@@ -17,7 +17,7 @@ import casadi as ca
 import numpy as np
 
 from optim.select import as_min
-from sim.problem import NLP, Objective
+from sim.core.problem import NLP, Objective
 
 
 @dataclass(frozen=True)

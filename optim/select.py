@@ -7,7 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 from pymoo.indicators.hv import HV
 
-from sim.problem import Objective
+from sim.core.problem import Objective
 
 
 def as_min(F: np.ndarray, objectives: Sequence[Objective]) -> np.ndarray:

@@ -15,7 +15,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from sim.scenario import ScenarioError, load_scenario
+from sim.core.scenario import ScenarioError, load_scenario
 
 app = typer.Typer(
     name="cosim",
@@ -521,7 +521,7 @@ def _check_keyexpr(keyexpr: str) -> None:
 def _verify(mcap_path: Path, run_dir: Path | None) -> int:
     from bridge.mcap_read import read_attachment, read_frames, read_metadata
     from bridge.replay import frames_equal
-    from sim.scenario import parse_scenario
+    from sim.core.scenario import parse_scenario
     from tools.runner import RunOptions, run_config
 
     meta = read_metadata(mcap_path)

@@ -24,9 +24,9 @@ from bridge.sink import FanOut, Sink
 from optim.ga import GenerationReport, run_ga
 from optim.refine import refine
 from optim.select import hypervolume, spread, unique_rows
-from sim import registry
-from sim.frames import Frame
-from sim.scenario import dump_scenario, load_scenario, parse_scenario
+from sim.core import registry
+from sim.core.frames import Frame
+from sim.core.scenario import dump_scenario, load_scenario, parse_scenario
 
 Progress = Callable[[str, int, int], None]
 

@@ -103,7 +103,7 @@ class RunRecord:
 
 def check_request(payload: bytes | None, parameters: str, caps: Caps) -> Any:
     """The validated scenario of a run request, or RequestError saying what is wrong."""
-    from sim.scenario import ScenarioError, parse_scenario
+    from sim.core.scenario import ScenarioError, parse_scenario
 
     if parameters:
         raise RequestError("selector parameters are not accepted: send scenario YAML text only")
@@ -190,7 +190,7 @@ def _worker(
     from bridge.zenoh_cosim import lockstep_for, obs_key
     from bridge.zenoh_session import open_client
     from bridge.zenoh_sink import ZenohSink
-    from sim.scenario import parse_scenario
+    from sim.core.scenario import parse_scenario
     from tools.runner import RunOptions, run_config
 
     try:
@@ -225,7 +225,7 @@ def _worker(
 
 
 def describe_scenarios(folder: Path) -> list[dict[str, Any]]:
-    from sim.scenario import ScenarioError, load_scenario
+    from sim.core.scenario import ScenarioError, load_scenario
 
     rows = []
     for f in sorted(folder.glob("*.yaml")):

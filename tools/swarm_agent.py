@@ -6,7 +6,7 @@ It answers every observation on `cosim/<run_id>/cosim/obs` (any run, or only `--
 wheel speeds of the same projective planner the simulation has built in, so a run whose
 scenario says `controller: {kind: zenoh}` gives the same result.json as the built-in
 controller. Replace `policy` with your own to drive the robots differently; the observation
-is `sim.swarm_mission.Mission.observation` (robots' poses, velocities and tasks, the object,
+is `sim.kinds.swarm.mission.Mission.observation` (robots' poses, velocities and tasks, the object,
 the obstacles), the answer `{"wheels": {robot_id: [w1, w2]}, "avoidances": n}`.
 """
 
@@ -28,8 +28,8 @@ Policy = Callable[[int, float, dict[str, Any]], dict[str, Any]]
 
 def projective_policy(config: Any) -> Policy:
     """The built-in planner of `config` (a swarm scenario) as a lock-step policy."""
-    from sim.diffdrive import DiffDrive
-    from sim.swarm_planning import ProjectiveController
+    from sim.kinds.swarm.diffdrive import DiffDrive
+    from sim.kinds.swarm.planning import ProjectiveController
 
     planner = ProjectiveController(
         DiffDrive.from_config(config.robots), config.planning, config.object.vertices
@@ -53,7 +53,7 @@ def main(
     zenoh_config: Annotated[Path | None, typer.Option(help="Zenoh JSON5 config")] = None,
 ) -> None:
     """Drive the robots of lock-step runs until Ctrl-C."""
-    from sim.scenario import ScenarioError, load_scenario
+    from sim.core.scenario import ScenarioError, load_scenario
 
     try:
         config = load_scenario(scenario)

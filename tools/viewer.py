@@ -45,7 +45,7 @@ import zenoh
 from bridge import zenoh_wire
 from bridge.rerun_sink import RerunSink
 from bridge.zenoh_session import open_client
-from sim.frames import Frame
+from sim.core.frames import Frame
 
 DEFAULT_KEYEXPR = f"{zenoh_wire.PREFIX}/**"
 QUEUE_FRAMES = 4096  # frames waiting between the Zenoh callback and the writer

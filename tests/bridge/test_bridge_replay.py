@@ -8,7 +8,7 @@ from bridge.mcap_read import read_frames
 from bridge.mcap_sink import McapSink
 from bridge.replay import frames_equal, replay_to_rerun
 from bridge.rerun_sink import RerunSink
-from sim.frames import Frame
+from sim.core.frames import Frame
 
 
 def entity_rows(path):

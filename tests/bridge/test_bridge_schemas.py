@@ -7,7 +7,7 @@ import pytest
 
 import bridge
 from bridge import schemas, synthetic
-from sim import foxglove as fg
+from sim.core import foxglove as fg
 
 SCHEMA_DIR = Path(bridge.__file__).parent / "schemas"
 

@@ -3,7 +3,7 @@ import pytest
 from bridge.mcap_sink import McapSink
 from bridge.rerun_sink import RerunSink
 from bridge.sink import FanOut, Sink
-from sim.frames import Frame
+from sim.core.frames import Frame
 
 FRAME = Frame("/x/state", "cosim.State", 0, {"a": 1})
 

@@ -6,8 +6,8 @@ from rerun.chunk import RrdReader
 
 from bridge import rerun_map, synthetic
 from bridge.rerun_sink import RerunSink
-from sim import foxglove as fg
-from sim.frames import Frame
+from sim.core import foxglove as fg
+from sim.core.frames import Frame
 
 
 def write(path, frames, **kwargs):

@@ -14,7 +14,7 @@ from bridge.replay import frames_equal
 from bridge.zenoh_record import ZenohRecorder
 from bridge.zenoh_session import ZenohSessionError, free_port, open_client, open_router
 from bridge.zenoh_sink import ZenohSink
-from sim.frames import Frame
+from sim.core.frames import Frame
 from tests.conftest import wait_until
 
 ROOT = Path(__file__).resolve().parents[2]

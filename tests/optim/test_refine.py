@@ -10,8 +10,8 @@ import pytest
 from optim.ga import run_ga
 from optim.refine import dominates_or_equals, refine
 from optim.select import spread
-from sim.grasp_problem import GraspProblem
-from sim.scenario import load_scenario
+from sim.core.scenario import load_scenario
+from sim.kinds.grasp.problem import GraspProblem
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
@@ -40,7 +40,7 @@ def test_refined_dominates_or_equals_seed(name: str) -> None:
 
 
 def test_dominance_helper() -> None:
-    from sim.problem import Objective
+    from sim.core.problem import Objective
 
     objs = (Objective("a", "max"), Objective("b", "min"))
     assert dominates_or_equals(np.array([2.0, 1.0]), np.array([1.0, 1.0]), objs)

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from bridge.zenoh_cosim import AgentClient, LockStepTimeout, lockstep_for
-from sim.scenario import load_scenario
+from sim.core.scenario import load_scenario
 from tests.conftest import router_and_two_sessions
 from tools.runner import RunOptions, run_config
 from tools.swarm_agent import projective_policy

@@ -23,9 +23,9 @@ import numpy as np
 
 from optim.ga import run_ga
 from optim.operators import random_k_ones
-from sim.grasp_problem import GraspProblem
-from sim.problem import Evaluation
-from sim.scenario import load_scenario
+from sim.core.problem import Evaluation
+from sim.core.scenario import load_scenario
+from sim.kinds.grasp.problem import GraspProblem
 from tools.runner import RunOptions, run_config
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -62,7 +62,7 @@ class PlainPythonProblem(GraspProblem):
             n_ccw = sum(v > tol for v in m)
             n_cw = sum(v < -tol for v in m)
             W = np.array([[n[0], n[1], mi / self.scale] for n, mi in zip(N, m, strict=True)])
-            from sim.grasp_closure import closure_margin
+            from sim.core.closure import closure_margin
 
             closure = float(closure_margin(W[None])[0]) + self.margin
             rows_f.append([sum(abs(v) for v in m), ang])

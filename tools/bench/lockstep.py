@@ -20,9 +20,9 @@ import numpy as np
 from bridge.zenoh_cosim import AgentClient, lockstep_for
 from bridge.zenoh_session import open_client, open_router
 from optim.ga import run_ga
-from sim.scenario import load_scenario
-from sim.swarm import SwarmCaptureKind, places_from_solution
-from sim.swarm_mission import Mission
+from sim.core.scenario import load_scenario
+from sim.kinds.swarm.kind import SwarmCaptureKind, places_from_solution
+from sim.kinds.swarm.mission import Mission
 from tools.swarm_agent import projective_policy
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -17,8 +17,8 @@ from pathlib import Path
 
 from optim.ga import run_ga
 from sim import swarm_mission
-from sim.scenario import load_scenario
-from sim.swarm import SwarmCaptureKind, places_from_solution
+from sim.core.scenario import load_scenario
+from sim.kinds.swarm.kind import SwarmCaptureKind, places_from_solution
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "scenarios" / "swarm_capture.yaml"

@@ -32,7 +32,7 @@ import zenoh
 from bridge import synthetic
 from bridge.zenoh_session import open_client, open_router
 from bridge.zenoh_sink import ZenohSink
-from sim.scenario import load_scenario
+from sim.core.scenario import load_scenario
 from tools.runner import RunOptions, run_config
 from tools.viewer import ViewerStats, view
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from sim.scenario import ScenarioError, load_scenario, parse_scenario
+from sim.core.scenario import ScenarioError, load_scenario, parse_scenario
 
 GOOD = """\
 name: t
@@ -207,7 +207,7 @@ def test_validate_does_not_import_exudyn(tmp_path: Path) -> None:
     f = tmp_path / "g.yaml"
     f.write_text(GOOD)
     code = (
-        "import sys; from sim.scenario import load_scenario; "
+        "import sys; from sim.core.scenario import load_scenario; "
         f"load_scenario({str(f)!r}); "
         "assert 'exudyn' not in sys.modules and 'casadi' not in sys.modules, 'heavy import'"
     )

@@ -1,7 +1,7 @@
 """What a scenario kind gives the runner (`tools/runner.py`), in the order the runner uses it.
 
     kind = KindClass(config)            # config: the kind's pydantic model
-    kind.problem                        # sim.problem.Problem, or None to skip the GA/refinement
+    kind.problem                        # a Problem, or None to skip the GA/refinement
     kind.static_frames()                # frames at t = 0 (scene outlines, candidates)
     kind.simulate(solution, index, t0, emit)  # one chosen solution in Exudyn -> Simulated
     kind.describe()                     # kind-level facts merged into result.json
@@ -18,8 +18,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from sim.frames import Frame
-from sim.problem import Problem
+from sim.core.frames import Frame
+from sim.core.problem import Problem
 
 
 @dataclass(frozen=True)

@@ -18,11 +18,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from sim import geometry
-from sim import grasp_closure as gc
-from sim.problem import NLP, Evaluation, Objective, Problem
-from sim.swarm_config import PlacementConfig, SwarmBase
-from sim.swarm_geometry import Outline
+from sim.core import closure as gc
+from sim.core import polygon as geometry
+from sim.core.problem import NLP, Evaluation, Objective, Problem
+from sim.kinds.swarm.config import PlacementConfig, SwarmBase
+from sim.kinds.swarm.motion import Outline
 
 OBJECTIVES = (Objective("capture_quality", "max", "m"),)
 CONSTRAINTS = ("spacing", "closure")

@@ -12,9 +12,9 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from sim import geometry
-from sim.grasp_config import GAConfig, ObjectShape, PolygonShape, RefineConfig, shape_vertices
-from sim.scenario import FieldValueError, ScenarioBase
+from sim.core import polygon as geometry
+from sim.core.scenario import FieldValueError, ScenarioBase
+from sim.kinds.grasp.config import GAConfig, ObjectShape, PolygonShape, RefineConfig, shape_vertices
 
 Strict = ConfigDict(extra="forbid", frozen=True)
 Length = Annotated[float, Field(gt=0, le=100, description="m")]
@@ -289,7 +289,7 @@ class SwarmBase(ScenarioBase):
             )
         if self.robots.max < 4 and self.kind != "push":
             raise FieldValueError("robots.max", "planar form closure needs at least 4 robots")
-        from sim.swarm_problem import most_that_fit  # here: it needs this module's models
+        from sim.kinds.swarm.placement import most_that_fit  # here: it needs this module's models
 
         most = most_that_fit(v, self.placement, r)
         if most < self.robots.min:

@@ -10,12 +10,12 @@ from typing import Any
 
 import numpy as np
 
-from sim import foxglove as fg
-from sim.frames import Frame, seconds_to_ns
-from sim.grasp_config import GraspConfig
-from sim.grasp_problem import GraspProblem
-from sim.grasp_verify import VerifyResult, VerifySettings, verify_grasp
-from sim.kind import Simulated
+from sim.core import foxglove as fg
+from sim.core.frames import Frame, seconds_to_ns
+from sim.core.kind import Simulated
+from sim.kinds.grasp.config import GraspConfig
+from sim.kinds.grasp.problem import GraspProblem
+from sim.kinds.grasp.verify import VerifyResult, VerifySettings, verify_grasp
 
 OBJECT_RGBA = fg.color(0.85, 0.25, 0.2)
 FINGER_RGBA = fg.color(0.15, 0.35, 0.85)

@@ -5,14 +5,14 @@ the object boundary offset by ``placement.margin``, tracking the moving object),
 ``close_in`` (all press onto their contact places), ``captured`` once every robot has touched
 for ``capture.hold_s`` (the object's own drive is switched off).
 
-Push: every ``push.decision_s`` a small GA (`sim.push_ga`) picks the active robots; active
+Push: every ``push.decision_s`` a small GA (`push_ga`) picks the active robots; active
 robots push along their inward normals, passive ones keep ``push.passive_gap`` off the object.
 When no active set pushes towards the goal (gain below ``push.min_gain``) the phase becomes
 ``reposition``: two robots move along the expanded boundary to the best pushing pair of
 places for the current direction, then close in again. ``at_goal`` ends the run.
 
 The supervisor gives each robot a task; the controller (replaceable, see
-`sim.swarm_planning`) turns tasks into wheel speeds. The supervisor measures everything that
+`sim.kinds.swarm.planning`) turns tasks into wheel speeds. The supervisor measures everything that
 the reports need at every control step: poses, wheel speeds, gaps and penetrations, energy.
 """
 
@@ -26,13 +26,13 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from sim.diffdrive import DiffDrive
-from sim.push_ga import choose_active
-from sim.swarm_config import SwarmBase
-from sim.swarm_geometry import Outline, PathMotion, orbit, rot, to_world, wrap
-from sim.swarm_planning import ProjectiveController
-from sim.swarm_problem import candidates
-from sim.swarm_world import Obstacle, World, WorldState
+from sim.kinds.swarm.config import SwarmBase
+from sim.kinds.swarm.diffdrive import DiffDrive
+from sim.kinds.swarm.motion import Outline, PathMotion, orbit, rot, to_world, wrap
+from sim.kinds.swarm.placement import candidates
+from sim.kinds.swarm.planning import ProjectiveController
+from sim.kinds.swarm.push_ga import choose_active
+from sim.kinds.swarm.world import Obstacle, World, WorldState
 
 
 @dataclass
@@ -257,7 +257,7 @@ class Mission:
 
     def _energy(self, s: WorldState) -> None:
         """Positive mechanical work of the drives over the coming control step (drive law of
-        `sim.diffdrive`, state held over the step)."""
+        `sim.kinds.swarm.diffdrive`, state held over the step)."""
         dt = self.world.dt
         for i in range(self.n):
             v, yaw = self.drive.body_speeds(*self.wheels[i])

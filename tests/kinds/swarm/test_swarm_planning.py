@@ -8,12 +8,12 @@ from functools import cache
 import numpy as np
 import pytest
 
-from sim.diffdrive import DiffDrive
-from sim.scenario import parse_scenario
-from sim.swarm_geometry import orbit
-from sim.swarm_mission import object_motion
-from sim.swarm_planning import ProjectiveController
-from sim.swarm_world import Obstacle, World, WorldState
+from sim.core.scenario import parse_scenario
+from sim.kinds.swarm.diffdrive import DiffDrive
+from sim.kinds.swarm.mission import object_motion
+from sim.kinds.swarm.motion import orbit
+from sim.kinds.swarm.planning import ProjectiveController
+from sim.kinds.swarm.world import Obstacle, World, WorldState
 
 # one robot from (-2, 0) to (2, 0); an obstacle disc comes the other way along the top of a
 # large circle (it starts at (0.5, 0) heading -x); the object stands far away

@@ -9,10 +9,10 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from sim import geometry
-from sim import grasp_closure as gc
-from sim.grasp_config import GraspConfig
-from sim.problem import NLP, Evaluation, Objective, Problem
+from sim.core import closure as gc
+from sim.core import polygon as geometry
+from sim.core.problem import NLP, Evaluation, Objective, Problem
+from sim.kinds.grasp.config import GraspConfig
 
 FORM_OBJECTIVES = (
     Objective("moment_sum", "max", "m"),

@@ -11,10 +11,16 @@ import importlib
 from typing import Any
 
 KINDS: dict[str, tuple[str, str]] = {
-    "grasp": ("sim.grasp_config:GraspConfig", "sim.grasp:GraspKind"),
-    "swarm_capture": ("sim.swarm_config:SwarmCaptureConfig", "sim.swarm:SwarmCaptureKind"),
-    "push": ("sim.swarm_config:PushKindConfig", "sim.push:PushKind"),
-    "capture_and_push": ("sim.swarm_config:CaptureAndPushConfig", "sim.push:CaptureAndPushKind"),
+    "grasp": ("sim.kinds.grasp.config:GraspConfig", "sim.kinds.grasp.kind:GraspKind"),
+    "swarm_capture": (
+        "sim.kinds.swarm.config:SwarmCaptureConfig",
+        "sim.kinds.swarm.kind:SwarmCaptureKind",
+    ),
+    "push": ("sim.kinds.swarm.config:PushKindConfig", "sim.kinds.swarm.push_kind:PushKind"),
+    "capture_and_push": (
+        "sim.kinds.swarm.config:CaptureAndPushConfig",
+        "sim.kinds.swarm.push_kind:CaptureAndPushKind",
+    ),
 }
 
 

@@ -13,7 +13,7 @@ from typing import Any
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from sim import registry
+from sim.core import registry
 
 MAX_SCENARIO_BYTES = 256 * 1024
 

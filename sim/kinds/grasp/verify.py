@@ -72,7 +72,7 @@ import exudyn.itemInterface as eii
 import numpy as np
 from scipy.optimize import linprog
 
-from sim.exudyn_contact import add_polygon_walls
+from sim.core.exudyn_contact import add_polygon_walls
 
 __all__ = ["GROUND_DAMPING_TIME", "VerifyResult", "VerifySettings", "verify_grasp"]
 

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from sim import geometry
+from sim.core import polygon as geometry
 
 
 def rot(theta: float) -> np.ndarray:

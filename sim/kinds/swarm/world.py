@@ -8,7 +8,7 @@ Model
   prism (two triangles per edge). Linear penalty contact, frictionless (the lecture's unit
   normal forces), stiffness combined in series and damping in parallel by Exudyn, so each side
   gets 2 k and d / 2 for an effective k and d.
-* Robots are driven as described in `sim.diffdrive`: ``CoordinateSpringDamperExt`` dampers to
+* Robots are driven as described in `diffdrive`: ``CoordinateSpringDamperExt`` dampers to
   ground on x, y, theta whose ``velocityOffset`` is the commanded body velocity, set once per
   control step.
 * The object follows its prescribed trajectory through the same kind of velocity-tracking
@@ -41,10 +41,10 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from sim.diffdrive import DiffDrive
-from sim.exudyn_contact import add_polygon_walls
-from sim.swarm_config import ObjectConfig, SimConfig
-from sim.swarm_geometry import PathMotion
+from sim.core.exudyn_contact import add_polygon_walls
+from sim.kinds.swarm.config import ObjectConfig, SimConfig
+from sim.kinds.swarm.diffdrive import DiffDrive
+from sim.kinds.swarm.motion import PathMotion
 
 G = 9.81
 #: explicit-step stability: keep h * (friction slope / mass) below this

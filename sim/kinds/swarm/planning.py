@@ -3,7 +3,7 @@
 A controller is any callable ``controller(step, t, obs) -> {robot_id: [w1, w2]}`` (wheel speeds,
 rad/s, left and right). ``obs`` is plain JSON (so it can travel over Zenoh for lock-step
 co-simulation): the robots' poses, velocities and tasks, the object and the obstacles, see
-`sim.swarm_mission.Mission.observation`. The tasks (where to go, press or push) come from the
+`sim.kinds.swarm.mission.Mission.observation`. The tasks (where to go, press or push) come from the
 mission supervisor; the controller only decides how to drive.
 
 Projective path planning: each robot's image is projected ``horizon_steps`` control steps ahead
@@ -22,9 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from sim.diffdrive import DiffDrive
-from sim.swarm_config import PlanningConfig
-from sim.swarm_geometry import Outline, rot
+from sim.kinds.swarm.config import PlanningConfig
+from sim.kinds.swarm.diffdrive import DiffDrive
+from sim.kinds.swarm.motion import Outline, rot
 
 Controller = Any  # Callable[[int, float, dict], dict[str, list[float]]]
 

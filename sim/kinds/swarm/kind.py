@@ -3,7 +3,7 @@
 Unlike grasp, the Exudyn run is the heart of it: robots drive to their places on the expanded
 boundary around the moving object, close in and hold it by contact alone. A replaceable
 `controller(step, t, obs) -> {robot_id: [w1, w2]}` turns the supervisor's tasks into wheel
-speeds (default: `sim.swarm_planning.ProjectiveController`), so an external agent can drive
+speeds (default: `sim.kinds.swarm.planning.ProjectiveController`), so an external agent can drive
 the robots in lock step.
 """
 
@@ -15,14 +15,14 @@ from typing import Any
 
 import numpy as np
 
-from sim import foxglove as fg
-from sim.diffdrive import DiffDrive
-from sim.frames import Frame, seconds_to_ns
-from sim.kind import Simulated
-from sim.swarm_config import SwarmBase
-from sim.swarm_frames import SceneBuilder
-from sim.swarm_mission import Mission, MissionResult, Places
-from sim.swarm_problem import SwarmPlacementProblem, places_json
+from sim.core import foxglove as fg
+from sim.core.frames import Frame, seconds_to_ns
+from sim.core.kind import Simulated
+from sim.kinds.swarm.config import SwarmBase
+from sim.kinds.swarm.diffdrive import DiffDrive
+from sim.kinds.swarm.frames import SceneBuilder
+from sim.kinds.swarm.mission import Mission, MissionResult, Places
+from sim.kinds.swarm.placement import SwarmPlacementProblem, places_json
 
 
 def places_from_solution(solution: dict[str, Any]) -> Places:

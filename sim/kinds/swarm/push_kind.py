@@ -2,8 +2,8 @@
 
 `push` starts from a captured configuration: given places (`robots.places`, arc fractions of
 the boundary) or, without them, places from the same placement GA as swarm_capture. Every
-decision interval a small GA picks the active robots (`sim.push_ga`); see
-`sim.swarm_mission` for the phases.
+decision interval a small GA picks the active robots (`sim.kinds.swarm.push_ga`); see
+`sim.kinds.swarm.mission` for the phases.
 """
 
 from __future__ import annotations
@@ -12,10 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from sim.swarm import SwarmKindBase, places_from_solution
-from sim.swarm_config import SwarmBase
-from sim.swarm_geometry import arc_points
-from sim.swarm_mission import Places
+from sim.kinds.swarm.config import SwarmBase
+from sim.kinds.swarm.kind import SwarmKindBase, places_from_solution
+from sim.kinds.swarm.mission import Places
+from sim.kinds.swarm.motion import arc_points
 
 
 class PushKind(SwarmKindBase):

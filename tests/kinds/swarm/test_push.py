@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from optim.ga import run_ga
-from sim.kind import Simulated
-from sim.push import CaptureAndPushKind, PushKind
-from sim.push_ga import choose_active, evaluate_sets
-from sim.scenario import load_scenario
+from sim.core.kind import Simulated
+from sim.core.scenario import load_scenario
+from sim.kinds.swarm.push_ga import choose_active, evaluate_sets
+from sim.kinds.swarm.push_kind import CaptureAndPushKind, PushKind
 
 ROOT = Path(__file__).resolve().parents[2]
 PUSH = ROOT / "scenarios" / "push_to_goal.yaml"

@@ -12,10 +12,10 @@ import pytest
 from bridge import schemas
 from optim.ga import run_ga
 from optim.operators import RangeOnesCrossover, RangeOnesMutation, RangeOnesSampling
-from sim import registry
-from sim.kind import Simulated
-from sim.scenario import ScenarioError, load_scenario, parse_scenario
-from sim.swarm import SwarmCaptureKind
+from sim.core import registry
+from sim.core.kind import Simulated
+from sim.core.scenario import ScenarioError, load_scenario, parse_scenario
+from sim.kinds.swarm.kind import SwarmCaptureKind
 
 ROOT = Path(__file__).resolve().parents[2]
 CAPTURE = ROOT / "scenarios" / "swarm_capture.yaml"
@@ -334,7 +334,7 @@ def test_scene_and_log_frames_validate_against_foxglove_schemas():
 
 
 def test_obstacle_on_a_waypoint_loop_visits_its_points():
-    from sim.swarm_mission import obstacle_motion
+    from sim.kinds.swarm.mission import obstacle_motion
 
     cfg = parse_scenario(
         GOOD.replace("orbit: 0.9,", "waypoints: [[1.5, 0.8], [1.5, 1.8]],"), "t.yaml"
@@ -351,7 +351,7 @@ def test_obstacle_on_a_waypoint_loop_visits_its_points():
 
 
 def test_frames_stream_while_the_simulation_runs(monkeypatch):
-    import sim.swarm_mission as sm
+    import sim.kinds.swarm.mission as sm
 
     kind, solution = solved()
     missions: list = []

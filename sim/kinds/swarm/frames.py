@@ -13,10 +13,10 @@ from typing import Any
 import numpy as np
 import shapely
 
-from sim import foxglove as fg
-from sim.diffdrive import DiffDrive
-from sim.frames import Frame, seconds_to_ns
-from sim.swarm_geometry import to_world
+from sim.core import foxglove as fg
+from sim.core.frames import Frame, seconds_to_ns
+from sim.kinds.swarm.diffdrive import DiffDrive
+from sim.kinds.swarm.motion import to_world
 
 OBJECT_RGBA = fg.color(0.85, 0.25, 0.2)
 BOUNDARY_RGBA = fg.color(0.2, 0.45, 0.95, 0.8)

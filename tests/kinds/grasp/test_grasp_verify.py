@@ -8,8 +8,8 @@ from functools import cache
 import numpy as np
 import pytest
 
-import sim.grasp_verify as gv
-from sim.grasp_verify import (
+import sim.kinds.grasp.verify as gv
+from sim.kinds.grasp.verify import (
     GROUND_DAMPING_TIME,
     VerifyResult,
     VerifySettings,
@@ -288,8 +288,8 @@ def _scenario_check(points: np.ndarray, normals: np.ndarray) -> dict:
     """The check exactly as `cosim run` applies it, with the scenario's settings."""
     from pathlib import Path
 
-    from sim.grasp import GraspKind
-    from sim.scenario import load_scenario
+    from sim.core.scenario import load_scenario
+    from sim.kinds.grasp.kind import GraspKind
 
     root = Path(__file__).resolve().parents[2]
     kind = GraspKind(load_scenario(root / "scenarios/grasp_form_rectangle.yaml"))

@@ -8,8 +8,8 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-from sim import geometry
-from sim.scenario import FieldValueError, ScenarioBase
+from sim.core import polygon as geometry
+from sim.core.scenario import FieldValueError, ScenarioBase
 
 Strict = ConfigDict(extra="forbid", frozen=True)
 Length = Annotated[float, Field(gt=0, le=100, description="m")]

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.swarm_config import RobotsConfig
+from sim.kinds.swarm.config import RobotsConfig
 
 
 @dataclass(frozen=True)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim import geometry
-from sim import grasp_closure as gc
-from sim.grasp_problem import GraspProblem
-from sim.scenario import parse_scenario
+from sim.core import closure as gc
+from sim.core import polygon as geometry
+from sim.core.scenario import parse_scenario
+from sim.kinds.grasp.problem import GraspProblem
 
 C = np.zeros(2)
 UP, DOWN, RIGHT, LEFT = (0, 1), (0, -1), (1, 0), (-1, 0)
