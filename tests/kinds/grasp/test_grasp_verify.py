@@ -291,7 +291,7 @@ def _scenario_check(points: np.ndarray, normals: np.ndarray) -> dict:
     from sim.core.scenario import load_scenario
     from sim.kinds.grasp.kind import GraspKind
 
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[3]
     kind = GraspKind(load_scenario(root / "scenarios/grasp_form_rectangle.yaml"))
     solution = {
         "contacts": [

@@ -15,7 +15,7 @@ from sim.core.scenario import load_scenario
 from sim.kinds.swarm.push_ga import choose_active, evaluate_sets
 from sim.kinds.swarm.push_kind import CaptureAndPushKind, PushKind
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 PUSH = ROOT / "scenarios" / "push_to_goal.yaml"
 BOTH = ROOT / "scenarios" / "capture_and_push.yaml"
 # robots only on the long sides (normals +-y): nobody can push towards +x, so they reposition

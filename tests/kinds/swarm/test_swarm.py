@@ -17,7 +17,7 @@ from sim.core.kind import Simulated
 from sim.core.scenario import ScenarioError, load_scenario, parse_scenario
 from sim.kinds.swarm.kind import SwarmCaptureKind
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 CAPTURE = ROOT / "scenarios" / "swarm_capture.yaml"
 PENETRATION_TOL = 2e-3  # m; contact stiffness 1e5 N/m: 20 N of push is 0.2 mm
 
