@@ -12,10 +12,7 @@ import numpy as np
 import shapely
 from scipy.optimize import linprog
 
-
-def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """z of the 2D cross product, broadcasting over leading axes."""
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+from sim.core.transforms import cross2
 
 
 def moments(P: np.ndarray, N: np.ndarray, c: np.ndarray) -> np.ndarray:

@@ -13,6 +13,7 @@ import numpy as np
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
 from sim.core.kind import Simulated
+from sim.core.transforms import to_world
 from sim.kinds.grasp.config import GraspConfig
 from sim.kinds.grasp.problem import GraspProblem
 from sim.kinds.grasp.verify import VerifyResult, VerifySettings, verify_grasp
@@ -136,9 +137,8 @@ class GraspKind:
             if rel + 1e-9 < next_scene and k != len(res.t) - 1:
                 continue
             next_scene = rel + SCENE_PERIOD_S
-            rot = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
             centre = c0 + np.array([x, y])
-            world = outline @ rot.T + centre
+            world = to_world((*centre, th), outline)
             arrows = [
                 fg.arrow(p, f * force_scale, rgba=FORCE_RGBA)
                 for p, f in zip(P, forces, strict=True)

@@ -73,6 +73,8 @@ import numpy as np
 from scipy.optimize import linprog
 
 from sim.core.exudyn_contact import add_polygon_walls
+from sim.core.polygon import area_and_polar_moment
+from sim.core.transforms import cross2
 
 __all__ = ["GROUND_DAMPING_TIME", "VerifyResult", "VerifySettings", "verify_grasp"]
 
@@ -126,20 +128,6 @@ class VerifyResult:
 
 # ---------------------------------------------------------------------------------------------
 # geometry helpers
-
-
-def _cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
-
-
-def _polygon_area_inertia(v: np.ndarray) -> tuple[float, float]:
-    """Signed area and polar second moment of area about the origin of polygon ``v``."""
-    w = np.roll(v, -1, axis=0)
-    c = _cross2(v, w)
-    area = 0.5 * float(np.sum(c))
-    sq = np.sum(v * v + v * w + w * w, axis=1)
-    j = float(np.sum(c * sq)) / 12.0
-    return area, j
 
 
 def _closest_on_edges(p: np.ndarray, a: np.ndarray, b: np.ndarray):
@@ -214,8 +202,8 @@ def _balanced_preload(
     object settles, which is why they must stay well inside the cone."""
     k = len(points)
     tang = np.stack([-normals[:, 1], normals[:, 0]], axis=1)
-    m_n = _cross2(points, normals) / scale
-    m_t = _cross2(points, tang) / scale
+    m_n = cross2(points, normals) / scale
+    m_t = cross2(points, tang) / scale
     # variables [w_1..w_k, t_1..t_k, s]; maximise s s.t. equilibrium, sum w = 1, w_i >= s,
     # |t_i| <= c*w_i
     c_mu = cone * mu
@@ -270,7 +258,7 @@ def _validate(vertices, centroid, points, normals, mu, settings):
     if np.any(nn < 1e-12):
         raise ValueError("zero normal")
     n = n / nn[:, None]
-    area, _ = _polygon_area_inertia(v - c)
+    area, _ = area_and_polar_moment(v - c)
     if area <= 0.0:
         raise ValueError("vertices must be counter-clockwise (positive area)")
     if mu is not None and not (mu >= 0.0 and math.isfinite(mu)):
@@ -337,7 +325,7 @@ def verify_grasp(
 
     mass = float(s.mass)
     if s.inertia is None:
-        _, j_area = _polygon_area_inertia(v)
+        _, j_area = area_and_polar_moment(v)
         inertia = mass * j_area / area
     else:
         inertia = float(s.inertia)

@@ -15,8 +15,8 @@ import shapely
 
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
+from sim.core.transforms import to_world
 from sim.kinds.swarm.diffdrive import DiffDrive
-from sim.kinds.swarm.motion import to_world
 
 OBJECT_RGBA = fg.color(0.85, 0.25, 0.2)
 BOUNDARY_RGBA = fg.color(0.2, 0.45, 0.95, 0.8)

@@ -26,9 +26,11 @@ from typing import Any
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from sim.core.polygon import Outline
+from sim.core.transforms import rot, to_world, wrap
 from sim.kinds.swarm.config import SwarmBase
 from sim.kinds.swarm.diffdrive import DiffDrive
-from sim.kinds.swarm.motion import Outline, PathMotion, orbit, rot, to_world, wrap
+from sim.kinds.swarm.motion import PathMotion, orbit
 from sim.kinds.swarm.placement import candidates
 from sim.kinds.swarm.planning import ProjectiveController
 from sim.kinds.swarm.push_ga import choose_active

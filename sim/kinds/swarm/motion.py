@@ -1,86 +1,11 @@
-"""Plane geometry the swarm kinds share: poses, signed distances to a polygon, arc places,
-and the prescribed motions of the object and the obstacles."""
+"""The prescribed motions of the swarm kinds' object and obstacles (lines, circles, waypoint
+loops)."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
-
-from sim.core import polygon as geometry
-
-
-def rot(theta: float) -> np.ndarray:
-    """2x2 rotation matrix."""
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, -s], [s, c]])
-
-
-def wrap(a: np.ndarray | float) -> np.ndarray | float:
-    """Angle(s) into [-pi, pi)."""
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
-
-
-def to_world(pose: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """Object-frame points (..., 2) to world for an object pose (x, y, theta)."""
-    return pts @ rot(float(pose[2])).T + np.asarray(pose[:2])
-
-
-class Outline:
-    """A polygon prepared for fast signed distances (the planner asks many times a step)."""
-
-    def __init__(self, vertices: np.ndarray):
-        self.a = np.asarray(vertices, float)
-        self.b = np.roll(self.a, -1, axis=0)
-        self.d = self.b - self.a
-        self.dd = np.sum(self.d * self.d, -1)
-        self.dy = self.b[:, 1] - self.a[:, 1]
-        self.slope = np.divide(
-            self.d[:, 0], self.dy, out=np.zeros_like(self.dy), where=self.dy != 0
-        )
-
-    def signed_distance(self, points: np.ndarray) -> np.ndarray:
-        """> 0 outside, < 0 inside; points (m, 2)."""
-        p = np.atleast_2d(points)
-        rel = p[:, None, :] - self.a
-        s = np.minimum(np.maximum(np.sum(rel * self.d, -1) / self.dd, 0.0), 1.0)
-        gap = rel - s[..., None] * self.d
-        dist = np.sqrt(np.min(np.sum(gap * gap, -1), axis=1))
-        y = p[:, None, 1]
-        crosses = (self.a[:, 1] > y) != (self.b[:, 1] > y)
-        x_int = self.a[:, 0] + (y - self.a[:, 1]) * self.slope
-        inside = np.sum(crosses & (p[:, None, 0] < x_int), axis=1) % 2 == 1
-        return np.where(inside, -dist, dist)
-
-
-def signed_distance(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """Signed distance of points (m, 2) to a polygon (n, 2): > 0 outside, < 0 inside.
-
-    Why: robot-object gaps (capture test, interpenetration check) and the planner's "is the
-    straight way blocked by the object" test all need it, for any simple polygon.
-    """
-    return Outline(vertices).signed_distance(points)
-
-
-def arc_points(vertices: np.ndarray, fractions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Boundary points and inward normals at arc-length fractions in [0, 1) from vertex 0."""
-    start, direction, length = geometry.edge_frames(vertices)
-    cum = np.concatenate([[0.0], np.cumsum(length)])
-    s = np.asarray(fractions, float) % 1.0 * cum[-1]
-    edge = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(vertices) - 1)
-    pts = start[edge] + (s - cum[edge])[:, None] * direction[edge]
-    return pts, geometry.inward_normals(direction)[edge]
-
-
-def arc_fraction(vertices: np.ndarray, points: np.ndarray) -> np.ndarray:
-    """Arc-length fraction of the boundary point nearest each point (inverse of arc_points)."""
-    start, direction, length = geometry.edge_frames(vertices)
-    cum = np.concatenate([[0.0], np.cumsum(length)])
-    rel = np.atleast_2d(points)[:, None, :] - start
-    s = np.clip(np.sum(rel * direction, -1), 0.0, length)
-    q = start + s[..., None] * direction
-    e = np.argmin(np.linalg.norm(np.atleast_2d(points)[:, None, :] - q, axis=-1), axis=1)
-    return (cum[e] + s[np.arange(len(e)), e]) / cum[-1]
 
 
 class PathMotion:

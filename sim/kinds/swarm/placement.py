@@ -20,9 +20,9 @@ import numpy as np
 
 from sim.core import closure as gc
 from sim.core import polygon as geometry
+from sim.core.polygon import Outline
 from sim.core.problem import NLP, Evaluation, Objective, Problem
 from sim.kinds.swarm.config import PlacementConfig, SwarmBase
-from sim.kinds.swarm.motion import Outline
 
 OBJECTIVES = (Objective("capture_quality", "max", "m"),)
 CONSTRAINTS = ("spacing", "closure")

@@ -22,9 +22,10 @@ from typing import Any
 
 import numpy as np
 
+from sim.core.polygon import Outline
+from sim.core.transforms import rot
 from sim.kinds.swarm.config import PlanningConfig
 from sim.kinds.swarm.diffdrive import DiffDrive
-from sim.kinds.swarm.motion import Outline, rot
 
 Controller = Any  # Callable[[int, float, dict], dict[str, list[float]]]
 

@@ -12,10 +12,10 @@ from typing import Any
 
 import numpy as np
 
+from sim.core.polygon import arc_points
 from sim.kinds.swarm.config import SwarmBase
 from sim.kinds.swarm.kind import SwarmKindBase, places_from_solution
 from sim.kinds.swarm.mission import Places
-from sim.kinds.swarm.motion import arc_points
 
 
 class PushKind(SwarmKindBase):

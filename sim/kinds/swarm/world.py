@@ -42,6 +42,7 @@ import exudyn.itemInterface as eii
 import numpy as np
 
 from sim.core.exudyn_contact import add_polygon_walls
+from sim.core.polygon import area_and_polar_moment
 from sim.kinds.swarm.config import ObjectConfig, SimConfig
 from sim.kinds.swarm.diffdrive import DiffDrive
 from sim.kinds.swarm.motion import PathMotion
@@ -75,10 +76,9 @@ class WorldState:
 
 def polygon_mass_props(v: np.ndarray, mass: float) -> tuple[float, float]:
     """Inertia about the centroid (v is centred) and the mean distance of the area from it."""
+    area, j = area_and_polar_moment(v)
     w = np.roll(v, -1, axis=0)
     c = v[:, 0] * w[:, 1] - w[:, 0] * v[:, 1]
-    area = 0.5 * float(np.sum(c))
-    j = float(np.sum(c * np.sum(v * v + v * w + w * w, axis=1))) / 12.0
     # mean |r| by a fan of triangles from the centroid, 64 radial samples each
     s = (np.arange(64) + 0.5) / 64
     mean_r = 0.0

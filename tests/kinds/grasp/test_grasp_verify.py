@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 
 import sim.kinds.grasp.verify as gv
+from sim.core.polygon import area_and_polar_moment
+from sim.core.transforms import cross2
 from sim.kinds.grasp.verify import (
     GROUND_DAMPING_TIME,
     VerifyResult,
     VerifySettings,
-    _polygon_area_inertia,
     verify_grasp,
 )
 
@@ -208,7 +209,7 @@ def test_deterministic():
 
 
 def test_default_inertia_is_the_polygon_one():
-    area, j = _polygon_area_inertia(RECT)
+    area, j = area_and_polar_moment(RECT)
     assert np.isclose(area, 0.02)
     assert np.isclose(j / area, (0.2**2 + 0.1**2) / 12)
     # and an explicit inertia is used: a much larger one rotates the open grasp less
@@ -278,8 +279,8 @@ def test_frictional_squeeze_stays_inside_the_cones_and_balances():
     assert w.max() == pytest.approx(1.0) and w.min() > 0.0
     # recover the tangential parts: the equilibrium is linear in them once w is fixed
     t = np.stack([-n[:, 1], n[:, 0]], axis=1)
-    a_t = np.vstack([t.T, gv._cross2(p, t) / 0.1])
-    rhs = -np.vstack([n.T, gv._cross2(p, n) / 0.1]) @ w
+    a_t = np.vstack([t.T, cross2(p, t) / 0.1])
+    rhs = -np.vstack([n.T, cross2(p, n) / 0.1]) @ w
     tang = np.linalg.solve(a_t, rhs)
     assert np.all(np.abs(tang) <= cone * 0.8 * w + 1e-9)
 
