@@ -6,7 +6,6 @@ from __future__ import annotations
 import itertools
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from sim.core import closure as gc
@@ -111,6 +110,10 @@ class GraspProblem(Problem):
 
     # -- smooth twin for CasADi ----------------------------------------------------------
     def refinement(self, x: np.ndarray) -> NLP:
+        import casadi as ca  # only when refining (keeps `cosim validate` light)
+
+        from sim.core.nlp import NLPBuilder
+
         idx = self.indices(np.asarray(x)[None])[0]
         edges = self.boundary.edge[idx]
         a, u, L = self.edge_start[edges], self.edge_dir[edges], self.edge_len[edges]
@@ -122,7 +125,8 @@ class GraspProblem(Problem):
         ubs = np.minimum(L - clearance, self.span_hi[edges])
         s0 = np.clip(self.boundary.s[idx], lbs, ubs)
 
-        s = ca.SX.sym("s", k)
+        nlp = NLPBuilder()
+        s = nlp.variables(ca.SX.sym("s", k), s0, lbs, ubs)
         P = [a[i] + s[i] * u[i] for i in range(k)]
         c = self.centroid
         r = [P[i] - c for i in range(k)]
@@ -140,17 +144,12 @@ class GraspProblem(Problem):
         )
         area_sign = 1.0 if geometry.signed_area(P0) >= 0 else -1.0
 
-        g, lbg, ubg = [], [], []
         for i, j in itertools.combinations(range(k), 2):
             d = P[i] - P[j]
-            g.append(d[0] ** 2 + d[1] ** 2)
-            lbg.append(self.spacing**2)
-            ubg.append(np.inf)
-        g.append(area_sign * area_expr)
-        lbg.append(self.min_area)
-        ubg.append(np.inf)
+            nlp.constrain(d[0] ** 2 + d[1] ** 2, self.spacing**2, np.inf)
+        nlp.constrain(area_sign * area_expr, self.min_area, np.inf)
 
-        # closure: strictly positive multipliers lam >= 1 with W(s) lam = 0, and W full rank
+        # closure: the wrenches of the normals (form) or of the cone edges (force)
         if self.form:
             dirs = [N[i] for i in range(k)]
             pts = P
@@ -164,30 +163,12 @@ class GraspProblem(Problem):
                 for d, p in zip(dirs, pts, strict=True)
             ]
         )
-        W_fn = ca.Function("W", [s], [W])
-        W0 = np.asarray(W_fn(s0))
-        lam0 = gc.positive_null_vector(W0)
-        w_sym, w0, lbw, ubw = s, s0, lbs, ubs
-        if lam0 is not None:
-            lam = ca.SX.sym("lam", W.shape[1])
-            w_sym = ca.vertcat(s, lam)
-            w0 = np.concatenate([s0, lam0])
-            lbw = np.concatenate([lbs, np.ones(len(lam0))])
-            ubw = np.concatenate([ubs, np.full(len(lam0), 1e3)])
-            g.append(W @ lam)
-            lbg += [0.0] * 3
-            ubg += [0.0] * 3
-            gram = ca.det(W @ W.T)
-            g.append(gram)
-            lbg.append(0.5 * float(np.linalg.det(W0 @ W0.T)))
-            ubg.append(np.inf)
+        nlp.closure(W, s, s0)
 
         if self.form:
             for i in range(k):
                 if msign[i] != 0:
-                    g.append(msign[i] * m[i])
-                    lbg.append(self.moment_tol)
-                    ubg.append(np.inf)
+                    nlp.constrain(msign[i] * m[i], self.moment_tol, np.inf)
             moment_sum = sum(
                 msign[i] * m[i] if msign[i] != 0 else ca.sqrt(m[i] ** 2 + eps**2) for i in range(k)
             )
@@ -216,15 +197,4 @@ class GraspProblem(Problem):
             out["arc"] = [float(v) for v in S]
             return out
 
-        return NLP(
-            w=w_sym,
-            w0=np.asarray(w0, float),
-            lbw=np.asarray(lbw, float),
-            ubw=np.asarray(ubw, float),
-            objectives=objectives,
-            g=ca.vertcat(*g),
-            lbg=np.asarray(lbg, float),
-            ubg=np.asarray(ubg, float),
-            exact=exact,
-            decode=decode,
-        )
+        return nlp.build(objectives, exact, decode)

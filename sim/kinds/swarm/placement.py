@@ -15,7 +15,6 @@ from __future__ import annotations
 import itertools
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from sim.core import closure as gc
@@ -104,6 +103,10 @@ class SwarmPlacementProblem(Problem):
         """Slide each place along its edge (arc position s_i, clear of the corners), keeping
         N, which robots turn the object which way (so the balance term is fixed and f is
         smooth), the spacing of the robot discs and form closure (W lam = 0, lam >= 1)."""
+        import casadi as ca  # only when refining (keeps `cosim validate` light)
+
+        from sim.core.nlp import NLPBuilder
+
         idx = self.indices(x)
         n = len(idx)
         if n < 2:
@@ -121,38 +124,20 @@ class SwarmPlacementProblem(Problem):
         sign = np.where(np.abs(m0) > self.moment_tol, np.sign(m0), 0.0)
         bal = float(gc.balance(m0[None], self.moment_tol)[0])
 
-        s = ca.SX.sym("s", n)
+        nlp = NLPBuilder()
+        s = nlp.variables(ca.SX.sym("s", n), s0, lbs, ubs)
         P = [a[i] + s[i] * u[i] for i in range(n)]
         m = [P[i][0] * Nrm[i][1] - P[i][1] * Nrm[i][0] for i in range(n)]
         f = sum(sign[i] * m[i] for i in range(n)) / n**self.k / (bal + self.eps)
-        g, lbg, ubg = [], [], []
         for i in range(n):
             if sign[i] != 0:
-                g.append(sign[i] * m[i])
-                lbg.append(2 * self.moment_tol)
-                ubg.append(np.inf)
+                nlp.constrain(sign[i] * m[i], 2 * self.moment_tol, np.inf)
         C = [P[i] - Nrm[i] * self.radius for i in range(n)]
         for i, j in itertools.combinations(range(n), 2):
             d = C[i] - C[j]
-            g.append(d[0] ** 2 + d[1] ** 2)
-            lbg.append(self.min_gap**2)
-            ubg.append(np.inf)
+            nlp.constrain(d[0] ** 2 + d[1] ** 2, self.min_gap**2, np.inf)
         W = ca.horzcat(*[ca.vertcat(Nrm[i][0], Nrm[i][1], m[i] / self.scale) for i in range(n)])
-        W0 = np.asarray(ca.Function("W", [s], [W])(s0))
-        lam0 = gc.positive_null_vector(W0)
-        w_sym, w0, lbw, ubw = s, s0, lbs, ubs
-        if lam0 is not None:
-            lam = ca.SX.sym("lam", n)
-            w_sym = ca.vertcat(s, lam)
-            w0 = np.concatenate([s0, lam0])
-            lbw = np.concatenate([lbs, np.ones(n)])
-            ubw = np.concatenate([ubs, np.full(n, 1e3)])
-            g.append(W @ lam)
-            lbg += [0.0] * 3
-            ubg += [0.0] * 3
-            g.append(ca.det(W @ W.T))
-            lbg.append(0.5 * float(np.linalg.det(W0 @ W0.T)))
-            ubg.append(np.inf)
+        nlp.closure(W, s, s0)
 
         def exact(Wv: np.ndarray) -> Evaluation:
             S = np.asarray(Wv)[:, :n]
@@ -166,18 +151,7 @@ class SwarmPlacementProblem(Problem):
             out["arc"] = [float(v) for v in S]
             return out
 
-        return NLP(
-            w=w_sym,
-            w0=np.asarray(w0, float),
-            lbw=np.asarray(lbw, float),
-            ubw=np.asarray(ubw, float),
-            objectives=[f],
-            g=ca.vertcat(*g),
-            lbg=np.asarray(lbg, float),
-            ubg=np.asarray(ubg, float),
-            exact=exact,
-            decode=decode,
-        )
+        return nlp.build([f], exact, decode)
 
 
 def candidates(
