@@ -21,8 +21,6 @@ _PARETO_RADIUS = rr.Radius.ui_points(3.0)
 _TEXT_RADIUS = rr.Radius.ui_points(2.0)
 _CUBE_RADIUS = rr.Radius.ui_points(1.0)
 _KINDS = ("lines", "arrows", "spheres", "cubes", "texts")
-#: state leaves worth a plot of their own in the blueprint (the push kinds' progress)
-HEADLINE_LEAVES = ("distance_to_goal", "active_set")
 _STAGE_COLOURS = {"ga": (40, 110, 200), "refined": (210, 40, 40)}
 
 
@@ -107,6 +105,23 @@ def _fields(kind: str, prims: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
+def _plot_view(plot: dict[str, Any]) -> rrb.TimeSeriesView:
+    """A time-series view of a kind's plot, its origin the longest path the contents share
+    before any wildcard (so series are named from there)."""
+    contents = [str(c).strip("/") for c in plot["contents"]]
+    fixed = [c.split("*", 1)[0].rstrip("/").split("/") for c in contents]
+    origin = []
+    for parts in zip(*fixed, strict=False):
+        if len(set(parts)) != 1:
+            break
+        origin.append(parts[0])
+    root = "/".join(origin)
+    if len(contents) == 1 and contents[0] == root:
+        return rrb.TimeSeriesView(origin=root, name=plot["name"])
+    rel = ["$origin" + c[len(root) :] for c in contents]
+    return rrb.TimeSeriesView(origin=root or "/", contents=rel, name=plot["name"])
+
+
 class RerunSink:
     """Maps frames to Rerun archetypes, by schema, into one recording saved to `path`.
 
@@ -145,6 +160,7 @@ class RerunSink:
             "foxglove.PosesInFrame": self._poses,
             "cosim.Generation": self._generation,
             "cosim.Solutions": self._solutions,
+            "cosim.Views": self._views,
         }
         self._pending: dict[str, tuple[Timeline, list[int], list[float]]] = {}
         self._n_pending = 0
@@ -152,7 +168,7 @@ class RerunSink:
         self._rows: dict[str, _Rows] = {}  # geometry not yet sent, by entity path
         self._scene_paths: dict[str, set[str]] = {}  # topic -> entity paths it drew
         self._series_roots: dict[str, Timeline] = {}
-        self._headline: dict[str, str] = {}  # headline leaf -> its path (own plot each)
+        self._plots: list[dict[str, Any]] = []  # the kind's own plots (its /views frame)
         self._timelines: set[Timeline] = set()
         self._last_front: np.ndarray | None = None
         self._fronts: list[tuple[int, np.ndarray]] = []  # (generation, front) not yet sent
@@ -311,14 +327,15 @@ class RerunSink:
             static=True,
         )
 
+    def _views(self, frame: Frame) -> None:
+        """The kind's presentation hints: its own plots (and, later, the scene's kind)."""
+        self._plots = [p for p in frame.data.get("plots") or [] if p.get("contents")]
+
     def _generic(self, frame: Frame) -> None:
         root = frame.topic.strip("/")
         self._series_roots.setdefault(root, frame.timeline)
         for leaf, value in rmap.numeric_leaves(frame.data):
             self._scalar(f"{root}/{leaf}", frame.timeline, frame.log_time_ns, value)
-        for leaf in HEADLINE_LEAVES:
-            if leaf in frame.data and leaf not in self._headline:
-                self._headline[leaf] = f"{root}/{leaf}"
 
     # -- closing ----------------------------------------------------------------------------
 
@@ -338,16 +355,9 @@ class RerunSink:
                     name=f"Pareto front: {pareto}",
                 )
             )
-        for leaf, path in self._headline.items():
-            if leaf == "active_set":  # one 0/1 line per robot reads better than the bitmask
-                root = path.rsplit("/", 1)[0]
-                sim_views.append(
-                    rrb.TimeSeriesView(
-                        origin=f"{root}/robots", contents="$origin/*/active", name="active robots"
-                    )
-                )
-            else:
-                sim_views.append(rrb.TimeSeriesView(origin=path, name=leaf.replace("_", " ")))
+        for plot in self._plots:
+            views = optim_views if plot.get("timeline") == "generation" else sim_views
+            views.append(_plot_view(plot))
         for root, timeline in sorted(self._series_roots.items()):
             views = optim_views if timeline == "generation" else sim_views
             views.append(rrb.TimeSeriesView(origin=root, name=f"{root} ({timeline})"))

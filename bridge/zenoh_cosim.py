@@ -26,6 +26,8 @@ from collections.abc import Callable, Sequence
 from typing import Any, Literal
 
 import zenoh
+from jsonschema import Draft202012Validator
+from jsonschema.exceptions import best_match
 
 from bridge import zenoh_wire
 
@@ -237,39 +239,38 @@ class AgentClient:
                 entity.undeclare()
 
 
-class SwarmLockStep:
-    """The swarm kinds' controller for `controller: {kind: zenoh}`: one agent answers every
-    control step with `{"wheels": {robot_id: [w1, w2]}, "avoidances": n}` (the count of
-    sidesteps its planner took, reported in result.json like the built-in planner's)."""
+class RemoteAgent:
+    """The controller of a lock-step run: one agent answers every control step with an action
+    that must fit the kind's `action_schema` (`sim.core.kind.LockStepSpec`); one that does not
+    fails the run with the path of the offending field."""
 
-    def __init__(self, session: zenoh.Session, run_id: str, config: Any) -> None:
-        self.agent = config.agent
-        self.wait_s = config.wait_s
+    def __init__(self, session: zenoh.Session, run_id: str, spec: Any) -> None:
+        self.agent = spec.agent
+        self.wait_s = spec.wait_s
         self.lockstep = LockStepController(
             session,
             run_id,
             [self.agent],
-            timeout_s=config.timeout_s,
-            on_timeout=config.on_timeout,
+            timeout_s=spec.timeout_s,
+            on_timeout=spec.on_timeout,
+            default_action=spec.default_action,
         )
-        self.avoidances = 0
+        Draft202012Validator.check_schema(spec.action_schema)
+        self._validator = Draft202012Validator(spec.action_schema)
 
     def wait_for_agent(self) -> bool:
         return self.lockstep.wait_for_agents(self.wait_s)
 
-    def __call__(self, step: int, t: float, obs: dict[str, Any]) -> dict[str, Any]:
+    def __call__(self, step: int, t: float, obs: dict[str, Any]) -> Any:
         action = self.lockstep(step, t, obs)[self.agent]
-        wheels = action.get("wheels") if isinstance(action, dict) else None
-        if not isinstance(wheels, dict) or not all(
-            isinstance(w, list) and len(w) == 2 and all(isinstance(v, int | float) for v in w)
-            for w in wheels.values()
-        ):
+        error = best_match(self._validator.iter_errors(action))
+        if error is not None:
+            where = "/".join(str(p) for p in error.absolute_path) or "<action>"
             raise ValueError(
-                f"lock-step agent {self.agent!r} answered step {step} without "
-                '{"wheels": {robot_id: [w1, w2]}}'
+                f"lock-step agent {self.agent!r} answered step {step} with a bad action: "
+                f"{where}: {error.message}"
             )
-        self.avoidances = int(action.get("avoidances", self.avoidances))
-        return wheels
+        return action
 
     @property
     def held(self) -> dict[str, int] | None:
@@ -281,13 +282,13 @@ class SwarmLockStep:
         self.lockstep.close()
 
 
-def lockstep_for(config: Any, session: zenoh.Session | None, run_id: str) -> SwarmLockStep | None:
-    """The lock-step controller a scenario asks for (`controller.kind: zenoh`), else None.
+def lockstep_for(config: Any, session: zenoh.Session | None, run_id: str) -> RemoteAgent | None:
+    """The lock-step controller a scenario asks for (its `lockstep()` spec), else None.
 
     ValueError when it asks for one and there is no Zenoh session to run it on."""
-    ctl = getattr(config, "controller", None)
-    if ctl is None or ctl.kind != "zenoh":
+    spec = config.lockstep()
+    if spec is None:
         return None
     if session is None:
-        raise ValueError("controller.kind is zenoh: the run needs --zenoh ENDPOINT")
-    return SwarmLockStep(session, run_id, ctl)
+        raise ValueError("the scenario runs in lock step: the run needs --zenoh ENDPOINT")
+    return RemoteAgent(session, run_id, spec)

@@ -12,9 +12,12 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from sim.core.kind import Cell
+from sim.core.kind import Table as KindTable
 from sim.core.scenario import ScenarioError, load_scenario
 
 app = typer.Typer(
@@ -97,109 +100,38 @@ def _progress_bar() -> Progress:
     )
 
 
-def _summary(result: dict, run_dir: Path) -> None:
-    if result["kind"] != "grasp":
-        _swarm_summary(result, run_dir)
-        return
-    sols = result["solutions"]
-    shown = [s for s in sols if s["stage"] == "refined" or s.get("verification")] or sols[:8]
-    names = list(sols[0]["objectives"]) if sols else []
-    table = Table(title=f"{result['scenario']} (seed {result['seed']}): {len(sols)} solutions")
-    table.add_column("#", justify="right")
-    table.add_column("stage")
-    for n in names:
-        table.add_column(n.replace("_", " "), justify="right")
-    table.add_column("feas.")
-    table.add_column("Exudyn")
-    table.add_column("disp", justify="right")
-    table.add_column("rot", justify="right")
-    table.caption = "angles in degrees, displacement (disp) in mm; Exudyn: the disturbance check"
-    for s in shown:
-        i = sols.index(s)
-        vals = [
-            f"{(v * 57.29577951308232 if k == 'angle_sum' else v):.3g}"
-            for k, v in s["objectives"].items()
-        ]
-        ver = s.get("verification")
-        check = ["", "", ""]
-        if ver:
-            check = [
-                "holds" if ver["passed"] else "[red]FAILS[/red]",
-                f"{ver['max_displacement'] * 1e3:.3g}",
-                f"{ver['max_rotation'] * 57.2958:.2g}",
-            ]
-        table.add_row(str(i), s["stage"], *vals, "yes" if s["feasible"] else "no", *check)
-    _footer(table, result, run_dir, "verify")
+def _render(table: KindTable) -> Table:
+    """A kind's summary table (`sim.core.kind.Table`) as a rich table; alarms in red."""
+
+    def cell(c: str | Cell) -> str:
+        if isinstance(c, Cell):
+            return f"[red]{escape(c.text)}[/red]" if c.alarm else escape(c.text)
+        return escape(c)
+
+    if table.columns is None:
+        out_table = Table(title=table.title, show_header=False)
+    else:
+        out_table = Table(title=table.title)
+        for col in table.columns:
+            out_table.add_column(col.name, justify="right" if col.numeric else "left")
+    for row in table.rows:
+        out_table.add_row(*(cell(c) for c in row))
+    if table.caption:
+        out_table.caption = table.caption
+    return out_table
 
 
-def _swarm_summary(result: dict, run_dir: Path) -> None:
-    """The swarm kinds: what the simulation of the chosen placement gave."""
-    chosen = next((s for s in result["solutions"] if s.get("verification")), None)
-    sim = chosen["verification"] if chosen else None
-    table = Table(title=f"{result['scenario']} (seed {result['seed']})", show_header=False)
-    robots = result.get("robots") or {}
-    rows = [("robots", str(robots.get("count", "")))]
-    if chosen is not None and not chosen["feasible"]:
-        rows.append(
-            ("placement", "[red]INFEASIBLE: none met the constraints; ran the least bad[/red]")
-        )
-    if sim:
-
-        def fmt(v, unit=""):
-            return "-" if v is None else f"{v:.3g}{unit}"
-
-        rows += [
-            (
-                "captured",
-                "at the start (push)"
-                if result["kind"] == "push"
-                else f"{sim['captured']} at {fmt(sim.get('capture_time'), ' s')}",
-            ),
-            ("sim time", fmt(sim["sim_time"], " s")),
-            ("energy", fmt(sim["energy_J"], " J")),
-            ("avoidance events", str(sim["avoidance_events"])),
-            (
-                "max penetration",
-                ", ".join(f"{k} {v * 1e3:.2g} mm" for k, v in sim["max_penetration"].items()),
-            ),
-        ]
-        if sim.get("lockstep"):
-            held = sim["lockstep"]
-            rows.append(
-                (
-                    "lock-step",
-                    f"[red]agent silent: {held['held_steps']} steps held from step "
-                    f"{held['first_held_step']}[/red]",
-                )
-            )
-        if "min_obstacle_gap" in sim:
-            rows.append(("min obstacle gap", fmt(sim["min_obstacle_gap"], " m")))
-        if "reached" in sim:
-            rows += [
-                ("goal reached", "yes" if sim["reached"] else "[red]NO[/red]"),
-                ("final distance", fmt(sim["final_distance"], " m")),
-                *(
-                    [("heading error", fmt(sim["heading_error"], " rad"))]
-                    if "heading_error" in sim
-                    else []
-                ),
-                ("push time", fmt(sim.get("push_time"), " s")),
-                ("decisions / repositions", f"{sim['decisions']} / {sim['repositions']}"),
-            ]
-    for k, v in rows:
-        table.add_row(k, v)
-    _footer(table, result, run_dir, "simulation")
-
-
-def _footer(table: Table, result: dict, run_dir: Path, sim_label: str) -> None:
-    out.print(table)
-    t = result.get("timing", {})
+def _summary(outcome) -> None:
+    """The kind's tables, the timing line and the run folder."""
+    for table in outcome.kind.summary(outcome.result):
+        out.print(_render(table))
+    t = outcome.result.get("timing", {})
     out.print(
         f"GA {t.get('ga_s', 0):.2f} s ({int(t.get('ga_evals', 0))} evaluations), refine "
-        f"{t.get('refine_s', 0):.2f} s, {sim_label} {t.get('verify_s', 0):.2f} s",
+        f"{t.get('refine_s', 0):.2f} s, {outcome.kind.simulate_label} {t.get('verify_s', 0):.2f} s",
         highlight=False,
     )
-    out.print(f"run folder: {run_dir}", highlight=False)
+    out.print(f"run folder: {outcome.run_dir}", highlight=False)
 
 
 @app.command()
@@ -240,11 +172,9 @@ def run(
     if out_dir is not None and out_dir.exists():
         raise _fail(f"--out {out_dir} already exists", EXIT_BAD_INPUT)
     options.run_id = run_id_for(config.name, config.seed)
-    lockstep = getattr(config, "controller", None)
-    if lockstep is not None and lockstep.kind == "zenoh" and not zenoh:
-        raise _fail(
-            f"{file}: controller.kind is zenoh (lock-step): give --zenoh ENDPOINT", EXIT_BAD_INPUT
-        )
+    lockstep = config.lockstep()
+    if lockstep is not None and not zenoh:
+        raise _fail(f"{file}: {lockstep.source} (lock-step): give --zenoh ENDPOINT", EXIT_BAD_INPUT)
     opened = _open_zenoh(zenoh, zenoh_config, options) if zenoh else None
     try:
         if opened is not None:
@@ -255,7 +185,7 @@ def run(
             options.controller.close()
         if opened is not None:
             opened.close()
-    _summary(outcome.result, outcome.run_dir)
+    _summary(outcome)
 
 
 @contextmanager
@@ -300,7 +230,7 @@ def _attach_lockstep(config, session, options) -> None:
     if not ctl.wait_for_agent():
         raise _fail(
             f"lock-step: no agent subscribed to {obs_key(options.run_id)} within "
-            f"{ctl.wait_s:g} s (start e.g. `python -m tools.swarm_agent SCENARIO --connect "
+            f"{ctl.wait_s:g} s (start e.g. `python -m tools.agent SCENARIO --connect "
             "ENDPOINT` first)"
         )
 

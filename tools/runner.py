@@ -25,7 +25,10 @@ from optim.ga import GenerationReport, run_ga
 from optim.refine import refine
 from optim.select import hypervolume, spread, unique_rows
 from sim.core import registry
+from sim.core.config import ScenarioBase
 from sim.core.frames import Frame
+from sim.core.kind import Kind
+from sim.core.problem import Problem
 from sim.core.scenario import dump_scenario, load_scenario, parse_scenario
 
 Progress = Callable[[str, int, int], None]
@@ -59,6 +62,7 @@ class RunOptions:
 class RunOutcome:
     run_dir: Path
     result: dict[str, Any]
+    kind: Kind  # for the summary tables (`kind.summary(result)`)
 
 
 def run_id_for(name: str, seed: int, now: datetime | None = None) -> str:
@@ -66,7 +70,7 @@ def run_id_for(name: str, seed: int, now: datetime | None = None) -> str:
     return f"{name}-{stamp}-s{seed}"
 
 
-def load_config(path: str | Path, options: RunOptions):
+def load_config(path: str | Path, options: RunOptions) -> ScenarioBase:
     """The validated scenario with overrides (and --seed) applied."""
     overrides = list(options.overrides)
     if options.seed is not None:
@@ -84,15 +88,13 @@ def run_text(text: str, options: RunOptions, file: str = "<scenario>") -> RunOut
     return run_config(parse_scenario(text, file, options.overrides), options)
 
 
-def run_config(config, options: RunOptions) -> RunOutcome:
+def run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     """Run a validated scenario and write its run folder."""
     run_id = options.run_id or run_id_for(config.name, config.seed)
     final_dir = Path(options.out) if options.out else Path(options.runs_dir) / run_id
     if final_dir.exists():
         raise FileExistsError(f"run folder {final_dir} already exists")
-    kind_class = registry.kind_class(config.kind)
-    extra = () if options.controller is None else (options.controller,)
-    kind = kind_class(config, *extra)
+    kind: Kind = registry.kind_class(config.kind)(config)
     # the kind's facts (object outline, robot radius, ...) so a recording draws without code
     facts = json.dumps(kind.describe(), indent=1, sort_keys=True).encode()
     work_dir = final_dir.with_name(final_dir.name + ".partial")
@@ -142,7 +144,7 @@ def run_config(config, options: RunOptions) -> RunOutcome:
         _write_json(work_dir / "result.json", result)
         if result["status"] == "ok":
             os.replace(work_dir, final_dir)
-    return RunOutcome(run_dir=final_dir, result=result)
+    return RunOutcome(run_dir=final_dir, result=result, kind=kind)
 
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:
@@ -151,11 +153,11 @@ def _write_json(path: Path, data: dict[str, Any]) -> None:
     os.replace(tmp, path)
 
 
-def _objectives(problem, F: np.ndarray) -> dict[str, float]:
+def _objectives(problem: Problem, F: np.ndarray) -> dict[str, float]:
     return {o.name: float(v) for o, v in zip(problem.objectives, F, strict=True)}
 
 
-def _generation_frame(problem, rep: GenerationReport) -> Frame:
+def _generation_frame(problem: Problem, rep: GenerationReport) -> Frame:
     idx = unique_rows(rep.F[rep.feasible]) if rep.feasible.any() else np.array([], int)
     front = rep.F[rep.feasible][idx]
     best = {}
@@ -180,7 +182,14 @@ def _generation_frame(problem, rep: GenerationReport) -> Frame:
     return Frame("/optim/generation", "cosim.Generation", rep.generation, data)
 
 
-def _optimise(config, problem, on_generation, out: FanOut, progress, timing: dict[str, float]):
+def _optimise(
+    config: ScenarioBase,
+    problem: Problem,
+    on_generation: Callable[[GenerationReport], None],
+    out: FanOut,
+    progress: Progress,
+    timing: dict[str, float],
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[int], np.ndarray]:
     """GA, then the IPOPT refinement of a spread of its feasible front (solutions in place)."""
     t = time.perf_counter()
     ga = run_ga(
@@ -256,10 +265,13 @@ def _optimise(config, problem, on_generation, out: FanOut, progress, timing: dic
     return solutions, refined, feasible_idx, F_keep
 
 
-def _execute(config, kind, out: FanOut, options: RunOptions, work_dir: Path) -> dict[str, Any]:
+def _execute(
+    config: ScenarioBase, kind: Kind, out: FanOut, options: RunOptions, work_dir: Path
+) -> dict[str, Any]:
     progress = options.progress or (lambda stage, done, total: None)
     timing: dict[str, float] = {}
     problem = kind.problem
+    out.write(Frame("/views", "cosim.Views", 0, kind.views().to_json()))
     for frame in kind.static_frames():
         out.write(frame)
 
@@ -297,12 +309,12 @@ def _execute(config, kind, out: FanOut, options: RunOptions, work_dir: Path) -> 
     chosen = chosen[: config.verify.solutions]
     t0 = 0.0
     for n, j in enumerate(chosen):
-        sim = kind.simulate(solutions[j], j, t0, out.write)
+        sim = kind.simulate(solutions[j], j, t0, out.write, options.controller)
         for frame in sim.frames:
             out.write(frame)
         solutions[j]["verification"] = sim.summary | {"t_start": t0}
         t0 += sim.duration + 0.1
-        progress("verify" if config.kind == "grasp" else "simulate", n + 1, len(chosen))
+        progress(kind.simulate_label, n + 1, len(chosen))
     timing["verify_s"] = time.perf_counter() - t
     for s in solutions:
         s.setdefault("verification", None)

@@ -50,15 +50,27 @@ class RequestError(ValueError):
 
 @dataclass(frozen=True)
 class Caps:
-    """Server-side limits on top of each kind's schema caps."""
+    """Server-side limits on top of each kind's schema caps, by the names of the scenario's
+    `cost()` items (`sim.core.config.CostItem`)."""
 
     max_evaluations: int = 200_000  # population x generations
-    max_refine: int = 8
-    max_verify: int = 8
+    max_refinements: int = 8
+    max_simulations: int = 8
     max_sim_steps: int = 2_000_000  # integration steps of one simulation (duration / step)
     max_control_steps: int = 50_000  # control steps of one simulation (duration x control_hz)
-    max_lockstep_wait_s: float = 60.0  # controller.wait_s and timeout_s
+    max_lockstep_wait_s: float = 60.0  # how long a lock-step run may wait for its agent
     max_flow_depth: int = 32  # nesting of [ and { in the YAML text
+
+    def limit(self, name: str) -> float | None:
+        """The cap of a cost item, None where the server sets none."""
+        return {
+            "evaluations": self.max_evaluations,
+            "refinements": self.max_refinements,
+            "simulations": self.max_simulations,
+            "sim_steps": self.max_sim_steps,
+            "control_steps": self.max_control_steps,
+            "lockstep_wait_s": self.max_lockstep_wait_s,
+        }.get(name)
 
 
 #: states a run does not leave; the server remembers the newest KEEP_FINISHED of them
@@ -134,41 +146,14 @@ def check_request(payload: bytes | None, parameters: str, caps: Caps) -> Any:
         config = parse_scenario(text, "<request>")
     except ScenarioError as exc:
         raise RequestError("invalid scenario", [str(i) for i in exc.issues]) from None
-    ga = getattr(config, "ga", None)
-    if ga is not None and ga.population * ga.generations > caps.max_evaluations:
-        raise RequestError(
-            f"budget over the server cap: ga.population x ga.generations = "
-            f"{ga.population * ga.generations} > {caps.max_evaluations}"
-        )
-    for name, cap in (("refine", caps.max_refine), ("verify", caps.max_verify)):
-        section = getattr(config, name, None)
-        if section is not None and getattr(section, "solutions", 0) > cap:
-            raise RequestError(f"{name}.solutions = {section.solutions} is over the cap of {cap}")
-    _check_sim_budget(config, caps)
+    for item in config.cost():
+        cap = caps.limit(item.name)
+        if cap is not None and item.value > cap:
+            raise RequestError(
+                f"budget over the server cap: {item.source} = {item.value:.6g}, "
+                f"capped at {cap:g} here"
+            )
     return config
-
-
-def _check_sim_budget(config: Any, caps: Caps) -> None:
-    """Simulation length caps (the swarm kinds' `sim`, lock-step waits)."""
-    sim = getattr(config, "sim", None)
-    if sim is not None:
-        steps = sim.duration / sim.step
-        if steps > caps.max_sim_steps:
-            raise RequestError(
-                f"budget over the server cap: sim.duration / sim.step = {steps:.3g} "
-                f"integration steps > {caps.max_sim_steps}"
-            )
-        control = sim.duration * sim.control_hz
-        if control > caps.max_control_steps:
-            raise RequestError(
-                f"budget over the server cap: sim.duration x sim.control_hz = {control:.3g} "
-                f"control steps > {caps.max_control_steps}"
-            )
-    ctl = getattr(config, "controller", None)
-    if ctl is not None and max(ctl.wait_s, ctl.timeout_s) > caps.max_lockstep_wait_s:
-        raise RequestError(
-            f"controller.wait_s and timeout_s are capped at {caps.max_lockstep_wait_s:g} s here"
-        )
 
 
 def _worker(

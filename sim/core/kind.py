@@ -1,25 +1,50 @@
-"""What a scenario kind gives the runner (`tools/runner.py`), in the order the runner uses it.
+"""The contract between a scenario kind and the rest of cosim, in the order it is used.
 
-    kind = KindClass(config)            # config: the kind's pydantic model
-    kind.problem                        # a Problem, or None to skip the GA/refinement
-    kind.static_frames()                # frames at t = 0 (scene outlines, candidates)
-    kind.simulate(solution, index, t0, emit)  # one chosen solution in Exudyn -> Simulated
-    kind.describe()                     # kind-level facts merged into result.json
+A kind is one package (built in under `sim/kinds/<name>/`, or any installed package that
+declares it under the `cosim.kinds` entry-point group, see `sim.core.registry`). It provides
+two classes, named in its `KindSpec`:
+
+**The config** (a pydantic model extending `sim.core.config.ScenarioBase`; imported by
+`cosim validate`, so keep it light: no Exudyn or CasADi at module level)
+
+    config = Config.model_validate(data)  # located errors: raise FieldValueError("a.b", msg)
+    config.cost()                         # [CostItem]: checked against the server's caps
+    config.lockstep()                     # LockStepSpec | None: an external controller?
+
+**The kind** (a subclass of `Kind`; imported when a run starts)
+
+    kind = KindClass(config)
+    kind.problem                          # a Problem for the GA/refinement, or None
+    kind.views()                          # Views: how a reviewer sees it (Rerun blueprint)
+    kind.static_frames()                  # frames at t = 0 (scene outlines, candidates)
+    kind.simulate(solution, index, t0, emit, controller)  # one chosen solution -> Simulated
+    kind.describe()                       # kind-level facts: result.json and object.json
+    kind.figures(run_dir, solutions, history)  # the kind's own PNGs in the run folder
+    kind.summary(result)                  # [Table]: what the CLI prints after a run
+    kind.agent_policy()                   # the built-in controller as a lock-step policy
 
 `solution` is the dict the runner put in result.json (objectives, stage, and what
 `problem.decode` returned). Simulations are laid end to end on `sim_time`, each from `t0`.
 `emit(frame)` may be called during the simulation with frames as they are made (a long
-simulation streams live); the frames returned in `Simulated` follow them.
+simulation streams live); the frames returned in `Simulated` follow them. `controller`, when
+the scenario's `lockstep()` asks for one, is a callable `controller(step, t, obs) -> action`
+that answers with the external agent's action (already checked against `action_schema`); it
+has `held` (None, or how many steps the agent missed) for the summary.
 """
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol
+from pathlib import Path
+from typing import Any, Literal
 
 from sim.core.frames import Frame
 from sim.core.problem import Problem
+
+Emit = Callable[[Frame], None]
+Policy = Callable[[int, float, dict[str, Any]], Any]
 
 
 @dataclass(frozen=True)
@@ -31,18 +56,124 @@ class Simulated:
     duration: float
 
 
-class Kind(Protocol):
-    state_topic: str
-    problem: Problem | None
+@dataclass(frozen=True)
+class Cell:
+    """A table cell; `alarm` ones are shown in red (a failed check, an infeasible result)."""
 
-    def static_frames(self) -> list[Frame]: ...
+    text: str
+    alarm: bool = False
 
+
+@dataclass(frozen=True)
+class Column:
+    name: str
+    numeric: bool = False  # right-aligned
+
+
+@dataclass(frozen=True)
+class Table:
+    """A summary table for the terminal. Without `columns` it is a two-column list of
+    (label, value) rows without a header."""
+
+    title: str
+    rows: list[list[str | Cell]]
+    columns: list[Column] | None = None
+    caption: str = ""
+
+
+@dataclass(frozen=True)
+class Plot:
+    """A time-series view of the Rerun blueprint: entity paths (or `path/**` subtrees) of
+    state leaves, e.g. `push/state/distance_to_goal`."""
+
+    name: str
+    contents: tuple[str, ...]
+    timeline: Literal["sim_time", "generation"] = "sim_time"
+
+
+@dataclass(frozen=True)
+class Views:
+    """How a reviewer sees the kind: a 2D (top-down) or 3D scene, and the plots worth a view of
+    their own beside it. Sent once as a `/views` frame, so replays and live viewers build the
+    same blueprint from the recording alone."""
+
+    scene: Literal["2d", "3d"] = "2d"
+    plots: tuple[Plot, ...] = ()
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "scene": self.scene,
+            "plots": [
+                {"name": p.name, "contents": list(p.contents), "timeline": p.timeline}
+                for p in self.plots
+            ],
+        }
+
+
+@dataclass(frozen=True)
+class LockStepSpec:
+    """A lock-step co-simulation: each control step the simulation publishes an observation
+    and waits for `agent`'s action. Both are plain JSON described by JSON Schemas (draft
+    2020-12); actions are checked against `action_schema` as they arrive, and a bad one fails
+    the run with the path of the offending field."""
+
+    agent: str
+    timeout_s: float
+    on_timeout: Literal["hold", "abort"]
+    wait_s: float
+    observation_schema: dict[str, Any]
+    action_schema: dict[str, Any]
+    default_action: Any = None
+    #: what in the scenario asked for it, for messages ("controller.kind is zenoh")
+    source: str = "controller.kind is zenoh"
+
+
+class Kind(ABC):
+    """Base class of the kinds: the methods the runner, CLI, sinks and server call. Defaults
+    cover a kind with no pictures of its own, no lock-step and no summary table."""
+
+    #: MCAP topic of the per-step state (`/<kind>/state`)
+    state_topic: str = "/state"
+    #: the name of the simulation stage in progress bars and the timing line
+    simulate_label: str = "simulate"
+    #: the two objectives a Pareto picture shows as (x, y); None: every pair
+    pareto_axes: tuple[str, str] | None = None
+
+    def __init__(self, config: Any) -> None:
+        self.config = config
+        self.problem: Problem | None = None
+
+    def views(self) -> Views:
+        return Views()
+
+    def static_frames(self) -> list[Frame]:
+        return []
+
+    @abstractmethod
     def simulate(
         self,
         solution: dict[str, Any],
         index: int,
         t0: float,
-        emit: Callable[[Frame], None] | None = None,
+        emit: Emit | None = None,
+        controller: Any = None,
     ) -> Simulated: ...
 
-    def describe(self) -> dict[str, Any]: ...
+    def describe(self) -> dict[str, Any]:
+        return {}
+
+    def figures(
+        self, run_dir: Path, solutions: list[dict[str, Any]], history: list[dict[str, Any]]
+    ) -> None:
+        """Write the kind's own pictures into `run_dir` (the Pareto and convergence pictures
+        are drawn for every kind by the runner)."""
+        return None
+
+    def summary(self, result: dict[str, Any]) -> list[Table]:
+        """The tables the CLI prints after a run (`result` is result.json)."""
+        return []
+
+    def agent_policy(self) -> Policy | None:
+        """A fresh instance of the built-in controller as a lock-step policy (step, t, obs) ->
+        action, for example agents (`python -m tools.agent`); None if there is none."""
+        return None

@@ -17,9 +17,13 @@ import numpy as np
 
 @dataclass(frozen=True)
 class Objective:
+    """One objective: its name in result.json, whether it is minimised or maximised, its SI
+    unit ("rad" objectives are shown in degrees in tables and pictures) and a label for axes."""
+
     name: str
     sense: Literal["min", "max"]
     unit: str = ""
+    label: str = ""
 
 
 @dataclass(frozen=True)

@@ -11,35 +11,12 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ValidationError
 
 from sim.core import registry
+from sim.core.config import FIELD_TAG
 
 MAX_SCENARIO_BYTES = 256 * 1024
-
-
-class ScenarioBase(BaseModel):
-    """Fields every scenario has; kinds extend it. Unknown keys are errors."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-    name: str = Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$", description="run-folder name")
-    kind: str
-    description: str = Field(default="", max_length=500)
-    seed: int = Field(default=0, ge=0, le=2**32 - 1, description="the one seed of every draw")
-
-
-class FieldValueError(ValueError):
-    """A cross-field check failing on one named field: `FieldValueError("ga.population", msg)`.
-
-    Raised in model validators so that the error points at the field, not the whole file.
-    """
-
-    def __init__(self, field: str, message: str):
-        super().__init__(f"{_FIELD_TAG}{field}{_FIELD_TAG}{message}")
-
-
-_FIELD_TAG = "\x1f"
 
 
 @dataclass(frozen=True)
@@ -127,8 +104,8 @@ def _issues_from_validation(
     for e in err.errors(include_url=False):
         loc = tuple(e["loc"])
         msg = e["msg"]
-        if _FIELD_TAG in msg:
-            _, field, msg = msg.split(_FIELD_TAG, 2)
+        if FIELD_TAG in msg:
+            _, field, msg = msg.split(FIELD_TAG, 2)
             loc = loc + tuple(int(p) if p.isdigit() else p for p in field.split("."))
         path = _real_path(loc, data)
         node = _key_node(root, path) if e["type"] == "extra_forbidden" else _node_at(root, path)
@@ -208,7 +185,7 @@ def parse_scenario(
     kline, kcol = (mark.line + 1, mark.column + 1) if mark else (1, 1)
     if kind is None:
         raise ScenarioError([ScenarioIssue(file, 1, 1, "kind", "Field required")])
-    if not isinstance(kind, str) or kind not in registry.KINDS:
+    if not registry.is_kind(kind):
         raise ScenarioError(
             [ScenarioIssue(file, kline, kcol, "kind", registry.unknown_kind_message(kind))]
         )

@@ -3,12 +3,12 @@ import dataclasses
 import pytest
 from rerun.chunk import RrdReader
 
-from bridge import synthetic
 from bridge.mcap_read import read_frames
 from bridge.mcap_sink import McapSink
 from bridge.replay import frames_equal, replay_to_rerun
 from bridge.rerun_sink import RerunSink
 from sim.core.frames import Frame
+from tools import synthetic
 
 
 def entity_rows(path):

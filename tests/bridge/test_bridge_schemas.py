@@ -6,8 +6,9 @@ import jsonschema
 import pytest
 
 import bridge
-from bridge import schemas, synthetic
+from bridge import schemas
 from sim.core import foxglove as fg
+from tools import synthetic
 
 SCHEMA_DIR = Path(bridge.__file__).parent / "schemas"
 

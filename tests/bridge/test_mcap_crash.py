@@ -14,7 +14,7 @@ RATE = 200  # frames per second, as a sim streaming at 200 Hz
 
 CHILD = """
 import sys, time
-from bridge import synthetic
+from tools import synthetic
 from bridge.mcap_sink import McapSink
 
 sinks = [

@@ -5,10 +5,10 @@ import pytest
 from mcap.reader import make_reader
 from mcap.well_known import MessageEncoding, SchemaEncoding
 
-from bridge import synthetic
 from bridge.mcap_read import inspect, read_attachment, read_frames, read_metadata
 from bridge.mcap_sink import McapSink
 from sim.core.frames import Frame
+from tools import synthetic
 
 META = {"scenario": "grasp-box", "seed": "7", "version": "0.1.0"}
 YAML = b"kind: grasp\nname: grasp-box\n"

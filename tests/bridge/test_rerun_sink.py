@@ -4,10 +4,11 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
-from bridge import rerun_map, synthetic
+from bridge import rerun_map
 from bridge.rerun_sink import RerunSink
 from sim.core import foxglove as fg
 from sim.core.frames import Frame
+from tools import synthetic
 
 
 def write(path, frames, **kwargs):

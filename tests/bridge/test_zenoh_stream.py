@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import zenoh
 
-from bridge import synthetic, zenoh_wire
+from bridge import zenoh_wire
 from bridge.mcap_read import read_frames, read_metadata
 from bridge.replay import frames_equal
 from bridge.zenoh_record import ZenohRecorder
@@ -16,6 +16,7 @@ from bridge.zenoh_session import ZenohSessionError, free_port, open_client, open
 from bridge.zenoh_sink import ZenohSink
 from sim.core.frames import Frame
 from tests.conftest import wait_until
+from tools import synthetic
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["ga.population=20", "ga.generations=10", "refine.solutions=1", "verify.solutions=1"]
@@ -109,6 +110,7 @@ def test_real_run_streamed_and_recorded_equals_its_own_mcap(router, tmp_path):
             "/optim/generation",
             "/optim/solutions",
             "/scene",
+            "/views",
         }
     )
     for topic in want:

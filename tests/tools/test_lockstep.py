@@ -12,13 +12,18 @@ import pytest
 
 from bridge.zenoh_cosim import AgentClient, LockStepTimeout, lockstep_for
 from sim.core.scenario import load_scenario
+from sim.kinds.swarm.kind import SwarmCaptureKind
 from tests.conftest import router_and_two_sessions
 from tools.runner import RunOptions, run_config
-from tools.swarm_agent import projective_policy
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "scenarios/swarm_capture.yaml"
 TINY = ["ga.population=16", "ga.generations=6", "sim.duration=6"]
+
+
+def projective_policy(config):
+    """The kind's built-in planner as the external agent's policy (`tools.agent` runs it)."""
+    return SwarmCaptureKind(config).agent_policy()
 
 
 @pytest.fixture(scope="module")

@@ -9,10 +9,10 @@ from pathlib import Path
 
 from rerun.chunk import RrdReader
 
-from bridge import synthetic
 from bridge.zenoh_session import open_client
 from bridge.zenoh_sink import ZenohSink
 from tests.conftest import wait_until
+from tools import synthetic
 from tools.runner import RunOptions, run_scenario
 from tools.viewer import ViewerStats, view
 

@@ -3,7 +3,7 @@
     python -m tools.bench.lockstep              # prints one JSON line
 
 swarm_capture.yaml (8 robots, 30 s of simulated time at 20 Hz control, the run continues after
-the capture) simulated once with the built-in planner and once with `tools.swarm_agent`'s
+the capture) simulated once with the built-in planner and once with `tools.agent`'s
 planner answering over an in-process router on loopback (the agent in a second session, as an
 external process would be). Reports control steps per second of wall time for both, the
 per-step lock-step overhead, and whether both runs gave the same records.
@@ -21,9 +21,8 @@ from bridge.zenoh_cosim import AgentClient, lockstep_for
 from bridge.zenoh_session import open_client, open_router
 from optim.ga import run_ga
 from sim.core.scenario import load_scenario
-from sim.kinds.swarm.kind import SwarmCaptureKind, places_from_solution
+from sim.kinds.swarm.kind import RemoteWheels, SwarmCaptureKind, places_from_solution
 from sim.kinds.swarm.mission import Mission
-from tools.swarm_agent import projective_policy
 
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "scenarios" / "swarm_capture.yaml"
@@ -47,14 +46,12 @@ def main() -> None:
     router = open_router()
     sim, other = open_client(router.endpoint), open_client(router.endpoint)
     remote_cfg = load_scenario(SCENARIO, [*EIGHT, "controller.kind=zenoh"])
-    agent = AgentClient(
-        other.session, "bench-lockstep", "swarm", make_policy=lambda: projective_policy(config)
-    )
+    agent = AgentClient(other.session, "bench-lockstep", "swarm", make_policy=kind.agent_policy)
     ctl = lockstep_for(remote_cfg, sim.session, "bench-lockstep")
     assert ctl is not None and ctl.wait_for_agent()
     time.sleep(0.2)
     try:
-        remote, remote_s = _mission(remote_cfg, places, ctl)
+        remote, remote_s = _mission(remote_cfg, places, RemoteWheels(ctl))
     finally:
         ctl.close()
         agent.close()

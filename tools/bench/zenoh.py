@@ -29,10 +29,10 @@ from pathlib import Path
 import numpy as np
 import zenoh
 
-from bridge import synthetic
 from bridge.zenoh_session import open_client, open_router
 from bridge.zenoh_sink import ZenohSink
 from sim.core.scenario import load_scenario
+from tools import synthetic
 from tools.runner import RunOptions, run_config
 from tools.viewer import ViewerStats, view
 

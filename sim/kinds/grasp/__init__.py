@@ -1,0 +1,10 @@
+"""The `grasp` kind: multifinger grasp synthesis on a 2D object (form and force closure)."""
+
+from sim.core.registry import KindSpec
+
+SPEC = KindSpec(
+    name="grasp",
+    config="sim.kinds.grasp.config:GraspConfig",
+    kind="sim.kinds.grasp.kind:GraspKind",
+    smoke=("ga.population=16", "ga.generations=4", "refine.solutions=1", "verify.solutions=1"),
+)

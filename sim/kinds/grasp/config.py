@@ -3,92 +3,19 @@
 from __future__ import annotations
 
 from functools import cached_property
-from typing import Annotated, Literal
+from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from sim.core import polygon as geometry
-from sim.core.scenario import FieldValueError, ScenarioBase
-
-Strict = ConfigDict(extra="forbid", frozen=True)
-Length = Annotated[float, Field(gt=0, le=100, description="m")]
+from sim.core.config import FieldValueError, ScenarioBase, VerifyBase
+from sim.core.shapes import ObjectShape, PolygonShape, shape_vertices
 
 
-class PolygonShape(BaseModel):
-    model_config = Strict
-    shape: Literal["polygon"]
-    vertices: list[tuple[float, float]] = Field(description="m, object frame, counter-clockwise")
+class VerifyConfig(VerifyBase):
+    """The Exudyn check of the chosen grasps: disturbances and tolerances."""
 
-
-class RectangleShape(BaseModel):
-    model_config = Strict
-    shape: Literal["rectangle"]
-    width: Length
-    height: Length
-
-
-class StarShape(BaseModel):
-    model_config = Strict
-    shape: Literal["star"]
-    points: int = Field(ge=3, le=64)
-    r_outer: Length
-    r_inner: Length
-
-    @model_validator(mode="after")
-    def _inner_smaller(self) -> StarShape:
-        if self.r_inner >= self.r_outer:
-            raise FieldValueError("r_inner", "must be smaller than r_outer")
-        return self
-
-
-class EllipseShape(BaseModel):
-    model_config = Strict
-    shape: Literal["ellipse"]
-    a: Length
-    b: Length
-    segments: int = Field(default=64, ge=8, le=4096, description="polygon edges")
-
-
-ObjectShape = Annotated[
-    PolygonShape | RectangleShape | StarShape | EllipseShape, Field(discriminator="shape")
-]
-
-
-def shape_vertices(shape: BaseModel) -> np.ndarray:
-    """The counter-clockwise polygon an object shape stands for."""
-    if isinstance(shape, PolygonShape):
-        return np.asarray(shape.vertices, dtype=float).reshape(-1, 2)
-    if isinstance(shape, RectangleShape):
-        return geometry.rectangle(shape.width, shape.height)
-    if isinstance(shape, StarShape):
-        return geometry.star(shape.points, shape.r_outer, shape.r_inner)
-    assert isinstance(shape, EllipseShape)
-    return geometry.ellipse(shape.a, shape.b, shape.segments)
-
-
-class GAConfig(BaseModel):
-    model_config = Strict
-    population: int = Field(default=100, ge=4, le=5000)
-    generations: int = Field(default=200, ge=1, le=5000)
-
-    @model_validator(mode="after")
-    def _budget(self) -> GAConfig:
-        if self.population * self.generations > 5_000_000:
-            raise FieldValueError(
-                "generations", "population x generations exceeds the budget cap of 5,000,000"
-            )
-        return self
-
-
-class RefineConfig(BaseModel):
-    model_config = Strict
-    solutions: int = Field(default=4, ge=0, le=50, description="GA solutions refined by IPOPT")
-    max_iter: int = Field(default=200, ge=1, le=5000)
-
-
-class VerifyConfig(BaseModel):
-    model_config = Strict
     solutions: int = Field(default=4, ge=0, le=50, description="chosen grasps simulated")
     force: float = Field(default=1.0, gt=0, le=1e4, description="N, disturbance force")
     torque: float | None = Field(
@@ -142,8 +69,6 @@ class GraspConfig(ScenarioBase):
         le=1,
         description="how far from losing closure a grasp must be (escape score, unitless)",
     )
-    ga: GAConfig = GAConfig()
-    refine: RefineConfig = RefineConfig()
     verify: VerifyConfig = VerifyConfig()
 
     @model_validator(mode="after")

@@ -6,13 +6,14 @@ recording holds all of them on a single `sim_time` timeline.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
-from sim.core.kind import Simulated
+from sim.core.kind import Cell, Column, Kind, Simulated, Table
 from sim.core.transforms import to_world
 from sim.kinds.grasp.config import GraspConfig
 from sim.kinds.grasp.problem import GraspProblem
@@ -25,14 +26,17 @@ LOAD_RGBA = fg.color(0.95, 0.6, 0.1)
 SCENE_PERIOD_S = 0.02  # 50 Hz is smooth to watch; the state topic keeps every sample
 
 
-class GraspKind:
+class GraspKind(Kind):
     """Everything the runner needs from the grasp kind."""
 
     state_topic = "/grasp/state"
+    simulate_label = "verify"
 
     def __init__(self, config: GraspConfig):
-        self.config = config
-        self.problem = GraspProblem(config)
+        super().__init__(config)
+        self.problem: GraspProblem = GraspProblem(config)
+        # as in the lecture: the sum of angles against the sum of moments
+        self.pareto_axes = ("angle_sum", "moment_sum") if config.closure == "form" else None
         v = config.verify
         torque = v.torque if v.torque is not None else 0.25 * v.force * self.problem.scale
         self.settings = VerifySettings(
@@ -72,7 +76,12 @@ class GraspKind:
         return [Frame("/scene", "foxglove.SceneUpdate", 0, fg.scene_update([ent]))]
 
     def simulate(
-        self, solution: dict[str, Any], index: int, t0: float, emit: Any = None
+        self,
+        solution: dict[str, Any],
+        index: int,
+        t0: float,
+        emit: Any = None,
+        controller: Any = None,
     ) -> Simulated:
         """Verify one grasp in Exudyn; frames are stamped from `t0` on. `emit` is not used:
         the check takes a tenth of a second, its frames are returned at once."""
@@ -154,3 +163,46 @@ class GraspKind:
             ]
             frames.append(Frame("/scene", "foxglove.SceneUpdate", ns, fg.scene_update(entities)))
         return frames
+
+    # -- presentation --------------------------------------------------------------------------
+    def figures(
+        self, run_dir: Path, solutions: list[dict[str, Any]], history: list[dict[str, Any]]
+    ) -> None:
+        from sim.kinds.grasp.figures import grasps
+
+        grasps(run_dir / "grasps.png", solutions, self.describe())
+
+    def summary(self, result: dict[str, Any]) -> list[Table]:
+        """The refined and verified grasps (else the first GA ones) with their objectives and
+        the Exudyn check."""
+        sols = result["solutions"]
+        shown = [s for s in sols if s["stage"] == "refined" or s.get("verification")] or sols[:8]
+        names = list(sols[0]["objectives"]) if sols else []
+        columns = [Column("#", numeric=True), Column("stage")]
+        columns += [Column(n.replace("_", " "), numeric=True) for n in names]
+        columns += [Column("feas."), Column("Exudyn"), Column("disp", True), Column("rot", True)]
+        rows: list[list[str | Cell]] = []
+        for s in shown:
+            vals = [
+                f"{(v * 57.29577951308232 if k == 'angle_sum' else v):.3g}"
+                for k, v in s["objectives"].items()
+            ]
+            ver = s.get("verification")
+            check: list[str | Cell] = ["", "", ""]
+            if ver:
+                check = [
+                    "holds" if ver["passed"] else Cell("FAILS", alarm=True),
+                    f"{ver['max_displacement'] * 1e3:.3g}",
+                    f"{ver['max_rotation'] * 57.2958:.2g}",
+                ]
+            feasible = "yes" if s["feasible"] else "no"
+            rows.append([str(sols.index(s)), s["stage"], *vals, feasible, *check])
+        return [
+            Table(
+                title=f"{result['scenario']} (seed {result['seed']}): {len(sols)} solutions",
+                columns=columns,
+                rows=rows,
+                caption="angles in degrees, displacement (disp) in mm; "
+                "Exudyn: the disturbance check",
+            )
+        ]

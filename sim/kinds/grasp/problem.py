@@ -13,14 +13,15 @@ from sim.core import polygon as geometry
 from sim.core.problem import NLP, Evaluation, Objective, Problem
 from sim.kinds.grasp.config import GraspConfig
 
+ANGLE_SUM = Objective("angle_sum", "min", "rad", "sum of force-line angles")
 FORM_OBJECTIVES = (
-    Objective("moment_sum", "max", "m"),
-    Objective("angle_sum", "min", "rad"),
+    Objective("moment_sum", "max", "m", "sum of moments |M_cw|+|M_ccw|"),
+    ANGLE_SUM,
 )
 FORCE_OBJECTIVES = (
-    Objective("triangle_area", "max", "m^2"),
-    Objective("force_focus", "min", "m"),
-    Objective("angle_sum", "min", "rad"),
+    Objective("triangle_area", "max", "m^2", "contact triangle area"),
+    Objective("force_focus", "min", "m", "force focus distance to CG"),
+    ANGLE_SUM,
 )
 FORM_CONSTRAINTS = ("spacing", "area", "balance", "accessibility", "closure")
 FORCE_CONSTRAINTS = ("spacing", "area", "friction_cones", "accessibility", "closure")

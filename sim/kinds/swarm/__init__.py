@@ -1,0 +1,25 @@
+"""The swarm kinds: differential-drive robots capture a moving object (`swarm_capture`), push a
+captured object to a goal (`push`), or both (`capture_and_push`)."""
+
+from sim.core.registry import KindSpec
+
+_SMOKE = ("ga.population=12", "ga.generations=3", "sim.duration=2.0", "verify.solutions=1")
+
+CAPTURE = KindSpec(
+    name="swarm_capture",
+    config="sim.kinds.swarm.config:SwarmCaptureConfig",
+    kind="sim.kinds.swarm.kind:SwarmCaptureKind",
+    smoke=_SMOKE,
+)
+PUSH = KindSpec(
+    name="push",
+    config="sim.kinds.swarm.config:PushKindConfig",
+    kind="sim.kinds.swarm.kind:PushKind",
+    smoke=_SMOKE,
+)
+CAPTURE_AND_PUSH = KindSpec(
+    name="capture_and_push",
+    config="sim.kinds.swarm.config:CaptureAndPushConfig",
+    kind="sim.kinds.swarm.kind:CaptureAndPushKind",
+    smoke=_SMOKE,
+)

@@ -10,14 +10,23 @@ from functools import cached_property
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, Field, model_validator
 
 from sim.core import polygon as geometry
-from sim.core.scenario import FieldValueError, ScenarioBase
-from sim.kinds.grasp.config import GAConfig, ObjectShape, PolygonShape, RefineConfig, shape_vertices
+from sim.core.config import (
+    ControllerConfig,
+    CostItem,
+    FieldValueError,
+    GAConfig,
+    Length,
+    RefineConfig,
+    ScenarioBase,
+    Strict,
+    VerifyBase,
+)
+from sim.core.kind import LockStepSpec
+from sim.core.shapes import ObjectShape, PolygonShape, shape_vertices
 
-Strict = ConfigDict(extra="forbid", frozen=True)
-Length = Annotated[float, Field(gt=0, le=100, description="m")]
 XY = tuple[float, float]
 Pose = tuple[float, float, float]
 
@@ -206,10 +215,9 @@ class SimConfig(BaseModel):
     settle_s: float = Field(default=1.0, ge=0, le=100, description="s simulated after done")
 
 
-class VerifyConfig(BaseModel):
+class VerifyConfig(VerifyBase):
     """How many chosen solutions the runner simulates."""
 
-    model_config = Strict
     solutions: int = Field(default=1, ge=0, le=10)
 
 
@@ -235,20 +243,10 @@ class PushConfig(BaseModel):
     )
 
 
-class ControllerConfig(BaseModel):
-    """Who turns the supervisor's tasks into wheel speeds: the built-in projective planner, or
-    an external agent over Zenoh in lock step (`cosim run --zenoh`, see bridge/zenoh_cosim.py)."""
-
-    model_config = Strict
-    kind: Literal["builtin", "zenoh"] = "builtin"
+class SwarmController(ControllerConfig):
     agent: str = Field(
         default="swarm", pattern=r"^[A-Za-z0-9_-]{1,64}$", description="agent name in the keys"
     )
-    timeout_s: float = Field(default=1.0, gt=0, le=3600, description="s per control step")
-    on_timeout: Literal["hold", "abort"] = Field(
-        default="abort", description="hold: reuse the agent's last action; abort: fail the run"
-    )
-    wait_s: float = Field(default=30.0, ge=0, le=3600, description="s to wait for the agent")
 
 
 class SwarmBase(ScenarioBase):
@@ -265,7 +263,7 @@ class SwarmBase(ScenarioBase):
     ga: GAConfig = GAConfig(population=60, generations=60)
     refine: RefineConfig = RefineConfig(solutions=0)
     verify: VerifyConfig = VerifyConfig()
-    controller: ControllerConfig = ControllerConfig()
+    controller: SwarmController = SwarmController()
 
     @model_validator(mode="after")
     def _swarm_consistent(self) -> SwarmBase:
@@ -318,6 +316,48 @@ class SwarmBase(ScenarioBase):
     @property
     def circumradius(self) -> float:
         return float(np.max(np.linalg.norm(self.object.vertices, axis=1)))
+
+    def cost(self) -> list[CostItem]:
+        """Besides the GA: the integration and control steps of one simulation, and how long
+        a lock-step run may wait for its agent."""
+        items = super().cost()
+        items.append(
+            CostItem(
+                "sim_steps",
+                self.sim.duration / self.sim.step,
+                "sim.duration / sim.step integration steps",
+            )
+        )
+        items.append(
+            CostItem(
+                "control_steps",
+                self.sim.duration * self.sim.control_hz,
+                "sim.duration x sim.control_hz control steps",
+            )
+        )
+        if self.controller.kind == "zenoh":
+            wait = max(self.controller.wait_s, self.controller.timeout_s)
+            items.append(
+                CostItem("lockstep_wait_s", wait, "max(controller.wait_s, controller.timeout_s)")
+            )
+        return items
+
+    def lockstep(self) -> LockStepSpec | None:
+        """With `controller.kind: zenoh`, one agent answers every control step with the wheel
+        speeds of every robot (schemas in `sim.kinds.swarm.lockstep`)."""
+        ctl = self.controller
+        if ctl.kind != "zenoh":
+            return None
+        from sim.kinds.swarm import lockstep
+
+        return LockStepSpec(
+            agent=ctl.agent,
+            timeout_s=ctl.timeout_s,
+            on_timeout=ctl.on_timeout,
+            wait_s=ctl.wait_s,
+            observation_schema=lockstep.OBSERVATION,
+            action_schema=lockstep.ACTION,
+        )
 
 
 class SwarmCaptureConfig(SwarmBase):

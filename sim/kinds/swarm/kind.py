@@ -1,23 +1,27 @@
-"""The `swarm_capture` kind: the placement GA, and the capture of the moving object in Exudyn.
+"""The swarm kinds: the placement GA, and the mission in Exudyn (lecture 20).
 
-Unlike grasp, the Exudyn run is the heart of it: robots drive to their places on the expanded
-boundary around the moving object, close in and hold it by contact alone. A replaceable
-`controller(step, t, obs) -> {robot_id: [w1, w2]}` turns the supervisor's tasks into wheel
-speeds (default: `sim.kinds.swarm.planning.ProjectiveController`), so an external agent can drive
-the robots in lock step.
+`swarm_capture`: robots drive to their places on the expanded boundary around the moving
+object, close in and hold it by contact alone. `push` starts from a captured configuration
+(given places, `robots.places` as arc fractions of the boundary, or places from the same
+placement GA) and pushes the object to the goal, a small GA picking the active robots every
+decision interval. `capture_and_push` does both. A replaceable `controller(step, t, obs) ->
+{robot_id: [w1, w2]}` turns the supervisor's tasks into wheel speeds (default:
+`planning.ProjectiveController`), so an external agent can drive the robots in lock step.
 """
 
 from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
-from sim.core.kind import Simulated
+from sim.core.kind import Cell, Kind, Plot, Policy, Simulated, Table, Views
+from sim.core.polygon import arc_points
 from sim.kinds.swarm.config import SwarmBase
 from sim.kinds.swarm.diffdrive import DiffDrive
 from sim.kinds.swarm.frames import SceneBuilder
@@ -33,15 +37,37 @@ def places_from_solution(solution: dict[str, Any]) -> Places:
     )
 
 
-class SwarmKindBase:
-    """Shared by the swarm kinds: scene, simulation, result facts."""
+class RemoteWheels:
+    """An external agent's lock-step actions as the mission's wheel controller; keeps the
+    sidestep count the agent reports (`avoidances`) and what the lock-step held."""
+
+    def __init__(self, remote: Callable[[int, float, dict[str, Any]], Any]) -> None:
+        self.remote = remote
+        self.avoidances = 0
+
+    def __call__(self, step: int, t: float, obs: dict[str, Any]) -> dict[str, list[float]]:
+        action = self.remote(step, t, obs)
+        self.avoidances = int(action.get("avoidances", self.avoidances))
+        return action["wheels"]
+
+    @property
+    def held(self) -> dict[str, int] | None:
+        return self.remote.held
+
+
+def _fmt(v: float | None, unit: str = "") -> str:
+    return "-" if v is None else f"{v:.3g}{unit}"
+
+
+class SwarmKindBase(Kind):
+    """Shared by the swarm kinds: scene, simulation, result facts, presentation."""
 
     mode = "capture"
     state_topic = "/swarm_capture/state"
+    simulate_label = "simulate"
 
-    def __init__(self, config: SwarmBase, controller: Any = None):
-        self.config = config
-        self.controller = controller
+    def __init__(self, config: SwarmBase):
+        super().__init__(config)
         self.drive = DiffDrive.from_config(config.robots)
         self.problem: SwarmPlacementProblem | None = SwarmPlacementProblem(config)
         self.last: dict[str, Any] = {}
@@ -50,6 +76,18 @@ class SwarmKindBase:
     def _goal(self) -> tuple[np.ndarray, float] | None:
         goal = getattr(self.config, "goal", None)
         return (np.asarray(goal.position, float), goal.tolerance) if goal else None
+
+    def views(self) -> Views:
+        """The goal kinds add the distance to the goal and the active robots beside the arena."""
+        if self._goal() is None:
+            return Views()
+        root = self.state_topic.strip("/")
+        return Views(
+            plots=(
+                Plot("distance to goal", (f"{root}/distance_to_goal",)),
+                Plot("active robots", (f"{root}/robots/*/active",)),
+            )
+        )
 
     def static_frames(self) -> list[Frame]:
         """The arena outline at t = 0; its metadata carries the object's outline (object frame,
@@ -86,11 +124,17 @@ class SwarmKindBase:
             self._goal(),
         )
 
-    def run_mission(self, places: Places, on_record=None) -> MissionResult:
-        """One deterministic Exudyn run (a fresh Generator from the seed each time)."""
+    def run_mission(
+        self,
+        places: Places,
+        on_record: Callable[[dict[str, Any]], None] | None = None,
+        controller: Any = None,
+    ) -> MissionResult:
+        """One deterministic Exudyn run (a fresh Generator from the seed each time);
+        `controller` turns tasks into wheel speeds (default: the projective planner)."""
         rng = np.random.default_rng(self.config.seed)
         mission = Mission(
-            self.config, places, self.mode, rng, controller=self.controller, on_record=on_record
+            self.config, places, self.mode, rng, controller=controller, on_record=on_record
         )
         return mission.run()
 
@@ -100,10 +144,12 @@ class SwarmKindBase:
         index: int,
         t0: float,
         emit: Callable[[Frame], None] | None = None,
+        controller: Any = None,
     ) -> Simulated:
         """Run the mission of one placement. With `emit`, state and scene frames go out at
         every control step as the simulation makes them (live over Zenoh); the returned
-        frames are then only the log lines, written after the run as without `emit`."""
+        frames are then only the log lines, written after the run as without `emit`. With
+        `controller` (lock-step), an external agent's actions drive the wheels."""
         places = self._places(solution)
         c = self.config
         builder = self.scene_builder()
@@ -114,7 +160,8 @@ class SwarmKindBase:
                 for frame in builder.frames([rec], t0, index):
                     emit(frame)
 
-        res = self.run_mission(places, on_record)
+        wheels = RemoteWheels(controller) if controller is not None else None
+        res = self.run_mission(places, on_record, wheels)
         self.last_records = res.records
         frames = [] if emit is not None else builder.frames(res.records, t0, index)
         for t, text in res.events:
@@ -148,7 +195,101 @@ class SwarmKindBase:
                     out[key] = s[key]
         return out
 
+    # -- presentation --------------------------------------------------------------------------
+    def figures(
+        self, run_dir: Path, solutions: list[dict[str, Any]], history: list[dict[str, Any]]
+    ) -> None:
+        from sim.kinds.swarm.figures import arena, push_progress
+
+        records = self.last_records
+        verts = self.config.object.vertices
+        arena(run_dir / "arena.png", records, verts, self.config.robots.radius, self._goal())
+        push_progress(run_dir / "push.png", records)
+
+    def _captured(self, sim: dict[str, Any]) -> str:
+        return f"{sim['captured']} at {_fmt(sim.get('capture_time'), ' s')}"
+
+    def summary(self, result: dict[str, Any]) -> list[Table]:
+        """What the simulation of the chosen placement gave."""
+        chosen = next((s for s in result["solutions"] if s.get("verification")), None)
+        sim = chosen["verification"] if chosen else None
+        robots = result.get("robots") or {}
+        rows: list[list[str | Cell]] = [["robots", str(robots.get("count", ""))]]
+        if chosen is not None and not chosen["feasible"]:
+            rows.append(
+                ["placement", Cell("INFEASIBLE: none met the constraints; ran the least bad", True)]
+            )
+        if sim:
+            pen = ", ".join(f"{k} {v * 1e3:.2g} mm" for k, v in sim["max_penetration"].items())
+            rows += [
+                ["captured", self._captured(sim)],
+                ["sim time", _fmt(sim["sim_time"], " s")],
+                ["energy", _fmt(sim["energy_J"], " J")],
+                ["avoidance events", str(sim["avoidance_events"])],
+                ["max penetration", pen],
+            ]
+            if sim.get("lockstep"):
+                held = sim["lockstep"]
+                text = (
+                    f"agent silent: {held['held_steps']} steps held from step "
+                    f"{held['first_held_step']}"
+                )
+                rows.append(["lock-step", Cell(text, alarm=True)])
+            if "min_obstacle_gap" in sim:
+                rows.append(["min obstacle gap", _fmt(sim["min_obstacle_gap"], " m")])
+            if "reached" in sim:
+                rows += [
+                    ["goal reached", "yes" if sim["reached"] else Cell("NO", alarm=True)],
+                    ["final distance", _fmt(sim["final_distance"], " m")],
+                ]
+                if "heading_error" in sim:
+                    rows.append(["heading error", _fmt(sim["heading_error"], " rad")])
+                rows += [
+                    ["push time", _fmt(sim.get("push_time"), " s")],
+                    ["decisions / repositions", f"{sim['decisions']} / {sim['repositions']}"],
+                ]
+        return [Table(title=f"{result['scenario']} (seed {result['seed']})", rows=rows)]
+
+    def agent_policy(self) -> Policy:
+        """The built-in projective planner, answering with wheel speeds and its sidestep count."""
+        from sim.kinds.swarm.planning import ProjectiveController
+
+        c = self.config
+        planner = ProjectiveController(self.drive, c.planning, c.object.vertices)
+
+        def policy(step: int, t: float, obs: dict[str, Any]) -> dict[str, Any]:
+            return {"wheels": planner(step, t, obs), "avoidances": planner.avoidances}
+
+        return policy
+
 
 class SwarmCaptureKind(SwarmKindBase):
     mode = "capture"
     state_topic = "/swarm_capture/state"
+
+
+class PushKind(SwarmKindBase):
+    mode = "push"
+    state_topic = "/push/state"
+
+    def __init__(self, config: SwarmBase):
+        super().__init__(config)
+        if config.robots.places is not None:
+            self.problem = None  # the places are given: nothing to optimise
+
+    def _places(self, solution: dict[str, Any] | None) -> Places:
+        if solution and "robots" in solution:
+            return places_from_solution(solution)
+        fr = self.config.robots.places
+        if fr is None:
+            raise ValueError("push needs robots.places or a solution with places")
+        pts, nrm = arc_points(self.config.object.vertices, np.asarray(fr, float))
+        return Places(pts, nrm)
+
+    def _captured(self, sim: dict[str, Any]) -> str:
+        return "at the start (push)"
+
+
+class CaptureAndPushKind(SwarmKindBase):
+    mode = "capture_and_push"
+    state_topic = "/capture_and_push/state"

@@ -12,8 +12,8 @@ import pytest
 from optim.ga import run_ga
 from sim.core.kind import Simulated
 from sim.core.scenario import load_scenario
+from sim.kinds.swarm.kind import CaptureAndPushKind, PushKind
 from sim.kinds.swarm.push_ga import choose_active, evaluate_sets
-from sim.kinds.swarm.push_kind import CaptureAndPushKind, PushKind
 
 ROOT = Path(__file__).resolve().parents[3]
 PUSH = ROOT / "scenarios" / "push_to_goal.yaml"

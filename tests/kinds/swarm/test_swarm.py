@@ -176,8 +176,8 @@ def test_injected_controller_drives_the_robots():
         seen.append((step, obs["phase"], sorted(obs["robots"])))
         return {rid: [0.0, 0.0] for rid in obs["robots"]}
 
-    k = SwarmCaptureKind(kind.config, controller=still)
-    res = k.run_mission(k._places(solution))
+    k = SwarmCaptureKind(kind.config)
+    res = k.run_mission(k._places(solution), controller=still)
     assert seen[0] == (0, "approach", ["r0", "r1", "r2", "r3"])
     assert len(seen) == 20  # 20 Hz for 1 s
     first, last = res.records[0]["robots"], res.records[-1]["robots"]
