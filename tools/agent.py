@@ -27,7 +27,7 @@ app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
 
 @app.command()
 def main(
-    scenario: Annotated[Path, typer.Argument(help="the swarm scenario the runs use")],
+    scenario: Annotated[Path, typer.Argument(help="the scenario the runs use")],
     connect: Annotated[str, typer.Option(help="router endpoint")] = "tcp/127.0.0.1:7447",
     run: Annotated[str | None, typer.Option(help="answer only this run id")] = None,
     agent: Annotated[

@@ -288,7 +288,7 @@ def _execute(
     feasible_idx: list[int] = []
     F_keep = np.zeros((0, 0))
     if problem is None:
-        # nothing to optimise (e.g. push from given places): one given solution is simulated
+        # nothing to optimise (the kind has no problem): one given solution is simulated
         solutions.append({"objectives": {}, "feasible": True, "stage": "given"})
     else:
         solutions, refined, feasible_idx, F_keep = _optimise(
