@@ -20,7 +20,7 @@ _LOG_LEVELS = {0: "TRACE", 1: "DEBUG", 2: "INFO", 3: "WARN", 4: "ERROR", 5: "CRI
 _PARETO_RADIUS = rr.Radius.ui_points(3.0)
 _TEXT_RADIUS = rr.Radius.ui_points(2.0)
 _CUBE_RADIUS = rr.Radius.ui_points(1.0)
-_KINDS = ("lines", "arrows", "spheres", "cubes", "texts")
+_KINDS = ("lines", "arrows", "spheres", "cubes", "cylinders", "texts")
 _STAGE_COLOURS = {"ga": (40, 110, 200), "refined": (210, 40, 40)}
 
 
@@ -31,7 +31,8 @@ def _time_column(timeline: Timeline, times: list[int]) -> rr.TimeColumn:
 
 
 class _Rows:
-    """Rows of one entity path's primitives, sent as columns (one `send_columns` per flush)."""
+    """Rows of one entity path's primitives, sent as columns (one `send_columns` per flush).
+    The archetype (2D or 3D) is chosen when they are sent, once the scene's kind is known."""
 
     def __init__(self, kind: str, timeline: Timeline) -> None:
         self.kind = kind
@@ -41,30 +42,42 @@ class _Rows:
 
     def clear(self) -> None:
         self.times: list[int] = []
-        self.lengths: list[int] = []
-        self.parts: dict[str, list] = {}
+        self.prims: list[list] = []
 
     def add(self, t: int, prims: list) -> None:
         self.last = prims
-        fields = _fields(self.kind, prims)
         self.times.append(t)
-        self.lengths.append(len(fields["colors"]))
-        for name, value in fields.items():
-            self.parts.setdefault(name, []).append(value)
+        self.prims.append(prims)
 
-    def columns(self) -> Any:
+    def columns(self, dims: int) -> Any:
+        rows = [_fields(self.kind, prims, dims) for prims in self.prims]
+        archetype, lengths_of = _ARCHETYPES[(self.kind, dims)]
         out: dict[str, Any] = {}
-        for name, values in self.parts.items():
+        for name in rows[0] if rows else ():
+            values = [row[name] for row in rows]
             if name in ("strips", "labels"):
                 out[name] = [item for row in values for item in row]
             else:
                 out[name] = np.concatenate(values)
-        archetype = rr.Points2D
-        if self.kind in ("lines", "cubes"):
-            archetype = rr.LineStrips2D
-        elif self.kind == "arrows":
-            archetype = rr.Arrows2D
-        return archetype.columns(**out).partition(self.lengths)
+        lengths = [len(row[lengths_of]) for row in rows]
+        return archetype.columns(**out).partition(lengths)
+
+
+#: (primitive kind, dims) -> (archetype, the field whose length is the row's instance count)
+_ARCHETYPES: dict[tuple[str, int], tuple[Any, str]] = {
+    ("lines", 2): (rr.LineStrips2D, "colors"),
+    ("cubes", 2): (rr.LineStrips2D, "colors"),
+    ("arrows", 2): (rr.Arrows2D, "colors"),
+    ("spheres", 2): (rr.Points2D, "colors"),
+    ("cylinders", 2): (rr.Points2D, "colors"),
+    ("texts", 2): (rr.Points2D, "colors"),
+    ("lines", 3): (rr.LineStrips3D, "colors"),
+    ("cubes", 3): (rr.Boxes3D, "colors"),
+    ("arrows", 3): (rr.Arrows3D, "colors"),
+    ("spheres", 3): (rr.Ellipsoids3D, "colors"),
+    ("cylinders", 3): (rr.Cylinders3D, "colors"),
+    ("texts", 3): (rr.Points3D, "colors"),
+}
 
 
 def _colors(colors: list[tuple]) -> np.ndarray:
@@ -75,27 +88,54 @@ def _radii(radii: list[float]) -> np.ndarray:
     return np.array(radii, dtype=np.float32)
 
 
-def _fields(kind: str, prims: list[dict[str, Any]]) -> dict[str, Any]:
+def _fields(kind: str, prims: list[dict[str, Any]], dims: int) -> dict[str, Any]:
     """Component arrays of one row; every array has one entry per instance."""
     if kind == "lines":
-        strips, colors, radii = rmap.line_strips(prims)
+        strips, colors, radii = rmap.line_strips(prims, dims)
         return {"strips": strips, "colors": _colors(colors), "radii": _radii(radii)}
     if kind == "arrows":
-        origins, vectors, colors, radii = rmap.arrows(prims)
+        origins, vectors, colors, radii = rmap.arrows(prims, dims)
         return {
             "origins": origins,
             "vectors": vectors,
             "colors": _colors(colors),
             "radii": _radii(radii),
         }
-    if kind == "spheres":
-        centers, radii, colors = rmap.spheres(prims)
+    if kind == "spheres" and dims == 3:
+        centers, radii, colors = rmap.spheres(prims, 3)
+        return {
+            "centers": centers,
+            "half_sizes": np.repeat(np.asarray(radii, float)[:, None], 3, axis=1),
+            "colors": _colors(colors),
+            "fill_mode": ["solid"] * len(radii),
+        }
+    if kind == "spheres" or (kind == "cylinders" and dims == 2):
+        centers, radii, colors = rmap.spheres(prims, dims)
         return {"positions": centers, "radii": _radii(radii), "colors": _colors(colors)}
+    if kind == "cubes" and dims == 3:
+        centers, halves, quats, colors = rmap.boxes(prims)
+        return {
+            "centers": centers,
+            "half_sizes": halves,
+            "quaternions": quats,
+            "colors": _colors(colors),
+            "fill_mode": ["solid"] * len(colors),
+        }
     if kind == "cubes":
         strips, colors = rmap.cubes(prims)
         radii = [float(_CUBE_RADIUS)] * len(strips)
         return {"strips": strips, "colors": _colors(colors), "radii": _radii(radii)}
-    positions, labels, colors = rmap.texts(prims)
+    if kind == "cylinders":
+        centers, lengths, radii, quats, colors = rmap.cylinders(prims)
+        return {
+            "centers": centers,
+            "lengths": lengths.astype(np.float32),
+            "radii": radii.astype(np.float32),
+            "quaternions": quats,
+            "colors": _colors(colors),
+            "fill_mode": ["solid"] * len(colors),
+        }
+    positions, labels, colors = rmap.texts(prims, dims)
     radii = [float(_TEXT_RADIUS)] * len(labels)
     return {
         "positions": positions,
@@ -152,12 +192,12 @@ class RerunSink:
             self.rec.save(self.path)
         else:
             target(self.rec)
-        self.rec.log("world", _Y_UP, static=True)
         self.rec.log("optim/pareto", _Y_UP, static=True)
         self._handlers: dict[str, Callable[[Frame], None]] = {
             "foxglove.SceneUpdate": self._scene,
             "foxglove.Log": self._log,
             "foxglove.PosesInFrame": self._poses,
+            "foxglove.FrameTransforms": self._transforms,
             "cosim.Generation": self._generation,
             "cosim.Solutions": self._solutions,
             "cosim.Views": self._views,
@@ -169,12 +209,18 @@ class RerunSink:
         self._scene_paths: dict[str, set[str]] = {}  # topic -> entity paths it drew
         self._series_roots: dict[str, Timeline] = {}
         self._plots: list[dict[str, Any]] = []  # the kind's own plots (its /views frame)
+        self._dims: int | None = None  # 2 (planar, y up) or 3; fixed at the first scene flush
+        self._frame_parent: dict[str, str] = {}  # frame id -> parent frame id (FrameTransforms)
+        self._tf: dict[str, list] = {}  # entity path -> [(t, translation, quaternion)] to send
+        self._meshes: list[tuple[str, Timeline, int, list]] = []  # triangle rows to send
         self._timelines: set[Timeline] = set()
         self._last_front: np.ndarray | None = None
         self._fronts: list[tuple[int, np.ndarray]] = []  # (generation, front) not yet sent
         self._objective_names: list[str] = []
         self._has_world = False
         self._has_log = False
+        self._scene_kind = "2d"
+        self._last_mesh: dict[str, list] = {}
         self._closed = False
         self.frames_written = 0
 
@@ -188,13 +234,25 @@ class RerunSink:
         self.frames_written += 1
 
     def _set_time(self, frame: Frame) -> None:
+        self._set_time_of(frame.timeline, frame.log_time_ns)
+
+    def _set_time_of(self, timeline: Timeline, t: int) -> None:
         # Time is stateful per thread: reset so a generation frame does not carry a stale
         # sim_time (or the other way round).
         self.rec.reset_time()
-        if frame.timeline == "generation":
-            self.rec.set_time("generation", sequence=frame.log_time_ns)
+        if timeline == "generation":
+            self.rec.set_time("generation", sequence=t)
         else:
-            self.rec.set_time("sim_time", duration=np.timedelta64(frame.log_time_ns, "ns"))
+            self.rec.set_time("sim_time", duration=np.timedelta64(t, "ns"))
+
+    def _scene_dims(self) -> int:
+        """2 or 3, from the kind's /views frame (2 without one); fixed once decided, and a 2D
+        scene is drawn y up."""
+        if self._dims is None:
+            self._dims = 3 if self._scene_kind == "3d" else 2
+            if self._dims == 2:
+                self.rec.log("world", _Y_UP, static=True)
+        return self._dims
 
     def _scalar(self, path: str, timeline: Timeline, t: int, value: float) -> None:
         entry = self._pending.get(path)
@@ -222,10 +280,37 @@ class RerunSink:
                 ).partition([len(f) for _, f in self._fronts]),
             )
             self._fronts.clear()
+        dims = self._scene_dims()
         for path, rows in self._rows.items():
             if rows.times:
                 self.rec.send_columns(
-                    path, indexes=[_time_column(rows.timeline, rows.times)], columns=rows.columns()
+                    path,
+                    indexes=[_time_column(rows.timeline, rows.times)],
+                    columns=rows.columns(dims),
+                )
+                rows.clear()
+        for path, timeline, t, prims in self._meshes:
+            self._set_time_of(timeline, t)
+            positions, triangles, colors = rmap.mesh(prims)
+            if dims == 3 and len(triangles):
+                self.rec.log(
+                    path,
+                    rr.Mesh3D(
+                        vertex_positions=positions, triangle_indices=triangles, vertex_colors=colors
+                    ),
+                )
+            elif dims == 3:
+                self.rec.log(path, rr.Clear(recursive=False))
+        self._meshes.clear()
+        for path, rows in self._tf.items():
+            if rows:
+                self.rec.send_columns(
+                    path,
+                    indexes=[_time_column(rows[0][0], [r[1] for r in rows])],
+                    columns=rr.Transform3D.columns(
+                        translation=np.array([r[2] for r in rows], float),
+                        quaternion=np.array([r[3] for r in rows], float),
+                    ),
                 )
                 rows.clear()
         for path, (timeline, times, values) in self._pending.items():
@@ -245,18 +330,56 @@ class RerunSink:
             if deletion.get("type") == 1:  # ALL entities of this topic
                 doomed = set(drawn)
             else:
-                doomed = {f"world/{deletion.get('id', '')}"} & drawn
+                doomed = {p for p in drawn if p.rsplit("/", 1)[-1] == deletion.get("id", "")}
             for base in doomed:  # an empty row hides every kind that entity had drawn
                 for kind in _KINDS:
                     self._geometry(f"{base}/{kind}", kind, frame.timeline, t, [])
+                self._triangles(f"{base}/triangles", frame.timeline, t, [])
                 drawn.discard(base)
         for entity in frame.data.get("entities") or []:
-            base = f"world/{entity.get('id', '')}"
+            base = (
+                f"{self._frame_path(str(entity.get('frame_id') or 'world'))}/{entity.get('id', '')}"
+            )
             drawn.add(base)
             self._has_world = True
             for kind in _KINDS:
                 prims = entity.get(kind) or []
                 self._geometry(f"{base}/{kind}", kind, frame.timeline, t, prims)
+            self._triangles(f"{base}/triangles", frame.timeline, t, entity.get("triangles") or [])
+
+    def _frame_path(self, frame_id: str) -> str:
+        """Entity path of a Foxglove frame: `world`, or its chain of parents below `world`
+        (known from FrameTransforms), so geometry in a frame moves with it."""
+        parts = []
+        seen = set()
+        while frame_id and frame_id != "world" and frame_id not in seen:
+            seen.add(frame_id)
+            parts.append(frame_id)
+            frame_id = self._frame_parent.get(frame_id, "world")
+        return "/".join(["world", *reversed(parts)])
+
+    def _transforms(self, frame: Frame) -> None:
+        """FrameTransforms: the pose of each child frame in its parent, as Transform3D rows."""
+        self._has_world = True
+        for tf in frame.data.get("transforms") or []:
+            parent, child, translation, rotation = rmap.transform(tf)
+            if not child or child == "world":
+                continue
+            self._frame_parent[child] = parent or "world"
+            rows = self._tf.setdefault(self._frame_path(child), [])
+            rows.append((frame.timeline, frame.log_time_ns, translation, rotation))
+            self._n_pending += 1
+        if self._n_pending >= self._max_pending:
+            self._flush_pending()
+
+    def _triangles(self, path: str, timeline: Timeline, t: int, prims: list) -> None:
+        """Triangle lists (a terrain mesh) are logged one row at a time, and only when they
+        change (a mesh is large and rarely moves)."""
+        last = self._last_mesh.get(path)
+        if (last is None and not prims) or last == prims:
+            return
+        self._last_mesh[path] = prims
+        self._meshes.append((path, timeline, t, prims))
 
     def _geometry(self, path: str, kind: str, timeline: Timeline, t: int, prims: list) -> None:
         """Buffer one row of `kind` primitives at `path`, unless it repeats the last one."""
@@ -278,7 +401,9 @@ class RerunSink:
         self._set_time(frame)
         self._has_world = True
         path = f"world/{frame.topic.strip('/')}"
-        self.rec.log(path, rr.Points2D(rmap.poses_xy(frame.data.get("poses") or [])))
+        dims = self._scene_dims()
+        points = rmap.poses_xy(frame.data.get("poses") or [], dims)
+        self.rec.log(path, rr.Points2D(points) if dims == 2 else rr.Points3D(points))
 
     def _log(self, frame: Frame) -> None:
         self._set_time(frame)
@@ -330,6 +455,8 @@ class RerunSink:
     def _views(self, frame: Frame) -> None:
         """The kind's presentation hints: its own plots (and, later, the scene's kind)."""
         self._plots = [p for p in frame.data.get("plots") or [] if p.get("contents")]
+        if self._dims is None and frame.data.get("scene") in ("2d", "3d"):
+            self._scene_kind = frame.data["scene"]
 
     def _generic(self, frame: Frame) -> None:
         root = frame.topic.strip("/")
@@ -364,7 +491,8 @@ class RerunSink:
         if self._has_log:
             sim_views.append(rrb.TextLogView(origin="log", name="log"))
         right = rrb.Vertical(*sim_views, *optim_views)
-        scene = rrb.Spatial2DView(origin="/", contents="world/**", name="scene (sim_time)")
+        space = rrb.Spatial3DView if self._scene_dims() == 3 else rrb.Spatial2DView
+        scene = space(origin="/", contents="world/**", name="scene (sim_time)")
         layout = rrb.Horizontal(scene, right, column_shares=[3, 2]) if self._has_world else right
         timeline = "sim_time" if "sim_time" in self._timelines else "generation"
         return rrb.Blueprint(
