@@ -21,6 +21,7 @@ from bridge.zenoh_cosim import AgentClient, lockstep_for
 from bridge.zenoh_session import open_client, open_router
 from optim.ga import run_ga
 from sim.core.scenario import load_scenario
+from sim.kinds.swarm.capture import Capture
 from sim.kinds.swarm.kind import RemoteWheels, SwarmCaptureKind, places_from_solution
 from sim.kinds.swarm.mission import Mission
 
@@ -32,7 +33,7 @@ EIGHT = ["robots.min=8", "robots.max=8", "sim.duration=30", "sim.stop_when_done=
 def _mission(config, places, controller=None):
     rng = np.random.default_rng(config.seed)
     t = time.perf_counter()
-    res = Mission(config, places, "capture", rng, controller=controller).run()
+    res = Mission(config, places, (Capture,), rng, controller=controller).run()
     return res, time.perf_counter() - t
 
 

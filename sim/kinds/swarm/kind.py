@@ -22,11 +22,13 @@ from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
 from sim.core.kind import Cell, Kind, Plot, Policy, Simulated, Table, Views
 from sim.core.polygon import arc_points
+from sim.kinds.swarm.capture import Capture
 from sim.kinds.swarm.config import SwarmBase
 from sim.kinds.swarm.diffdrive import DiffDrive
 from sim.kinds.swarm.frames import SceneBuilder
-from sim.kinds.swarm.mission import Mission, MissionResult, Places
+from sim.kinds.swarm.mission import Mission, MissionResult, Places, StageFactory
 from sim.kinds.swarm.placement import SwarmPlacementProblem, places_json
+from sim.kinds.swarm.push import Push
 
 
 def places_from_solution(solution: dict[str, Any]) -> Places:
@@ -62,7 +64,8 @@ def _fmt(v: float | None, unit: str = "") -> str:
 class SwarmKindBase(Kind):
     """Shared by the swarm kinds: scene, simulation, result facts, presentation."""
 
-    mode = "capture"
+    #: the mission's stages, in order
+    stages: tuple[StageFactory, ...] = (Capture,)
     state_topic = "/swarm_capture/state"
     simulate_label = "simulate"
 
@@ -134,7 +137,7 @@ class SwarmKindBase(Kind):
         `controller` turns tasks into wheel speeds (default: the projective planner)."""
         rng = np.random.default_rng(self.config.seed)
         mission = Mission(
-            self.config, places, self.mode, rng, controller=controller, on_record=on_record
+            self.config, places, self.stages, rng, controller=controller, on_record=on_record
         )
         return mission.run()
 
@@ -264,12 +267,12 @@ class SwarmKindBase(Kind):
 
 
 class SwarmCaptureKind(SwarmKindBase):
-    mode = "capture"
+    stages = (Capture,)
     state_topic = "/swarm_capture/state"
 
 
 class PushKind(SwarmKindBase):
-    mode = "push"
+    stages = (Push,)
     state_topic = "/push/state"
 
     def __init__(self, config: SwarmBase):
@@ -291,5 +294,5 @@ class PushKind(SwarmKindBase):
 
 
 class CaptureAndPushKind(SwarmKindBase):
-    mode = "capture_and_push"
+    stages = (Capture, Push)
     state_topic = "/capture_and_push/state"
