@@ -20,7 +20,7 @@ from sim.core.polygon import Outline
 from sim.core.transforms import rot, to_world
 from sim.kinds.swarm.config import SwarmBase
 from sim.kinds.swarm.diffdrive import DiffDrive
-from sim.kinds.swarm.motion import PathMotion, orbit
+from sim.kinds.swarm.motion import distance_to_path, object_motion, obstacle_motion
 from sim.kinds.swarm.placement import candidates
 from sim.kinds.swarm.planning import ProjectiveController
 from sim.kinds.swarm.world import Obstacle, World, WorldState
@@ -71,36 +71,6 @@ def scatter_starts(config: SwarmBase, rng: np.random.Generator) -> np.ndarray:
     if len(out) < config.robots.max:
         raise ValueError("could not scatter the robots; widen robots.scatter_radius")
     return np.array(out)
-
-
-def distance_to_path(p: np.ndarray, path: np.ndarray) -> float:
-    """Distance from p to a polyline (or to its only point)."""
-    if len(path) == 1:
-        return float(np.linalg.norm(p - path[0]))
-    a, b = path[:-1], path[1:]
-    d = b - a
-    s = np.clip(np.sum((p - a) * d, axis=1) / np.maximum(np.sum(d * d, axis=1), 1e-300), 0, 1)
-    return float(np.min(np.linalg.norm(a + s[:, None] * d - p, axis=1)))
-
-
-def obstacle_motion(ob) -> PathMotion:
-    """An obstacle's prescribed motion: its circle, or its waypoint loop."""
-    if ob.waypoints is not None:
-        return PathMotion(
-            "waypoints",
-            np.asarray(ob.center, float),
-            points=ob.waypoints,
-            speed=abs(ob.speed),
-            loop=True,
-        )
-    return orbit(np.asarray(ob.center), ob.orbit, ob.speed, ob.phase)
-
-
-def object_motion(config: SwarmBase) -> PathMotion:
-    tr = config.object.trajectory
-    start = np.asarray(config.object.start[:2], float)
-    kw = tr.model_dump(exclude={"type"})
-    return PathMotion(tr.type, start, **kw)
 
 
 class Mission:

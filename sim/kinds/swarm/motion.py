@@ -4,6 +4,7 @@ loops)."""
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -64,3 +65,33 @@ def orbit(center: np.ndarray, radius: float, speed: float, phase: float) -> Path
     if radius <= 0 or speed == 0:
         return PathMotion("still", start)
     return PathMotion("circle", start, center=c, speed=speed)
+
+
+def distance_to_path(p: np.ndarray, path: np.ndarray) -> float:
+    """Distance from p to a polyline (or to its only point)."""
+    if len(path) == 1:
+        return float(np.linalg.norm(p - path[0]))
+    a, b = path[:-1], path[1:]
+    d = b - a
+    s = np.clip(np.sum((p - a) * d, axis=1) / np.maximum(np.sum(d * d, axis=1), 1e-300), 0, 1)
+    return float(np.min(np.linalg.norm(a + s[:, None] * d - p, axis=1)))
+
+
+def obstacle_motion(ob) -> PathMotion:
+    """An obstacle's prescribed motion: its circle, or its waypoint loop."""
+    if ob.waypoints is not None:
+        return PathMotion(
+            "waypoints",
+            np.asarray(ob.center, float),
+            points=ob.waypoints,
+            speed=abs(ob.speed),
+            loop=True,
+        )
+    return orbit(np.asarray(ob.center), ob.orbit, ob.speed, ob.phase)
+
+
+def object_motion(config: Any) -> PathMotion:
+    tr = config.object.trajectory
+    start = np.asarray(config.object.start[:2], float)
+    kw = tr.model_dump(exclude={"type"})
+    return PathMotion(tr.type, start, **kw)

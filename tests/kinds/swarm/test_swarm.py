@@ -334,7 +334,7 @@ def test_scene_and_log_frames_validate_against_foxglove_schemas():
 
 
 def test_obstacle_on_a_waypoint_loop_visits_its_points():
-    from sim.kinds.swarm.mission import obstacle_motion
+    from sim.kinds.swarm.motion import obstacle_motion
 
     cfg = parse_scenario(
         GOOD.replace("orbit: 0.9,", "waypoints: [[1.5, 0.8], [1.5, 1.8]],"), "t.yaml"

@@ -10,8 +10,7 @@ import pytest
 
 from sim.core.scenario import parse_scenario
 from sim.kinds.swarm.diffdrive import DiffDrive
-from sim.kinds.swarm.mission import object_motion
-from sim.kinds.swarm.motion import orbit
+from sim.kinds.swarm.motion import object_motion, orbit
 from sim.kinds.swarm.planning import ProjectiveController
 from sim.kinds.swarm.world import Obstacle, World, WorldState
 
