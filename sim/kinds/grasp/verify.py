@@ -282,6 +282,24 @@ def _validate(vertices, centroid, points, normals, mu, settings):
 # ---------------------------------------------------------------------------------------------
 
 
+@dataclass(frozen=True)
+class _Plan:
+    """Everything the Exudyn model is built from, in the object frame about the centroid."""
+
+    vertices: np.ndarray  # (n, 2)
+    points: np.ndarray  # (k, 2) contacts
+    normals: np.ndarray  # (k, 2) inward unit normals
+    finger_radius: float
+    centres: np.ndarray  # (k, 2) finger sphere centres, pushed in by the squeeze
+    mass: float
+    inertia: float
+    mu: float
+    v_reg: float  # friction regularisation velocity, m/s
+    h: float  # integration step, s
+    n_steps: int
+    t_end: float
+
+
 def verify_grasp(
     vertices: np.ndarray,
     centroid: np.ndarray,
@@ -297,31 +315,18 @@ def verify_grasp(
     unit normals (the direction in which each finger can push), ``mu`` the friction coefficient
     or None for frictionless fingers.
     """
-    s = settings
+    plan = _plan(vertices, centroid, points, normals, mu, settings)
+    ok, qd, vd = _solve(plan, settings)
+    return _measure(plan, settings, ok, qd, vd)
+
+
+def _plan(vertices, centroid, points, normals, mu, s: VerifySettings) -> _Plan:
+    """Check the input and work out the fingers, mass, squeeze and integration step."""
     v, p, n, area = _validate(vertices, centroid, points, normals, mu, s)
     k_f = len(p)
     mu_eff = 0.0 if mu is None else float(mu)
-    a_edges, b_edges = v, np.roll(v, -1, axis=0)
     radius_obj = float(np.max(np.linalg.norm(v, axis=1)))
-
-    # each point must be on the boundary, and a finger sphere outside the object must touch the
-    # boundary exactly there along the normal; in a concave notch the sphere is made smaller
-    tol = 1e-5 * radius_obj
-    _, d_p, _ = _closest_on_edges(p, a_edges, b_edges)
-    off = np.min(d_p, axis=1) > tol
-    if np.any(off):
-        raise ValueError(f"fingers {np.flatnonzero(off).tolist()}: point not on the boundary")
-    r_f = s.finger_radius or FINGER_RADIUS_FRACTION * radius_obj
-    while True:
-        bad = _bad_normals(p, n, v, r_f, tol)
-        if not np.any(bad) or r_f < MIN_FINGER_RADIUS_FRACTION * radius_obj:
-            break
-        r_f *= 0.5
-    if np.any(bad):
-        raise ValueError(
-            f"fingers {np.flatnonzero(bad).tolist()}: the normal must point into the object "
-            "(a finger outside must be able to touch the point along it)"
-        )
+    r_f = _finger_radius(v, p, n, radius_obj, s)
 
     mass = float(s.mass)
     if s.inertia is None:
@@ -368,20 +373,60 @@ def verify_grasp(
     per_output = max(1, math.ceil(s.output_period / h - 1e-9))
     n_outputs = max(1, round(t_end / s.output_period))
     n_steps = per_output * n_outputs
-    h = t_end / n_steps
+    return _Plan(
+        vertices=v,
+        points=p,
+        normals=n,
+        finger_radius=r_f,
+        centres=p - n * (r_f - delta)[:, None],
+        mass=mass,
+        inertia=inertia,
+        mu=mu_eff,
+        v_reg=v_reg,
+        h=t_end / n_steps,
+        n_steps=n_steps,
+        t_end=t_end,
+    )
 
-    # ------------------------------------------------------------------ Exudyn model
+
+def _finger_radius(v, p, n, radius_obj: float, s: VerifySettings) -> float:
+    """Each point must be on the boundary, and a finger sphere outside the object must touch
+    the boundary exactly there along the normal; in a concave notch the sphere is made
+    smaller."""
+    tol = 1e-5 * radius_obj
+    _, d_p, _ = _closest_on_edges(p, v, np.roll(v, -1, axis=0))
+    off = np.min(d_p, axis=1) > tol
+    if np.any(off):
+        raise ValueError(f"fingers {np.flatnonzero(off).tolist()}: point not on the boundary")
+    r_f = s.finger_radius or FINGER_RADIUS_FRACTION * radius_obj
+    while True:
+        bad = _bad_normals(p, n, v, r_f, tol)
+        if not np.any(bad) or r_f < MIN_FINGER_RADIUS_FRACTION * radius_obj:
+            break
+        r_f *= 0.5
+    if np.any(bad):
+        raise ValueError(
+            f"fingers {np.flatnonzero(bad).tolist()}: the normal must point into the object "
+            "(a finger outside must be able to touch the point along it)"
+        )
+    return r_f
+
+
+def _solve(plan: _Plan, s: VerifySettings) -> tuple[bool, np.ndarray, np.ndarray]:
+    """Build the Exudyn model of the plan and integrate it: (solver ok, stored coordinates
+    (T, 1 + 3) and velocities (T, 1 + 3) with time in column 0)."""
+    h, n_steps = plan.h, plan.n_steps
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
     ground = mbs.AddObject(eii.ObjectGround())
     node = mbs.AddNode(eii.NodeRigidBody2D(referenceCoordinates=[0.0, 0.0, 0.0]))
-    mbs.AddObject(eii.ObjectRigidBody2D(nodeNumber=node, mass=mass, inertia=inertia))
+    mbs.AddObject(eii.ObjectRigidBody2D(nodeNumber=node, mass=plan.mass, inertia=plan.inertia))
     m_body = mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=node))
 
     # light viscous damping to ground on x, y, theta
     g_node = mbs.AddNode(eii.NodePointGround())
     m_g = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=g_node, coordinate=0))
-    for i, c_i in enumerate((mass, mass, inertia)):
+    for i, c_i in enumerate((plan.mass, plan.mass, plan.inertia)):
         m_c = mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=node, coordinate=i))
         mbs.AddObject(
             eii.CoordinateSpringDamper(
@@ -389,18 +434,19 @@ def verify_grasp(
             )
         )
 
+    r_f = plan.finger_radius
+    radius_obj = float(np.max(np.linalg.norm(plan.vertices, axis=1)))
     h_z = 4.0 * r_f
     gc = mbs.AddGeneralContact()
     gc.verboseMode = 0
-    gc.SetFrictionPairings(np.array([[mu_eff]]))
-    gc.frictionProportionalZone = v_reg
+    gc.SetFrictionPairings(np.array([[plan.mu]]))
+    gc.frictionProportionalZone = plan.v_reg
     box = 3.0 * radius_obj + 2.0 * r_f
     gc.SetSearchTreeBox(pMin=[-box, -box, -2.0 * h_z], pMax=[box, box, 2.0 * h_z])
     gc.SetSearchTreeCellSize(numberOfCells=[4, 4, 1])
     k_side, d_side = 2.0 * s.stiffness, 0.5 * s.damping  # series stiffness, parallel damping
-    add_polygon_walls(gc, m_body, v, h_z, k_side, d_side)
-    centres = p - n * (r_f - delta)[:, None]
-    for c_i in centres:
+    add_polygon_walls(gc, m_body, plan.vertices, h_z, k_side, d_side)
+    for c_i in plan.centres:
         # a rigid (not position) marker: GeneralContact needs the orientation for friction
         m_f = mbs.AddMarker(
             eii.MarkerBodyRigid(bodyNumber=ground, localPosition=[c_i[0], c_i[1], 0.0])
@@ -453,7 +499,7 @@ def verify_grasp(
     ss.solution.file.write = False
     ss.solution.sensors.writePeriod = s.output_period
     ss.timeIntegration.numberOfSteps = n_steps
-    ss.timeIntegration.endTime = t_end
+    ss.timeIntegration.endTime = plan.t_end
     ss.timeIntegration.verboseMode = 0
     ss.timeIntegration.explicit.computeEndOfStepAccelerations = False
     ss.show.computationTime = False
@@ -461,16 +507,33 @@ def verify_grasp(
     ok = mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.RK44)
     if interrupted:
         raise interrupted[0]
+    return (
+        bool(ok),
+        np.asarray(mbs.GetSensorStoredData(s_q)),
+        np.asarray(mbs.GetSensorStoredData(s_v)),
+    )
 
-    qd = np.asarray(mbs.GetSensorStoredData(s_q))
-    vd = np.asarray(mbs.GetSensorStoredData(s_v))
+
+def _measure(
+    plan: _Plan, s: VerifySettings, ok: bool, qd: np.ndarray, vd: np.ndarray
+) -> VerifyResult:
+    """The object's largest displacement and rotation, the finger forces, the verdict."""
     t = qd[:, 0].copy()
     pose = qd[:, 1:4].copy()
     vel = vd[:, 1:4].copy()
     wrench = _wrench_profile(t, s)
-    forces = _finger_forces(pose, vel, v, centres, r_f, s.stiffness, s.damping, mu_eff, v_reg)
-
-    finite = bool(ok) and bool(np.all(np.isfinite(pose))) and bool(np.all(np.isfinite(forces)))
+    forces = _finger_forces(
+        pose,
+        vel,
+        plan.vertices,
+        plan.centres,
+        plan.finger_radius,
+        s.stiffness,
+        s.damping,
+        plan.mu,
+        plan.v_reg,
+    )
+    finite = ok and bool(np.all(np.isfinite(pose))) and bool(np.all(np.isfinite(forces)))
     if finite:
         max_disp = float(np.max(np.linalg.norm(pose[:, :2], axis=1)))
         max_rot = float(np.max(np.abs(pose[:, 2])))
