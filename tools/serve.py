@@ -1,10 +1,9 @@
 """`cosim serve`: a Zenoh router plus control queryables that start runs for remote clients.
 
-Remote input is untrusted, so a request is only ever scenario YAML text, checked here before
-anything runs: at most 256 kB of UTF-8, no selector parameters, no YAML tags, anchors or
-aliases (no constructors, no alias bombs), then the kind's schema (unknown keys such as an
-`out:` path are errors), then server budget caps. The server picks the run id and the run
-folder (`<runs_dir>/<run_id>`); nothing in a request names a file.
+Remote input is untrusted: requests are admitted by `tools.admission` (YAML text only, size,
+no tags or anchors, the kind's schema, the server's caps) before anything runs. The server
+picks the run id and the run folder (`<runs_dir>/<run_id>`); nothing in a request names a
+file.
 
 Runs execute in worker processes (multiprocessing spawn), each with its own Zenoh client
 session and a ZenohSink, so frames stream live under `cosim/<run_id>/...` while the worker
@@ -30,47 +29,13 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-import yaml
 import zenoh
 
 from bridge import zenoh_ctl, zenoh_wire
 from bridge.zenoh_session import OpenedSession, connectable, open_router
+from tools.admission import Caps, RequestError, check_request
 
-MAX_PAYLOAD = 256 * 1024
 _CTX = multiprocessing.get_context("spawn")
-
-
-class RequestError(ValueError):
-    """A control request refused, with the lines to send back."""
-
-    def __init__(self, message: str, issues: list[str] | None = None) -> None:
-        self.message, self.issues = message, issues or []
-        super().__init__(message)
-
-
-@dataclass(frozen=True)
-class Caps:
-    """Server-side limits on top of each kind's schema caps, by the names of the scenario's
-    `cost()` items (`sim.core.config.CostItem`)."""
-
-    max_evaluations: int = 200_000  # population x generations
-    max_refinements: int = 8
-    max_simulations: int = 8
-    max_sim_steps: int = 2_000_000  # integration steps of one simulation (duration / step)
-    max_control_steps: int = 50_000  # control steps of one simulation (duration x control_hz)
-    max_lockstep_wait_s: float = 60.0  # how long a lock-step run may wait for its agent
-    max_flow_depth: int = 32  # nesting of [ and { in the YAML text
-
-    def limit(self, name: str) -> float | None:
-        """The cap of a cost item, None where the server sets none."""
-        return {
-            "evaluations": self.max_evaluations,
-            "refinements": self.max_refinements,
-            "simulations": self.max_simulations,
-            "sim_steps": self.max_sim_steps,
-            "control_steps": self.max_control_steps,
-            "lockstep_wait_s": self.max_lockstep_wait_s,
-        }.get(name)
 
 
 #: states a run does not leave; the server remembers the newest KEEP_FINISHED of them
@@ -111,49 +76,6 @@ class RunRecord:
             "started": self.started,
             "finished": self.finished,
         }
-
-
-def check_request(payload: bytes | None, parameters: str, caps: Caps) -> Any:
-    """The validated scenario of a run request, or RequestError saying what is wrong."""
-    from sim.core.scenario import ScenarioError, parse_scenario
-
-    if parameters:
-        raise RequestError("selector parameters are not accepted: send scenario YAML text only")
-    if not payload:
-        raise RequestError("empty request: the payload must be scenario YAML text")
-    if len(payload) > MAX_PAYLOAD:
-        raise RequestError(f"payload of {len(payload)} bytes is over the {MAX_PAYLOAD} byte cap")
-    try:
-        text = payload.decode("utf-8")
-    except UnicodeDecodeError:
-        raise RequestError("payload is not UTF-8 text") from None
-    try:
-        depth = 0
-        for token in yaml.scan(text, Loader=yaml.SafeLoader):
-            if isinstance(token, yaml.FlowSequenceStartToken | yaml.FlowMappingStartToken):
-                depth += 1
-                if depth > caps.max_flow_depth:
-                    raise RequestError(f"YAML nested deeper than {caps.max_flow_depth} levels")
-            elif isinstance(token, yaml.FlowSequenceEndToken | yaml.FlowMappingEndToken):
-                depth -= 1
-            if isinstance(token, yaml.TagToken):
-                raise RequestError("YAML tags (!!python/..., !tag) are not accepted")
-            if isinstance(token, yaml.AnchorToken | yaml.AliasToken):
-                raise RequestError("YAML anchors and aliases (&a, *a) are not accepted")
-    except yaml.YAMLError:
-        pass  # parse_scenario reports the syntax error with its line and column
-    try:
-        config = parse_scenario(text, "<request>")
-    except ScenarioError as exc:
-        raise RequestError("invalid scenario", [str(i) for i in exc.issues]) from None
-    for item in config.cost():
-        cap = caps.limit(item.name)
-        if cap is not None and item.value > cap:
-            raise RequestError(
-                f"budget over the server cap: {item.source} = {item.value:.6g}, "
-                f"capped at {cap:g} here"
-            )
-    return config
 
 
 def _worker(
@@ -236,7 +158,7 @@ class Server:
         max_runs: int = 2,
         max_queued: int = 16,
         run_timeout_s: float = 600.0,
-        caps: Caps = Caps(),
+        caps: Caps | None = None,
         config_file: Path | None = None,
         rerun: bool = True,
         plots: bool = True,
@@ -247,7 +169,7 @@ class Server:
         self.scenarios_dir = Path(scenarios_dir)
         self.max_runs, self.max_queued = max_runs, max_queued
         self.run_timeout_s = run_timeout_s
-        self.caps = caps
+        self.caps = caps or Caps()
         self.config_file = str(config_file) if config_file else None
         self.rerun, self.plots = rerun, plots
         self.worker_endpoint = connectable(opened.endpoint)
