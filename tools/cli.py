@@ -89,6 +89,44 @@ def validate(files: Annotated[list[Path], typer.Argument(help="scenario files")]
         raise typer.Exit(EXIT_BAD_INPUT)
 
 
+@app.command("kinds")
+def list_kinds() -> None:
+    """Scenario kinds: the built-in ones and those installed packages add (cosim.kinds)."""
+    from sim.core import registry
+
+    table = Table("kind", "from", "config", title="scenario kinds")
+    for name in registry.names():
+        where = "built in" if name in registry.BUILTIN else "plug-in"
+        try:
+            table.add_row(name, where, registry.spec(name).config)
+        except Exception as exc:  # a broken plug-in is listed, with why
+            table.add_row(name, where, f"[red]{escape(f'{type(exc).__name__}: {exc}')}[/red]")
+    out.print(table)
+
+
+@app.command()
+def check(
+    kind: Annotated[str, typer.Argument(help="a kind name (see `cosim kinds`)")],
+    scenario: Annotated[
+        Path | None, typer.Option(help="scenario to run (default: the kind's example)")
+    ] = None,
+    run: Annotated[bool, typer.Option("--run/--no-run", help="also run it, twice")] = True,
+) -> None:
+    """Check a kind against the contract: what a kind author gets wrong, and where."""
+    from tools.kind_check import check_kind
+
+    if scenario is not None and not scenario.is_file():
+        raise _fail(f"--scenario {scenario}: no such file", EXIT_BAD_INPUT)
+    report = check_kind(kind, scenario, run=run)
+    for line in report.passed:
+        out.print(f"ok: {line}", highlight=False)
+    for line in report.problems:
+        err.print(f"[red]FAIL[/red]: {escape(line)}", highlight=False)
+    if not report.ok:
+        raise typer.Exit(1)
+    out.print(f"kind {kind!r} keeps the contract", highlight=False)
+
+
 def _progress_bar() -> Progress:
     return Progress(
         TextColumn("{task.description:<8}"),
@@ -109,15 +147,15 @@ def _render(table: KindTable) -> Table:
         return escape(c)
 
     if table.columns is None:
-        out_table = Table(title=table.title, show_header=False)
+        out_table = Table(title=escape(table.title), show_header=False)
     else:
-        out_table = Table(title=table.title)
+        out_table = Table(title=escape(table.title))
         for col in table.columns:
-            out_table.add_column(col.name, justify="right" if col.numeric else "left")
+            out_table.add_column(escape(col.name), justify="right" if col.numeric else "left")
     for row in table.rows:
         out_table.add_row(*(cell(c) for c in row))
     if table.caption:
-        out_table.caption = table.caption
+        out_table.caption = escape(table.caption)
     return out_table
 
 

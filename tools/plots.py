@@ -61,12 +61,17 @@ def pareto(
         ver = [s for s in solutions if s.get("verification")]
         if ver:
             x, y = xy(ver, i, j)
-            ok = np.array([r["verification"]["passed"] for r in ver])
-            ax.scatter(
-                x[ok], y[ok], s=120, facecolors="none", edgecolors="green", label="verified: holds"
-            )
-            if (~ok).any():
-                ax.scatter(x[~ok], y[~ok], s=120, marker="x", c="black", label="verified: fails")
+            verdict = [r["verification"].get("passed") for r in ver]  # None: no verdict
+            ok = np.array([v is True for v in verdict])
+            bad = np.array([v is False for v in verdict])
+            rest = ~(ok | bad)
+            for mask, style in (
+                (ok, dict(facecolors="none", edgecolors="green", label="verified: holds")),
+                (bad, dict(marker="x", c="black", label="verified: fails")),
+                (rest, dict(facecolors="none", edgecolors="0.3", label="simulated")),
+            ):
+                if mask.any():
+                    ax.scatter(x[mask], y[mask], s=120, **style)
         ax.set_xlabel(axis_label(objectives[i]))
         ax.set_ylabel(axis_label(objectives[j]))
         ax.grid(alpha=0.3)

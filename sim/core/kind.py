@@ -49,7 +49,8 @@ Policy = Callable[[int, float, dict[str, Any]], Any]
 
 @dataclass(frozen=True)
 class Simulated:
-    """Frames of one simulation and its figures for the solution in result.json."""
+    """Frames of one simulation and its figures for the solution in result.json (its
+    `verification`); a `passed` bool there is the check's verdict, shown in the pictures."""
 
     frames: list[Frame]
     summary: dict[str, Any]

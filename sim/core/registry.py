@@ -5,7 +5,7 @@ the `cosim.kinds` entry-point group (the pytest / Gymnasium plug-in convention),
 package's pyproject.toml:
 
     [project.entry-points."cosim.kinds"]
-    toy = "toy_kind:SPEC"          # a sim.core.registry.KindSpec
+    my_kind = "my_package:SPEC"    # a sim.core.registry.KindSpec
 
 Config modules are light (pydantic, numpy, shapely); kind modules bring Exudyn and CasADi. So
 `cosim validate` never imports Exudyn. A built-in name cannot be taken by a plug-in.
@@ -28,10 +28,10 @@ class KindSpec:
     """What the registry knows of a kind before importing it.
 
     `config` and `kind` are "module:attribute" references to the pydantic model and the
-    `sim.core.kind.Kind` subclass. `example` is an example scenario shipped with a plug-in
-    ("package:file.yaml", read with importlib.resources); built-in kinds have theirs in
-    `scenarios/`. `smoke` are `--set` overrides that make a run of an example quick (tests,
-    `cosim check`)."""
+    `sim.core.kind.Kind` subclass. `example` is an example scenario: shipped with a plug-in
+    ("package:file.yaml", read with importlib.resources), or for the built-in kinds a path in
+    cosim's source tree ("scenarios/grasp_form_rectangle.yaml"). `smoke` are `--set`
+    overrides that make a run of the example quick (tests, `cosim check`)."""
 
     name: str
     config: str

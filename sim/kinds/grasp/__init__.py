@@ -6,5 +6,6 @@ SPEC = KindSpec(
     name="grasp",
     config="sim.kinds.grasp.config:GraspConfig",
     kind="sim.kinds.grasp.kind:GraspKind",
+    example="scenarios/grasp_form_rectangle.yaml",
     smoke=("ga.population=16", "ga.generations=4", "refine.solutions=1", "verify.solutions=1"),
 )

@@ -9,17 +9,20 @@ CAPTURE = KindSpec(
     name="swarm_capture",
     config="sim.kinds.swarm.config:SwarmCaptureConfig",
     kind="sim.kinds.swarm.kind:SwarmCaptureKind",
+    example="scenarios/swarm_capture.yaml",
     smoke=_SMOKE,
 )
 PUSH = KindSpec(
     name="push",
     config="sim.kinds.swarm.config:PushKindConfig",
     kind="sim.kinds.swarm.kind:PushKind",
+    example="scenarios/push_to_goal.yaml",
     smoke=_SMOKE,
 )
 CAPTURE_AND_PUSH = KindSpec(
     name="capture_and_push",
     config="sim.kinds.swarm.config:CaptureAndPushConfig",
     kind="sim.kinds.swarm.kind:CaptureAndPushKind",
+    example="scenarios/capture_and_push.yaml",
     smoke=_SMOKE,
 )

@@ -1,0 +1,70 @@
+"""Tests built from the registry: every registered kind, not only every YAML file, has an
+example scenario, keeps the contract (`cosim check`: a recorded run, deterministic, replayed
+identically) and refuses bad input with located errors."""
+
+from __future__ import annotations
+
+import pytest
+
+from sim.core import registry
+from sim.core.scenario import ScenarioError, parse_scenario
+from tools.kind_check import check_kind, example_text
+
+KINDS = registry.names()
+
+
+def test_the_built_in_kinds_are_registered():
+    assert {"grasp", "swarm_capture", "push", "capture_and_push"} <= set(KINDS)
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_every_kind_has_an_example_scenario_of_its_own(kind):
+    found = example_text(registry.spec(kind))
+    assert found is not None, f"{kind}: no example scenario"
+    text, where = found
+    assert parse_scenario(text, where).kind == kind
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", KINDS)
+def test_every_kind_keeps_the_contract(kind):
+    report = check_kind(kind)
+    assert report.ok, report.problems
+    assert "a recorded run, twice, and its replay" in report.passed
+
+
+#: (override, the field the located error must name); every kind has these sections
+BAD = [
+    ("seed=-1", "seed"),
+    ("seed=one", "seed"),
+    ("name=no spaces please", "name"),
+    ("ga.population=2", "ga.population"),
+    ("ga.generations=0", "ga.generations"),
+    ("refine.solutions=-1", "refine.solutions"),
+    ("verify.solutions=-1", "verify.solutions"),
+    ("bogus_key=1", "bogus_key"),
+]
+
+
+@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize(("override", "field"), BAD)
+def test_bad_input_is_refused_with_a_located_error(kind, override, field):
+    text, where = example_text(registry.spec(kind))
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(text, where, [override])
+    (issue,) = [i for i in err.value.issues if i.field == field]
+    assert issue.file == f"--set {override}" and issue.message
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_an_unknown_key_in_the_file_is_located_at_its_line(kind):
+    text, where = example_text(registry.spec(kind))
+    text = text.rstrip("\n") + "\nsurplus_field: 3\n"
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(text, where)
+    (issue,) = err.value.issues
+    assert (issue.line, issue.field, issue.message) == (
+        text.count("\n"),
+        "surplus_field",
+        "unknown key",
+    )
