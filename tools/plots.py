@@ -82,7 +82,7 @@ def pareto(
     plt.close(fig)
 
 
-def convergence(path: Path, objectives: Sequence[Objective], history: list[dict[str, Any]]):
+def convergence(path: Path, objectives: Sequence[Objective], history: list[dict[str, Any]]) -> None:
     """Best value of each objective and the hypervolume, per generation."""
     if not history:
         return

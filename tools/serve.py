@@ -24,6 +24,7 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
@@ -351,7 +352,7 @@ def serve(
     *,
     config_file: Path | None = None,
     stop: threading.Event | None = None,
-    say=lambda m: print(m, file=sys.stderr, flush=True),
+    say: Callable[[str], None] = lambda m: print(m, file=sys.stderr, flush=True),
     **server_options: Any,
 ) -> None:
     """Run the server until `stop`, SIGTERM or Ctrl-C."""

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 
 def add_polygon_walls(
-    gc, marker: int, vertices: np.ndarray, half_height: float, stiffness: float, damping: float
+    gc: Any, marker: int, vertices: np.ndarray, half_height: float, stiffness: float, damping: float
 ) -> None:
     """Give `GeneralContact` `gc` the side walls of `vertices` (counter-clockwise, body frame)
     extruded to z in [-half_height, half_height], two triangles per edge with outward normals

@@ -41,7 +41,9 @@ class NLPBuilder:
         self._ubw.append(np.broadcast_to(np.asarray(upper, float), (n,)))
         return sym
 
-    def constrain(self, expr: Any, lower: float | Sequence[float], upper: float | Sequence[float]):
+    def constrain(
+        self, expr: Any, lower: float | Sequence[float], upper: float | Sequence[float]
+    ) -> None:
         """lower <= expr <= upper (scalars broadcast over a vector expression)."""
         n = expr.shape[0] if hasattr(expr, "shape") else 1
         self._g.append(expr)

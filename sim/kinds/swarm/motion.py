@@ -77,7 +77,7 @@ def distance_to_path(p: np.ndarray, path: np.ndarray) -> float:
     return float(np.min(np.linalg.norm(a + s[:, None] * d - p, axis=1)))
 
 
-def obstacle_motion(ob) -> PathMotion:
+def obstacle_motion(ob: Any) -> PathMotion:
     """An obstacle's prescribed motion: its circle, or its waypoint loop."""
     if ob.waypoints is not None:
         return PathMotion(
