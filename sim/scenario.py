@@ -178,9 +178,17 @@ def _apply_override(data: dict, path: list[str], value: Any, label: str) -> None
 
 
 def parse_scenario(
-    text: str, file: str = "<scenario>", overrides: list[str] | None = None
+    text: str,
+    file: str = "<scenario>",
+    overrides: list[str] | None = None,
+    scenario_dir: str | Path | None = None,
 ) -> BaseModel:
-    """Parse and validate scenario text; raise ScenarioError with located issues."""
+    """Parse and validate scenario text; raise ScenarioError with located issues.
+
+    `scenario_dir` is the folder that files named in the scenario are relative to; kinds see it
+    as `info.context["scenario_dir"]` in their validators. Without it (text from the network,
+    say) there is no folder, and a kind must refuse scenarios that name files.
+    """
     if len(text.encode()) > MAX_SCENARIO_BYTES:
         raise ScenarioError(
             [ScenarioIssue(file, 1, 1, "<file>", f"larger than {MAX_SCENARIO_BYTES} bytes")]
@@ -214,7 +222,7 @@ def parse_scenario(
         )
     config_cls = registry.config_class(kind)
     try:
-        return config_cls.model_validate(data)
+        return config_cls.model_validate(data, context={"scenario_dir": scenario_dir})
     except ValidationError as err:
         issues = _issues_from_validation(err, file, root, data)
         # an error in an overridden field points at the override, not the file
@@ -244,7 +252,7 @@ def load_scenario(path: str | Path, overrides: list[str] | None = None) -> BaseM
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise ScenarioError([ScenarioIssue(str(p), 1, 1, "<file>", "not UTF-8 text")]) from None
-    return parse_scenario(text, str(p), overrides)
+    return parse_scenario(text, str(p), overrides, scenario_dir=p.parent)
 
 
 def dump_scenario(config: BaseModel) -> str:

@@ -1,0 +1,511 @@
+"""Schema of the `rover` kind: a 6-wheel rover on 3D terrain (lecture 20, Raja et al. 2015).
+
+Units: metres, kilograms, newtons, seconds, radians (rad/s for wheel speeds). The terrain spans
+x in [0, size_x], y in [0, size_y]; heights z are up. A heightmap file is read relative to the
+scenario's folder, which `sim.scenario.load_scenario` passes in the validation context as
+`scenario_dir`; text parsed without a folder (remote input) may not name files.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import numpy as np
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    ValidationInfo,
+    field_validator,
+    model_validator,
+)
+
+from sim.grasp_config import GAConfig, RefineConfig
+from sim.scenario import FieldValueError, ScenarioBase
+from sim.swarm_config import ControllerConfig
+
+Strict = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+Length = Annotated[float, Field(gt=0, le=1000, description="m")]
+XY = tuple[float, float]
+#: largest heightmap side, samples (a 4096 x 4096 float64 grid is 128 MB)
+MAX_GRID = 4096
+#: objective names, in the lecture's order
+OBJECTIVE_NAMES = ("f1", "f2", "f3", "f4")
+
+
+def _ordered(v: XY, field: str) -> XY:
+    if v[0] > v[1]:
+        raise FieldValueError(field, f"lower {v[0]:g} is above upper {v[1]:g}")
+    return v
+
+
+class HeightmapFile(BaseModel):
+    """A heightmap next to the scenario: `.npy` (2D array, row index = y, metres times
+    `height_scale`) or a greyscale `.png` (top row = largest y, white = `height_scale` m)."""
+
+    model_config = Strict
+    file: str = Field(min_length=1, max_length=255, description="path relative to the scenario")
+    height_scale: float = Field(
+        default=1.0, gt=0, le=1e4, description="m per unit (npy), m at white (png)"
+    )
+
+
+class RandomFeatures(BaseModel):
+    """Seeded random hills or craters placed uniformly on the terrain."""
+
+    model_config = Strict
+    count: int = Field(default=0, ge=0, le=256)
+    size: XY = Field(default=(0.5, 2.0), description="m, range of hill heights or crater depths")
+    radius: XY = Field(default=(2.0, 6.0), description="m, range of radii")
+
+    @model_validator(mode="after")
+    def _ranges(self) -> RandomFeatures:
+        _ordered(self.size, "size")
+        _ordered(self.radius, "radius")
+        if self.size[0] < 0:
+            raise FieldValueError("size", "must not be negative")
+        if self.radius[0] <= 0:
+            raise FieldValueError("radius", "must be positive")
+        return self
+
+
+class Feature(BaseModel):
+    """One placed feature: a hill of `size` m height or a crater of `size` m depth (with a rim
+    of `rim` times the depth) of radius `radius`."""
+
+    model_config = Strict
+    type: Literal["hill", "crater"]
+    center: XY = Field(description="m")
+    radius: Length
+    size: float = Field(ge=0, le=1000, description="m, hill height or crater depth")
+    rim: float = Field(default=0.25, ge=0, le=2, description="crater rim height / depth")
+
+
+class Ramp(BaseModel):
+    """A smooth rise of `height` m from `start` to `end`, `width` m wide, level beyond `end`."""
+
+    model_config = Strict
+    start: XY = Field(description="m")
+    end: XY = Field(description="m")
+    width: Length
+    height: float = Field(ge=-1000, le=1000, description="m, rise from start to end")
+
+    @model_validator(mode="after")
+    def _long(self) -> Ramp:
+        if math.dist(self.start, self.end) < 1e-6:
+            raise FieldValueError("end", "must differ from start")
+        return self
+
+
+class Roughness(BaseModel):
+    """Fine random relief: smoothed white noise of `amplitude` m rms over `wavelength` m."""
+
+    model_config = Strict
+    amplitude: float = Field(default=0.0, ge=0, le=100, description="m rms")
+    wavelength: float = Field(default=1.0, gt=0, le=1000, description="m")
+
+
+class TerrainConfig(BaseModel):
+    model_config = Strict
+    size: XY | None = Field(
+        default=None, description="m, x and y extent; from the heightmap's shape with a file"
+    )
+    resolution: float = Field(gt=0, le=100, description="m between heightmap samples")
+    heightmap: HeightmapFile | None = None
+    hills: RandomFeatures = RandomFeatures()
+    craters: RandomFeatures = RandomFeatures()
+    features: list[Feature] = Field(default_factory=list, max_length=256)
+    ramps: list[Ramp] = Field(default_factory=list, max_length=64)
+    roughness: Roughness = Roughness()
+    footprint: float | None = Field(
+        default=None,
+        gt=0,
+        le=100,
+        description="m, smoothing length of slope and roughness maps; default the rover's length",
+    )
+
+    @field_validator("size")
+    @classmethod
+    def _positive_size(cls, v: XY | None) -> XY | None:
+        if v is not None and min(v) <= 0:
+            raise ValueError("both extents must be positive")
+        return v
+
+
+class Rock(BaseModel):
+    model_config = Strict
+    center: XY = Field(description="m")
+    radius: float = Field(gt=0, le=100, description="m")
+
+
+class RandomRocks(BaseModel):
+    model_config = Strict
+    count: int = Field(default=0, ge=0, le=512)
+    radius: XY = Field(default=(0.3, 0.8), description="m, range of radii")
+
+    @model_validator(mode="after")
+    def _ranges(self) -> RandomRocks:
+        _ordered(self.radius, "radius")
+        if self.radius[0] <= 0:
+            raise FieldValueError("radius", "must be positive")
+        return self
+
+
+class RocksConfig(BaseModel):
+    """Rocks are the obstacles: the planner keeps away from them, and they stand on the terrain
+    as caps of `height_ratio` times their radius (so the Exudyn rover meets them too)."""
+
+    model_config = Strict
+    fixed: list[Rock] = Field(default_factory=list, max_length=512)
+    random: RandomRocks = RandomRocks()
+    height_ratio: float = Field(default=0.6, ge=0, le=5, description="cap height / radius")
+
+
+class MotorConfig(BaseModel):
+    """Motor data of the lecture's f3 (copper loss M_R I^2 with I = g_m r T / K_t)."""
+
+    model_config = Strict
+    resistance: float = Field(default=0.5, gt=0, le=1e3, description="ohm, M_R")
+    torque_constant: float = Field(default=0.03, gt=0, le=100, description="N m/A, K_t")
+    gear_ratio: float = Field(
+        default=1 / 60,
+        gt=0,
+        le=1,
+        description="g_m: motor torque per wheel torque (1/60 for a 60:1 gearbox)",
+    )
+
+
+class SuspensionConfig(BaseModel):
+    model_config = Strict
+    stiffness: float = Field(default=6000.0, gt=0, le=1e7, description="N/m per wheel")
+    damping: float = Field(default=600.0, ge=0, le=1e6, description="N s/m per wheel")
+    travel: float = Field(default=0.08, gt=0, le=1, description="m, spring deflection at rest")
+
+
+class RoverSpec(BaseModel):
+    """Six wheels in three axles (front, middle, rear), wheel i = 1..6 numbered left, right
+    per axle from the front (so 1, 3, 5 are left), each on its own sprung vertical leg."""
+
+    model_config = Strict
+    mass: float = Field(default=30.0, gt=0, le=1e4, description="kg, chassis")
+    wheel_mass: float = Field(default=1.0, gt=0, le=1e3, description="kg per wheel")
+    wheel_radius: float = Field(default=0.15, gt=0, le=5, description="m")
+    wheel_inertia: float = Field(
+        default=0.06, gt=0, le=1e3, description="kg m^2 about the axle, gearbox and rotor included"
+    )
+    axles: tuple[float, float, float] = Field(
+        default=(0.5, 0.0, -0.5), description="m, x of front, middle, rear axle (body frame)"
+    )
+    track: float = Field(default=0.8, gt=0, le=20, description="m between left and right wheels")
+    chassis_size: tuple[float, float, float] = Field(
+        default=(1.2, 0.6, 0.2), description="m, box of the chassis (inertia and pictures)"
+    )
+    hub_depth: float = Field(
+        default=0.25, gt=0, le=10, description="m, wheel hubs below the chassis centre at rest"
+    )
+    suspension: SuspensionConfig = SuspensionConfig()
+    motor: MotorConfig = MotorConfig()
+    max_wheel_speed: float = Field(default=13.0, gt=0, le=1e3, description="rad/s")
+    max_wheel_torque: float = Field(default=18.0, gt=0, le=1e5, description="N m per wheel")
+    friction: float = Field(default=0.8, gt=0, le=3, description="wheel-ground Coulomb coefficient")
+    rolling_resistance: float = Field(default=0.01, ge=0, le=1, description="C_rr")
+    speed: float = Field(default=1.0, gt=0, le=20, description="m/s, cruise speed")
+    max_slope: float = Field(default=0.35, gt=0, lt=1.5, description="rad, steepest tilt allowed")
+    clearance: float = Field(
+        default=0.3, ge=0, le=100, description="m kept between the rover's outline and a rock"
+    )
+    turn_length: float = Field(
+        default=1.0,
+        gt=0,
+        le=100,
+        description="m of path over which a change of heading counts as the rover's turn "
+        "(a follower rounds corners over about this length)",
+    )
+
+    @model_validator(mode="after")
+    def _geometry(self) -> RoverSpec:
+        f, m, r = self.axles
+        if not f > m > r:
+            raise FieldValueError("axles", "must be ordered front > middle > rear")
+        if self.hub_depth <= self.suspension.travel:
+            raise FieldValueError("hub_depth", "must exceed the suspension travel")
+        return self
+
+    @property
+    def wheelbase(self) -> float:
+        return self.axles[0] - self.axles[2]
+
+    @property
+    def footprint_radius(self) -> float:
+        """m, radius about the centre that holds every wheel."""
+        x = max(abs(a) for a in self.axles)
+        return math.hypot(x, 0.5 * self.track) + self.wheel_radius
+
+    @property
+    def wheel_xy(self) -> np.ndarray:
+        """(6, 2) wheel positions in the body frame, numbered as the lecture's A1..A6."""
+        b = 0.5 * self.track
+        return np.array([[x, s * b] for x in self.axles for s in (1.0, -1.0)])
+
+
+class PlannerConfig(BaseModel):
+    """The lecture's potential field: F = w1 F_att + w2 F_rep + w3 F_tan + w4 F_grad, followed
+    in fixed steps along its direction until the goal, a stall, a rock or the step budget."""
+
+    model_config = Strict
+    step: float = Field(default=0.25, gt=0, le=100, description="m per integration step")
+    attraction: Literal["conic", "parabolic"] = Field(
+        default="conic", description="U_att = zeta d (conic, c = 1) or zeta d^2 / 2 (c = 2)"
+    )
+    zeta: float = Field(default=1.0, gt=0, le=1e6, description="attractive gain")
+    eta: float = Field(default=1.0, gt=0, le=1e6, description="repulsive gain, m^3")
+    q_star: float = Field(default=3.0, gt=0, le=1000, description="m, reach of the repulsion")
+    goal_tol: float = Field(default=0.5, gt=0, le=100, description="m, arrived within this")
+    max_length: float = Field(
+        default=3.0, gt=1, le=100, description="step budget, in straight-line distances"
+    )
+    stall_window: int = Field(default=24, ge=2, le=10000, description="steps")
+    stall_progress: float = Field(
+        default=0.25, gt=0, lt=1, description="least net advance over a window, share of its steps"
+    )
+
+
+class WeightBounds(BaseModel):
+    """Bounds of w = (w1, w2, w3, w4): attractive, repulsive, tangential, gradient."""
+
+    model_config = Strict
+    lower: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    upper: tuple[float, float, float, float] = (10.0, 10.0, 10.0, 10.0)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> WeightBounds:
+        for i, (lo, hi) in enumerate(zip(self.lower, self.upper, strict=True)):
+            if lo < 0:
+                raise FieldValueError(f"lower.{i}", "weights must not be negative")
+            if hi <= lo:
+                raise FieldValueError(f"upper.{i}", f"must be above lower[{i}] = {lo:g}")
+        if self.upper[0] <= 0:
+            raise FieldValueError("upper.0", "w1 must be able to pull towards the goal")
+        return self
+
+
+class RoverRefineConfig(RefineConfig):
+    """IPOPT moves the GA's path sideways (knot offsets), the terrain a B-spline interpolant."""
+
+    solutions: int = Field(default=1, ge=0, le=50, description="GA solutions refined")
+    waypoint_spacing: float = Field(
+        default=1.0, gt=0, le=100, description="m between the knots of the sideways offset"
+    )
+    max_iter: int = Field(default=60, ge=1, le=5000, description="IPOPT iterations")
+    grid: float | None = Field(
+        default=None,
+        gt=0,
+        le=100,
+        description="m, spacing of the interpolant's grid; default the terrain's (<= 160 a side)",
+    )
+
+
+class SimConfig(BaseModel):
+    """Exudyn run: explicit Euler on a KinematicTree, wheels as spheres on the terrain mesh."""
+
+    model_config = Strict
+    step: float = Field(default=5e-4, gt=0, le=0.01, description="s, integration step")
+    control_hz: float = Field(default=20.0, gt=0, le=1000, description="Hz")
+    mesh: float | None = Field(
+        default=None, gt=0, le=100, description="m between mesh vertices; default the terrain's"
+    )
+    contact_stiffness: float = Field(default=1e5, gt=0, le=1e9, description="N/m, effective")
+    contact_damping: float = Field(default=400.0, ge=0, le=1e7, description="N s/m, effective")
+    friction_zone: float = Field(
+        default=0.1, gt=0, le=10, description="m/s of slip over which friction is regularised"
+    )
+    lookahead: float = Field(default=1.2, gt=0, le=100, description="m, path follower")
+    goal_tol: float = Field(default=0.5, gt=0, le=100, description="m, stop within this")
+    timeout: float = Field(
+        default=2.0, gt=1, le=100, description="sim time budget, in path lengths at cruise speed"
+    )
+
+
+class RoverConfig(ScenarioBase):
+    """A 6-wheel rover crossing 3D terrain: GA-tuned potential field, CasADi path refinement,
+    Exudyn run (lecture 20, "Potential Fields for Rovers on 3D terrain")."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    kind: Literal["rover"]
+    terrain: TerrainConfig
+    rocks: RocksConfig = RocksConfig()
+    start: XY = Field(description="m")
+    goal: XY = Field(description="m")
+    rover: RoverSpec = RoverSpec()
+    planner: PlannerConfig = PlannerConfig()
+    weights: WeightBounds = WeightBounds()
+    objectives: list[Literal["f1", "f2", "f3", "f4"]] = Field(
+        default=["f1", "f2", "f3", "f4"],
+        min_length=1,
+        max_length=4,
+        description="objectives of the main GA (NSGA-II with several)",
+    )
+    lecture_table: bool = Field(
+        default=True, description="also run one single-objective GA per objective (the table)"
+    )
+    ga: GAConfig = GAConfig(population=40, generations=30)
+    refine: RoverRefineConfig = RoverRefineConfig()
+    sim: SimConfig = SimConfig()
+    controller: ControllerConfig = ControllerConfig()
+
+    _heightmap: np.ndarray | None = PrivateAttr(default=None)
+    _scenario_dir: Path | None = PrivateAttr(default=None)
+
+    @field_validator("objectives")
+    @classmethod
+    def _unique(cls, v: list[str]) -> list[str]:
+        if len(set(v)) != len(v):
+            raise ValueError("objectives must not repeat")
+        return v
+
+    @model_validator(mode="after")
+    def _consistent(self, info: ValidationInfo) -> RoverConfig:
+        context = info.context or {}
+        folder = context.get("scenario_dir")
+        self._scenario_dir = Path(folder) if folder is not None else None
+        t = self.terrain
+        if t.heightmap is not None:
+            if t.size is not None:
+                raise FieldValueError(
+                    "terrain.size", "follows from the heightmap's shape x resolution; leave it out"
+                )
+            self._heightmap = _read_heightmap(t.heightmap, self._scenario_dir)
+        elif t.size is None:
+            raise FieldValueError("terrain.size", "needed without a heightmap file")
+        sx, sy = self.extent
+        n = (round(sx / t.resolution) + 1, round(sy / t.resolution) + 1)
+        if min(n) < 8:
+            raise FieldValueError("terrain.resolution", f"gives a {n[0]} x {n[1]} grid (< 8)")
+        if max(n) > MAX_GRID:
+            raise FieldValueError(
+                "terrain.resolution", f"gives a {n[0]} x {n[1]} grid (largest side {MAX_GRID})"
+            )
+        pad = self.rover.footprint_radius
+        for name in ("start", "goal"):
+            x, y = getattr(self, name)
+            if not (pad <= x <= sx - pad and pad <= y <= sy - pad):
+                raise FieldValueError(
+                    name,
+                    f"({x:g}, {y:g}) is outside the terrain [0, {sx:g}] x [0, {sy:g}] m "
+                    f"less the rover's reach of {pad:.2f} m",
+                )
+            for i, rock in enumerate(self.rocks.fixed):
+                gap = math.dist((x, y), rock.center) - rock.radius
+                if gap < pad:
+                    raise FieldValueError(
+                        name,
+                        f"({x:g}, {y:g}) is inside rock rocks.fixed[{i}] or within the rover's "
+                        f"reach of {pad:.2f} m of it",
+                    )
+        if math.dist(self.start, self.goal) <= self.planner.goal_tol:
+            raise FieldValueError("goal", "is within planner.goal_tol of the start")
+        for i, rock in enumerate(self.rocks.fixed):
+            cx, cy = rock.center
+            if not (0 <= cx <= sx and 0 <= cy <= sy):
+                raise FieldValueError(f"rocks.fixed.{i}.center", "outside the terrain")
+        if self.planner.q_star <= self.rover.clearance:
+            raise FieldValueError(
+                "planner.q_star",
+                f"must reach beyond the rover's clearance ({self.rover.clearance:g} m)",
+            )
+        return self
+
+    @property
+    def extent(self) -> XY:
+        """m, (size_x, size_y) of the terrain."""
+        if self._heightmap is not None:
+            ny, nx = self._heightmap.shape
+            r = self.terrain.resolution
+            return ((nx - 1) * r, (ny - 1) * r)
+        assert self.terrain.size is not None
+        return self.terrain.size
+
+    @property
+    def heightmap(self) -> np.ndarray | None:
+        """The file's heights in metres (row index = y), as validated; None if procedural."""
+        return self._heightmap
+
+
+def _read_heightmap(spec: HeightmapFile, folder: Path | None) -> np.ndarray:
+    field = "terrain.heightmap.file"
+    if folder is None:
+        raise FieldValueError(
+            field, "heightmap files need a scenario file on disk (no folder here)"
+        )
+    rel = Path(spec.file)
+    if rel.is_absolute():
+        raise FieldValueError(field, "must be relative to the scenario's folder")
+    base = Path(folder).resolve()
+    path = (base / rel).resolve()
+    if not path.is_relative_to(base):
+        raise FieldValueError(field, "must lie in the scenario's folder or below it")
+    if not path.is_file():
+        raise FieldValueError(field, f"no such file: {spec.file} (relative to the scenario)")
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".npy":
+            data = np.load(path, allow_pickle=False)
+        elif suffix == ".png":
+            data = _read_png(path)
+        else:
+            raise FieldValueError(field, f"unknown format {suffix!r}: use .npy or .png")
+    except FieldValueError:
+        raise
+    except Exception as exc:  # numpy and Pillow raise many kinds on a damaged file
+        raise FieldValueError(field, f"cannot read {spec.file}: {exc}") from None
+    data = np.asarray(data)
+    if data.ndim != 2 or not np.issubdtype(data.dtype, np.number):
+        raise FieldValueError(
+            field, f"needs a 2D numeric array, got shape {data.shape} {data.dtype}"
+        )
+    if min(data.shape) < 8 or max(data.shape) > MAX_GRID:
+        raise FieldValueError(field, f"shape {data.shape}: each side must be 8..{MAX_GRID}")
+    data = data.astype(float)
+    if not np.all(np.isfinite(data)):
+        raise FieldValueError(field, "contains NaN or infinite heights")
+    return data * spec.height_scale
+
+
+def _read_png(path: Path) -> np.ndarray:
+    """Greyscale PNG as heights in [0, 1], flipped so that row 0 is y = 0."""
+    from PIL import Image  # Pillow comes with matplotlib
+
+    with Image.open(path) as img:
+        if img.format != "PNG":
+            raise FieldValueError("terrain.heightmap.file", f"not a PNG file ({img.format})")
+        if img.mode in ("I;16", "I;16B", "I;16L", "I"):
+            arr = np.asarray(img, dtype=float) / 65535.0
+        else:
+            grey = img.convert("RGB")
+            rgb = np.asarray(grey, dtype=float)
+            if np.ptp(rgb, axis=2).max() > 1:
+                raise FieldValueError("terrain.heightmap.file", "PNG is not greyscale")
+            arr = rgb[..., 0] / 255.0
+    return arr[::-1].copy()
+
+
+def grid_shape(config: RoverConfig) -> tuple[int, int]:
+    """(ny, nx) samples of the terrain grid."""
+    if config.heightmap is not None:
+        return config.heightmap.shape  # type: ignore[return-value]
+    sx, sy = config.extent
+    r = config.terrain.resolution
+    return (round(sy / r) + 1, round(sx / r) + 1)
+
+
+def describe(config: RoverConfig) -> dict[str, Any]:
+    """Facts about a scenario worth a line in a summary (no heavy imports)."""
+    ny, nx = grid_shape(config)
+    return {
+        "terrain": {"extent": list(config.extent), "grid": [nx, ny]},
+        "distance": math.dist(config.start, config.goal),
+    }

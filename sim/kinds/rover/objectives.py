@@ -1,0 +1,152 @@
+"""The lecture's four objectives of a path, and the measurements its constraints need, for
+many paths at once (padded arrays, the GA's rollouts) or one (a refined polyline).
+
+A path is cut into its segments l (3D length L_l); the rover's stance is taken at each
+segment's midpoint, heading along it, turning at the path's curvature there (the heading's
+change over `rover.turn_length`, see `PathEvaluator.segments`):
+
+- f1 = sum L_l max(rho_l, 1/rho_l): wheel-speed ratios (see `quasistatic.wheel_ratio`), m;
+- f2 = sum L_l max_i |T_i| / N_i: the traction a wheel needs per unit load (terrain failure,
+  slip), m;
+- f3 = sum (M_R g_m^2 r^2 / K_t^2) sum_i T_i^2 * L_l / v: the lecture's power, times the time
+  the segment takes at cruise speed v, so the copper-loss energy in J (a sum of powers alone
+  would depend on how finely the path is cut);
+- f4 = sum L_l, m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sim.kinds.rover.config import OBJECTIVE_NAMES, RoverConfig
+from sim.kinds.rover.quasistatic import QuasiStatic, RoverStatics, Stance, wheel_ratio
+from sim.kinds.rover.terrain import Terrain
+
+UNITS = {"f1": "m", "f2": "m", "f3": "J", "f4": "m"}
+#: normal force (share of the rover's weight) below which a wheel counts as unloaded in f2
+UNLOADED = 1e-3
+
+
+@dataclass(frozen=True)
+class PathMetrics:
+    """Per path: objectives F (P, 4) in the order f1..f4, and what the constraints read."""
+
+    F: np.ndarray
+    max_tilt: np.ndarray  # rad, of the chassis along the path
+    min_gap: np.ndarray  # m, between the rover's reach and the nearest rock
+    length_xy: np.ndarray  # m, in the plane
+
+    def objective(self, name: str) -> np.ndarray:
+        return self.F[:, OBJECTIVE_NAMES.index(name)]
+
+
+@dataclass(frozen=True)
+class Segments:
+    """Segment midpoints, headings, curvature, 3D lengths (P, S-1) of padded paths."""
+
+    mid: np.ndarray
+    e: np.ndarray
+    kappa: np.ndarray
+    L: np.ndarray
+    valid: np.ndarray
+
+
+class PathEvaluator:
+    """Objectives and constraint measurements of paths on one terrain, for one rover."""
+
+    def __init__(self, terrain: Terrain, config: RoverConfig):
+        self.terrain = terrain
+        self.statics = RoverStatics.from_config(config)
+        self.model = QuasiStatic(terrain, self.statics)
+        self.height = terrain.sampler("heights")
+        self.clear = terrain.sampler("clearance")
+        self.reach = config.rover.footprint_radius
+        self.turn_length = config.rover.turn_length
+        self.piece = config.planner.step
+
+    def segments(self, paths: np.ndarray, n_points: np.ndarray, piece: float) -> Segments:
+        """Segments of padded paths cut in pieces about `piece` m long. The curvature of
+        segment l is the heading's change from segment l - h to l + h over the arc between
+        their midpoints, h = turn_length / (2 piece) (clamped to the path): a corner costs the
+        same turn however finely the path is cut."""
+        P, S, _ = paths.shape
+        d = np.diff(paths, axis=1)
+        lxy = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
+        valid = (np.arange(S - 1)[None] < (n_points - 1)[:, None]) & (lxy > 1e-9)
+        z = self.height(paths)[..., 0]
+        L = np.where(valid, np.sqrt(lxy**2 + np.diff(z, axis=1) ** 2), 0.0)
+        e = np.where(valid[..., None], d / np.where(valid, lxy, 1.0)[..., None], [1.0, 0.0])
+        psi = np.arctan2(e[..., 1], e[..., 0])
+        both = valid[:, 1:] & valid[:, :-1]
+        dpsi = np.where(both, np.angle(np.exp(1j * np.diff(psi, axis=1))), 0.0)
+        turned = np.concatenate([np.zeros((P, 1)), np.cumsum(dpsi, axis=1)], axis=1)
+        arc = np.cumsum(np.where(valid, lxy, 0.0), axis=1) - 0.5 * lxy
+        h = max(1, round(self.turn_length / (2.0 * piece)))
+        last = np.maximum(valid.sum(axis=1) - 1, 0)[:, None]
+        idx = np.arange(S - 1)[None]
+        hi = np.minimum(idx + h, last)
+        lo = np.clip(idx - h, 0, last)
+        span = np.take_along_axis(arc, hi, 1) - np.take_along_axis(arc, lo, 1)
+        dturn = np.take_along_axis(turned, hi, 1) - np.take_along_axis(turned, lo, 1)
+        kappa = np.where(span > 1e-9, dturn / np.where(span > 1e-9, span, 1.0), 0.0)
+        mid = paths[:, :-1] + 0.5 * d
+        return Segments(mid=mid, e=e, kappa=kappa, L=L, valid=valid)
+
+    def evaluate(
+        self, paths: np.ndarray, n_points: np.ndarray, piece: float | None = None
+    ) -> PathMetrics:
+        """Metrics of padded paths (P, S, 2) whose first n_points[p] points are valid, cut in
+        pieces about `piece` m long (default the planner's step)."""
+        P, S, _ = paths.shape
+        if S < 2:
+            paths = np.concatenate([paths, paths], axis=1)
+            S = 2
+        seg = self.segments(paths, n_points, piece or self.piece)
+        st = self.model.stance(seg.mid.reshape(-1, 2), seg.e.reshape(-1, 2), seg.kappa.reshape(-1))
+        F = self._objectives(st, seg.L.reshape(-1)).reshape(P, S - 1, 4).sum(axis=1)
+        tilt = np.where(seg.valid, st.tilt.reshape(P, S - 1), 0.0).max(axis=1)
+        pts_valid = np.arange(S)[None] < n_points[:, None]
+        gap = np.where(pts_valid, self.clear(paths)[..., 0] - self.reach, np.inf).min(axis=1)
+        lxy = np.linalg.norm(np.diff(paths, axis=1), axis=-1)
+        return PathMetrics(
+            F=F, max_tilt=tilt, min_gap=gap, length_xy=np.where(seg.valid, lxy, 0.0).sum(axis=1)
+        )
+
+    def _objectives(self, st: Stance, L: np.ndarray) -> np.ndarray:
+        """Per-segment contributions (M, 4) to f1..f4."""
+        s = self.statics
+        f1 = L * wheel_ratio(st.omega)
+        floor = UNLOADED * s.mass * 9.81
+        f2 = L * np.max(np.abs(st.T) / np.maximum(st.N, floor), axis=1)
+        f3 = s.power_coeff * st.power * L / s.speed
+        return np.column_stack([f1, f2, f3, L])
+
+    def profile(self, path: np.ndarray, piece: float | None = None) -> dict[str, np.ndarray]:
+        """Per-segment details of one path (k, 2)."""
+        paths = path[None]
+        n = np.array([len(path)])
+        seg = self.segments(paths, n, piece or self.piece)
+        v = seg.valid[0]
+        st = self.model.stance(seg.mid[0][v], seg.e[0][v], seg.kappa[0][v])
+        return {
+            "z": self.height(path)[:, 0],
+            "L": seg.L[0][v],
+            "N": st.N,
+            "T": st.T,
+            "tilt": st.tilt,
+            "per_segment": self._objectives(st, seg.L[0][v]),
+        }
+
+
+def resample(path: np.ndarray, spacing: float) -> np.ndarray:
+    """The polyline (k, 2) with extra points so that no segment is longer than `spacing`;
+    its own vertices are kept (so the resampled path is the same curve)."""
+    d = np.diff(path, axis=0)
+    L = np.linalg.norm(d, axis=1)
+    n = np.maximum(1, np.ceil(L / spacing - 1e-9).astype(int))
+    t = np.concatenate([np.arange(k) / k for k in n])
+    seg = np.repeat(np.arange(len(d)), n)
+    out = path[seg] + t[:, None] * d[seg]
+    return np.vstack([out, path[-1:]])
