@@ -15,6 +15,7 @@ KINDS: dict[str, tuple[str, str]] = {
     "swarm_capture": ("sim.swarm_config:SwarmCaptureConfig", "sim.swarm:SwarmCaptureKind"),
     "push": ("sim.swarm_config:PushKindConfig", "sim.push:PushKind"),
     "capture_and_push": ("sim.swarm_config:CaptureAndPushConfig", "sim.push:CaptureAndPushKind"),
+    "rover": ("sim.kinds.rover.config:RoverConfig", "sim.kinds.rover.kind:RoverKind"),
 }
 
 

@@ -32,6 +32,9 @@ Length = Annotated[float, Field(gt=0, le=1000, description="m")]
 XY = tuple[float, float]
 #: largest heightmap side, samples (a 4096 x 4096 float64 grid is 128 MB)
 MAX_GRID = 4096
+#: largest (rate x step) of the model's fastest parts that explicit Euler takes (see
+#: RoverConfig._check_step); 1e-3 s with the defaults is at 0.34
+STABLE = 0.6
 #: objective names, in the lecture's order
 OBJECTIVE_NAMES = ("f1", "f2", "f3", "f4")
 
@@ -180,9 +183,8 @@ class MotorConfig(BaseModel):
 
 class SuspensionConfig(BaseModel):
     model_config = Strict
-    stiffness: float = Field(default=6000.0, gt=0, le=1e7, description="N/m per wheel")
-    damping: float = Field(default=600.0, ge=0, le=1e6, description="N s/m per wheel")
-    travel: float = Field(default=0.08, gt=0, le=1, description="m, spring deflection at rest")
+    stiffness: float = Field(default=1500.0, gt=0, le=1e7, description="N/m per wheel")
+    damping: float = Field(default=150.0, ge=0, le=1e6, description="N s/m per wheel")
 
 
 class RoverSpec(BaseModel):
@@ -230,8 +232,8 @@ class RoverSpec(BaseModel):
         f, m, r = self.axles
         if not f > m > r:
             raise FieldValueError("axles", "must be ordered front > middle > rear")
-        if self.hub_depth <= self.suspension.travel:
-            raise FieldValueError("hub_depth", "must exceed the suspension travel")
+        if self.hub_depth <= self.wheel_radius:
+            raise FieldValueError("hub_depth", "must exceed the wheel radius (chassis clear)")
         return self
 
     @property
@@ -312,7 +314,7 @@ class SimConfig(BaseModel):
     """Exudyn run: explicit Euler on a KinematicTree, wheels as spheres on the terrain mesh."""
 
     model_config = Strict
-    step: float = Field(default=5e-4, gt=0, le=0.01, description="s, integration step")
+    step: float = Field(default=1e-3, gt=0, le=0.01, description="s, integration step")
     control_hz: float = Field(default=20.0, gt=0, le=1000, description="Hz")
     mesh: float | None = Field(
         default=None, gt=0, le=100, description="m between mesh vertices; default the terrain's"
@@ -326,6 +328,13 @@ class SimConfig(BaseModel):
     goal_tol: float = Field(default=0.5, gt=0, le=100, description="m, stop within this")
     timeout: float = Field(
         default=2.0, gt=1, le=100, description="sim time budget, in path lengths at cruise speed"
+    )
+
+
+class DriveConfig(BaseModel):
+    model_config = Strict
+    solutions: int = Field(
+        default=1, ge=0, le=10, description="chosen solutions driven in Exudyn (refined first)"
     )
 
 
@@ -355,6 +364,7 @@ class RoverConfig(ScenarioBase):
     ga: GAConfig = GAConfig(population=40, generations=30)
     refine: RoverRefineConfig = RoverRefineConfig()
     sim: SimConfig = SimConfig()
+    verify: DriveConfig = DriveConfig()
     controller: ControllerConfig = ControllerConfig()
 
     _heightmap: np.ndarray | None = PrivateAttr(default=None)
@@ -412,12 +422,35 @@ class RoverConfig(ScenarioBase):
             cx, cy = rock.center
             if not (0 <= cx <= sx and 0 <= cy <= sy):
                 raise FieldValueError(f"rocks.fixed.{i}.center", "outside the terrain")
+        self._check_step()
         if self.planner.q_star <= self.rover.clearance:
             raise FieldValueError(
                 "planner.q_star",
                 f"must reach beyond the rover's clearance ({self.rover.clearance:g} m)",
             )
         return self
+
+    def _check_step(self) -> None:
+        """Explicit Euler is stable only while the step resolves the fastest parts of the
+        model: the wheel on its contact spring, the contact and friction damping on the
+        wheel's mass and on its spin (friction regularised over `friction_zone`)."""
+        r, sim = self.rover, self.sim
+        m = r.wheel_mass * 1.5  # wheel and leg link (quasistatic.LEG_MASS_SHARE)
+        load = (r.mass / 6 + m) * 9.81
+        slip = r.friction * load / sim.friction_zone  # N s/m, friction's slope
+        rates = {
+            "contact stiffness": math.sqrt(sim.contact_stiffness / m),
+            "contact damping": sim.contact_damping / m,
+            "friction on the wheel": slip / m,
+            "friction on the wheel's spin": slip * r.wheel_radius**2 / r.wheel_inertia,
+        }
+        worst = max(rates, key=rates.get)
+        if rates[worst] * sim.step > STABLE:
+            raise FieldValueError(
+                "sim.step",
+                f"too long for explicit integration: {worst} needs a step below "
+                f"{STABLE / rates[worst]:.2g} s",
+            )
 
     @property
     def extent(self) -> XY:

@@ -8,9 +8,10 @@ change over `rover.turn_length`, see `PathEvaluator.segments`):
 - f1 = sum L_l max(rho_l, 1/rho_l): wheel-speed ratios (see `quasistatic.wheel_ratio`), m;
 - f2 = sum L_l max_i |T_i| / N_i: the traction a wheel needs per unit load (terrain failure,
   slip), m;
-- f3 = sum (M_R g_m^2 r^2 / K_t^2) sum_i T_i^2 * L_l / v: the lecture's power, times the time
-  the segment takes at cruise speed v, so the copper-loss energy in J (a sum of powers alone
-  would depend on how finely the path is cut);
+- f3 = sum (M_R g_m^2 r^2 / K_t^2) sum_i D_i^2 * L_l / v: the lecture's power (with the
+  drive force D_i = motor torque / r = T_i + C_rr N_i), times the time the segment takes at
+  cruise speed v, so the copper-loss energy in J (a sum of powers alone would depend on how
+  finely the path is cut);
 - f4 = sum L_l, m.
 """
 

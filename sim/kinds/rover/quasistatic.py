@@ -16,8 +16,11 @@ moving at the cruise speed v and turning at yaw rate kappa v:
    height above the fitted plane; (a0, a1, a2) balance the load and its moments,
    sum N = G_n, sum N x = -G_x cg, sum N y = -G_y cg. A wheel whose N_i comes out negative
    lifts off, and the balance is solved again without it.
-5. Traction: climbing and rolling need T_sum = G_x + C_rr G_n; speed-controlled wheels that
-   turn alike share it in proportion to their load (one slip ratio for all). Turning, the
+5. Traction (the ground's force along the heading): climbing needs T_sum = G_x;
+   speed-controlled wheels that turn alike share it in proportion to their load (one slip
+   ratio for all). Rolling resistance C_rr N_i is a moment at the axle (the load acts a
+   little ahead of the contact), so the motor drives T_i + C_rr N_i: that is what the power
+   (f3) sees, while T_i / N_i (f2) is what the ground must hold. Turning, the
    wheels scrub sideways at kappa v x_i against friction mu N_i (regularised over the slip
    `zone`, as in Exudyn), a yaw moment M = mu sum N_i x_i sat(kappa v x_i / zone) that the sides
    supply as opposite tractions -b y_i N_i (b = M / sum y_i^2 N_i), recentred so that they add up
@@ -36,6 +39,8 @@ from sim.kinds.rover.config import RoverConfig
 from sim.kinds.rover.terrain import Terrain
 
 G = 9.81
+#: mass of a leg link (between the spring and the wheel), share of a wheel's mass
+LEG_MASS_SHARE = 0.5
 
 
 @dataclass(frozen=True)
@@ -58,7 +63,7 @@ class RoverStatics:
         r = config.rover
         k_s = r.suspension.stiffness
         k_c = config.sim.contact_stiffness
-        m_link = 0.5 * r.wheel_mass  # the leg link (see exudyn_model)
+        m_link = LEG_MASS_SHARE * r.wheel_mass  # the leg link (see exudyn_model)
         mass = r.mass + 6 * (r.wheel_mass + m_link)
         # wheels and legs sit at the hubs, the chassis hub_depth above them
         cg = r.wheel_radius + r.mass * r.hub_depth / mass
@@ -85,7 +90,8 @@ class Stance:
     """The model's answer at M poses."""
 
     N: np.ndarray  # (M, 6) N, normal forces
-    T: np.ndarray  # (M, 6) N, tractions (along the heading, > 0 driving)
+    T: np.ndarray  # (M, 6) N, ground tractions (along the heading, > 0 driving)
+    drive: np.ndarray  # (M, 6) N, motor torque / wheel radius: T + C_rr N
     omega: np.ndarray  # (M, 6) wheel speeds in units of v / r
     pitch: np.ndarray  # (M,) rad, nose up > 0
     roll: np.ndarray  # (M,) rad, left side up > 0
@@ -95,8 +101,9 @@ class Stance:
 
     @property
     def power(self) -> np.ndarray:
-        """Sum of T_i^2 per pose (N^2); times RoverStatics.power_coeff gives watts."""
-        return np.sum(self.T**2, axis=1)
+        """Sum of the squared drive forces per pose (N^2); times RoverStatics.power_coeff it
+        is the motors' copper loss in watts."""
+        return np.sum(self.drive**2, axis=1)
 
 
 class QuasiStatic:
@@ -143,10 +150,7 @@ class QuasiStatic:
             c[rows] = c_r
             lifted[rows] = mask_r == 0
         c1, c2 = c[:, 1], c[:, 2]
-        q = np.sqrt(1.0 + c1**2 + c2**2)
-        Gn = s.mass * G / q
-        Gx = s.mass * G * c1 / np.sqrt(1.0 + c1**2)
-        total = Gx + s.crr * Gn
+        total = s.mass * G * c1 / np.sqrt(1.0 + c1**2)  # G_x, uphill pull
         Nsum = np.maximum(N.sum(axis=1), 1e-9)
         share = N / Nsum[:, None]
         T = total[:, None] * share
@@ -162,6 +166,7 @@ class QuasiStatic:
         return Stance(
             N=N,
             T=T,
+            drive=T + s.crr * N,
             omega=omega,
             pitch=np.arctan(c1),
             roll=np.arctan(c2),

@@ -235,7 +235,7 @@ def _segment_function(st) -> ca.Function:
     b = moment / ca.sum1(ca.DM(wy**2) * N)
     dT = -b * ca.DM(wy) * N
     dT = dT - share * ca.sum1(dT)
-    T = (Gx + st.crr * Gn) * share + dT
+    T = Gx * share + dT
     slope = gx * e[0] + gy * e[1]
     omega = (1 - ca.DM(wy) * kappa) * ca.sqrt(1 + slope**2)
     left = (omega[2] / omega[0]) ** 2 + (omega[4] / omega[0]) ** 2
@@ -246,7 +246,7 @@ def _segment_function(st) -> ca.Function:
     f = ca.vertcat(
         L * ca.exp(ca.sqrt(log_rho**2 + EPS**2)),
         L * smax,
-        st.power_coeff * ca.sum1(T**2) * L / st.speed,
+        st.power_coeff * ca.sum1((T + st.crr * N) ** 2) * L / st.speed,
         L,
     )
     return ca.Function("segment", [surf, dz, e, kappa, lxy], [f, c1**2 + c2**2])
