@@ -207,8 +207,9 @@ class _Meter:
         wh = self._wh
         torque = self.w.d_motor * (command - wh["omega"])
         self.max_pen = max(self.max_pen, float(-wh["gap"].min()))
-        self.lifted += int(np.sum(wh["normal"] < CONTACT_FLOOR))
-        self.samples += 6
+        if s.t > 0:  # contact forces exist from the first step on
+            self.lifted += int(np.sum(wh["normal"] < CONTACT_FLOOR))
+            self.samples += 6
         rec = {
             "t": s.t,
             "position": [float(x) for x in s.q[:3]],

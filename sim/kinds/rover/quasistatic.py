@@ -16,14 +16,17 @@ moving at the cruise speed v and turning at yaw rate kappa v:
    height above the fitted plane; (a0, a1, a2) balance the load and its moments,
    sum N = G_n, sum N x = -G_x cg, sum N y = -G_y cg. A wheel whose N_i comes out negative
    lifts off, and the balance is solved again without it.
-5. Traction (the ground's force along the heading): climbing needs T_sum = G_x;
-   speed-controlled wheels that turn alike share it in proportion to their load (one slip
-   ratio for all). Rolling resistance C_rr N_i is a moment at the axle (the load acts a
-   little ahead of the contact), so the motor drives T_i + C_rr N_i: that is what the power
-   (f3) sees, while T_i / N_i (f2) is what the ground must hold. Turning, the
-   wheels scrub sideways at kappa v x_i against friction mu N_i (regularised over the slip
-   `zone`, as in Exudyn), a yaw moment M = mu sum N_i x_i sat(kappa v x_i / zone) that the sides
-   supply as opposite tractions -b y_i N_i (b = M / sum y_i^2 N_i), recentred so that they add up
+5. Traction (the ground's force along the heading): climbing needs T_sum = G_x, and the
+   wheels on the ground share it equally: a motor's torque-speed line (slope
+   max_wheel_torque / max_wheel_speed) is far softer than the tyre's friction against slip
+   (mu N r^2 / zone), so wheels on the same command deliver the same torque whatever their
+   load (which is also what the Exudyn model does). Rolling resistance C_rr N_i is a moment
+   at the axle (the load acts a little ahead of the contact), so the motor drives
+   T_i + C_rr N_i: that is what the power (f3) sees, while T_i / N_i (f2) is what the ground
+   must hold. Turning, the wheels scrub sideways at kappa v x_i against friction mu N_i
+   (regularised over the slip `zone`, as in Exudyn), a yaw moment
+   M = mu sum N_i x_i sat(kappa v x_i / zone) that the sides supply as opposite tractions
+   -b y_i (b = M / sum y_i^2 over the wheels on the ground), recentred so that they add up
    to T_sum again.
 6. Wheel speeds (rolling, in units of v / r): (1 - kappa y_i) sqrt(1 + s_i^2), s_i the
    surface's slope at the wheel along the heading.
@@ -151,14 +154,14 @@ class QuasiStatic:
             lifted[rows] = mask_r == 0
         c1, c2 = c[:, 1], c[:, 2]
         total = s.mass * G * c1 / np.sqrt(1.0 + c1**2)  # G_x, uphill pull
-        Nsum = np.maximum(N.sum(axis=1), 1e-9)
-        share = N / Nsum[:, None]
+        on = (~lifted).astype(float)
+        share = on / np.maximum(on.sum(axis=1), 1.0)[:, None]
         T = total[:, None] * share
         yaw = kappa * s.speed
         slip = np.clip(yaw[:, None] * wx[None] / s.zone, -1.0, 1.0)
         moment = s.mu * np.sum(N * wx[None] * slip, axis=1)
-        b = moment / np.maximum(np.sum(wy[None] ** 2 * N, axis=1), 1e-9)
-        dT = -b[:, None] * wy[None] * N
+        b = moment / np.maximum(np.sum(wy[None] ** 2 * on, axis=1), 1e-9)
+        dT = -b[:, None] * wy[None] * on
         dT -= share * dT.sum(axis=1, keepdims=True)
         T = T + dT
         slope = g[..., 0] * e[:, None, 0] + g[..., 1] * e[:, None, 1]

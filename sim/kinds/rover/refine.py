@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 import casadi as ca
 import numpy as np
 
-from sim.kinds.rover.objectives import resample
+from sim.kinds.rover.objectives import UNLOADED, resample
 from sim.kinds.rover.quasistatic import G
 from sim.problem import NLP, Evaluation
 
@@ -229,20 +229,24 @@ def _segment_function(st) -> ca.Function:
     Gy = st.mass * G * c2 / q
     a = ca.mtimes(ca.DM(np.linalg.inv(A.T @ A)), ca.vertcat(Gn, -Gx * st.cg, -Gy * st.cg))
     N = ca.mtimes(ca.DM(A), a) + st.k * (hub - ca.mtimes(ca.DM(A), c))
-    share = N / ca.sum1(N)
+    share = 1.0 / 6.0  # every wheel on the ground, equal torques
     slip = ca.tanh(ca.DM(wx) * (kappa * st.speed / st.zone))
     moment = st.mu * ca.sum1(N * ca.DM(wx) * slip)
-    b = moment / ca.sum1(ca.DM(wy**2) * N)
-    dT = -b * ca.DM(wy) * N
-    dT = dT - share * ca.sum1(dT)
+    dT = -moment / float(np.sum(wy**2)) * ca.DM(wy)  # sums to zero
     T = Gx * share + dT
     slope = gx * e[0] + gy * e[1]
     omega = (1 - ca.DM(wy) * kappa) * ca.sqrt(1 + slope**2)
-    left = (omega[2] / omega[0]) ** 2 + (omega[4] / omega[0]) ** 2
-    right = (omega[3] / omega[1]) ** 2 + (omega[5] / omega[1]) ** 2
+    w2 = omega**2 + EPS  # squared speeds, kept off zero
+    left = (w2[2] + w2[4]) / w2[0]
+    right = (w2[3] + w2[5]) / w2[1]
     log_rho = 0.5 * ca.log(left / right)
-    ratio = ca.sqrt(T**2 + EPS**2) / N
-    smax = ca.log(ca.sum1(ca.exp(LSE_BETA * ratio))) / LSE_BETA
+    # loads kept positive (a smooth max with a newton), the max over wheels a shifted
+    # log-sum-exp (no overflow: the shift cancels in value and slope)
+    floor = UNLOADED * st.mass * G
+    N_pos = 0.5 * (N + ca.sqrt(N**2 + floor**2))
+    ratio = ca.sqrt(T**2 + EPS**2) / N_pos
+    top = ca.mmax(ratio)
+    smax = top + ca.log(ca.sum1(ca.exp(LSE_BETA * (ratio - top)))) / LSE_BETA
     f = ca.vertcat(
         L * ca.exp(ca.sqrt(log_rho**2 + EPS**2)),
         L * smax,
