@@ -6,11 +6,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import FLAT, HILLY
 
 from sim.kinds.rover.config import RoverConfig
 from sim.kinds.rover.terrain import build_terrain
 from sim.scenario import ScenarioError, load_scenario, parse_scenario
+from tests.kinds.rover.rover_cases import FLAT, HILLY
 
 BAD = [
     (

@@ -8,12 +8,12 @@ import math
 
 import numpy as np
 import pytest
-from conftest import FLAT, rover
 
 from sim.kinds.rover.drive import ActionError, simulate
 from sim.kinds.rover.objectives import PathEvaluator
 from sim.kinds.rover.quasistatic import G
 from sim.kinds.rover.terrain import build_terrain
+from tests.kinds.rover.rover_cases import FLAT, rover
 
 pytestmark = pytest.mark.slow
 

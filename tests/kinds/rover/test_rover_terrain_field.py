@@ -7,10 +7,10 @@ import math
 
 import numpy as np
 import pytest
-from conftest import FLAT, HILLY, rover
 
 from sim.kinds.rover.field import ARRIVED, HIT_ROCK, REASONS, STALLED, PotentialField
 from sim.kinds.rover.terrain import build_terrain, derive, mesh
+from tests.kinds.rover.rover_cases import FLAT, HILLY, rover
 
 
 def _field(cfg):
@@ -105,3 +105,19 @@ def test_wall_of_rocks_is_a_local_minimum(flat) -> None:
     ro = f.rollout(np.array([[1.0, 2.0, 0.0, 0.0]]))
     assert ro.status[0] == STALLED
     assert "local minimum" in REASONS[int(ro.status[0])]
+
+
+def test_rollout_steps_along_the_weighted_forces(hilly) -> None:
+    """The rollout writes the field out for speed; its steps must follow `forces`."""
+    _, f = _field(hilly)
+    W = np.random.default_rng(7).uniform(0, 10, (6, 4))
+    ro = f.rollout(W)
+    step = hilly.planner.step
+    for i, w in enumerate(W):
+        p = ro.path(i)
+        e = (np.asarray(hilly.goal) - p[0]) / np.linalg.norm(np.asarray(hilly.goal) - p[0])
+        for k in range(min(len(p) - 1, 30)):
+            F = np.tensordot(w, f.forces(p[k : k + 1], e[None]), axes=1)[0]
+            e = F / np.linalg.norm(F)
+            if np.linalg.norm(p[k + 1] - hilly.goal) > 1e-9:  # not the snap onto the goal
+                assert p[k + 1] == pytest.approx(p[k] + step * e, abs=1e-9)
