@@ -6,6 +6,9 @@ the lecture's table.
 
 Figures:
 
+Wall times depend on what else runs on the machine; CPU times (`*cpu*`, this process) less
+so, and are given beside them.
+
 - `ga_512`: NSGA-II over f1..f4, population 40 x 30 generations on a 512 x 512 heightmap
   (40 m square, hills, roughness, 20 rocks): wall time, candidate evaluations per second;
   and the same rollouts one candidate at a time (`per_candidate_evals_per_s`, numpy but no
@@ -64,9 +67,9 @@ def _ga_512() -> dict[str, Any]:
     t = time.perf_counter()
     problem = RoverProblem(cfg)
     setup = time.perf_counter() - t
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     res = run_ga(problem, population=40, generations=30, seed=1)
-    wall = time.perf_counter() - t
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
     n_evals = 40 * 31  # initial population and 30 offspring generations
     X = np.random.default_rng(0).uniform(problem.xl, problem.xu, (40, 4))
     t = time.perf_counter()
@@ -77,6 +80,7 @@ def _ga_512() -> dict[str, Any]:
         "grid": list(problem.terrain.shape),
         "setup_s": setup,
         "wall_s": wall,
+        "cpu_s": cpu,
         "evals_per_s": n_evals / wall,
         "per_candidate_evals_per_s": 1.0 / one,
         "per_candidate_estimate_s": one * n_evals,
@@ -89,9 +93,13 @@ def _ga_512() -> dict[str, Any]:
 
 def _exudyn(problem: RoverProblem, x: np.ndarray) -> dict[str, Any]:
     path = np.asarray(problem.decode(x)["path"])
+    c = time.process_time()
     res = simulate(problem.config, problem.terrain, path, duration=20.0)
     s = res.summary
+    cpu = time.process_time() - c
     return {
+        "cpu_s": cpu,
+        "real_time_factor_cpu": s["speed"]["sim_s"] / cpu,
         "triangles": s["speed"]["triangles"],
         "sim_s": s["speed"]["sim_s"],
         "wall_s": s["speed"]["wall_s"],
@@ -105,28 +113,33 @@ def _default_run(png: Path | None) -> dict[str, Any]:
     cfg = load_scenario(ROOT / "scenarios" / "rover_hills.yaml")
     assert isinstance(cfg, RoverConfig)
     parts: dict[str, float] = {}
-    t0 = time.perf_counter()
+    cpu: dict[str, float] = {}
+    clock = [time.perf_counter(), time.process_time()]
+
+    def lap(name: str) -> None:
+        now = [time.perf_counter(), time.process_time()]
+        parts[name + "_s"] = now[0] - clock[0]
+        cpu[name + "_s"] = now[1] - clock[1]
+        clock[:] = now
+
+    t0, c0 = time.perf_counter(), time.process_time()
     problem = RoverProblem(cfg)
-    parts["terrain_s"] = time.perf_counter() - t0
-    t = time.perf_counter()
+    lap("terrain")
     rows = lecture_table(problem, cfg.ga.population, cfg.ga.generations, cfg.seed)
-    parts["table_s"] = time.perf_counter() - t
-    t = time.perf_counter()
+    lap("table")
     ga = run_ga(
         problem, population=cfg.ga.population, generations=cfg.ga.generations, seed=cfg.seed
     )
-    parts["nsga2_s"] = time.perf_counter() - t
+    lap("nsga2")
     feasible = np.nonzero(ga.feasible)[0]
     pool = feasible if len(feasible) else np.arange(len(ga.F))
     pick = pool[spread(ga.F[pool], problem.objectives, max(cfg.refine.solutions, 1))[0]]
-    t = time.perf_counter()
     nlp = problem.refinement(ga.X[pick])
     r = refine(nlp, problem.objectives, max_iter=cfg.refine.max_iter)
-    parts["refine_s"] = time.perf_counter() - t
-    t = time.perf_counter()
+    lap("refine")
     drive = simulate(cfg, problem.terrain, np.asarray(r.decoded["path"]))
-    parts["exudyn_s"] = time.perf_counter() - t
-    total = time.perf_counter() - t0
+    lap("exudyn")
+    total, total_cpu = time.perf_counter() - t0, time.process_time() - c0
     seed_f = dict(zip(OBJECTIVE_NAMES, ga.F[pick].tolist(), strict=True))
     ref_f = dict(zip(OBJECTIVE_NAMES, r.F.tolist(), strict=True))
     s = drive.summary
@@ -148,7 +161,9 @@ def _default_run(png: Path | None) -> dict[str, Any]:
         )
     return {
         "total_s": total,
+        "total_cpu_s": total_cpu,
         "parts": parts,
+        "parts_cpu": cpu,
         "refine": {
             "status": r.status,
             "iterations": r.iterations,

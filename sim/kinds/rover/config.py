@@ -365,7 +365,7 @@ class RoverConfig(ScenarioBase):
     refine: RoverRefineConfig = RoverRefineConfig()
     sim: SimConfig = SimConfig()
     verify: DriveConfig = DriveConfig()
-    controller: ControllerConfig = ControllerConfig()
+    controller: ControllerConfig = ControllerConfig(agent="rover")
 
     _heightmap: np.ndarray | None = PrivateAttr(default=None)
     _scenario_dir: Path | None = PrivateAttr(default=None)

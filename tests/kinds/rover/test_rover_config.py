@@ -168,3 +168,16 @@ def test_shipped_rover_scenarios_validate() -> None:
     for name in ("rover_hills.yaml", "rover_craters.yaml"):
         cfg = load_scenario(root / name)
         assert isinstance(cfg, RoverConfig) and cfg.objectives == ["f1", "f2", "f3", "f4"]
+
+
+def test_validating_a_rover_scenario_imports_neither_exudyn_nor_casadi() -> None:
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[3]
+    code = (
+        "import sys; from sim.scenario import load_scenario; "
+        f"load_scenario({str(root / 'scenarios' / 'rover_craters.yaml')!r}); "
+        "assert 'exudyn' not in sys.modules and 'casadi' not in sys.modules, 'heavy import'"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
