@@ -98,6 +98,9 @@ def _progress_bar() -> Progress:
 
 
 def _summary(result: dict, run_dir: Path) -> None:
+    if result["kind"] == "rover":
+        _rover_summary(result, run_dir)
+        return
     if result["kind"] != "grasp":
         _swarm_summary(result, run_dir)
         return
@@ -130,6 +133,26 @@ def _summary(result: dict, run_dir: Path) -> None:
             ]
         table.add_row(str(i), s["stage"], *vals, "yes" if s["feasible"] else "no", *check)
     _footer(table, result, run_dir, "verify")
+
+
+def _rover_summary(result: dict, run_dir: Path) -> None:
+    """The rover (placeholder until its kind adapter has its own): solutions shown and their
+    Exudyn drive."""
+    sols = result["solutions"]
+    shown = [s for s in sols if s["stage"] == "refined" or s.get("verification")] or sols[:4]
+    table = Table(title=f"{result['scenario']} (seed {result['seed']}): {len(sols)} solutions")
+    for col in ("#", "stage", "f1 m", "f2 m", "f3 J", "f4 m", "feas.", "drive", "time s"):
+        table.add_column(col, justify="right" if col[0] in "#ft" else "left")
+    for s in shown:
+        f = s.get("all_objectives") or s["objectives"]
+        ver = s.get("verification") or {}
+        drive = ver.get("ended", "") if ver else ""
+        t = f"{ver['time']:.1f}" if ver else ""
+        vals = [f"{f.get(k, float('nan')):.4g}" for k in ("f1", "f2", "f3", "f4")]
+        table.add_row(
+            str(sols.index(s)), s["stage"], *vals, "yes" if s["feasible"] else "no", drive, t
+        )
+    _footer(table, result, run_dir, "simulate")
 
 
 def _swarm_summary(result: dict, run_dir: Path) -> None:

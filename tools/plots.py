@@ -211,6 +211,9 @@ def write_all(
     if problem is not None and len(problem.objectives) >= 2:
         pareto(run_dir / "pareto.png", [o.name for o in problem.objectives], solutions)
     convergence(run_dir / "convergence.png", history)
+    if hasattr(kind, "write_pictures"):  # a kind that draws its own view
+        kind.write_pictures(run_dir, solutions)
+        return
     if kind.config.kind == "grasp":
         grasps(run_dir / "grasps.png", solutions, kind.describe())
         return

@@ -67,6 +67,7 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
     pictures = {
         "grasp": ["pareto.png", "convergence.png", "grasps.png"],
         "swarm_capture": ["convergence.png", "arena.png"],
+        "rover": ["pareto.png", "convergence.png", "terrain.png"],
     }.get(result["kind"], ["arena.png", "push.png"])
     for name in pictures:
         assert (run / name).read_bytes()[:4] == b"\x89PNG", name
@@ -85,8 +86,11 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
     assert meta["cosim"]["seed"] == str(result["seed"])
     assert {"scenario.yaml", "object.json"} <= attachments
     facts = json.loads(read_attachment(run / "recording.mcap", "object.json"))
-    assert len(facts["object"]["vertices"]) >= 3
-    if kind != "grasp":
+    if kind == "rover":
+        assert len(facts["terrain"]["extent"]) == 2 and facts["rocks"]
+    else:
+        assert len(facts["object"]["vertices"]) >= 3
+    if kind not in ("grasp", "rover"):
         assert facts["robot_radius"] > 0
     # the .rrd opens with rerun's reader, with both timelines
     chunks = list(RrdReader(str(run / "recording.rrd")).stream())

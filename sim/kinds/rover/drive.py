@@ -272,6 +272,7 @@ class _Meter:
             ended = "time budget used up"
         return {
             "reached": self.arrived is not None,
+            "passed": self.arrived is not None,  # the runner's verdict of a verification
             "ended": ended,
             "time": float(self.arrived if self.arrived is not None else t_end),
             "final_distance": final,

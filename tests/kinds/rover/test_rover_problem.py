@@ -84,3 +84,9 @@ def test_refinement_starts_at_the_ga_path_and_improves_power(hilly) -> None:
     assert (
         d["all_objectives"]["f3"] == pytest.approx(r.F[0]) and len(d["path"]) == nlp.info["points"]
     )
+
+
+def test_same_seed_same_front(hilly) -> None:
+    a = run_ga(RoverProblem(hilly), population=8, generations=3, seed=4)
+    b = run_ga(RoverProblem(hilly), population=8, generations=3, seed=4)
+    assert np.array_equal(a.X, b.X) and np.array_equal(a.F, b.F)
