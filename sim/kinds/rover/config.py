@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 import numpy as np
 from pydantic import (
@@ -533,12 +533,3 @@ def grid_shape(config: RoverConfig) -> tuple[int, int]:
     sx, sy = config.extent
     r = config.terrain.resolution
     return (round(sy / r) + 1, round(sx / r) + 1)
-
-
-def describe(config: RoverConfig) -> dict[str, Any]:
-    """Facts about a scenario worth a line in a summary (no heavy imports)."""
-    ny, nx = grid_shape(config)
-    return {
-        "terrain": {"extent": list(config.extent), "grid": [nx, ny]},
-        "distance": math.dist(config.start, config.goal),
-    }

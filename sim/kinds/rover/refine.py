@@ -41,7 +41,11 @@ MAX_INTERP = 160
 #: m of path over which the normals' tangent is taken
 NORMAL_SPAN = 1.0
 EPS = 1e-4
-LSE_BETA = 50.0
+#: smoothing of |T| (N), of |ln rho| and the sharpness of the max over the wheels: enough
+#: to keep the Hessian tame (the exact objectives re-judge every result anyway)
+T_SMOOTH = 0.5
+RHO_SMOOTH = 0.01
+LSE_BETA = 20.0
 
 
 def terrain_interpolant(problem: RoverProblem, spacing: float | None) -> ca.Function:
@@ -244,11 +248,11 @@ def _segment_function(st) -> ca.Function:
     # log-sum-exp (no overflow: the shift cancels in value and slope)
     floor = UNLOADED * st.mass * G
     N_pos = 0.5 * (N + ca.sqrt(N**2 + floor**2))
-    ratio = ca.sqrt(T**2 + EPS**2) / N_pos
+    ratio = ca.sqrt(T**2 + T_SMOOTH**2) / N_pos
     top = ca.mmax(ratio)
     smax = top + ca.log(ca.sum1(ca.exp(LSE_BETA * (ratio - top)))) / LSE_BETA
     f = ca.vertcat(
-        L * ca.exp(ca.sqrt(log_rho**2 + EPS**2)),
+        L * ca.exp(ca.sqrt(log_rho**2 + RHO_SMOOTH**2)),
         L * smax,
         st.power_coeff * ca.sum1((T + st.crr * N) ** 2) * L / st.speed,
         L,
