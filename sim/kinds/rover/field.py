@@ -110,37 +110,33 @@ class PotentialField:
 
     def rollout(self, W: np.ndarray) -> Rollout:
         """Integrate the paths of all weight vectors W (P, 4) together. The step is
-        `_forces` written out on component arrays: the same field, fewer numpy calls (the
-        loop runs a few hundred times per generation)."""
+        `_forces` written out with plane vectors as complex numbers: the same field in fewer
+        numpy calls (the loop runs a few hundred times per generation)."""
         W = np.atleast_2d(np.asarray(W, float))
         P = len(W)
         cfg = self.cfg
-        step, tol2 = cfg.step, cfg.goal_tol**2
+        step, tol = cfg.step, cfg.goal_tol
         win = cfg.stall_window
-        need2 = (cfg.stall_progress * win * step) ** 2
+        need = cfg.stall_progress * win * step
         pad = self.reach
         sx, sy = self.terrain.extent
-        gx_, gy_ = self.goal
+        goal = complex(self.goal[0], self.goal[1])
         zeta, eta, qs = cfg.zeta, cfg.eta, cfg.q_star
         conic = cfg.attraction == "conic"
         w1, w2, w3, w4 = (W[:, i].copy() for i in range(4))
         S = self.max_steps
-        px = np.empty((S + 2, P))
-        py = np.empty((S + 2, P))
-        x = np.full(P, self.start[0])
-        y = np.full(P, self.start[1])
-        px[0], py[0] = x, y
-        d0 = self.goal - self.start
-        d0 = d0 / np.linalg.norm(d0)
-        ex = np.full(P, d0[0])
-        ey = np.full(P, d0[1])
+        pts = np.empty((S + 2, P), complex)
+        q = np.full(P, complex(self.start[0], self.start[1]))
+        pts[0] = q
+        d0 = goal - pts[0, 0]
+        e = np.full(P, d0 / abs(d0))  # heading, unit
         status = np.zeros(P, np.int8)
         n_points = np.ones(P, np.intp)
         active = np.ones(P, bool)
         last = 0
         xy = np.empty((P, 2))
         for k in range(S):
-            xy[:, 0], xy[:, 1] = x, y
+            xy[:, 0], xy[:, 1] = q.real, q.imag
             s = self.sample(xy)
             gap = s[:, 2] - self.reach
             hit = active & (gap < 0.0)  # the point taken last step touches a rock: drop it
@@ -148,44 +144,36 @@ class PotentialField:
                 status[hit] = HIT_ROCK
                 n_points[hit] = max(k, 1)
                 active &= ~hit
-            dx, dy = gx_ - x, gy_ - y
-            a = zeta / np.maximum(np.sqrt(dx * dx + dy * dy), 1e-12) if conic else zeta
+            d = goal - q
+            att = zeta * d / np.maximum(np.abs(d), 1e-12) if conic else zeta * d
             g = np.maximum(gap, MIN_GAP)
             mag = np.where(gap < qs, eta * (1.0 / g - 1.0 / qs) / (g * g), 0.0)
-            nx, ny = s[:, 3], s[:, 4]
-            side = np.where(nx * dy - ny * dx >= 0.0, mag, -mag)  # (-ny, nx) . d
-            gp = s[:, 0] * ex + s[:, 1] * ey
-            gr = s[:, 1] * ex - s[:, 0] * ey
-            sp = gp / np.sqrt(1.0 + gp * gp)
-            sr = gr / np.sqrt(1.0 + gr * gr)
-            rm = w2 * mag
-            ts = w3 * side
-            Fx = w1 * a * dx + rm * nx - ts * ny - w4 * (sp * ex - sr * ey)
-            Fy = w1 * a * dy + rm * ny + ts * nx - w4 * (sp * ey + sr * ex)
-            norm = np.sqrt(Fx * Fx + Fy * Fy)
+            n = s[:, 3] + 1j * s[:, 4]  # away from the rock
+            # tangential: n turned +-90 degrees, to the side of the goal
+            side = np.where((n.conjugate() * d).imag >= 0.0, 1j, -1j)
+            c = e.conjugate() * (s[:, 0] + 1j * s[:, 1])  # (pitch, roll) slopes, body frame
+            sp = c.real / np.sqrt(1.0 + c.real * c.real)  # sin(atan(.))
+            sr = c.imag / np.sqrt(1.0 + c.imag * c.imag)
+            F = w1 * att + (w2 + w3 * side) * mag * n - w4 * (sp + 1j * sr) * e
+            norm = np.abs(F)
             ok = norm > 1e-12
-            inv = np.where(ok, 1.0 / np.where(ok, norm, 1.0), 0.0)
-            ex = np.where(ok, Fx * inv, ex)
-            ey = np.where(ok, Fy * inv, ey)
-            xn = x + step * ex
-            yn = y + step * ey
-            arrived = (gx_ - xn) ** 2 + (gy_ - yn) ** 2 <= tol2
-            xn = np.where(arrived, gx_, xn)
-            yn = np.where(arrived, gy_, yn)
-            off = active & ((xn < pad) | (xn > sx - pad) | (yn < pad) | (yn > sy - pad))
+            e = np.where(ok, F / np.where(ok, norm, 1.0), e)
+            qn = q + step * e
+            arrived = np.abs(goal - qn) <= tol
+            qn = np.where(arrived, goal, qn)
+            off = active & (
+                (qn.real < pad) | (qn.real > sx - pad) | (qn.imag < pad) | (qn.imag > sy - pad)
+            )
             if off.any():
                 status[off] = LEFT_TERRAIN
                 active &= ~off
-            x = np.where(active, xn, x)
-            y = np.where(active, yn, y)
-            px[k + 1], py[k + 1] = x, y
+            q = np.where(active, qn, q)
+            pts[k + 1] = q
             n_points[active] = k + 2
             last = k + 1
             stuck = ~ok
             if k + 1 >= win:
-                mx = x - px[k + 1 - win]
-                my = y - py[k + 1 - win]
-                stuck |= mx * mx + my * my < need2
+                stuck |= np.abs(q - pts[k + 1 - win]) < need
             done_ok = active & arrived
             stalled = active & ~arrived & stuck
             status[done_ok] = ARRIVED
@@ -194,14 +182,14 @@ class PotentialField:
             if not active.any():
                 break
         status[active] = OUT_OF_STEPS
-        pts = np.stack([px[: last + 1], py[: last + 1]], axis=-1)
-        paths = pts.transpose(1, 0, 2)
+        z = pts[: last + 1].T  # (P, S)
         idx = np.minimum(np.arange(last + 1)[None], (n_points - 1)[:, None])
-        paths = np.take_along_axis(paths, idx[..., None], axis=1)
-        final = paths[np.arange(P), n_points - 1]
+        z = np.take_along_axis(z, idx, axis=1)
+        paths = np.stack([z.real, z.imag], axis=-1)
+        final = z[np.arange(P), n_points - 1]
         return Rollout(
             paths=paths,
             n_points=n_points,
             status=status,
-            final_distance=np.linalg.norm(final - self.goal, axis=1),
+            final_distance=np.abs(final - goal),
         )
