@@ -3,6 +3,7 @@ the lecture's table.
 
     python -m tools.bench.rover                 # prints one JSON line
     python -m tools.bench.rover --png runs/x    # also writes terrain.png there
+    python -m tools.bench.rover --scenario scenarios/rover_craters.yaml
 
 Figures:
 
@@ -15,10 +16,10 @@ so, and are given beside them.
   population axis), to show what the population axis buys.
 - `exudyn`: the rover driving 20 s of its path on the 512 x 512 terrain meshed at 0.25 m
   (>= 20k triangles): real-time factor, with the physics checks of the summary.
-- `default_run`: scenarios/rover_hills.yaml as a run does it: the lecture's table (four
-  single-objective GAs), NSGA-II, IPOPT refinement of one front solution, one Exudyn drive of
-  the refined path; wall time of each part and in all; the refinement's change of f1..f4
-  and the drive's agreement with the quasi-static model.
+- `default_run`: scenarios/rover_hills.yaml (or --scenario) as a run does it: the lecture's
+  table (four single-objective GAs), NSGA-II, IPOPT refinement of one front solution, one
+  Exudyn drive of the refined path; wall time of each part and in all; the refinement's
+  change of f1..f4 and the drive's agreement with the quasi-static model.
 - `lecture_table`: per objective its value and w1..w4, and whether the lecture's trend holds
   (w1 largest, then w4 the gradient weight, w2 and w3 smallest).
 """
@@ -109,8 +110,8 @@ def _exudyn(problem: RoverProblem, x: np.ndarray) -> dict[str, Any]:
     }
 
 
-def _default_run(png: Path | None) -> dict[str, Any]:
-    cfg = load_scenario(ROOT / "scenarios" / "rover_hills.yaml")
+def _default_run(scenario: Path, png: Path | None) -> dict[str, Any]:
+    cfg = load_scenario(scenario)
     assert isinstance(cfg, RoverConfig)
     parts: dict[str, float] = {}
     cpu: dict[str, float] = {}
@@ -187,11 +188,14 @@ def _default_run(png: Path | None) -> dict[str, Any]:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--png", type=Path, default=None, help="folder for terrain.png")
+    ap.add_argument(
+        "--scenario", type=Path, default=ROOT / "scenarios" / "rover_hills.yaml", help="default run"
+    )
     args = ap.parse_args()
     ga = _ga_512()
     problem, x = ga.pop("problem"), ga.pop("x")
     exu = _exudyn(problem, x)
-    run = _default_run(args.png)
+    run = _default_run(args.scenario, args.png)
     rows = run.pop("table")
     table = [
         {"objective": r["objective"], "value": r["value"], "feasible": r["feasible"]} | r["weights"]

@@ -27,7 +27,8 @@ moving at the cruise speed v and turning at yaw rate kappa v:
    (regularised over the slip `zone`, as in Exudyn), a yaw moment
    M = mu sum N_i x_i sat(kappa v x_i / zone) that the sides supply as opposite tractions
    -b y_i (b = M / sum y_i^2 over the wheels on the ground), recentred so that they add up
-   to T_sum again.
+   to T_sum again. No wheel gives more than mu N_i: what a nearly unloaded wheel cannot
+   hold goes to the others (it would slip, as in Exudyn).
 6. Wheel speeds (rolling, in units of v / r): (1 - kappa y_i) sqrt(1 + s_i^2), s_i the
    surface's slope at the wheel along the heading.
 """
@@ -163,7 +164,7 @@ class QuasiStatic:
         b = moment / np.maximum(np.sum(wy[None] ** 2 * on, axis=1), 1e-9)
         dT = -b[:, None] * wy[None] * on
         dT -= share * dT.sum(axis=1, keepdims=True)
-        T = T + dT
+        T = _friction_limited(T + dT, s.mu * N, on)
         slope = g[..., 0] * e[:, None, 0] + g[..., 1] * e[:, None, 1]
         omega = (1.0 - kappa[:, None] * wy[None]) * np.sqrt(1.0 + slope**2)
         return Stance(
@@ -190,6 +191,18 @@ class QuasiStatic:
         a = np.einsum("mjk,mk->mj", np.broadcast_to(inv, (len(hub), 3, 3)), rhs)
         resid = hub - c @ self.A.T
         return (a @ self.A.T + s.k * resid) * mask
+
+
+def _friction_limited(T: np.ndarray, cap: np.ndarray, on: np.ndarray) -> np.ndarray:
+    """Tractions held within the friction limit |T_i| <= mu N_i: a wheel asked for more
+    slips and gives only that, the rest going to the wheels with grip to spare (two passes
+    settle it but for the rarest stances)."""
+    for _ in range(2):
+        held = np.clip(T, -cap, cap)
+        excess = np.sum(T - held, axis=1)
+        free = (np.abs(T) < cap) & (on > 0)
+        T = held + free * (excess / np.maximum(free.sum(axis=1), 1))[:, None]
+    return np.clip(T, -cap, cap)
 
 
 def wheel_ratio(omega: np.ndarray) -> np.ndarray:

@@ -78,3 +78,19 @@ def test_a_bump_under_one_wheel_loads_it(flat, bump: float, lifts: bool) -> None
         assert st.N[0, 0] == st.N[0].max()
     assert st.N[0].sum() == pytest.approx(m.s.mass * G * math.cos(st.tilt[0]), rel=1e-6)
     assert np.all(st.N[0] >= 0) and bool(st.lifted[0].any()) == lifts
+
+
+def test_no_wheel_pulls_more_than_its_friction(flat) -> None:
+    """Climbing steeply over a bump: a nearly unloaded wheel cannot hold its equal share, the
+    others take it over; the total pull is still the weight's share along the slope."""
+    m = _model(flat, slope_x=math.tan(0.45))
+    h = m.terrain.heights.copy()
+    wp = m.wheels(*POSE)[0]
+    i, j = (np.round(wp[2] / 0.25)).astype(int)  # under the middle-left wheel
+    h[j - 1 : j + 2, i - 1 : i + 2] -= 0.06
+    t = derive(h, 0.25, np.zeros((0, 3)), np.zeros(0), 1.0)
+    st = QuasiStatic(t, m.s).stance(*POSE, np.zeros(1))
+    cap = m.s.mu * st.N[0]
+    assert np.all(np.abs(st.T[0]) <= cap + 1e-9)
+    assert np.isclose(np.abs(st.T[0]), cap).any()  # the limit was reached somewhere
+    assert st.T[0].sum() == pytest.approx(m.s.mass * G * math.sin(st.pitch[0]), rel=1e-6)
