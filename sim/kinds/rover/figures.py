@@ -20,7 +20,7 @@ STYLES = [
     {"color": "#ff7f0e", "lw": 1.8},
     {"color": "#9467bd", "lw": 1.8},
     {"color": "#111111", "lw": 4.0, "alpha": 0.45},
-    {"color": "#ffffff", "lw": 1.6, "ls": "--"},
+    {"color": "#08306b", "lw": 1.8, "ls": "--"},
     {"color": "#e377c2", "lw": 1.6, "ls": ":"},
 ]
 
