@@ -24,6 +24,7 @@ from bridge.sink import FanOut, Sink
 from optim.ga import GenerationReport, run_ga
 from optim.refine import refine
 from optim.select import hypervolume, spread, unique_rows
+from optim.single import SingleObjective
 from sim.core import registry
 from sim.core.config import ScenarioBase
 from sim.core.frames import Frame
@@ -265,6 +266,45 @@ def _optimise(
     return solutions, refined, feasible_idx, F_keep
 
 
+def _single_objective(
+    config: ScenarioBase,
+    problem: Problem | None,
+    out: FanOut,
+    progress: Progress,
+    timing: dict[str, float],
+) -> list[dict[str, Any]]:
+    """With `ga.single_objective`, each objective optimised alone (same budget and seed): the
+    best of each as a solution of stage "single" naming the objective it was run for, with all
+    objectives evaluated (the lecture's table)."""
+    if problem is None or not config.ga.single_objective or len(problem.objectives) < 2:
+        return []
+    t = time.perf_counter()
+    rows: list[dict[str, Any]] = []
+    for n, objective in enumerate(problem.objectives):
+        ga = run_ga(
+            SingleObjective(problem, n),
+            population=config.ga.population,
+            generations=config.ga.generations,
+            seed=config.seed,
+        )
+        x = ga.X[0]
+        ev = problem.evaluate(x[None])
+        sol = {
+            "objectives": _objectives(problem, ev.F[0]),
+            "feasible": bool(ev.feasible[0]),
+            "stage": "single",
+            "optimised": objective.name,
+        }
+        rows.append(sol | problem.decode(x))
+        progress("single", n + 1, len(problem.objectives))
+    timing["single_s"] = time.perf_counter() - t
+    last = config.ga.generations
+    out.write(
+        Frame("/optim/solutions", "cosim.Solutions", last, {"stage": "single", "solutions": rows})
+    )
+    return rows
+
+
 def _execute(
     config: ScenarioBase, kind: Kind, out: FanOut, options: RunOptions, work_dir: Path
 ) -> dict[str, Any]:
@@ -294,6 +334,7 @@ def _execute(
         solutions, refined, feasible_idx, F_keep = _optimise(
             config, problem, on_generation, out, progress, timing
         )
+    singles = _single_objective(config, problem, out, progress, timing)
 
     # simulate the chosen solutions in Exudyn: the refined ones, else a spread of the front
     t = time.perf_counter()
@@ -316,6 +357,7 @@ def _execute(
         t0 += sim.duration + 0.1
         progress(kind.simulate_label, n + 1, len(chosen))
     timing["verify_s"] = time.perf_counter() - t
+    solutions.extend(singles)
     for s in solutions:
         s.setdefault("verification", None)
 

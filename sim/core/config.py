@@ -38,6 +38,11 @@ class GAConfig(BaseModel):
     model_config = Strict
     population: int = Field(default=100, ge=4, le=5000)
     generations: int = Field(default=200, ge=1, le=5000)
+    single_objective: bool = Field(
+        default=False,
+        description="also optimise each objective alone (one GA each, same budget): the "
+        "lecture's table beside the front; results as solutions of stage 'single'",
+    )
 
     @model_validator(mode="after")
     def _budget(self) -> GAConfig:

@@ -45,6 +45,7 @@ BUILTIN: dict[str, str] = {
     "swarm_capture": "sim.kinds.swarm:CAPTURE",
     "push": "sim.kinds.swarm:PUSH",
     "capture_and_push": "sim.kinds.swarm:CAPTURE_AND_PUSH",
+    "rover": "sim.kinds.rover:SPEC",
 }
 
 

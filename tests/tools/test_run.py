@@ -12,10 +12,12 @@ import time
 from pathlib import Path
 
 import pytest
+import yaml
 from mcap.reader import make_reader
 from rerun.chunk import RrdReader
 
 from bridge.mcap_read import inspect, read_attachment, read_frames
+from sim.core import registry
 from tools.runner import RunOptions, run_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -47,7 +49,9 @@ def cli(*args: str, **kw) -> subprocess.CompletedProcess:
 
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
 def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> None:
-    out = run_scenario(path, RunOptions(out=tmp_path / "run", overrides=TINY))
+    kind = yaml.safe_load(path.read_text())["kind"]
+    quick = TINY + list(registry.spec(kind).smoke)  # and the kind's own quick settings
+    out = run_scenario(path, RunOptions(out=tmp_path / "run", overrides=quick))
     run = out.run_dir
     assert run.is_dir() and not (tmp_path / "run.partial").exists()
     result = json.loads((run / "result.json").read_text())
@@ -55,7 +59,7 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
     assert set(result) >= {"scenario", "kind", "seed", "version", "status", "solutions", "timing"}
     _no_nan(result)
     stages = {s["stage"] for s in result["solutions"]}
-    assert result["solutions"] and stages <= {"ga", "refined", "given"}
+    assert result["solutions"] and stages <= {"ga", "refined", "given", "single", "exact"}
     # every solution once; a refined one points at its GA seed
     keys = [json.dumps(s, sort_keys=True) for s in result["solutions"]]
     assert len(set(keys)) == len(keys)
@@ -67,6 +71,7 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
     pictures = {
         "grasp": ["pareto.png", "convergence.png", "grasps.png"],
         "swarm_capture": ["convergence.png", "arena.png"],
+        "rover": ["pareto.png", "convergence.png", "terrain.png"],
     }.get(result["kind"], ["arena.png", "push.png"])
     for name in pictures:
         assert (run / name).read_bytes()[:4] == b"\x89PNG", name
@@ -85,8 +90,11 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
     assert meta["cosim"]["seed"] == str(result["seed"])
     assert {"scenario.yaml", "object.json"} <= attachments
     facts = json.loads(read_attachment(run / "recording.mcap", "object.json"))
-    assert len(facts["object"]["vertices"]) >= 3
-    if kind != "grasp":
+    if kind == "rover":
+        assert len(facts["terrain"]["extent"]) == 2 and facts["rocks"]
+    else:
+        assert len(facts["object"]["vertices"]) >= 3
+    if kind not in ("grasp", "rover"):
         assert facts["robot_radius"] > 0
     # the .rrd opens with rerun's reader, with both timelines
     chunks = list(RrdReader(str(run / "recording.rrd")).stream())

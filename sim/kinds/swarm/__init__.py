@@ -3,7 +3,7 @@ captured object to a goal (`push`), or both (`capture_and_push`)."""
 
 from sim.core.registry import KindSpec
 
-_SMOKE = ("ga.population=12", "ga.generations=3", "sim.duration=2.0", "verify.solutions=1")
+_SMOKE = ("ga.population=12", "ga.generations=3", "verify.solutions=1")
 
 CAPTURE = KindSpec(
     name="swarm_capture",

@@ -1,0 +1,180 @@
+"""Benchmark of issue 9 (the rover): GA weight tuning, Exudyn speed, the whole default run,
+the lecture's table.
+
+    python -m tools.bench.rover                 # prints one JSON line
+    python -m tools.bench.rover --png runs/x    # also writes terrain.png there
+    python -m tools.bench.rover --scenario scenarios/rover_craters.yaml
+
+Figures:
+
+Wall times depend on what else runs on the machine; CPU times (`*cpu*`, this process) less
+so, and are given beside them.
+
+- `ga_512`: NSGA-II over f1..f4, population 40 x 30 generations on a 512 x 512 heightmap
+  (40 m square, hills, roughness, 20 rocks): wall time, candidate evaluations per second;
+  and the same rollouts one candidate at a time (`per_candidate_evals_per_s`, numpy but no
+  population axis), to show what the population axis buys.
+- `exudyn`: the rover driving 20 s of its path on the 512 x 512 terrain meshed at 0.25 m
+  (>= 20k triangles): real-time factor, with the physics checks of the summary.
+- `default_run`: scenarios/rover_hills.yaml (or --scenario) through the real runner (no
+  recordings): the lecture's table (a GA per objective), NSGA-II, IPOPT refinement, the
+  Exudyn drive, the pictures (in `--png DIR/run`); wall time of each stage and in all; the
+  refinement's change of f1..f4 and the drive's agreement with the quasi-static model.
+- `lecture_table`: per objective its value and w1..w4, and whether the lecture's trend holds
+  (w1 largest, then w4 the gradient weight, w2 and w3 smallest).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from optim.ga import run_ga
+from sim.core.scenario import parse_scenario
+from sim.kinds.rover.config import RoverConfig
+from sim.kinds.rover.drive import simulate
+from sim.kinds.rover.problem import RoverProblem
+from sim.kinds.rover.table import trend
+
+ROOT = Path(__file__).resolve().parents[2]
+BIG = """\
+name: bench512
+kind: rover
+seed: 11
+terrain:
+  size: [40.0, 40.0]
+  resolution: 0.0782778864970646   # 40 m / 511: a 512 x 512 heightmap
+  hills: {count: 9, size: [0.5, 2.0], radius: [3.0, 7.0]}
+  roughness: {amplitude: 0.03, wavelength: 0.8}
+rocks:
+  random: {count: 20, radius: [0.3, 0.7]}
+start: [3.0, 3.0]
+goal: [36.0, 35.0]
+sim: {mesh: 0.25}
+"""
+
+
+def _ga_512() -> dict[str, Any]:
+    cfg = parse_scenario(BIG, "bench512")
+    assert isinstance(cfg, RoverConfig)
+    t = time.perf_counter()
+    problem = RoverProblem(cfg)
+    setup = time.perf_counter() - t
+    t, c = time.perf_counter(), time.process_time()
+    res = run_ga(problem, population=40, generations=30, seed=1)
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
+    n_evals = 40 * 31  # initial population and 30 offspring generations
+    X = np.random.default_rng(0).uniform(problem.xl, problem.xu, (40, 4))
+    t = time.perf_counter()
+    for x in X:
+        problem.evaluate(x[None])
+    one = (time.perf_counter() - t) / len(X)
+    return {
+        "grid": list(problem.terrain.shape),
+        "setup_s": setup,
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "evals_per_s": n_evals / wall,
+        "per_candidate_evals_per_s": 1.0 / one,
+        "per_candidate_estimate_s": one * n_evals,
+        "front": len(res.F),
+        "feasible": int(res.feasible.sum()),
+        "problem": problem,
+        "x": res.X[0],
+    }
+
+
+def _exudyn(problem: RoverProblem, x: np.ndarray) -> dict[str, Any]:
+    path = np.asarray(problem.decode(x)["path"])
+    c = time.process_time()
+    res = simulate(problem.config, problem.terrain, path, duration=20.0)
+    s = res.summary
+    cpu = time.process_time() - c
+    return {
+        "cpu_s": cpu,
+        "real_time_factor_cpu": s["model"]["sim_s"] / cpu,
+        "triangles": s["model"]["triangles"],
+        "sim_s": s["model"]["sim_s"],
+        "wall_s": res.wall_s,
+        "real_time_factor": s["model"]["sim_s"] / res.wall_s,
+        "step": s["model"]["step"],
+        "physics": s["physics"],
+    }
+
+
+def _default_run(scenario: Path, png: Path | None) -> dict[str, Any]:
+    """The whole default run as `cosim run` does it (no recordings): the lecture's table
+    (one GA per objective), NSGA-II, IPOPT refinement, the Exudyn drive, the pictures."""
+    import tempfile
+
+    from tools.runner import RunOptions, run_scenario
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = (png / "run") if png is not None else Path(tmp) / "run"
+        t0, c0 = time.perf_counter(), time.process_time()
+        run = run_scenario(scenario, RunOptions(out=out, mcap=False, rerun=False))
+        total, total_cpu = time.perf_counter() - t0, time.process_time() - c0
+    result = run.result
+    sols = result["solutions"]
+    refined = next(s for s in sols if s["stage"] == "refined")
+    seed_f = sols[refined["seed_solution"]]["objectives"]
+    ref_f = refined["objectives"]
+    drive = next(s["verification"] for s in sols if s.get("verification"))
+    return {
+        "total_s": total,
+        "total_cpu_s": total_cpu,
+        "parts": {k: v for k, v in result["timing"].items() if k.endswith("_s")},
+        "refine": {
+            "status": refined["solver"]["status"],
+            "iterations": refined["solver"]["iterations"],
+            "step": refined["solver"]["step"],
+            "seed": seed_f,
+            "refined": ref_f,
+            "change": {k: (ref_f[k] - seed_f[k]) / abs(seed_f[k]) for k in ref_f},
+        },
+        "drive": {
+            "reached": drive["reached"],
+            "time": drive["time"],
+            "real_time_factor_whole_stage": drive["model"]["sim_s"] / result["timing"]["verify_s"],
+            "triangles": drive["model"]["triangles"],
+            "relative_difference_to_quasi_static": drive["relative_difference"],
+            "physics": drive["physics"],
+        },
+        "table": [s for s in sols if s["stage"] == "single"],
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--png", type=Path, default=None, help="folder for terrain.png")
+    ap.add_argument(
+        "--scenario", type=Path, default=ROOT / "scenarios" / "rover_hills.yaml", help="default run"
+    )
+    args = ap.parse_args()
+    ga = _ga_512()
+    problem, x = ga.pop("problem"), ga.pop("x")
+    exu = _exudyn(problem, x)
+    run = _default_run(args.scenario, args.png)
+    rows = run.pop("table")
+    table = [
+        {"objective": r["optimised"], "value": r["objectives"][r["optimised"]]}
+        | {"feasible": r["feasible"]}
+        | r["weights"]
+        for r in rows
+    ]
+    out = {
+        "ga_512": ga,
+        "exudyn": exu,
+        "default_run": run,
+        "lecture_table": {"rows": table, "trend": trend(rows)},
+    }
+    print(json.dumps(out, default=float))
+
+
+if __name__ == "__main__":
+    main()
