@@ -1,0 +1,9 @@
+"""The `biped` kind: a 14-DOF biped's energy-optimal step under the ZMP constraint (lecture 20),
+optimised by a GA then IPOPT, and walked in Exudyn.
+
+Modules: `config` (schema), `model` (the one description of the tree), `spatial` (vector
+algebra over numpy or CasADi), `dynamics` (kinematics, leg IK, recursive Newton-Euler),
+`gait` (the 9 parameters to joint trajectories and torques), `zmp` (support polygons),
+`problem` (the GA Problem), `refine` (its CasADi NLP), `optimise` (GA + IPOPT as one call),
+`exudyn_model` (the walk), `figures` (gait.png).
+"""
