@@ -42,7 +42,10 @@ def dominates_or_equals(
 
 
 def refine(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Refined:
-    """Refine one solution; returns the accepted point (possibly the seed itself)."""
+    """Refine one solution; returns the accepted point (possibly the seed itself).
+
+    `nlp.info["ipopt"]` (optional) holds IPOPT options of the kind's own that override the
+    defaults here (e.g. a limited-memory Hessian for a costly model)."""
     sign = [(-1.0 if o.sense == "max" else 1.0) for o in objectives]
     no_worse = ca.vertcat(*[s * o for s, o in zip(sign, nlp.objectives, strict=True)])
     # bounds from the smooth model's own values at the seed (it may use stand-ins), tightened
@@ -59,7 +62,13 @@ def refine(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Re
         {"x": nlp.w, "f": f, "g": g},
         {
             "print_time": False,
-            "ipopt": {"print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": 1e-10},
+            "ipopt": {
+                "print_level": 0,
+                "sb": "yes",
+                "max_iter": max_iter,
+                "tol": 1e-10,
+                **nlp.info.get("ipopt", {}),
+            },
         },
     )
     sol = solver(x0=nlp.w0, lbx=nlp.lbw, ubx=nlp.ubw, lbg=lbg, ubg=ubg)

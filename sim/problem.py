@@ -69,6 +69,7 @@ class NLP:
     expressions in the Problem's objective order and senses; `g` with bounds are the smooth
     constraints. `exact(W)` evaluates candidate vectors W (m, n_w) with the Problem's own,
     non-smooth code, and `decode(w)` describes one, so refined and GA solutions are judged alike.
+    `info` carries facts about the NLP; its "ipopt" entry, if any, overrides IPOPT options.
     """
 
     w: Any

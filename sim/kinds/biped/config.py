@@ -163,7 +163,11 @@ class Gait(BaseModel):
         default=32, ge=8, le=400, description="time samples per step for W and the constraints"
     )
     dense_factor: int = Field(
-        default=3, ge=1, le=10, description="IPOPT samples the ZMP this many times as densely"
+        default=3,
+        ge=1,
+        le=9,
+        description="IPOPT samples the ZMP this many times as densely (odd: the GA's samples "
+        "are among them)",
     )
     zmp_margin: float = Field(
         default=0.005, ge=0, le=0.5, description="m the ZMP keeps inside the support polygon"
@@ -205,12 +209,14 @@ class BipedConfig(ScenarioBase):
     terrain: Terrain = FlatTerrain(type="flat")
     gait: Gait = Gait()
     ga: GAConfig = GAConfig(population=40, generations=30)
-    refine: RefineConfig = RefineConfig(solutions=1, max_iter=100)
+    refine: RefineConfig = RefineConfig(solutions=1, max_iter=40)
     verify: WalkConfig = WalkConfig()
 
     @model_validator(mode="after")
     def _consistent(self) -> BipedConfig:
         r, g, t = self.robot, self.gait, self.terrain
+        if g.dense_factor % 2 == 0:
+            raise FieldValueError("gait.dense_factor", "must be odd")
         rise = self.rise
         half = 0.5 * math.hypot(g.step_length, rise)
         if half > 0.95 * r.leg_reach:

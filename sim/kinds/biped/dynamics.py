@@ -27,15 +27,17 @@ class Kinematics:
 
 
 @dataclass
-class Dynamics(Kinematics):
-    """Kinematics plus the inverse dynamics: joint torques (N m, index = joint) and the wrench
-    the base needs (force f0 and moment n0 about the pelvis origin): with no other support it
-    is the ground's total reaction. `com` is the whole robot's centre of mass."""
+class Dynamics:
+    """Inverse dynamics: joint torques (N m, index = joint) and the wrench the base needs
+    (force f0 and moment n0 about the pelvis origin, world frame): with no other support it is
+    the ground's total reaction. `cos`, `sin` are those of the joint angles (reused by
+    `contact_torques`)."""
 
     tau: list[Any]
     f0: Vec
     n0: Vec
-    com: Vec
+    cos: list[Any]
+    sin: list[Any]
 
 
 def forward_kinematics(ops: Ops, model: BipedModel, p0: Vec, r0: Mat, q: list[Any]) -> Kinematics:
@@ -53,12 +55,50 @@ def forward_kinematics(ops: Ops, model: BipedModel, p0: Vec, r0: Mat, q: list[An
     return Kinematics(R, p, z)
 
 
+def centre_of_mass(model: BipedModel, kin: Kinematics) -> Vec:
+    """The whole robot's centre of mass (world)."""
+    total: Vec = sp.ZERO
+    for i, link in enumerate(model.links):
+        c = sp.matvec_const(kin.R[i], link.com)
+        pc = kin.p[i] if c is None else sp.add(kin.p[i], c)
+        total = sp.add(total, sp.scale(pc, link.mass))
+    return sp.scale(total, 1.0 / model.mass)
+
+
+def _rot(axis: int, c: Any, s: Any, v: Vec) -> Vec:
+    """rot(axis, c, s) v."""
+    x, y, z = v
+    if axis == 0:
+        return (x, c * y - s * z, s * y + c * z)
+    if axis == 1:
+        return (c * x + s * z, y, -s * x + c * z)
+    return (c * x - s * y, s * x + c * y, z)
+
+
+def _rot_t(axis: int, c: Any, s: Any, v: Vec) -> Vec:
+    """rot(axis, c, s)^T v."""
+    return _rot(axis, c, -s, v)
+
+
+def _axis_cross(v: Vec, axis: int, r: Any) -> Vec:
+    """v x (r e_axis)."""
+    if axis == 0:
+        return (0.0, v[2] * r, -v[1] * r)
+    if axis == 1:
+        return (-v[2] * r, 0.0, v[0] * r)
+    return (v[1] * r, -v[0] * r, 0.0)
+
+
+def _add_axis(v: Vec, axis: int, r: Any) -> Vec:
+    out = list(v)
+    out[axis] = out[axis] + r
+    return tuple(out)  # type: ignore[return-value]
+
+
 def rnea(
     ops: Ops,
     model: BipedModel,
-    p0: Vec,
     r0: Mat,
-    v0: Vec,
     w0: Vec,
     a0: Vec,
     alpha0: Vec,
@@ -67,75 +107,92 @@ def rnea(
     qdd: list[Any],
     gravity: Vec = GRAVITY,
 ) -> Dynamics:
-    """Recursive Newton-Euler with a moving pelvis: origin velocity v0 (unused by the torques
-    but kept for a complete state), angular velocity w0, origin acceleration a0, angular
-    acceleration alpha0; no external forces (see `contact_torques`)."""
-    del v0  # the wrench does not depend on the base's linear velocity
-    kin = forward_kinematics(ops, model, p0, r0, q)
+    """Recursive Newton-Euler in link frames with a moving pelvis (rotation r0, angular
+    velocity w0, origin acceleration a0, angular acceleration alpha0; world frame), gravity
+    as an upward acceleration of the base, no external forces (see `contact_torques`)."""
     n = len(model.links)
-    w: list[Vec] = [w0]
-    al: list[Vec] = [alpha0]
-    acc: list[Vec] = [a0]
+    w: list[Vec] = [sp.tmatvec(r0, w0)]
+    al: list[Vec] = [sp.tmatvec(r0, alpha0)]
+    acc: list[Vec] = [sp.tmatvec(r0, sp.sub(a0, gravity))]
+    cs: list[Any] = []
+    sn: list[Any] = []
     for i in range(1, n):
         link = model.links[i]
-        j = link.parent
-        if kin.p[i] is kin.p[j]:  # joints in one point
-            acc.append(acc[j])
-        else:
-            r = sp.sub(kin.p[i], kin.p[j])
-            acc.append(
-                sp.add(acc[j], sp.add(sp.cross(al[j], r), sp.cross(w[j], sp.cross(w[j], r))))
+        j, k = link.parent, link.axis
+        c, s = ops.cos(q[i - 1]), link.sign * ops.sin(q[i - 1])
+        cs.append(c)
+        sn.append(s)
+        a_o = acc[j]
+        if any(link.offset):
+            o = link.offset
+            a_o = sp.add(
+                a_o, sp.add(sp.cross_const(al[j], o), sp.cross(w[j], sp.cross_const(w[j], o)))
             )
-        zq = sp.scale(kin.z[i], qd[i - 1])
-        w.append(sp.add(w[j], zq))
-        al.append(sp.add(sp.add(al[j], sp.scale(kin.z[i], qdd[i - 1])), sp.cross(w[j], zq)))
+        acc.append(_rot_t(k, c, s, a_o))
+        wp = _rot_t(k, c, s, w[j])
+        rate = link.sign * qd[i - 1]
+        w.append(_add_axis(wp, k, rate))
+        ap = _add_axis(_rot_t(k, c, s, al[j]), k, link.sign * qdd[i - 1])
+        al.append(sp.add(ap, _axis_cross(wp, k, rate)))
     f: list[Vec] = []
     m: list[Vec] = []
-    mass = 0.0
-    com_sum: Vec = sp.ZERO
     for i, link in enumerate(model.links):
-        c = sp.matvec_const(kin.R[i], link.com)
-        if c is None:
-            ac = acc[i]
-        else:
-            ac = sp.add(acc[i], sp.add(sp.cross(al[i], c), sp.cross(w[i], sp.cross(w[i], c))))
-        force = sp.scale(sp.sub(ac, gravity), link.mass)
-        iw = sp.inertia_world(kin.R[i], link.inertia, w[i])
-        moment = sp.add(sp.inertia_world(kin.R[i], link.inertia, al[i]), sp.cross(w[i], iw))
+        cm = link.com
+        ac = acc[i]
+        if any(cm):
+            ac = sp.add(
+                ac, sp.add(sp.cross_const(al[i], cm), sp.cross(w[i], sp.cross_const(w[i], cm)))
+            )
+        force = sp.scale(ac, link.mass)
+        ix, iy, iz = link.inertia
+        wi, ai = w[i], al[i]
+        iw = (ix * wi[0], iy * wi[1], iz * wi[2])
+        moment = sp.add((ix * ai[0], iy * ai[1], iz * ai[2]), sp.cross(wi, iw))
+        if any(cm):
+            moment = sp.sub(moment, sp.cross_const(force, cm))  # about the joint origin
         f.append(force)
-        m.append(moment if c is None else sp.add(moment, sp.cross(c, force)))  # about p_i
-        mass += link.mass
-        pc = kin.p[i] if c is None else sp.add(kin.p[i], c)
-        com_sum = sp.add(com_sum, sp.scale(pc, link.mass))
+        m.append(moment)
     tau: list[Any] = [0.0] * (n - 1)
     for i in range(n - 1, 0, -1):
-        j = model.links[i].parent
-        tau[i - 1] = sp.dot(kin.z[i], m[i])
-        f[j] = sp.add(f[j], f[i])
-        if kin.p[i] is kin.p[j]:
-            m[j] = sp.add(m[j], m[i])
-        else:
-            m[j] = sp.add(m[j], sp.add(m[i], sp.cross(sp.sub(kin.p[i], kin.p[j]), f[i])))
-    return Dynamics(
-        R=kin.R,
-        p=kin.p,
-        z=kin.z,
-        tau=tau,
-        f0=f[0],
-        n0=m[0],
-        com=sp.scale(com_sum, 1.0 / mass),
-    )
+        link = model.links[i]
+        j, k = link.parent, link.axis
+        tau[i - 1] = link.sign * m[i][k]
+        c, s = cs[i - 1], sn[i - 1]
+        fp = _rot(k, c, s, f[i])
+        mp = _rot(k, c, s, m[i])
+        if any(link.offset):
+            mp = sp.sub(mp, sp.cross_const(fp, link.offset))
+        f[j] = sp.add(f[j], fp)
+        m[j] = sp.add(m[j], mp)
+    return Dynamics(tau=tau, f0=sp.matvec(r0, f[0]), n0=sp.matvec(r0, m[0]), cos=cs, sin=sn)
 
 
 def contact_torques(
-    model: BipedModel, dyn: Kinematics, link: int, force: Vec, point: Vec, moment: Vec
+    model: BipedModel,
+    dyn: Dynamics,
+    link: int,
+    r_link: Mat,
+    origin: Vec,
+    force: Vec,
+    point: Vec,
+    moment: Vec,
 ) -> dict[int, Any]:
-    """Joint torques that a ground wrench on `link` (force at `point`, plus a pure moment)
-    takes off the motors: J^T w along the chain from the pelvis, per joint index."""
+    """Joint torques that a ground wrench on `link` (force at `point`, plus a pure moment;
+    world frame) takes off the motors, per joint index: J^T w, carried down the chain from the
+    link (world rotation r_link, joint origin `origin`) to the pelvis in link frames."""
+    fl = sp.tmatvec(r_link, force)
+    nl = sp.tmatvec(r_link, sp.add(moment, sp.cross(sp.sub(point, origin), force)))
     out = {}
-    for j in model.chain(link):
-        lever = sp.sub(point, dyn.p[j + 1])
-        out[j] = sp.dot(dyn.z[j + 1], sp.add(moment, sp.cross(lever, force)))
+    i = link
+    while i > 0:
+        lk = model.links[i]
+        out[i - 1] = lk.sign * nl[lk.axis]
+        c, s = dyn.cos[i - 1], dyn.sin[i - 1]
+        fl = _rot(lk.axis, c, s, fl)
+        nl = _rot(lk.axis, c, s, nl)
+        if any(lk.offset):
+            nl = sp.sub(nl, sp.cross_const(fl, lk.offset))
+        i = lk.parent
     return out
 
 

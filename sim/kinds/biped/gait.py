@@ -249,7 +249,7 @@ def swing_foot(ops: Ops, s: StepSetup, P: list[Any], seg: int, t: Any) -> tuple[
         pose = s.lift_off if seg == 0 else s.landing
         rot: Mat = tuple(sp.const_vec(r) for r in pose.rotation)  # type: ignore[assignment]
         return sp.const_vec(pose.sole), rot
-    _, td1, tm, td2, _ = knots(s, P[0])
+    _, td1, _, td2, _ = knots(s, P[0])
     span = td2 - td1
     sig = (t - td1) / span
     smooth = 3 * sig * sig - 2 * sig * sig * sig
@@ -266,6 +266,10 @@ def swing_foot(ops: Ops, s: StepSetup, P: list[Any], seg: int, t: Any) -> tuple[
     ry = sp.rot(1, cy, sy)
     rz = sp.rot(2, cz, sz)
     return (c * xf - sn * yf, sn * xf + c * yf, z), sp.matmul(rz, ry)
+
+
+def _const_mat(m: np.ndarray) -> Mat:
+    return tuple(sp.const_vec(r) for r in m)  # type: ignore[return-value]
 
 
 def ankle_of(s: StepSetup, sole: Vec, rot: Mat) -> Vec:
@@ -317,22 +321,33 @@ def sample(ops: Ops, s: StepSetup, P: list[Any], seg: int, u: Any) -> dict[str, 
         (a - 2 * c + b) / (FD_STEP * FD_STEP) for a, b, c in zip(q_plus, q_minus, q, strict=True)
     ]
     pel = pelvis(ops, s, P, seg, t)
-    dyn = dy.rnea(ops, m, pel.p, pel.R, pel.v, pel.w, pel.a, pel.alpha, q, qd, qdd)
+    dyn = dy.rnea(ops, m, pel.R, pel.w, pel.a, pel.alpha, q, qd, qdd)
     support = s.supports[PHASES[seg]]
     z = zmp(ops, support, pel.p, dyn.f0, dyn.n0)
     tau = list(dyn.tau)
     lam = stance_share(s, P, seg, t)
-    feet = [(LEFT_FOOT_LINK, sp.const_vec(s.stance.sole), lam)]
+    st_rot = _const_mat(s.stance.rotation)
+    st_sole = sp.const_vec(s.stance.sole)
+    feet = [(LEFT_FOOT_LINK, st_sole, st_rot, lam)]
     if seg in (0, 3):
         other = s.lift_off if seg == 0 else s.landing
-        feet.append((RIGHT_FOOT_LINK, sp.const_vec(other.sole), 1.0 - lam))
+        feet.append(
+            (RIGHT_FOOT_LINK, sp.const_vec(other.sole), _const_mat(other.rotation), 1.0 - lam)
+        )
         mean = sp.add(sp.scale(feet[0][1], lam), sp.scale(feet[1][1], 1.0 - lam))
     else:
-        mean = feet[0][1]
-    for link, sole, share in feet:
+        mean = st_sole
+    for link, sole, rot, share in feet:
         point = sp.add(sole, sp.sub(z.world, mean))
         corr = dy.contact_torques(
-            m, dyn, link, sp.scale(dyn.f0, share), point, sp.scale(z.moment, share)
+            m,
+            dyn,
+            link,
+            rot,
+            ankle_of(s, sole, rot),
+            sp.scale(dyn.f0, share),
+            point,
+            sp.scale(z.moment, share),
         )
         for j, v in corr.items():
             tau[j] = tau[j] - v
@@ -347,11 +362,12 @@ def sample(ops: Ops, s: StepSetup, P: list[Any], seg: int, u: Any) -> dict[str, 
         "fn": z.normal_force,
         "ft": z.tangential_force,
         "reach": dist,
-        "com": list(dyn.com),
         "pelvis": list(pel.p),
         "pelvis_yaw": pel.yaw,
         "stance_share": lam,
     }
+    if ops is sp.NP:  # for drawing and the walk's reference; not needed by IPOPT
+        out["com"] = list(dy.centre_of_mass(m, dy.forward_kinematics(ops, m, pel.p, pel.R, q)))
     if seg in (1, 2):
         sole, rot = swing_foot(ops, s, P, seg, t)
         ankle = ankle_of(s, sole, rot)
@@ -363,6 +379,7 @@ def sample(ops: Ops, s: StepSetup, P: list[Any], seg: int, u: Any) -> dict[str, 
         for g in gaps[1:]:
             gap = ops.fmin(gap, g)
         out["gap"] = gap
+        out["gaps"] = gaps
     return out
 
 

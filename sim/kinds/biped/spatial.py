@@ -89,6 +89,26 @@ def cross(a: Vec, b: Vec) -> Vec:
     )
 
 
+def cross_const(a: Vec, c: tuple[float, float, float]) -> Vec:
+    """a x c for a constant c, skipping its zero components."""
+
+    def term(x, cx, y, cy):
+        parts = []
+        if cx != 0.0:
+            parts.append(x * cx)
+        if cy != 0.0:
+            parts.append(-(y * cy))
+        if not parts:
+            return 0.0
+        return parts[0] if len(parts) == 1 else parts[0] + parts[1]
+
+    return (
+        term(a[1], c[2], a[2], c[1]),
+        term(a[2], c[0], a[0], c[2]),
+        term(a[0], c[1], a[1], c[0]),
+    )
+
+
 def matvec(m: Mat, v: Vec) -> Vec:
     return (dot(m[0], v), dot(m[1], v), dot(m[2], v))
 

@@ -102,7 +102,7 @@ def test_newton_euler_matches_momentum_rates(model) -> None:
     for t in (0.1, 0.7):
         q, qd, qdd, p, v, acc, yaw, wz, az = _motion(t, *args)
         r0 = sp.rot(2, np.cos(yaw), np.sin(yaw))
-        dyn = dy.rnea(sp.NP, model, p, r0, v, (0, 0, wz), acc, (0, 0, az), q, qd, qdd)
+        dyn = dy.rnea(sp.NP, model, r0, (0, 0, wz), acc, (0, 0, az), q, qd, qdd)
         kin, _, coms = _frames(model, args, t)
         h = 1e-4
         for link in [0, *range(1, len(model.links))]:
@@ -126,14 +126,12 @@ def test_newton_euler_matches_momentum_rates(model) -> None:
 
 def test_numpy_and_casadi_share_one_code(model) -> None:
     rng = np.random.default_rng(1)
-    q, p0, r0 = _random_state(rng, 1)
+    q, _, r0 = _random_state(rng, 1)
     qs = ca.SX.sym("q", 14)
     dyn = dy.rnea(
         sp.CA,
         model,
-        p0,
         r0,
-        (0, 0, 0),
         (0, 0, 0.1),
         (0.1, 0, 0),
         (0, 0, 0),
@@ -146,9 +144,7 @@ def test_numpy_and_casadi_share_one_code(model) -> None:
     ref = dy.rnea(
         sp.NP,
         model,
-        p0,
         r0,
-        (0, 0, 0),
         (0, 0, 0.1),
         (0.1, 0, 0),
         (0, 0, 0),

@@ -1,0 +1,112 @@
+"""The GA Problem of one biped step: P within [xl, xu], minimise the work
+W = sum_i int |tau_i theta_dot_i| dt, subject to G <= 0 (ZMP, reach, joint limits, ground
+forces, swing-foot clearance), evaluated for the whole population at once with numpy."""
+
+from __future__ import annotations
+
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from sim.kinds.biped import gait
+from sim.kinds.biped.config import BipedConfig
+from sim.kinds.biped.model import JOINTS
+from sim.problem import NLP, Evaluation, Objective, Problem
+
+#: constraint names and units (each G <= 0 when satisfied)
+CONSTRAINTS = ("zmp", "reach", "joint_limits", "normal_force", "friction", "clearance")
+CONSTRAINT_UNITS = ("m", "m", "rad", "weight", "weight", "m")
+#: stand-in for W and G of a gait whose numbers are not finite (a degenerate ground force)
+BAD = 1e6
+
+
+class BipedProblem(Problem):
+    objectives = (Objective("work", "min", "J"),)
+    constraints = CONSTRAINTS
+
+    def __init__(self, config: BipedConfig):
+        self.config = config
+        self.setup = gait.make_setup(config)
+        self.n_var = len(gait.PARAM_NAMES)
+        self.xl, self.xu = gait.bounds(self.setup, config)
+        self.hv_reference = None
+
+    # -- exact, vectorised -------------------------------------------------------------
+    def step(self, X: np.ndarray, samples: tuple[int, ...] | None = None) -> gait.StepArrays:
+        """The sampled step of each row of X."""
+        return gait.evaluate(self.setup, X, samples)
+
+    def constraint_values(self, arr: gait.StepArrays) -> np.ndarray:
+        """G (pop, 6) from a sampled step."""
+        s, g = self.setup, self.config.gait
+        lim = s.model.limits
+        joint = np.maximum(lim[:, 0] - arr.q, arr.q - lim[:, 1]).max(axis=(1, 2))
+        G = np.column_stack(
+            [
+                (g.zmp_margin - arr.margin).max(axis=1),
+                (arr.reach - s.model.reach).max(axis=(1, 2)),
+                joint,
+                ((g.min_normal_force * s.weight - arr.fn) / s.weight).max(axis=1),
+                ((arr.ft - s.mu * arr.fn) / s.weight).max(axis=1),
+                (-arr.gap).max(axis=1),
+            ]
+        )
+        return G
+
+    def evaluate(self, X: np.ndarray) -> Evaluation:
+        arr = self.step(X)
+        W = arr.work()
+        G = self.constraint_values(arr)
+        bad = ~np.isfinite(W) | ~np.all(np.isfinite(G), axis=1)
+        W = np.where(bad, BAD, W)
+        G = np.where(bad[:, None], BAD, np.nan_to_num(G, nan=BAD, posinf=BAD, neginf=BAD))
+        return Evaluation(F=W[:, None], G=G)
+
+    def decode(self, x: np.ndarray) -> dict[str, Any]:
+        """P, W, the ZMP margin, the knots and a summary of the joint trajectories."""
+        x = np.asarray(x, float)
+        arr = self.step(x[None])
+        W = float(arr.work()[0])
+        G = self.constraint_values(arr)[0]
+        work = np.einsum("n,nj->j", arr.w[0], np.abs(arr.power[0]))
+        joints = {
+            name: {
+                "min": float(arr.q[0, :, j].min()),
+                "max": float(arr.q[0, :, j].max()),
+                "peak_torque": float(np.abs(arr.tau[0, :, j]).max()),
+                "work": float(work[j]),
+            }
+            for j, name in enumerate(JOINTS)
+        }
+        s = self.setup
+        return {
+            "P": {n: float(v) for n, v in zip(gait.PARAM_NAMES, x, strict=True)},
+            "P_vector": [float(v) for v in x],
+            "work": W,
+            "zmp_margin": float(arr.margin[0].min()),
+            "knots": [float(k) for k in np.ravel(gait.knots(s, x[0]))],
+            "constraints": {n: float(v) for n, v in zip(CONSTRAINTS, G, strict=True)},
+            "violated": [n for n, v in zip(CONSTRAINTS, G, strict=True) if v > 0],
+            "joints": joints,
+            "step": {
+                "length": s.L,
+                "time": s.T,
+                "rise": s.rise,
+                "slope": s.slope,
+                "turn": s.turn,
+            },
+        }
+
+    # -- smooth twin for CasADi ----------------------------------------------------------
+    @cached_property
+    def smooth(self):
+        """The CasADi functions of one sample per segment (built once per problem)."""
+        from sim.kinds.biped.refine import SmoothStep
+
+        return SmoothStep(self)
+
+    def refinement(self, x: np.ndarray) -> NLP:
+        from sim.kinds.biped.refine import build_nlp
+
+        return build_nlp(self, np.asarray(x, float))
