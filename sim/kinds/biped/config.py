@@ -186,11 +186,22 @@ class WalkConfig(BaseModel):
     model_config = Strict
     solutions: int = Field(default=1, ge=0, le=10, description="best gaits walked")
     steps: int = Field(default=4, ge=1, le=100, description="steps walked")
-    settle_s: float = Field(default=0.3, ge=0, le=10, description="s standing after the walk")
     control_dt: float = Field(default=0.005, gt=0, le=0.1, description="s per control step")
-    step_size: float = Field(default=2e-4, gt=0, le=0.01, description="s, integration step")
+    step_size: float = Field(default=1e-4, gt=0, le=0.01, description="s, integration step")
+    integrator: Literal["euler", "rk44"] = Field(
+        default="euler",
+        description="explicit integrator: Exudyn's ExplicitEuler (cheap steps) or RK44; the "
+        "PD gains are capped for stability at step_size",
+    )
     contact_stiffness: float = Field(default=2e5, gt=0, le=1e9, description="N/m per sphere")
-    contact_damping: float = Field(default=1e3, ge=0, le=1e7, description="N s/m per sphere")
+    contact_damping: float = Field(default=300.0, ge=0, le=1e7, description="N s/m per sphere")
+    friction_zone: float = Field(
+        default=0.01,
+        gt=0,
+        le=1,
+        description="m/s, slip speed below which friction is viscous (Exudyn's regularised "
+        "Coulomb; smaller: less creep, but stiffer for the explicit integrator)",
+    )
     sphere_radius: float = Field(default=0.01, gt=0, le=0.1, description="m, foot spheres")
     bandwidth: float = Field(
         default=25.0, gt=0, le=500, description="rad/s, joint PD bandwidth (gains from inertia)"
@@ -236,6 +247,10 @@ class BipedConfig(ScenarioBase):
                 raise FieldValueError(
                     "terrain.height", f"stairs higher than half the shank ({r.shank_length:g} m)"
                 )
+        if g.turn != 0.0 and not isinstance(t, FlatTerrain):
+            raise FieldValueError(
+                "gait.turn", "turning is walked on flat ground only (terrain.type: flat)"
+            )
         if isinstance(t, SlopeTerrain) and math.tan(abs(t.angle)) >= t.mu:
             raise FieldValueError(
                 "terrain.angle",

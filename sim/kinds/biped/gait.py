@@ -468,3 +468,30 @@ def evaluate(s: StepSetup, X: np.ndarray, samples: tuple[int, ...] | None = None
         phase=phase,
         stance_share=cat("stance_share"),
     )
+
+
+def evaluate_at(s: StepSetup, x: np.ndarray, times: np.ndarray) -> dict[str, np.ndarray]:
+    """One gait (P = x) at given times within [0, T] (the walk's control instants): q, qd,
+    tau (n, 14), zmp_world, pelvis (n, 3), pelvis_yaw, com, stance_share (n,)."""
+    x = np.asarray(x, float)
+    P = [np.float64(v) for v in x]
+    times = np.clip(np.asarray(times, float), 0.0, s.T)
+    k = knots(s, x[0])
+    seg = np.clip(np.searchsorted(np.asarray(k[1:4]), times, side="right"), 0, 3)
+    keys = ("q", "qd", "tau", "zmp_world", "pelvis", "com")
+    out = {key: np.zeros((len(times), 14 if key in ("q", "qd", "tau") else 3)) for key in keys}
+    out["pelvis_yaw"] = np.zeros(len(times))
+    out["stance_share"] = np.zeros(len(times))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        for j in range(4):
+            mask = seg == j
+            if not np.any(mask):
+                continue
+            ta, tb = k[j], k[j + 1]
+            u = (times[mask] - ta) / (tb - ta)
+            res = sample(sp.NP, s, P, j, u)
+            for key in keys:
+                out[key][mask] = np.column_stack([np.broadcast_to(c, u.shape) for c in res[key]])
+            out["pelvis_yaw"][mask] = np.broadcast_to(res["pelvis_yaw"], u.shape)
+            out["stance_share"][mask] = np.broadcast_to(res["stance_share"], u.shape)
+    return out
