@@ -61,6 +61,8 @@ class Plan:
     pelvis_yaw: np.ndarray
     com: np.ndarray
     stance: np.ndarray  # (n,) 0 left, 1 right foot in stance
+    stance_sole: np.ndarray  # (n, 3) the stance foot's sole point
+    stance_yaw: np.ndarray  # (n,)
     footholds: list[dict[str, Any]]  # every foot placement: side, sole point, yaw
     pelvis_v0: np.ndarray  # initial pelvis velocity
     yaw_rate0: float
@@ -88,7 +90,7 @@ def make_plan(config: BipedConfig, P: np.ndarray, steps: int, dt: float) -> Plan
     local_t = np.arange(n_per) * dt
     origin, heading = np.zeros(3), 0.0
     parts: dict[str, list[np.ndarray]] = {k: [] for k in ("t", "q", "qd", "tau", "zmp")}
-    parts |= {"pelvis": [], "yaw": [], "com": [], "stance": []}
+    parts |= {"pelvis": [], "yaw": [], "com": [], "stance": [], "sole": [], "sole_yaw": []}
     first = setups[1.0]
     footholds = [
         {"side": "right", "sole": first.lift_off.sole.tolist(), "yaw": -config.gait.turn},
@@ -120,6 +122,8 @@ def make_plan(config: BipedConfig, P: np.ndarray, steps: int, dt: float) -> Plan
         parts["yaw"].append(heading + sign * ev["pelvis_yaw"])
         parts["com"].append(world(ev["com"]))
         parts["stance"].append(np.full(n_per, 1 if mirrored else 0))
+        parts["sole"].append(np.tile(origin, (n_per, 1)))
+        parts["sole_yaw"].append(np.full(n_per, heading))
         if k == 0:
             pel = gait.pelvis(sp.NP, s, [np.float64(v) for v in P], 0, 0.0)
             v0 = np.asarray(pel.v, float)
@@ -141,6 +145,8 @@ def make_plan(config: BipedConfig, P: np.ndarray, steps: int, dt: float) -> Plan
         pelvis_yaw=cat["yaw"],
         com=cat["com"],
         stance=cat["stance"].astype(int),
+        stance_sole=cat["sole"],
+        stance_yaw=cat["sole_yaw"],
         footholds=footholds,
         pelvis_v0=v0,
         yaw_rate0=yaw_rate0,
@@ -383,6 +389,7 @@ class PlannedController:
 
 # -- the walk ---------------------------------------------------------------------------------
 @dataclass
+@dataclass
 class WalkResult:
     records: list[dict[str, Any]]
     summary: dict[str, Any]
@@ -390,36 +397,52 @@ class WalkResult:
     footholds: list[dict[str, Any]] = field(default_factory=list)
 
 
-def _quaternion(yaw: float, pitch: float, roll: float) -> list[float]:
-    """(w, x, y, z) of Rz(yaw) Ry(pitch) Rx(roll)."""
-    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
-    cp, spi = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
-    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-    return [
-        cr * cp * cy + sr * spi * sy,
-        sr * cp * cy - cr * spi * sy,
-        cr * spi * cy + sr * cp * sy,
-        cr * cp * sy - sr * spi * cy,
-    ]
+def _quaternion(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
+    """(w, x, y, z) of Rz(yaw) Ry(pitch) Rx(roll), (n, 4)."""
+    cy, sy = np.cos(0.5 * yaw), np.sin(0.5 * yaw)
+    cp, spi = np.cos(0.5 * pitch), np.sin(0.5 * pitch)
+    cr, sr = np.cos(0.5 * roll), np.sin(0.5 * roll)
+    return np.stack(
+        [
+            cr * cp * cy + sr * spi * sy,
+            sr * cp * cy - cr * spi * sy,
+            cr * spi * cy + sr * cp * sy,
+            cr * cp * sy - sr * spi * cy,
+        ],
+        axis=-1,
+    )
 
 
-def _rotation(yaw: float, pitch: float, roll: float) -> np.ndarray:
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    cp, spi = math.cos(pitch), math.sin(pitch)
-    cr, sr = math.cos(roll), math.sin(roll)
-    rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1.0]])
-    ry = np.array([[cp, 0, spi], [0, 1.0, 0], [-spi, 0, cp]])
-    rx = np.array([[1.0, 0, 0], [0, cr, -sr], [0, sr, cr]])
-    return rz @ ry @ rx
+def _rotation(yaw: Any, pitch: Any, roll: Any) -> sp.Mat:
+    """Rz(yaw) Ry(pitch) Rx(roll) as a tuple matrix (entries may be arrays)."""
+    r = sp.rot(2, np.cos(yaw), np.sin(yaw))
+    r = sp.rotate_about(r, 1, np.cos(pitch), np.sin(pitch))
+    return sp.rotate_about(r, 0, np.cos(roll), np.sin(roll))
+
+
+@dataclass
+class _Raw:
+    """What the control loop stores per control step (the records are made from it in
+    batches, vectorised)."""
+
+    t: list[float] = field(default_factory=list)
+    u: list[np.ndarray] = field(default_factory=list)
+    ud: list[np.ndarray] = field(default_factory=list)
+    spheres: list[np.ndarray] = field(default_factory=list)  # (8, 3) sphere bottoms
+    fz: list[np.ndarray] = field(default_factory=list)  # (8,) normal forces
+    pen: list[np.ndarray] = field(default_factory=list)  # (8,) penetrations
+    action: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
 
 
 def walk(
     config: BipedConfig,
     P: np.ndarray,
     controller: Controller | None = None,
-    on_record: Callable[[dict[str, Any]], None] | None = None,
+    on_records: Callable[[list[dict[str, Any]]], None] | None = None,
+    batch: int = 20,
 ) -> WalkResult:
-    """Walk `config.verify.steps` steps of gait P; one record per control step."""
+    """Walk `config.verify.steps` steps of gait P; one record per control step, handed to
+    `on_records` in batches of `batch` while the simulation runs."""
     v = config.verify
     model = build_model(config)
     dt = v.control_dt
@@ -429,26 +452,57 @@ def walk(
     mbs, h = world.mbs, v.step_size
     n_ctrl = len(plan.t)
     every = max(1, round(dt / h))
+    raw = _Raw()
     records: list[dict[str, Any]] = []
     failure: list[BaseException] = []
-    state = {"step": 0, "calls": 0}
-    stats = _Stats(model, plan, config)
+    state = {"step": 0, "calls": 0, "fell": None, "done": 0}
+    z_fall = v.fall_height * float(plan.pelvis[0, 2] - world.ground.height(plan.pelvis[0, 0]))
+
+    def flush() -> None:
+        new = _records(world, model, plan, raw, state["done"], len(raw.t))
+        state["done"] = len(raw.t)
+        records.extend(new)
+        if on_records is not None and new:
+            on_records(new)
 
     def control() -> bool:
         k = state["step"]
         t = k * dt
-        obs, rec = _observe(world, model, plan, k, t)
-        stats.add(rec, k)
-        if on_record is not None:
-            on_record(rec)
-        records.append(rec)
-        if k >= n_ctrl or stats.fallen:
-            return False
-        action = ctrl(k, t, obs)
-        _apply(world, action)
-        rec["targets"] = [float(x) for x in action["joint_targets"]]
+        u = np.asarray(mbs.GetNodeOutput(world.node, exu.OutputVariableType.Coordinates), float)
+        ud = np.asarray(mbs.GetNodeOutput(world.node, exu.OutputVariableType.Coordinates_t), float)
+        pts, fz, pen = _spheres(world)
+        height = u[2] - float(world.ground.height(u[0]))
+        upright = abs(u[4]) < 0.8 and abs(u[5]) < 0.8
+        if state["fell"] is None and (not np.isfinite(u).all() or height < z_fall or not upright):
+            state["fell"] = t
+        q, qd = world.signs * u[N_BASE:], world.signs * ud[N_BASE:]
+        obs = {
+            "t": t,
+            "joints": {"q": q.tolist(), "qd": qd.tolist()},
+            "base": {
+                "position": u[:3].tolist(),
+                "quaternion": _quaternion(u[3], u[4], u[5]).tolist(),
+                "velocity": ud[:3].tolist(),
+                "angular_rates": ud[3:6].tolist(),
+            },
+            "contacts": {
+                side: [0.0, 0.0, float(fz[4 * i : 4 * i + 4].sum())] for i, side in enumerate(FEET)
+            },
+        }
+        stop = k >= n_ctrl or state["fell"] is not None
+        action = _hold(raw) if stop else ctrl(k, t, obs)
+        target, rates, torques = _apply(world, action)
+        raw.t.append(t)
+        raw.u.append(u)
+        raw.ud.append(ud)
+        raw.spheres.append(pts)
+        raw.fz.append(fz)
+        raw.pen.append(pen)
+        raw.action.append((target, rates, torques))
+        if len(raw.t) - state["done"] >= batch:
+            flush()
         state["step"] = k + 1
-        return True
+        return not stop
 
     def pre_step(mbs_, t_end: float) -> bool:
         state["calls"] += 1
@@ -471,22 +525,42 @@ def walk(
     ss.timeIntegration.explicit.computeEndOfStepAccelerations = False
     ss.show.computationTime = False
     ss.parallel.numberOfThreads = 1
-    wall = time.perf_counter()
     solver = (
         exu.DynamicSolverType.ExplicitEuler
         if v.integrator == "euler"
         else exu.DynamicSolverType.RK44
     )
+    wall = time.perf_counter()
     ok = bool(mbs.SolveDynamic(ss, solverType=solver))
     wall = time.perf_counter() - wall
     if failure:
         raise failure[0]
-    sim_time = records[-1]["t"] if records else 0.0
-    summary = stats.summary(ok, sim_time, wall)
+    flush()
+    summary = _summary(model, plan, config, records, raw, ok, wall, state["fell"])
     return WalkResult(records=records, summary=summary, plan=plan, footholds=plan.footholds)
 
 
-def _apply(world: World, action: dict[str, Any]) -> None:
+def _hold(raw: _Raw) -> dict[str, Any]:
+    target, rates, torques = raw.action[-1] if raw.action else (np.zeros(N_JOINTS),) * 3
+    return {"joint_targets": target, "joint_velocities": rates, "joint_torques": torques}
+
+
+def _spheres(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sphere bottoms, their normal forces (GeneralContact's penalty law: stiffness and
+    damping of sphere and ground in series) and penetrations; left foot first."""
+    mbs = world.mbs
+    pts, fz, pen = np.zeros((8, 3)), np.zeros(8), np.zeros(8)
+    for i, mk in enumerate(world.spheres["left"] + world.spheres["right"]):
+        p = np.asarray(mbs.GetMarkerOutput(mk, exu.OutputVariableType.Position), float)
+        vz = float(mbs.GetMarkerOutput(mk, exu.OutputVariableType.Velocity)[2])
+        d = float(world.ground.height(p[0])) + world.radius - p[2]
+        pts[i] = p - (0.0, 0.0, world.radius)
+        pen[i] = d
+        fz[i] = max(0.0, world.k_eff * d - world.d_eff * vz) if d > 0 else 0.0
+    return pts, fz, pen
+
+
+def _apply(world: World, action: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     s = world.signs
     q = np.asarray(action["joint_targets"], float)
     if q.shape != (N_JOINTS,) or not np.all(np.isfinite(q)):
@@ -498,168 +572,163 @@ def _apply(world: World, action: dict[str, Any]) -> None:
     mbs.SetObjectParameter(tree, "jointPositionOffsetVector", zero + (s * q).tolist())
     mbs.SetObjectParameter(tree, "jointVelocityOffsetVector", zero + (s * qd).tolist())
     mbs.SetObjectParameter(tree, "jointForceVector", zero + (s * tau).tolist())
+    return q, qd, tau
 
 
-def _observe(
-    world: World, model: BipedModel, plan: Plan, k: int, t: float
-) -> tuple[dict[str, Any], dict[str, Any]]:
-    mbs = world.mbs
-    u = np.asarray(mbs.GetNodeOutput(world.node, exu.OutputVariableType.Coordinates), float)
-    ud = np.asarray(mbs.GetNodeOutput(world.node, exu.OutputVariableType.Coordinates_t), float)
-    base, q = u[:N_BASE], world.signs * u[N_BASE:]
-    qd = world.signs * ud[N_BASE:]
-    rot = _rotation(base[3], base[4], base[5])
-    kin = dy.forward_kinematics(sp.NP, model, tuple(base[:3]), tuple(map(tuple, rot)), list(q))
-    com = np.asarray(dy.centre_of_mass(model, kin), float)
-    feet: dict[str, Any] = {}
-    total_f, moment_pts, fz_all = np.zeros(3), np.zeros(3), 0.0
-    for side, markers in world.spheres.items():
-        f_side, pts = np.zeros(3), []
-        for mk in markers:
-            p = np.asarray(mbs.GetMarkerOutput(mk, exu.OutputVariableType.Position), float)
-            vel = np.asarray(mbs.GetMarkerOutput(mk, exu.OutputVariableType.Velocity), float)
-            pen = float(world.ground.height(p[0])) + world.radius - p[2]
-            fz = max(0.0, world.k_eff * pen - world.d_eff * vel[2]) if pen > 0 else 0.0
-            f_side[2] += fz
-            pts.append((p - np.array([0, 0, world.radius]), fz, pen))
-        for p, fz, _ in pts:
-            moment_pts += p * fz
-            fz_all += fz
-        feet[side] = {
-            "force": f_side.tolist(),
-            "penetration": max(pen for _, _, pen in pts),
-            "spheres": [float(fz) for _, fz, _ in pts],
-        }
-        total_f += f_side
-    cop = (moment_pts / fz_all).tolist() if fz_all > 1e-6 else None
-    kp = min(k, len(plan.t) - 1)
-    applied = (
-        world.signs
-        * np.asarray(mbs.GetObjectParameter(world.tree, "jointForceVector"), float)[N_BASE:]
+def _foot_frames(model: BipedModel, kin: dy.Kinematics, link: int) -> tuple[np.ndarray, Any]:
+    """Sole point under the ankle (n, 3) and yaw (n,) of a foot from link frames."""
+    r = kin.R[link]
+    ankle = np.stack([np.asarray(c, float) for c in kin.p[link]], axis=-1)
+    zaxis = np.stack([np.asarray(r[k][2], float) for k in range(3)], axis=-1)
+    sole = ankle - model.ankle_height * zaxis
+    yaw = np.arctan2(np.asarray(r[1][0], float), np.asarray(r[0][0], float))
+    return sole, yaw
+
+
+def _local(points: np.ndarray, origin: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """x-y of points in a foot frame (origin, yaw)."""
+    d = points[..., :2] - origin[..., :2]
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+
+
+def _records(
+    world: World, model: BipedModel, plan: Plan, raw: _Raw, a: int, b: int
+) -> list[dict[str, Any]]:
+    """Records of control steps a..b-1, vectorised over them."""
+    if b <= a:
+        return []
+    u = np.array(raw.u[a:b])
+    ud = np.array(raw.ud[a:b])
+    t = np.array(raw.t[a:b])
+    q = world.signs * u[:, N_BASE:]
+    qd = world.signs * ud[:, N_BASE:]
+    rot = _rotation(u[:, 3], u[:, 4], u[:, 5])
+    kin = dy.forward_kinematics(
+        sp.NP, model, (u[:, 0], u[:, 1], u[:, 2]), rot, [q[:, j] for j in range(N_JOINTS)]
     )
-    target = (
-        world.signs
-        * np.asarray(mbs.GetObjectParameter(world.tree, "jointPositionOffsetVector"), float)[
-            N_BASE:
-        ]
-    )
-    vtarget = (
-        world.signs
-        * np.asarray(mbs.GetObjectParameter(world.tree, "jointVelocityOffsetVector"), float)[
-            N_BASE:
-        ]
-    )
-    torque = applied + world.stiffness * (target - q) + world.damping * (vtarget - qd)
-    points = {
-        name: [float(c) for c in kin.p[i]] for i, name in enumerate(lk.name for lk in model.links)
-    }
-    sole_pts = {}
-    for side, link in FEET.items():
-        r_f = np.asarray(kin.R[link], float)
-        sole_pts[side] = (np.asarray(kin.p[link], float) + model.sole_corners() @ r_f.T).tolist()
-    rec = {
-        "t": t,
-        "base": {
-            "position": [float(x) for x in base[:3]],
-            "quaternion": _quaternion(base[3], base[4], base[5]),
-            "yaw_pitch_roll": [float(x) for x in base[3:]],
-        },
-        "q": [float(x) for x in q],
-        "qd": [float(x) for x in qd],
-        "torque": [float(x) for x in torque],
-        "planned_torque": [float(x) for x in plan.tau[kp]],
-        "planned_q": [float(x) for x in plan.q[kp]],
-        "links": points,
-        "soles": sole_pts,
-        "com": com.tolist(),
-        "cop": cop,
-        "zmp_planned": [float(x) for x in plan.zmp[kp]],
-        "contact_force": total_f.tolist(),
-        "feet": feet,
-        "stance": "left" if plan.stance[kp] == 0 else "right",
-    }
-    obs = {
-        "t": t,
-        "joints": {"q": rec["q"], "qd": rec["qd"]},
-        "base": rec["base"],
-        "contacts": {side: feet[side]["force"] for side in feet},
-    }
-    return obs, rec
-
-
-class _Stats:
-    """Running measures of the walk for its summary."""
-
-    def __init__(self, model: BipedModel, plan: Plan, config: BipedConfig):
-        self.model, self.plan, self.config = model, plan, config
-        self.z0 = float(plan.pelvis[0, 2] - 0.0)
-        self.fallen = False
-        self.fall_time: float | None = None
-        self.cop_err: list[float] = []
-        self.torque_err: list[float] = []
-        self.torque_ref: list[float] = []
-        self.q_err: list[float] = []
-        self.max_pen = 0.0
-        self.impulse = 0.0
-        self.com: list[np.ndarray] = []
-        self.times: list[float] = []
-        self.pelvis_err: list[float] = []
-
-    def add(self, rec: dict[str, Any], k: int) -> None:
-        dt = self.config.verify.control_dt
-        kp = min(k, len(self.plan.t) - 1)
-        base = np.asarray(rec["base"]["position"])
-        ground = 0.0
-        height = base[2] - float(self.plan.pelvis[kp, 2]) + self.z0 - ground
-        if (
-            height < self.config.verify.fall_height * self.z0
-            or abs(rec["base"]["yaw_pitch_roll"][1]) > 0.8
-            or abs(rec["base"]["yaw_pitch_roll"][2]) > 0.8
-        ):
-            if not self.fallen:
-                self.fallen, self.fall_time = True, rec["t"]
-        self.pelvis_err.append(float(np.linalg.norm(base - self.plan.pelvis[kp])))
-        if rec["cop"] is not None:
-            self.cop_err.append(
-                float(np.linalg.norm(np.asarray(rec["cop"])[:2] - self.plan.zmp[kp, :2]))
-            )
-        tq, tp = np.asarray(rec["torque"]), np.asarray(rec["planned_torque"])
-        self.torque_err.append(float(np.sqrt(np.mean((tq - tp) ** 2))))
-        self.torque_ref.append(float(np.sqrt(np.mean(tp**2))))
-        self.q_err.append(float(np.max(np.abs(np.asarray(rec["q"]) - self.plan.q[kp]))))
-        self.max_pen = max(self.max_pen, *(float(f["penetration"]) for f in rec["feet"].values()))
-        self.impulse += float(rec["contact_force"][2]) * dt
-        self.com.append(np.asarray(rec["com"]))
-        self.times.append(rec["t"])
-
-    def summary(self, ok: bool, sim_time: float, wall: float) -> dict[str, Any]:
-        m, g = self.model.mass, 9.81
-        com = np.array(self.com)
-        t = np.array(self.times)
-        # vertical momentum balance: contact impulse - weight x time = change of m v_z
-        vz = np.gradient(com[:, 2], t) if len(t) > 2 else np.zeros(len(t))
-        span = t[-1] - t[0] if len(t) > 1 else 0.0
-        momentum_gap = (self.impulse - m * g * span - m * (vz[-1] - vz[0])) / max(
-            m * g * span, 1e-9
+    com = np.stack([np.asarray(c, float) for c in dy.centre_of_mass(model, kin)], axis=-1)
+    pts = np.array(raw.spheres[a:b])
+    fz = np.array(raw.fz[a:b])
+    pen = np.array(raw.pen[a:b])
+    total = fz.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cop = np.einsum("ns,nsk->nk", fz, pts) / total[:, None]
+    target = np.array([x[0] for x in raw.action[a:b]])
+    rates = np.array([x[1] for x in raw.action[a:b]])
+    ff = np.array([x[2] for x in raw.action[a:b]])
+    torque = ff + world.stiffness * (target - q) + world.damping * (rates - qd)
+    kp = np.minimum(np.arange(a, b), len(plan.t) - 1)
+    stance = plan.stance[kp]
+    soles = {side: _foot_frames(model, kin, link) for side, link in FEET.items()}
+    st_sole = np.where(stance[:, None] == 0, soles["left"][0], soles["right"][0])
+    st_yaw = np.where(stance == 0, soles["left"][1], soles["right"][1])
+    cop_foot = _local(cop, st_sole, st_yaw)
+    zmp_foot = _local(plan.zmp[kp], plan.stance_sole[kp], plan.stance_yaw[kp])
+    corners = model.sole_corners()
+    names = [lk.name for lk in model.links]
+    quat = _quaternion(u[:, 3], u[:, 4], u[:, 5])
+    out = []
+    for i in range(b - a):
+        links = {n: [float(kin.p[j][c][i]) for c in range(3)] for j, n in enumerate(names)}
+        sole_pts = {}
+        for side, link in FEET.items():
+            r = np.array([[kin.R[link][r_][c][i] for c in range(3)] for r_ in range(3)])
+            ankle = np.array([kin.p[link][c][i] for c in range(3)])
+            sole_pts[side] = (ankle + corners @ r.T).tolist()
+        ok = total[i] > 1e-6
+        out.append(
+            {
+                "t": float(t[i]),
+                "base": {
+                    "position": u[i, :3].tolist(),
+                    "quaternion": quat[i].tolist(),
+                    "yaw_pitch_roll": u[i, 3:6].tolist(),
+                },
+                "q": q[i].tolist(),
+                "qd": qd[i].tolist(),
+                "torque": torque[i].tolist(),
+                "planned_q": plan.q[kp[i]].tolist(),
+                "planned_torque": plan.tau[kp[i]].tolist(),
+                "links": links,
+                "soles": sole_pts,
+                "com": com[i].tolist(),
+                "cop": cop[i].tolist() if ok else None,
+                "cop_in_foot": cop_foot[i].tolist() if ok else None,
+                "zmp_planned": plan.zmp[kp[i]].tolist(),
+                "zmp_in_foot": zmp_foot[i].tolist(),
+                "contact_force": [0.0, 0.0, float(total[i])],
+                "feet": {
+                    side: {
+                        "force": [0.0, 0.0, float(fz[i, 4 * s : 4 * s + 4].sum())],
+                        "penetration": float(pen[i, 4 * s : 4 * s + 4].max()),
+                    }
+                    for s, side in enumerate(FEET)
+                },
+                "stance": "left" if stance[i] == 0 else "right",
+            }
         )
-        walked = float(np.linalg.norm(com[-1, :2] - com[0, :2])) if len(com) else 0.0
-        planned = float(np.linalg.norm(self.plan.com[-1, :2] - self.plan.com[0, :2]))
-        return {
-            "solver_ok": ok,
-            "fell": self.fallen,
-            "fall_time": self.fall_time,
-            "steps": self.config.verify.steps,
-            "sim_time": sim_time,
-            "wall_time": wall,
-            "real_time_factor": sim_time / wall if wall > 0 else None,
-            "distance": walked,
-            "planned_distance": planned,
-            "pelvis_error_max": float(max(self.pelvis_err)) if self.pelvis_err else None,
-            "cop_vs_zmp_mean": float(np.mean(self.cop_err)) if self.cop_err else None,
-            "cop_vs_zmp_max": float(np.max(self.cop_err)) if self.cop_err else None,
-            "torque_rms_error": float(np.mean(self.torque_err)),
-            "torque_rms_plan": float(np.mean(self.torque_ref)),
-            "joint_error_max": float(max(self.q_err)),
-            "max_penetration": self.max_pen,
-            "vertical_impulse_error": float(momentum_gap),
-        }
+    return out
+
+
+def _summary(
+    model: BipedModel,
+    plan: Plan,
+    config: BipedConfig,
+    records: list[dict[str, Any]],
+    raw: _Raw,
+    ok: bool,
+    wall: float,
+    fell: float | None,
+) -> dict[str, Any]:
+    """Did it fall, CoP against the planned ZMP, torques against the plan, and the physics
+    checks: penetration, vertical momentum balance, distance against the plan."""
+    m, g = model.mass, 9.81
+    t = np.array([r["t"] for r in records])
+    com = np.array([r["com"] for r in records])
+    fz = np.array([r["contact_force"][2] for r in records])
+    dt = config.verify.control_dt
+    n = len(records)
+    kp = np.minimum(np.arange(n), len(plan.t) - 1)
+    cop_err = [
+        float(np.linalg.norm(np.subtract(r["cop"][:2], plan.zmp[k, :2])))
+        for r, k in zip(records, kp, strict=True)
+        if r["cop"] is not None
+    ]
+    foot_err = [
+        float(np.linalg.norm(np.subtract(r["cop_in_foot"], r["zmp_in_foot"])))
+        for r in records
+        if r["cop_in_foot"] is not None
+    ]
+    tq = np.array([r["torque"] for r in records])
+    tp = plan.tau[kp]
+    q_err = np.abs(np.array([r["q"] for r in records]) - plan.q[kp])
+    pelvis = np.array([r["base"]["position"] for r in records])
+    # vertical momentum: contact impulse - weight x time = m (vz_end - vz_start)
+    span = t[-1] - t[0] if n > 1 else 0.0
+    vz = np.gradient(com[:, 2], t) if n > 2 else np.zeros(n)
+    impulse = float(np.sum(fz[:-1]) * dt) if n > 1 else 0.0
+    momentum_gap = (impulse - m * g * span - m * (vz[-1] - vz[0])) / max(m * g * span, 1e-9)
+    sim_time = float(t[-1]) if n else 0.0
+    return {
+        "solver_ok": ok,
+        "fell": fell is not None,
+        "fall_time": fell,
+        "steps": config.verify.steps,
+        "sim_time": sim_time,
+        "wall_time": wall,
+        "real_time_factor": sim_time / wall if wall > 0 else None,
+        "distance": float(np.linalg.norm(com[-1, :2] - com[0, :2])) if n else 0.0,
+        "planned_distance": float(np.linalg.norm(plan.com[-1, :2] - plan.com[0, :2])),
+        "pelvis_error_max": float(np.max(np.linalg.norm(pelvis - plan.pelvis[kp], axis=1))),
+        "cop_vs_zmp_mean": float(np.mean(cop_err)) if cop_err else None,
+        "cop_vs_zmp_max": float(np.max(cop_err)) if cop_err else None,
+        "cop_vs_zmp_in_foot_mean": float(np.mean(foot_err)) if foot_err else None,
+        "cop_vs_zmp_in_foot_max": float(np.max(foot_err)) if foot_err else None,
+        "torque_rms_error": float(np.sqrt(np.mean((tq - tp) ** 2))),
+        "torque_rms_plan": float(np.sqrt(np.mean(tp**2))),
+        "joint_error_max": float(q_err.max()),
+        "max_penetration": float(np.max(np.array(raw.pen))) if raw.pen else 0.0,
+        "vertical_impulse_error": float(momentum_gap),
+        "mean_normal_force_per_weight": float(np.mean(fz) / (m * g)) if n else 0.0,
+    }
