@@ -206,6 +206,16 @@ class WalkConfig(BaseModel):
     bandwidth: float = Field(
         default=25.0, gt=0, le=500, description="rad/s, joint PD bandwidth (gains from inertia)"
     )
+    balance_gain: float = Field(
+        default=2.0,
+        ge=0,
+        le=10,
+        description="rad per rad: the default controller's stance-ankle lean against the "
+        "pelvis' measured pitch and roll (0: the plan alone)",
+    )
+    balance_rate_gain: float = Field(
+        default=0.1, ge=0, le=10, description="s, the same against their rates"
+    )
     fall_height: float = Field(
         default=0.6, gt=0, le=1, description="fallen: pelvis below this share of its planned height"
     )
@@ -237,11 +247,11 @@ class BipedConfig(ScenarioBase):
                 f"{half / 0.95:.3f} m from hip to ankle; these reach {r.leg_reach:.3f} m",
             )
         if isinstance(t, StairsTerrain):
-            if r.foot.l_af > 0.5 * g.step_length or r.foot.l_ab > 0.5 * g.step_length:
+            if r.foot.l_af + r.foot.l_ab > g.step_length:
                 raise FieldValueError(
                     "gait.step_length",
                     f"a tread of {g.step_length:g} m (one step) cannot hold a foot of "
-                    f"{r.foot.l_ab:g} m behind and {r.foot.l_af:g} m before the ankle",
+                    f"{r.foot.l_ab + r.foot.l_af:g} m",
                 )
             if abs(t.height) > 0.5 * r.shank_length:
                 raise FieldValueError(

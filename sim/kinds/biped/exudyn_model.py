@@ -164,10 +164,11 @@ class Ground:
     slope: float = 0.0
     tread: float = 1.0
     rise: float = 0.0
+    offset: float = 0.0
 
     def height(self, x: np.ndarray) -> np.ndarray:
         if self.kind == "stairs":
-            return self.rise * np.floor(np.asarray(x) / self.tread + 0.5)
+            return self.rise * np.floor((np.asarray(x) - self.offset) / self.tread + 0.5)
         return np.asarray(x) * math.tan(self.slope)
 
 
@@ -175,10 +176,11 @@ def make_ground(config: BipedConfig, steps: int) -> Ground:
     L, t = config.gait.step_length, config.terrain
     reach = (steps + 3) * L + 1.0
     if isinstance(t, StairsTerrain):
+        off = gait.tread_offset(config)
         pts, tris = [], []
         w = 2.0
         for k in range(-3, steps + 3):
-            x0, x1, z = (k - 0.5) * L, (k + 0.5) * L, k * t.height
+            x0, x1, z = (k - 0.5) * L + off, (k + 0.5) * L + off, k * t.height
             b = len(pts)
             pts += [[x0, -w, z], [x1, -w, z], [x1, w, z], [x0, w, z]]
             tris += [[b, b + 1, b + 2], [b, b + 2, b + 3]]
@@ -191,7 +193,7 @@ def make_ground(config: BipedConfig, steps: int) -> Ground:
                 tris += [[b, b + 1, b + 2], [b, b + 2, b + 3]]
             else:
                 tris += [[b, b + 2, b + 1], [b, b + 3, b + 2]]
-        return Ground(np.array(pts, float), np.array(tris, int), "stairs", 0.0, L, t.height)
+        return Ground(np.array(pts, float), np.array(tris, int), "stairs", 0.0, L, t.height, off)
     slope = t.angle if isinstance(t, SlopeTerrain) else 0.0
     x0, x1, w = -2.0, reach, reach
     h = math.tan(slope)
@@ -373,15 +375,29 @@ def build_world(config: BipedConfig, model: BipedModel, plan: Plan, steps: int) 
 
 # -- controllers ------------------------------------------------------------------------------
 class PlannedController:
-    """The default controller: the optimised plan, step by step (targets, rates, torques)."""
+    """The default controller: the optimised plan, step by step (targets, rates, torques),
+    with an ankle strategy against drift: the stance ankle's pitch and roll targets lean the
+    robot back by `gain` times the pelvis' measured pitch and roll (plus `rate_gain` times
+    their rates), which moves the centre of pressure the way that rights it."""
 
-    def __init__(self, plan: Plan):
+    def __init__(self, plan: Plan, gain: float = 0.0, rate_gain: float = 0.0):
         self.plan = plan
+        self.gain, self.rate_gain = gain, rate_gain
 
     def __call__(self, step: int, t: float, obs: dict[str, Any]) -> dict[str, Any]:
         k = min(step, len(self.plan.t) - 1)
+        q = self.plan.q[k].copy()
+        if self.gain or self.rate_gain:
+            ypr = obs["base"]["yaw_pitch_roll"]
+            rates = obs["base"]["angular_rates"]
+            pitch = self.gain * ypr[1] + self.rate_gain * rates[1]
+            roll = self.gain * ypr[2] + self.rate_gain * rates[2]
+            first = 0 if self.plan.stance[k] == 0 else 6
+            side = 1.0 if first == 0 else -1.0
+            q[first + 4] += pitch
+            q[first + 5] += side * roll
         return {
-            "joint_targets": self.plan.q[k].tolist(),
+            "joint_targets": q.tolist(),
             "joint_velocities": self.plan.qd[k].tolist(),
             "joint_torques": self.plan.tau[k].tolist(),
         }
@@ -448,7 +464,7 @@ def walk(
     dt = v.control_dt
     plan = make_plan(config, np.asarray(P, float), v.steps, dt)
     world = build_world(config, model, plan, v.steps)
-    ctrl = controller or PlannedController(plan)
+    ctrl = controller or PlannedController(plan, v.balance_gain, v.balance_rate_gain)
     mbs, h = world.mbs, v.step_size
     n_ctrl = len(plan.t)
     every = max(1, round(dt / h))
@@ -482,6 +498,7 @@ def walk(
             "base": {
                 "position": u[:3].tolist(),
                 "quaternion": _quaternion(u[3], u[4], u[5]).tolist(),
+                "yaw_pitch_roll": u[3:6].tolist(),
                 "velocity": ud[:3].tolist(),
                 "angular_rates": ud[3:6].tolist(),
             },

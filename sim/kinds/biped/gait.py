@@ -81,6 +81,7 @@ class StepSetup:
     turn: float
     lean: float
     stairs: bool
+    tread_offset: float  # stairs: tread centres sit this far ahead of the ankles (mid-foot)
     peak_base: float
     mu: float
     weight: float
@@ -104,6 +105,12 @@ def segment_samples(n: int) -> tuple[int, int, int, int]:
     nd = max(2, round(0.15 * n))
     ns = max(2, (n - 2 * nd) // 2)
     return (nd, ns, ns, nd)
+
+
+def tread_offset(config: BipedConfig) -> float:
+    """On stairs the foot's middle, not its ankle, is at the middle of the tread."""
+    f = config.robot.foot
+    return 0.5 * (f.l_af - f.l_ab) if isinstance(config.terrain, StairsTerrain) else 0.0
 
 
 def make_setup(config: BipedConfig, samples: int | None = None) -> StepSetup:
@@ -145,6 +152,7 @@ def make_setup(config: BipedConfig, samples: int | None = None) -> StepSetup:
         turn=psi,
         lean=g.torso_lean,
         stairs=isinstance(config.terrain, StairsTerrain),
+        tread_offset=tread_offset(config),
         peak_base=max(0.0, rise) if isinstance(config.terrain, StairsTerrain) else 0.0,
         mu=config.terrain.mu,
         weight=model.mass * 9.81,
@@ -304,7 +312,7 @@ def stance_share(s: StepSetup, P: list[Any], seg: int, t: Any) -> Any:
 def terrain_height(ops: Ops, s: StepSetup, x: Any) -> Any:
     """Ground height under x (stance frame): flat, slope or treads one step long."""
     if s.stairs:
-        return s.rise * ops.floor(x / s.L + 0.5)
+        return s.rise * ops.floor((x - s.tread_offset) / s.L + 0.5)
     return x * math.tan(s.slope)
 
 
