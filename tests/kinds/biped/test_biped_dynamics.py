@@ -100,7 +100,7 @@ def test_newton_euler_matches_momentum_rates(model) -> None:
     args = (a, b, c + 0.5, rng.uniform(-0.1, 0.1, 3), rng.uniform(1, 3, 3))
     g = np.array(dy.GRAVITY)
     for t in (0.1, 0.7):
-        q, qd, qdd, p, v, acc, yaw, wz, az = _motion(t, *args)
+        q, qd, qdd, _, _, acc, yaw, wz, az = _motion(t, *args)
         r0 = sp.rot(2, np.cos(yaw), np.sin(yaw))
         dyn = dy.rnea(sp.NP, model, r0, (0, 0, wz), acc, (0, 0, az), q, qd, qdd)
         kin, _, coms = _frames(model, args, t)
