@@ -547,13 +547,14 @@ def walk(
         if v.integrator == "euler"
         else exu.DynamicSolverType.RK44
     )
-    wall = time.perf_counter()
+    wall, cpu = time.perf_counter(), time.process_time()
     ok = bool(mbs.SolveDynamic(ss, solverType=solver))
-    wall = time.perf_counter() - wall
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     if failure:
         raise failure[0]
     flush()
     summary = _summary(model, plan, config, records, raw, ok, wall, state["fell"])
+    summary["cpu_time"] = cpu
     return WalkResult(records=records, summary=summary, plan=plan, footholds=plan.footholds)
 
 
@@ -578,6 +579,11 @@ def _spheres(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _apply(world: World, action: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Set the PD offsets and feed-forward; `action` is {"joint_targets": [14], optional
+    "joint_velocities", "joint_torques"}, or one agent's such action keyed by its name (the
+    shape `bridge.zenoh_cosim.LockStepController` returns)."""
+    if "joint_targets" not in action and len(action) == 1:
+        action = next(iter(action.values()))
     s = world.signs
     q = np.asarray(action["joint_targets"], float)
     if q.shape != (N_JOINTS,) or not np.all(np.isfinite(q)):
@@ -727,6 +733,8 @@ def _summary(
     impulse = float(np.sum(fz[:-1]) * dt) if n > 1 else 0.0
     momentum_gap = (impulse - m * g * span - m * (vz[-1] - vz[0])) / max(m * g * span, 1e-9)
     sim_time = float(t[-1]) if n else 0.0
+    qd = np.array([r["qd"] for r in records])
+    work = float(np.sum(np.abs(tq[:-1] * qd[:-1])) * dt) if n > 1 else 0.0
     return {
         "solver_ok": ok,
         "fell": fell is not None,
@@ -744,6 +752,12 @@ def _summary(
         "cop_vs_zmp_in_foot_max": float(np.max(foot_err)) if foot_err else None,
         "torque_rms_error": float(np.sqrt(np.mean((tq - tp) ** 2))),
         "torque_rms_plan": float(np.sqrt(np.mean(tp**2))),
+        "work_per_step": work / max(sim_time / config.gait.step_time, 1e-9),
+        "planned_work_per_step": float(
+            np.sum(np.abs(plan.tau * plan.qd))
+            * dt
+            / max(len(plan.t) * dt / config.gait.step_time, 1e-9)
+        ),
         "joint_error_max": float(q_err.max()),
         "max_penetration": float(np.max(np.array(raw.pen))) if raw.pen else 0.0,
         "vertical_impulse_error": float(momentum_gap),

@@ -17,6 +17,9 @@ from sim.kinds.biped.config import BipedConfig
 from sim.kinds.biped.problem import BipedProblem
 from sim.kinds.biped.refine import parameters
 
+#: share of refine.max_iter spent on the NLP sampled as the GA samples (the rest: dense)
+COARSE_SHARE = 0.75
+
 
 @dataclass
 class StepSolution:
@@ -46,7 +49,7 @@ def optimise_step(
     P the GA is skipped and IPOPT starts from it."""
     problem = problem or BipedProblem(config)
     timing: dict[str, float] = {}
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     if warm_start is None:
         res = run_ga(
             problem,
@@ -65,18 +68,29 @@ def optimise_step(
     P, work, feasible, refined, info = seed, seed_work, seed_feasible, False, {}
     if config.refine.solutions > 0 and config.refine.max_iter > 0:
         t1 = time.perf_counter()
-        nlp = problem.refinement(seed)
-        r = refine(nlp, problem.objectives, max_iter=config.refine.max_iter)
-        P = parameters(problem, r.w)
-        work, feasible, refined = float(r.F[0]), bool(r.feasible), bool(r.improved)
+        # most iterations on the GA's samples (a third of the cost), the last ones with the
+        # constraints sampled densely; each stage is never worse than its seed
+        coarse = round(COARSE_SHARE * config.refine.max_iter)
+        stages = [(1, coarse), (config.gait.dense_factor, config.refine.max_iter - coarse)]
+        iterations = 0
+        for dense, max_iter in stages:
+            if max_iter <= 0:
+                continue
+            nlp = problem.refinement(P, dense)
+            r = refine(nlp, problem.objectives, max_iter=max_iter)
+            P = parameters(problem, r.w)
+            work, feasible = float(r.F[0]), bool(r.feasible)
+            refined = refined or bool(r.improved)
+            iterations += r.iterations
         info = {
             "status": r.status,
-            "iterations": r.iterations,
+            "iterations": iterations,
             "step": r.step,
             "constraints": nlp.info.get("constraints"),
         }
         timing["refine_s"] = time.perf_counter() - t1
     timing["total_s"] = time.perf_counter() - t0
+    timing["cpu_s"] = time.process_time() - c0  # this process only: less hit by other load
     return StepSolution(
         P=P,
         work=work,

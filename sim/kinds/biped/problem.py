@@ -106,7 +106,7 @@ class BipedProblem(Problem):
 
         return SmoothStep(self)
 
-    def refinement(self, x: np.ndarray) -> NLP:
+    def refinement(self, x: np.ndarray, dense: int | None = None) -> NLP:
         from sim.kinds.biped.refine import build_nlp
 
-        return build_nlp(self, np.asarray(x, float))
+        return build_nlp(self, np.asarray(x, float), dense)

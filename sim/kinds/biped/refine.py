@@ -27,6 +27,7 @@ IPOPT_OPTIONS = {
     "hessian_approximation": "limited-memory",
     "mu_strategy": "monotone",
     "mu_init": 1e-3,  # the seed is near feasible: a small barrier lets it move at once
+    "limited_memory_max_history": 12,
     "tol": 1e-6,
     "acceptable_tol": 1e-3,
     "acceptable_iter": 5,
@@ -90,8 +91,9 @@ class SmoothStep:
             self.rows.append(names)
 
 
-def build_nlp(problem: BipedProblem, x0: np.ndarray) -> NLP:
-    """The refinement NLP around GA solution x0 (P within the GA's bounds)."""
+def build_nlp(problem: BipedProblem, x0: np.ndarray, dense: int | None = None) -> NLP:
+    """The refinement NLP around GA solution x0 (P within the GA's bounds); constraints
+    sampled `dense` (odd; default `gait.dense_factor`) times as densely as the GA does."""
     smooth = problem.smooth
     s, cfg = problem.setup, problem.config
     # IPOPT works on the unit box: P = xl + (xu - xl) w (the parameters' ranges differ 10x)
@@ -103,7 +105,7 @@ def build_nlp(problem: BipedProblem, x0: np.ndarray) -> NLP:
     work = 0
     g = []
     names: list[str] = []
-    dense = cfg.gait.dense_factor
+    dense = cfg.gait.dense_factor if dense is None else dense
     for seg, f in enumerate(smooth.functions):
         # the GA's samples (midpoints of n parts) are every dense-th of the midpoints of
         # n * dense parts (dense odd): one map gives W on the first and g on all
