@@ -7,5 +7,5 @@ gait:
   step_time: 0.6      # s per step (t_c - t_0)
 terrain: {type: flat, mu: 0.8}
 ga: {population: 24, generations: 15}
-refine: {solutions: 1, max_iter: 40}
+refine: {solutions: 1, max_iter: 60}   # IPOPT iterations on the GA samples, then 10 dense
 verify: {solutions: 1, steps: 4}

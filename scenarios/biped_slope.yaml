@@ -8,5 +8,5 @@ gait:
   torso_lean: 0.05    # rad, forward
 terrain: {type: slope, angle: 0.1, mu: 0.8}   # rad, > 0 uphill
 ga: {population: 40, generations: 30}
-refine: {solutions: 1, max_iter: 40}
+refine: {solutions: 1, max_iter: 60}   # IPOPT iterations on the GA samples, then 10 dense
 verify: {solutions: 1, steps: 4}

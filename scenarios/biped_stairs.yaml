@@ -8,5 +8,5 @@ gait:
   clearance: 0.02     # m, least lift of the swing sole over the stair edges
 terrain: {type: stairs, height: 0.04, mu: 0.8}   # m per stair, > 0 up
 ga: {population: 24, generations: 15}
-refine: {solutions: 1, max_iter: 40}
+refine: {solutions: 1, max_iter: 60}   # IPOPT iterations on the GA samples, then 10 dense
 verify: {solutions: 1, steps: 4}

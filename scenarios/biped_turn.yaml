@@ -8,5 +8,5 @@ gait:
   turn: 0.15          # rad per step, > 0 to the left
 terrain: {type: flat, mu: 0.8}
 ga: {population: 24, generations: 15}
-refine: {solutions: 1, max_iter: 40}
+refine: {solutions: 1, max_iter: 60}   # IPOPT iterations on the GA samples, then 10 dense
 verify: {solutions: 1, steps: 4}

@@ -230,7 +230,7 @@ class BipedConfig(ScenarioBase):
     terrain: Terrain = FlatTerrain(type="flat")
     gait: Gait = Gait()
     ga: GAConfig = GAConfig(population=40, generations=30)
-    refine: RefineConfig = RefineConfig(solutions=1, max_iter=40)
+    refine: RefineConfig = RefineConfig(solutions=1, max_iter=60)
     verify: WalkConfig = WalkConfig()
 
     @model_validator(mode="after")

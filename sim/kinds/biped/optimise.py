@@ -17,8 +17,8 @@ from sim.kinds.biped.config import BipedConfig
 from sim.kinds.biped.problem import BipedProblem
 from sim.kinds.biped.refine import parameters
 
-#: share of refine.max_iter spent on the NLP sampled as the GA samples (the rest: dense)
-COARSE_SHARE = 0.75
+#: IPOPT iterations of the final stage, with the ZMP and the other constraints sampled densely
+DENSE_POLISH_ITER = 10
 
 
 @dataclass
@@ -68,10 +68,10 @@ def optimise_step(
     P, work, feasible, refined, info = seed, seed_work, seed_feasible, False, {}
     if config.refine.solutions > 0 and config.refine.max_iter > 0:
         t1 = time.perf_counter()
-        # most iterations on the GA's samples (a third of the cost), the last ones with the
-        # constraints sampled densely; each stage is never worse than its seed
-        coarse = round(COARSE_SHARE * config.refine.max_iter)
-        stages = [(1, coarse), (config.gait.dense_factor, config.refine.max_iter - coarse)]
+        # IPOPT on the GA's samples (a third of the cost) up to refine.max_iter iterations,
+        # then a short polish with the constraints sampled densely; each stage is never worse
+        # than its seed
+        stages = [(1, config.refine.max_iter), (config.gait.dense_factor, DENSE_POLISH_ITER)]
         iterations = 0
         for dense, max_iter in stages:
             if max_iter <= 0:

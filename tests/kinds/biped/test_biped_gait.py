@@ -17,7 +17,7 @@ from sim.kinds.biped.refine import smooth_work
 from sim.kinds.biped.zmp import zmp
 from sim.scenario import parse_scenario
 
-TINY = ["seed=2", "ga.population=24", "ga.generations=15", "refine.max_iter=40"]
+TINY = ["seed=2", "ga.population=24", "ga.generations=15", "refine.max_iter=60"]
 
 
 @pytest.fixture(scope="module")
@@ -159,3 +159,9 @@ def test_a_foot_too_small_for_the_zmp_is_an_infeasible_result_with_its_reason() 
     assert not res.feasible
     assert "zmp" in res.decoded["violated"]
     assert res.decoded["constraints"]["zmp"] > 0
+
+
+def test_same_seed_same_step(config, problem, solved) -> None:
+    again = optimise_step(config, problem=BipedProblem(config))
+    np.testing.assert_array_equal(again.P, solved.P)
+    assert again.work == solved.work

@@ -15,7 +15,7 @@ from sim.kinds.biped.optimise import optimise_step
 from sim.kinds.biped.problem import BipedProblem
 from sim.scenario import parse_scenario
 
-TINY = ["seed=2", "ga.population=24", "ga.generations=15", "refine.max_iter=40"]
+TINY = ["seed=2", "ga.population=24", "ga.generations=15", "refine.max_iter=60"]
 
 
 @pytest.fixture(scope="module")
