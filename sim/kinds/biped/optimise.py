@@ -72,7 +72,7 @@ def optimise_step(
         # then a short polish with the constraints sampled densely; each stage is never worse
         # than its seed
         stages = [(1, config.refine.max_iter), (config.gait.dense_factor, DENSE_POLISH_ITER)]
-        iterations = 0
+        iterations, done = 0, []
         for dense, max_iter in stages:
             if max_iter <= 0:
                 continue
@@ -82,12 +82,17 @@ def optimise_step(
             work, feasible = float(r.F[0]), bool(r.feasible)
             refined = refined or bool(r.improved)
             iterations += r.iterations
-        info = {
-            "status": r.status,
-            "iterations": iterations,
-            "step": r.step,
-            "constraints": nlp.info.get("constraints"),
-        }
+            done.append(
+                {
+                    "dense_factor": dense,
+                    "status": r.status,
+                    "iterations": r.iterations,
+                    "step": r.step,
+                    "constraints": nlp.info.get("constraints"),
+                    "work": work,
+                }
+            )
+        info = {"iterations": iterations, "stages": done}
         timing["refine_s"] = time.perf_counter() - t1
     timing["total_s"] = time.perf_counter() - t0
     timing["cpu_s"] = time.process_time() - c0  # this process only: less hit by other load

@@ -165,3 +165,14 @@ def test_same_seed_same_step(config, problem, solved) -> None:
     again = optimise_step(config, problem=BipedProblem(config))
     np.testing.assert_array_equal(again.P, solved.P)
     assert again.work == solved.work
+
+
+def test_a_slope_the_zmp_cannot_satisfy_is_an_infeasible_result_with_its_reason() -> None:
+    cfg = parse_scenario(
+        "name: t\nkind: biped\nterrain: {type: slope, angle: 0.45, mu: 2.0}\n",
+        overrides=["ga.population=12", "ga.generations=3", "refine.max_iter=3"],
+    )
+    res = optimise_step(cfg)
+    assert not res.feasible
+    assert "zmp" in res.decoded["violated"]
+    assert np.isfinite(res.work)
