@@ -166,6 +166,31 @@ class Ground:
     rise: float = 0.0
     offset: float = 0.0
 
+    def contact(self, c: np.ndarray, r: float) -> tuple[float, np.ndarray]:
+        """Penetration of a sphere (centre c, radius r) into the ground and the ground's
+        outward normal there (x-z profile: the plane, or the treads and risers)."""
+        if self.kind != "stairs":
+            n = np.array([-math.sin(self.slope), 0.0, math.cos(self.slope)])
+            return r - float((c[2] - c[0] * math.tan(self.slope)) * n[2]), n
+        k = math.floor((c[0] - self.offset) / self.tread + 0.5)
+        best, normal = -math.inf, np.array([0.0, 0.0, 1.0])
+        for j in (k - 1, k, k + 1):
+            x0 = (j - 0.5) * self.tread + self.offset
+            x1 = x0 + self.tread
+            z = j * self.rise
+            # the tread's top face and the corner points at its ends
+            px = min(max(c[0], x0), x1)
+            d = np.array([c[0] - px, 0.0, c[2] - z])
+            dist = float(np.hypot(d[0], d[2]))
+            if x0 <= c[0] <= x1 and c[2] < z:
+                dist = -(z - c[2])  # inside, below this tread's top
+                d = np.array([0.0, 0.0, 1.0])
+            pen = r - dist
+            if pen > best:
+                best = pen
+                normal = d / max(np.linalg.norm(d), 1e-12) if dist > 0 else np.array([0, 0, 1.0])
+        return best, normal
+
     def height(self, x: np.ndarray) -> np.ndarray:
         if self.kind == "stairs":
             return self.rise * np.floor((np.asarray(x) - self.offset) / self.tread + 0.5)
@@ -564,17 +589,19 @@ def _hold(raw: _Raw) -> dict[str, Any]:
 
 
 def _spheres(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sphere bottoms, their normal forces (GeneralContact's penalty law: stiffness and
-    damping of sphere and ground in series) and penetrations; left foot first."""
+    """Sphere contact points, the vertical part of their normal forces (GeneralContact's
+    penalty law: stiffness and damping of sphere and ground in series, as Exudyn does not keep
+    contact forces for explicit solvers) and penetrations; left foot first."""
     mbs = world.mbs
     pts, fz, pen = np.zeros((8, 3)), np.zeros(8), np.zeros(8)
     for i, mk in enumerate(world.spheres["left"] + world.spheres["right"]):
         p = np.asarray(mbs.GetMarkerOutput(mk, exu.OutputVariableType.Position), float)
-        vz = float(mbs.GetMarkerOutput(mk, exu.OutputVariableType.Velocity)[2])
-        d = float(world.ground.height(p[0])) + world.radius - p[2]
-        pts[i] = p - (0.0, 0.0, world.radius)
+        vel = np.asarray(mbs.GetMarkerOutput(mk, exu.OutputVariableType.Velocity), float)
+        d, n = world.ground.contact(p, world.radius)
+        pts[i] = p - world.radius * n
         pen[i] = d
-        fz[i] = max(0.0, world.k_eff * d - world.d_eff * vz) if d > 0 else 0.0
+        if d > 0:  # normal force along n; its vertical part (friction is not seen here)
+            fz[i] = max(0.0, world.k_eff * d - world.d_eff * float(vel @ n)) * n[2]
     return pts, fz, pen
 
 

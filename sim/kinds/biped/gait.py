@@ -22,8 +22,10 @@ P (bounds in `bounds`):
     P9 foot_h  swing-foot lift at tm, m (above the higher tread on stairs)
 
 Hip x is a cubic through (t0, tc) with the end speeds; hip y and z are clamped cubic splines
-through (t0, tm, tc); the swing foot's sole point moves as a cubic from -L to +L (zero speed at
-lift-off and touch-down) and rises along a clamped spline through (td1, tm, td2). With a
+through (t0, tm, tc); the swing foot's sole point rises along a clamped cubic spline through
+(td1, tm, td2) and moves from -L to +L along a cubic with zero end speeds (on stairs a quintic,
+zero speed and acceleration at both ends, so that the sole rises before it moves over the
+stair edge; the cubic needs less work elsewhere). With a
 turning angle psi the swing foot turns from -psi to +psi about the vertical and the pelvis
 from -psi/2 to +psi/2 (constant rate), positions rotating with half the foot's yaw: a steady
 turn of psi per step. The joint velocities and accelerations are central differences of the
@@ -58,6 +60,8 @@ PARAM_NAMES = (
 )
 PARAM_UNITS = ("1", "m", "L/T", "m", "m", "m", "m", "m/s", "m")
 FD_STEP = 1e-4  # s
+#: m, on stairs a sole corner keeps clear of the tread this far ahead (toes) or behind (heels)
+EDGE_MARGIN = 0.02
 #: phase of each of the four spline segments [t0,td1], [td1,tm], [tm,td2], [td2,tc]
 PHASES = ("dsp1", "ssp", "ssp", "dsp2")
 
@@ -260,7 +264,12 @@ def swing_foot(ops: Ops, s: StepSetup, P: list[Any], seg: int, t: Any) -> tuple[
     _, td1, _, td2, _ = knots(s, P[0])
     span = td2 - td1
     sig = (t - td1) / span
-    smooth = 3 * sig * sig - 2 * sig * sig * sig
+    if s.stairs:
+        # quintic: zero speed and acceleration at lift-off and touch-down, and slower than
+        # the lift at first, so the sole rises before it moves over the stair edge
+        smooth = sig * sig * sig * (10 - 15 * sig + 6 * sig * sig)
+    else:  # cubic: less peak speed, less work
+        smooth = 3 * sig * sig - 2 * sig * sig * sig
     L, psi = s.L, s.turn
     xf = -L + 2 * L * smooth
     yaw = -psi + 2 * psi * smooth
@@ -383,6 +392,9 @@ def sample(ops: Ops, s: StepSetup, P: list[Any], seg: int, u: Any) -> dict[str, 
         for corner in m.sole_corners():
             pt = sp.add(ankle, sp.matvec(rot, sp.const_vec(corner)))
             gaps.append(pt[2] - terrain_height(ops, s, pt[0]))
+            if s.stairs:  # toes look ahead, heels behind: a stair edge close by counts
+                ahead = EDGE_MARGIN if corner[0] > 0 else -EDGE_MARGIN
+                gaps.append(pt[2] - terrain_height(ops, s, pt[0] + ahead))
         gap = gaps[0]
         for g in gaps[1:]:
             gap = ops.fmin(gap, g)
