@@ -69,8 +69,8 @@ def main() -> None:
     args = parser.parse_args()
     registry.KINDS.setdefault("biped", ("sim.kinds.biped.config:BipedConfig", "-:-"))
     from sim.kinds.biped.exudyn_model import walk
-    from sim.kinds.biped.optimise import optimise_step
     from sim.kinds.biped.problem import BipedProblem
+    from tools.biped_optimise import optimise_step
 
     config = load_scenario(SCENARIO)
     runs = []

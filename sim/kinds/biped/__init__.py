@@ -4,6 +4,8 @@ optimised by a GA then IPOPT, and walked in Exudyn.
 Modules: `config` (schema), `model` (the one description of the tree), `spatial` (vector
 algebra over numpy or CasADi), `dynamics` (kinematics, leg IK, recursive Newton-Euler),
 `gait` (the 9 parameters to joint trajectories and torques), `zmp` (support polygons),
-`problem` (the GA Problem), `refine` (its CasADi NLP), `optimise` (GA + IPOPT as one call),
-`exudyn_model` (the walk), `figures` (gait.png).
+`problem` (the GA Problem), `refine` (its CasADi NLP),
+`exudyn_model` (the walk), `figures` (gait.png). GA + IPOPT as one call, a function of
+(config, optional warm start P), is `tools.biped_optimise.optimise_step` (sim imports no
+optim).
 """

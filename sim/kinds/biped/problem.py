@@ -54,6 +54,15 @@ class BipedProblem(Problem):
         )
         return G
 
+    def dense_constraints(self, x: np.ndarray, factor: int | None = None) -> np.ndarray:
+        """G of one gait with every constraint sampled `factor` (default gait.dense_factor)
+        times as densely, the ZMP against the support polygon itself (no safety margin)."""
+        f = factor or self.config.gait.dense_factor
+        arr = self.step(np.asarray(x, float)[None], tuple(n * f for n in self.setup.samples))
+        G = self.constraint_values(arr)[0]
+        G[0] = float((-arr.margin).max())
+        return G
+
     def evaluate(self, X: np.ndarray) -> Evaluation:
         arr = self.step(X)
         W = arr.work()
@@ -85,6 +94,7 @@ class BipedProblem(Problem):
             "P_vector": [float(v) for v in x],
             "work": W,
             "zmp_margin": float(arr.margin[0].min()),
+            "zmp_margin_dense": -float(self.dense_constraints(x)[0]),
             "knots": [float(k) for k in np.ravel(gait.knots(s, x[0]))],
             "constraints": {n: float(v) for n, v in zip(CONSTRAINTS, G, strict=True)},
             "violated": [n for n, v in zip(CONSTRAINTS, G, strict=True) if v > 0],

@@ -11,11 +11,11 @@ from optim.refine import refine
 from sim.kinds.biped import dynamics as dy
 from sim.kinds.biped import gait
 from sim.kinds.biped import spatial as sp
-from sim.kinds.biped.optimise import optimise_step
 from sim.kinds.biped.problem import CONSTRAINTS, BipedProblem
 from sim.kinds.biped.refine import smooth_work
 from sim.kinds.biped.zmp import zmp
 from sim.scenario import parse_scenario
+from tools.biped_optimise import optimise_step
 
 TINY = ["seed=2", "ga.population=24", "ga.generations=15", "refine.max_iter=60"]
 

@@ -11,9 +11,9 @@ import pytest
 
 from sim.kinds.biped.exudyn_model import make_ground, make_plan, walk
 from sim.kinds.biped.figures import gait_data, gait_figure
-from sim.kinds.biped.optimise import optimise_step
 from sim.kinds.biped.problem import BipedProblem
 from sim.scenario import parse_scenario
+from tools.biped_optimise import optimise_step
 
 TINY = ["seed=2", "ga.population=24", "ga.generations=15", "refine.max_iter=60"]
 

@@ -1,4 +1,4 @@
-"""One step's whole optimisation as one call: GA over P (or a given warm start), then IPOPT
+"""The biped kind's step optimisation as one call: GA over P (or a given warm start), then IPOPT
 from the best, re-judged with the exact code. Callable as a function of (config, optional
 warm start P), as the gait dataset's sweeps and its learned warm starts need."""
 
@@ -69,12 +69,16 @@ def optimise_step(
     if config.refine.solutions > 0 and config.refine.max_iter > 0:
         t1 = time.perf_counter()
         # IPOPT on the GA's samples (a third of the cost) up to refine.max_iter iterations,
-        # then a short polish with the constraints sampled densely; each stage is never worse
-        # than its seed
+        # then the constraints sampled densely: if that optimum keeps them all (the ZMP inside
+        # the support polygon between the GA's samples too) it stands, else IPOPT goes on with
+        # the dense NLP; each stage is never worse than its seed
         stages = [(1, config.refine.max_iter), (config.gait.dense_factor, DENSE_POLISH_ITER)]
         iterations, done = 0, []
         for dense, max_iter in stages:
             if max_iter <= 0:
+                continue
+            if done and feasible and np.all(problem.dense_constraints(P, dense) <= 0.0):
+                done.append({"dense_factor": dense, "status": "kept at dense samples"})
                 continue
             nlp = problem.refinement(P, dense)
             r = refine(nlp, problem.objectives, max_iter=max_iter)
