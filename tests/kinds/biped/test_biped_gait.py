@@ -42,6 +42,7 @@ def test_optimised_step_is_feasible_and_better_than_its_ga_seed(solved) -> None:
     assert solved.feasible
     assert solved.decoded["violated"] == []
     assert solved.decoded["zmp_margin"] > 0
+    assert solved.decoded["zmp_margin_dense"] > 0  # inside between the GA's samples too
     assert solved.work <= solved.seed_work + 1e-9
     assert 1.0 < solved.work < 50.0  # J per step of a 25 kg robot
 

@@ -126,3 +126,42 @@ def test_stairs_ground_has_treads_and_risers() -> None:
 def test_gait_png_is_written(tmp_path, config, gait_P) -> None:
     out = gait_figure(tmp_path / "gait.png", gait_data(BipedProblem(config), gait_P))
     assert out.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_exudyn_tree_is_the_optimisers_model(config, gait_P) -> None:
+    """One description: Exudyn's mass matrix and right-hand side (gravity, Coriolis) of the
+    KinematicTree equal the Newton-Euler of the optimiser's model at a random state."""
+    import exudyn as exu
+
+    from sim.kinds.biped import dynamics as dy
+    from sim.kinds.biped import spatial as sp
+    from sim.kinds.biped.exudyn_model import build_world, mass_matrix
+    from sim.kinds.biped.model import build_model
+
+    model = build_model(config)
+    plan = make_plan(config, gait_P, 1, config.verify.control_dt)
+    world = build_world(config, model, plan, 1)
+    mbs = world.mbs
+    for name in ("jointPControlVector", "jointDControlVector", "jointForceVector"):
+        mbs.SetObjectParameter(world.tree, name, [0.0] * 20)
+    rng = np.random.default_rng(4)
+    q, qd = rng.uniform(-0.3, 0.3, 14), rng.uniform(-1, 1, 14)
+    q[3] = q[9] = 0.6
+    u = np.concatenate([[0.1, 0.2, 2.0, 0, 0, 0], world.signs * q])  # clear of the ground
+    ud = np.concatenate([[0.3, -0.2, 0.1, 0, 0, 0], world.signs * qd])
+    solver = exu.MainSolverStatic()
+    solver.InitializeSolver(mbs, exu.SimulationSettings())
+    mbs.systemData.SetODE2Coordinates(u.tolist(), exu.ConfigurationType.Current)
+    mbs.systemData.SetODE2Coordinates_t(ud.tolist(), exu.ConfigurationType.Current)
+    solver.ComputeMassMatrix(mbs)
+    solver.ComputeODE2RHS(mbs)
+    M = np.array(solver.GetSystemMassMatrix())[:20, :20]
+    rhs = np.array(solver.GetSystemResidual())[:20]
+    # Exudyn's base: x, y, z, then rotations about z, y, x; right-leg roll/yaw mirrored
+    perm = [0, 1, 2, 5, 4, 3, *range(6, 20)]
+    S = np.concatenate([np.ones(6), world.signs])
+    mine = mass_matrix(model, q)[np.ix_(perm, perm)] * np.outer(S, S)
+    np.testing.assert_allclose(M, mine, atol=1e-10)
+    dyn = dy.rnea(sp.NP, model, sp.I3, sp.ZERO, sp.ZERO, sp.ZERO, list(q), list(qd), [0.0] * 14)
+    bias = np.concatenate([dyn.f0, dyn.n0, dyn.tau])[perm] * S
+    np.testing.assert_allclose(rhs, -bias, atol=1e-10)
