@@ -89,7 +89,7 @@ class BipedProblem(Problem):
             for j, name in enumerate(JOINTS)
         }
         s = self.setup
-        return {
+        out = {
             "P": {n: float(v) for n, v in zip(gait.PARAM_NAMES, x, strict=True)},
             "P_vector": [float(v) for v in x],
             "work": W,
@@ -107,6 +107,24 @@ class BipedProblem(Problem):
                 "turn": s.turn,
             },
         }
+        if s.turn != 0.0:
+            # a steady turn alternates this step and the mirror image of the step turning the
+            # other way (the other foot's): same P, judged too
+            ev = self.mirror.evaluate(x[None])
+            out["mirror_step"] = {
+                "work": float(ev.F[0, 0]),
+                "feasible": bool(ev.feasible[0]),
+                "constraints": {n: float(v) for n, v in zip(CONSTRAINTS, ev.G[0], strict=True)},
+            }
+        return out
+
+    @cached_property
+    def mirror(self) -> BipedProblem:
+        """The same step turning the other way (the walk's odd steps, mirrored)."""
+        g = self.config.gait
+        return BipedProblem(
+            self.config.model_copy(update={"gait": g.model_copy(update={"turn": -g.turn})})
+        )
 
     # -- smooth twin for CasADi ----------------------------------------------------------
     @cached_property
