@@ -1,0 +1,29 @@
+"""Each shipped biped scenario end to end: its optimised step is feasible and the robot walks
+it in Exudyn without falling (two steps here; the scenarios walk four)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from sim.kinds.biped.exudyn_model import walk
+from sim.scenario import load_scenario
+from tools.biped_optimise import optimise_step
+
+ROOT = Path(__file__).resolve().parents[3]
+BIPED = sorted((ROOT / "scenarios").glob("biped_*.yaml"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", BIPED, ids=[p.stem for p in BIPED])
+def test_scenario_step_is_feasible_and_walked(path: Path) -> None:
+    config = load_scenario(path, ["verify.steps=2"])
+    step = optimise_step(config)
+    assert step.feasible, step.decoded["violated"]
+    assert step.work <= step.seed_work + 1e-9
+    s = walk(config, step.P).summary
+    assert not s["fell"]
+    assert s["max_penetration"] < 5e-3
+    assert abs(s["vertical_impulse_error"]) < 0.05
+    assert s["distance"] == pytest.approx(s["planned_distance"], rel=0.25)
