@@ -204,7 +204,7 @@ class WalkConfig(BaseModel):
     )
     sphere_radius: float = Field(default=0.01, gt=0, le=0.1, description="m, foot spheres")
     bandwidth: float = Field(
-        default=25.0, gt=0, le=500, description="rad/s, joint PD bandwidth (gains from inertia)"
+        default=10.0, gt=0, le=500, description="rad/s, joint PD bandwidth (gains from inertia)"
     )
     balance_gain: float = Field(
         default=2.0,
