@@ -12,13 +12,18 @@ from sim.scenario import load_scenario
 from tools.biped_optimise import optimise_step
 
 ROOT = Path(__file__).resolve().parents[3]
-BIPED = sorted((ROOT / "scenarios").glob("biped_*.yaml"))
+CASES = [(p, []) for p in sorted((ROOT / "scenarios").glob("biped_*.yaml"))] + [
+    (ROOT / "scenarios" / "biped_slope.yaml", ["terrain.angle=-0.1"]),  # downhill
+    (ROOT / "scenarios" / "biped_stairs.yaml", ["terrain.height=-0.04"]),  # downstairs
+]
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("path", BIPED, ids=[p.stem for p in BIPED])
-def test_scenario_step_is_feasible_and_walked(path: Path) -> None:
-    config = load_scenario(path, ["verify.steps=2"])
+@pytest.mark.parametrize(
+    ("path", "overrides"), CASES, ids=[p.stem + ("_down" if o else "") for p, o in CASES]
+)
+def test_scenario_step_is_feasible_and_walked(path: Path, overrides: list[str]) -> None:
+    config = load_scenario(path, ["verify.steps=2", *overrides])
     step = optimise_step(config)
     assert step.feasible, step.decoded["violated"]
     assert step.work <= step.seed_work + 1e-9
