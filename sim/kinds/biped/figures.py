@@ -38,7 +38,8 @@ def gait_data(problem: Any, P: np.ndarray, samples: int = 40) -> dict[str, Any]:
             "lift_off": _sole(s, s.lift_off),
             "landing": _sole(s, s.landing),
         },
-        "work": float(arr.work()[0]),
+        "work": float(problem.evaluate(np.asarray(P, float)[None]).F[0, 0]),
+        "work_dense": float(arr.work()[0]),
         "margin": float(arr.margin[0].min()),
         "joints": list(JOINTS),
     }
@@ -107,10 +108,12 @@ def gait_figure(path: str | Path, data: dict[str, Any]) -> Path:
     ax_z.set_aspect("equal")
     ax_z.set_xlabel("x (m), stance foot frame")
     ax_z.set_ylabel("y (m)")
-    ax_z.set_title(f"ZMP (margin {1e3 * data['margin']:.1f} mm)", fontsize=9)
+    ax_z.set_title(f"ZMP (least margin {1e3 * data['margin']:.1f} mm, dense samples)", fontsize=9)
     ax_z.legend(fontsize=7, loc="upper left")
     ax_z.grid(alpha=0.3)
-    fig.suptitle(f"Biped step: W = {data['work']:.2f} J per step", fontsize=11)
+    dense = data.get("work_dense")
+    extra = f" ({dense:.2f} J sampled densely)" if dense is not None else ""
+    fig.suptitle(f"Biped step: W = {data['work']:.2f} J per step{extra}", fontsize=11)
     fig.tight_layout()
     out = Path(path)
     fig.savefig(out)
