@@ -10,7 +10,7 @@ equals it. So a refined solution never loses to its seed.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import casadi as ca
@@ -31,6 +31,33 @@ class Refined:
     status: str
     iterations: int
     step: float
+    #: per stage of a staged NLP (`NLP.then`): status, iterations, step; empty for one stage
+    stages: tuple[dict[str, Any], ...] = ()
+
+
+def refine_stages(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Refined:
+    """Refine, then each further stage the NLP asks for (`nlp.then`), each from the point the
+    stage before accepted, so the result is never worse than the first seed. Iterations add
+    up; status and step are the last stage's."""
+    r = refine(nlp, objectives, max_iter=max_iter)
+    done = [r]
+    while nlp.then is not None:
+        nxt = nlp.then(r.w, r.feasible)
+        if nxt is None:
+            break
+        nlp = nxt
+        r = refine(nlp, objectives, max_iter=max_iter)
+        done.append(r)
+    if len(done) == 1:
+        return r
+    return replace(
+        r,
+        improved=any(d.improved for d in done),
+        iterations=sum(d.iterations for d in done),
+        stages=tuple(
+            {"status": d.status, "iterations": d.iterations, "step": d.step} for d in done
+        ),
+    )
 
 
 def dominates_or_equals(
@@ -42,7 +69,10 @@ def dominates_or_equals(
 
 
 def refine(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Refined:
-    """Refine one solution; returns the accepted point (possibly the seed itself)."""
+    """Refine one solution; returns the accepted point (possibly the seed itself).
+
+    `nlp.info["ipopt"]` (optional) holds IPOPT options of the kind's own that override the
+    defaults here (e.g. a limited-memory Hessian for a costly model)."""
     sign = [(-1.0 if o.sense == "max" else 1.0) for o in objectives]
     no_worse = ca.vertcat(*[s * o for s, o in zip(sign, nlp.objectives, strict=True)])
     # bounds from the smooth model's own values at the seed (it may use stand-ins), tightened
@@ -59,7 +89,13 @@ def refine(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Re
         {"x": nlp.w, "f": f, "g": g},
         {
             "print_time": False,
-            "ipopt": {"print_level": 0, "sb": "yes", "max_iter": max_iter, "tol": 1e-10},
+            "ipopt": {
+                "print_level": 0,
+                "sb": "yes",
+                "max_iter": max_iter,
+                "tol": 1e-10,
+                **nlp.info.get("ipopt", {}),
+            },
         },
     )
     sol = solver(x0=nlp.w0, lbx=nlp.lbw, ubx=nlp.ubw, lbg=lbg, ubg=ubg)
@@ -71,8 +107,11 @@ def refine(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Re
     ev = nlp.exact(candidates)
     seed_ev = ev.F[-1]
     for i, t in enumerate([*steps, 0.0]):
-        ok = bool(ev.feasible[i]) or not bool(ev.feasible[-1])
-        if ok and dominates_or_equals(ev.F[i], seed_ev, objectives):
+        # a feasible seed only gives way to feasible points that are nowhere worse; an
+        # infeasible one to any feasible point (feasibility first), or to one nowhere worse
+        better = dominates_or_equals(ev.F[i], seed_ev, objectives)
+        feasible = bool(ev.feasible[i])
+        if (feasible and better) if ev.feasible[-1] else (feasible or better):
             w = candidates[i]
             return Refined(
                 w=w,

@@ -22,7 +22,7 @@ from bridge.mcap_sink import McapSink
 from bridge.rerun_sink import RerunSink
 from bridge.sink import FanOut, Sink
 from optim.ga import GenerationReport, run_ga
-from optim.refine import refine
+from optim.refine import refine_stages
 from optim.select import hypervolume, spread, unique_rows
 from optim.single import SingleObjective
 from sim.core import registry
@@ -225,29 +225,32 @@ def _optimise(
         )
     )
 
-    # refine a spread of the feasible front
+    # refine a spread of the feasible front; with none feasible, the least violating GA
+    # solution (the GA's best, first in its order): IPOPT may restore feasibility
     t = time.perf_counter()
-    picks = (
-        [
+    if feasible_idx:
+        picks = [
             feasible_idx[j]
             for j in spread(F_keep[feasible_idx], problem.objectives, config.refine.solutions)
         ]
-        if feasible_idx
-        else []
-    )
+    else:
+        picks = [0][: config.refine.solutions] if solutions else []
     refined: list[dict[str, Any]] = []
     for n, j in enumerate(picks):
         nlp = problem.refinement(ga.X[keep[j]])
         if nlp is None:
             continue
-        r = refine(nlp, problem.objectives, max_iter=config.refine.max_iter)
+        r = refine_stages(nlp, problem.objectives, max_iter=config.refine.max_iter)
+        solver: dict[str, Any] = {"status": r.status, "iterations": r.iterations, "step": r.step}
+        if r.stages:
+            solver["stages"] = list(r.stages)
         sol = {
             "objectives": _objectives(problem, r.F),
             "feasible": r.feasible,
             "stage": "refined",
             "seed_solution": j,
             "improved": r.improved,
-            "solver": {"status": r.status, "iterations": r.iterations, "step": r.step},
+            "solver": solver,
         }
         sol |= r.decoded
         refined.append(sol)

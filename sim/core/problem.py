@@ -73,6 +73,8 @@ class NLP:
     expressions in the Problem's objective order and senses; `g` with bounds are the smooth
     constraints. `exact(W)` evaluates candidate vectors W (m, n_w) with the Problem's own,
     non-smooth code, and `decode(w)` describes one, so refined and GA solutions are judged alike.
+    `info` carries facts about the NLP; its "ipopt" entry, if any, overrides IPOPT options.
+    `then` chains stages: each is refined from the point the one before accepted.
     """
 
     w: Any
@@ -86,3 +88,6 @@ class NLP:
     exact: Callable[[np.ndarray], Evaluation]
     decode: Callable[[np.ndarray], dict[str, Any]]
     info: dict[str, Any] = field(default_factory=dict)
+    #: a further stage (e.g. the constraints sampled densely): given the point this stage
+    #: accepted and whether it is feasible, the NLP to refine it with next, or None
+    then: Callable[[np.ndarray, bool], NLP | None] | None = None

@@ -46,6 +46,7 @@ BUILTIN: dict[str, str] = {
     "push": "sim.kinds.swarm:PUSH",
     "capture_and_push": "sim.kinds.swarm:CAPTURE_AND_PUSH",
     "rover": "sim.kinds.rover:SPEC",
+    "biped": "sim.kinds.biped:SPEC",
 }
 
 

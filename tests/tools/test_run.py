@@ -72,6 +72,7 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
         "grasp": ["pareto.png", "convergence.png", "grasps.png"],
         "swarm_capture": ["convergence.png", "arena.png"],
         "rover": ["pareto.png", "convergence.png", "terrain.png"],
+        "biped": ["convergence.png", "gait.png"],
     }.get(result["kind"], ["arena.png", "push.png"])
     for name in pictures:
         assert (run / name).read_bytes()[:4] == b"\x89PNG", name
@@ -92,9 +93,11 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
     facts = json.loads(read_attachment(run / "recording.mcap", "object.json"))
     if kind == "rover":
         assert len(facts["terrain"]["extent"]) == 2 and facts["rocks"]
+    elif kind == "biped":
+        assert facts["robot"]["dof"] == 14
     else:
         assert len(facts["object"]["vertices"]) >= 3
-    if kind not in ("grasp", "rover"):
+    if kind not in ("grasp", "rover", "biped"):
         assert facts["robot_radius"] > 0
     # the .rrd opens with rerun's reader, with both timelines
     chunks = list(RrdReader(str(run / "recording.rrd")).stream())

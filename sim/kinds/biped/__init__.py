@@ -1,0 +1,21 @@
+"""The `biped` kind: a 14-DOF biped's energy-optimal step under the ZMP constraint (lecture 20),
+optimised by a GA then IPOPT, and walked in Exudyn.
+
+Modules: `config` (schema), `model` (the one description of the tree), `spatial` (vector
+algebra over numpy or CasADi), `dynamics` (kinematics, leg IK, recursive Newton-Euler),
+`gait` (the 9 parameters to joint trajectories and torques), `zmp` (support polygons),
+`problem` (the GA Problem), `refine` (its CasADi NLP),
+`exudyn_model` (the walk), `figures` (gait.png). GA + IPOPT as one call, a function of
+(config, optional warm start P), is `tools.biped_optimise.optimise_step` (sim imports no
+optim).
+"""
+
+from sim.core.registry import KindSpec
+
+SPEC = KindSpec(
+    name="biped",
+    config="sim.kinds.biped.config:BipedConfig",
+    kind="sim.kinds.biped.kind:BipedKind",
+    example="scenarios/biped_flat.yaml",
+    smoke=("ga.population=12", "ga.generations=3", "refine.max_iter=8", "verify.steps=1"),
+)

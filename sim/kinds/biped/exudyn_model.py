@@ -1,0 +1,799 @@
+"""The optimised step walked for several steps in Exudyn.
+
+The robot is one floating-base `KinematicTree` (Px, Py, Pz, Rz, Ry, Rx, then the 14 joints of
+`sim.kinds.biped.model`, the same description the optimiser used); each foot carries four
+contact spheres at its sole's corners in a `GeneralContact` with the ground (flat, slope or
+stairs as triangles). The joints follow the plan with the tree's own PD (`jointPControlVector`,
+`jointDControlVector`) and the planned torques as feed-forward (`jointForceVector`); the
+offsets are set once per control step by `controller(step, t, obs) -> action` (default: the
+plan), so an external agent can drive the robot in lock step. Integration: explicit (Euler or
+RK44) with small steps, so Exudyn does the work and Python only runs at control instants.
+
+Measured per control step: base pose, joint angles, link points, centre of mass, the centre
+of pressure of the contact spheres (normal forces from their penetration, the contact law of
+`GeneralContact`: stiffnesses and dampings of sphere and triangle in series) against the
+planned ZMP, contact forces per foot, and the torques the joints applied (PD + feed-forward)
+against the plan.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import exudyn as exu
+import exudyn.itemInterface as eii
+import numpy as np
+
+from sim.kinds.biped import dynamics as dy
+from sim.kinds.biped import gait
+from sim.kinds.biped import spatial as sp
+from sim.kinds.biped.config import BipedConfig, SlopeTerrain, StairsTerrain
+from sim.kinds.biped.model import (
+    LEFT_FOOT_LINK,
+    N_JOINTS,
+    RIGHT_FOOT_LINK,
+    BipedModel,
+    build_model,
+)
+
+Controller = Callable[[int, float, dict[str, Any]], dict[str, Any]]
+N_BASE = 6
+BASE_TYPES = ("PrismaticX", "PrismaticY", "PrismaticZ", "RevoluteZ", "RevoluteY", "RevoluteX")
+AXIS_TYPES = ("RevoluteX", "RevoluteY", "RevoluteZ")
+FEET = {"left": LEFT_FOOT_LINK, "right": RIGHT_FOOT_LINK}
+
+
+# -- the plan over several steps --------------------------------------------------------------
+@dataclass
+class Plan:
+    """The planned walk sampled at the control instants (world frame)."""
+
+    t: np.ndarray
+    q: np.ndarray  # (n, 14)
+    qd: np.ndarray
+    tau: np.ndarray
+    zmp: np.ndarray  # (n, 3)
+    pelvis: np.ndarray  # (n, 3)
+    pelvis_yaw: np.ndarray
+    com: np.ndarray
+    stance: np.ndarray  # (n,) 0 left, 1 right foot in stance
+    stance_sole: np.ndarray  # (n, 3) the stance foot's sole point
+    stance_yaw: np.ndarray  # (n,)
+    footholds: list[dict[str, Any]]  # every foot placement: side, sole point, yaw
+    pelvis_v0: np.ndarray  # initial pelvis velocity
+    yaw_rate0: float
+
+
+def _swap(q: np.ndarray) -> np.ndarray:
+    """Joint vector of the mirror image (left and right legs swap, torso roll flips)."""
+    out = np.concatenate([q[..., 6:12], q[..., 0:6], q[..., 12:14]], axis=-1)
+    out[..., 13] = -out[..., 13]
+    return out
+
+
+def make_plan(config: BipedConfig, P: np.ndarray, steps: int, dt: float) -> Plan:
+    """`steps` steps of gait P laid end to end: even steps on the left foot, odd steps the
+    mirror image on the right (turning: the mirror of the step turning the other way, so the
+    heading advances by the turn every step)."""
+    T = config.gait.step_time
+    setups = {1.0: gait.make_setup(config)}
+    if config.gait.turn != 0.0:
+        turned = config.model_copy(
+            update={"gait": config.gait.model_copy(update={"turn": -config.gait.turn})}
+        )
+        setups[-1.0] = gait.make_setup(turned)
+    n_per = round(T / dt)
+    local_t = np.arange(n_per) * dt
+    origin, heading = np.zeros(3), 0.0
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in ("t", "q", "qd", "tau", "zmp")}
+    parts |= {"pelvis": [], "yaw": [], "com": [], "stance": [], "sole": [], "sole_yaw": []}
+    first = setups[1.0]
+    footholds = [
+        {"side": "right", "sole": first.lift_off.sole.tolist(), "yaw": -config.gait.turn},
+        {"side": "left", "sole": [0.0, 0.0, 0.0], "yaw": 0.0},
+    ]
+    v0, yaw_rate0 = np.zeros(3), 0.0
+    for k in range(steps):
+        mirrored = k % 2 == 1
+        s = setups[-1.0] if (mirrored and -1.0 in setups) else setups[1.0]
+        ev = gait.evaluate_at(s, P, local_t)
+        c, sn = math.cos(heading), math.sin(heading)
+        rz = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]])
+        m = np.diag([1.0, -1.0, 1.0]) if mirrored else np.eye(3)
+        frame = rz @ m
+
+        def world(points: np.ndarray, frame=frame, origin=origin) -> np.ndarray:
+            return origin + points @ frame.T
+
+        sign = -1.0 if mirrored else 1.0
+        q, qd, tau = ev["q"], ev["qd"], ev["tau"]
+        if mirrored:
+            q, qd, tau = _swap(q), _swap(qd), _swap(tau)
+        parts["t"].append(k * T + local_t)
+        parts["q"].append(q)
+        parts["qd"].append(qd)
+        parts["tau"].append(tau)
+        parts["zmp"].append(world(ev["zmp_world"]))
+        parts["pelvis"].append(world(ev["pelvis"]))
+        parts["yaw"].append(heading + sign * ev["pelvis_yaw"])
+        parts["com"].append(world(ev["com"]))
+        parts["stance"].append(np.full(n_per, 1 if mirrored else 0))
+        parts["sole"].append(np.tile(origin, (n_per, 1)))
+        parts["sole_yaw"].append(np.full(n_per, heading))
+        if k == 0:
+            pel = gait.pelvis(sp.NP, s, [np.float64(v) for v in P], 0, 0.0)
+            v0 = np.asarray(pel.v, float)
+            yaw_rate0 = float(pel.w[2])
+        landing = world(s.landing.sole[None])[0]
+        land_yaw = heading + sign * s.turn
+        footholds.append(
+            {"side": "left" if mirrored else "right", "sole": landing.tolist(), "yaw": land_yaw}
+        )
+        origin, heading = landing, heading + sign * s.turn
+    cat = {k: np.concatenate(v) for k, v in parts.items()}
+    return Plan(
+        t=cat["t"],
+        q=cat["q"],
+        qd=cat["qd"],
+        tau=cat["tau"],
+        zmp=cat["zmp"],
+        pelvis=cat["pelvis"],
+        pelvis_yaw=cat["yaw"],
+        com=cat["com"],
+        stance=cat["stance"].astype(int),
+        stance_sole=cat["sole"],
+        stance_yaw=cat["sole_yaw"],
+        footholds=footholds,
+        pelvis_v0=v0,
+        yaw_rate0=yaw_rate0,
+    )
+
+
+# -- ground -----------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Ground:
+    """The terrain as triangles, and its height (for penetrations)."""
+
+    points: np.ndarray
+    triangles: np.ndarray
+    kind: str
+    slope: float = 0.0
+    tread: float = 1.0
+    rise: float = 0.0
+    offset: float = 0.0
+
+    def contact(self, c: np.ndarray, r: float) -> tuple[float, np.ndarray]:
+        """Penetration of a sphere (centre c, radius r) into the ground and the ground's
+        outward normal there (x-z profile: the plane, or the treads and risers)."""
+        if self.kind != "stairs":
+            n = np.array([-math.sin(self.slope), 0.0, math.cos(self.slope)])
+            return r - float((c[2] - c[0] * math.tan(self.slope)) * n[2]), n
+        k = math.floor((c[0] - self.offset) / self.tread + 0.5)
+        best, normal = -math.inf, np.array([0.0, 0.0, 1.0])
+        for j in (k - 1, k, k + 1):
+            x0 = (j - 0.5) * self.tread + self.offset
+            x1 = x0 + self.tread
+            z = j * self.rise
+            # the tread's top face and the corner points at its ends
+            px = min(max(c[0], x0), x1)
+            d = np.array([c[0] - px, 0.0, c[2] - z])
+            dist = float(np.hypot(d[0], d[2]))
+            if x0 <= c[0] <= x1 and c[2] < z:
+                dist = -(z - c[2])  # inside, below this tread's top
+                d = np.array([0.0, 0.0, 1.0])
+            pen = r - dist
+            if pen > best:
+                best = pen
+                normal = d / max(np.linalg.norm(d), 1e-12) if dist > 0 else np.array([0, 0, 1.0])
+        return best, normal
+
+    def height(self, x: np.ndarray) -> np.ndarray:
+        if self.kind == "stairs":
+            return self.rise * np.floor((np.asarray(x) - self.offset) / self.tread + 0.5)
+        return np.asarray(x) * math.tan(self.slope)
+
+
+def make_ground(config: BipedConfig, steps: int) -> Ground:
+    L, t = config.gait.step_length, config.terrain
+    reach = (steps + 3) * L + 1.0
+    if isinstance(t, StairsTerrain):
+        off = gait.tread_offset(config)
+        pts, tris = [], []
+        w = 2.0
+        for k in range(-3, steps + 3):
+            x0, x1, z = (k - 0.5) * L + off, (k + 0.5) * L + off, k * t.height
+            b = len(pts)
+            pts += [[x0, -w, z], [x1, -w, z], [x1, w, z], [x0, w, z]]
+            tris += [[b, b + 1, b + 2], [b, b + 2, b + 3]]
+            # the riser from this tread to the next (faces the walker going up)
+            z1 = (k + 1) * t.height
+            b = len(pts)
+            lo, hi = min(z, z1), max(z, z1)
+            pts += [[x1, -w, lo], [x1, w, lo], [x1, w, hi], [x1, -w, hi]]
+            if t.height >= 0:
+                tris += [[b, b + 1, b + 2], [b, b + 2, b + 3]]
+            else:
+                tris += [[b, b + 2, b + 1], [b, b + 3, b + 2]]
+        return Ground(np.array(pts, float), np.array(tris, int), "stairs", 0.0, L, t.height, off)
+    slope = t.angle if isinstance(t, SlopeTerrain) else 0.0
+    x0, x1, w = -2.0, reach, reach
+    h = math.tan(slope)
+    pts = np.array([[x0, -w, x0 * h], [x1, -w, x1 * h], [x1, w, x1 * h], [x0, w, x0 * h]])
+    return Ground(pts, np.array([[0, 1, 2], [0, 2, 3]]), "slope" if slope else "flat", slope)
+
+
+# -- the Exudyn model ---------------------------------------------------------------------------
+def mass_matrix(model: BipedModel, q: np.ndarray) -> np.ndarray:
+    """Generalised mass matrix of the floating robot (pelvis linear and angular acceleration,
+    then the 14 joints) at joint angles q, pelvis upright: columns of Newton-Euler with unit
+    accelerations, no gravity, at rest."""
+    n = N_BASE + N_JOINTS
+    M = np.zeros((n, n))
+    zero = [0.0] * N_JOINTS
+    for c in range(n):
+        e = np.zeros(n)
+        e[c] = 1.0
+        dyn = dy.rnea(
+            sp.NP,
+            model,
+            sp.I3,
+            sp.ZERO,
+            tuple(e[0:3]),
+            tuple(e[3:6]),
+            list(q),
+            zero,
+            list(e[N_BASE:]),
+            gravity=sp.ZERO,
+        )
+        M[:, c] = np.concatenate([dyn.f0, dyn.n0, dyn.tau])
+    return 0.5 * (M + M.T)
+
+
+def joint_gains(
+    model: BipedModel, q: np.ndarray, bandwidth: float, h: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """PD gains per joint: stiffness for `bandwidth` with the whole robot hanging on the joint
+    (a stance ankle), damping for a damping ratio of 0.7 on that, both capped so that explicit
+    RK44 with step h stays stable on the joint's own effective inertia with the rest of the
+    floating robot free (1 / (M^-1)_jj), where the lightest links are."""
+    Minv = np.linalg.inv(mass_matrix(model, q))
+    own = 1.0 / np.diag(Minv)[N_BASE:]
+    body = model.mass * (model.thigh + model.shank) ** 2
+    stiff = np.minimum(0.25 * body * bandwidth**2, 0.25 * own / h**2)
+    damp = np.minimum(2 * 0.7 * np.sqrt(stiff * 0.25 * body), 0.5 * own / h)
+    return stiff, damp
+
+
+@dataclass
+class World:
+    mbs: Any
+    sc: Any
+    tree: int
+    node: int
+    spheres: dict[str, list[int]]  # marker numbers per foot
+    ground: Ground
+    signs: np.ndarray  # Exudyn coordinate = sign * joint angle
+    stiffness: np.ndarray
+    damping: np.ndarray
+    k_eff: float
+    d_eff: float
+    radius: float
+
+
+def build_world(config: BipedConfig, model: BipedModel, plan: Plan, steps: int) -> World:
+    v = config.verify
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    n = N_BASE + N_JOINTS
+    types = [getattr(exu.JointType, t) for t in BASE_TYPES]
+    parents = [-1, 0, 1, 2, 3, 4]
+    offsets = [[0.0, 0.0, 0.0]] * N_BASE
+    masses = [0.0] * (N_BASE - 1)
+    inertias = [np.zeros((3, 3))] * (N_BASE - 1)
+    coms = [[0.0, 0.0, 0.0]] * (N_BASE - 1)
+    pelvis = model.links[0]
+    masses.append(pelvis.mass)
+    inertias.append(np.diag(pelvis.inertia))
+    coms.append(list(pelvis.com))
+    signs = np.ones(N_JOINTS)
+    for i, link in enumerate(model.links[1:], start=1):
+        types.append(getattr(exu.JointType, AXIS_TYPES[link.axis]))
+        parents.append(N_BASE - 1 + link.parent)
+        offsets.append(list(link.offset))
+        masses.append(link.mass)
+        inertias.append(np.diag(link.inertia))
+        coms.append(list(link.com))
+        signs[i - 1] = link.sign
+    stiff, damp = joint_gains(model, plan.q[0], v.bandwidth, v.step_size)
+    base0 = [*plan.pelvis[0], plan.pelvis_yaw[0], 0.0, 0.0]
+    q0 = np.concatenate([base0, signs * plan.q[0]])
+    v_base = [*plan.pelvis_v0, plan.yaw_rate0, 0.0, 0.0]
+    qd0 = np.concatenate([v_base, signs * plan.qd[0]])
+    node = mbs.AddNode(
+        eii.NodeGenericODE2(
+            referenceCoordinates=[0.0] * n,
+            initialCoordinates=q0.tolist(),
+            initialCoordinates_t=qd0.tolist(),
+            numberOfODE2Coordinates=n,
+        )
+    )
+    tree = mbs.AddObject(
+        eii.ObjectKinematicTree(
+            nodeNumber=node,
+            jointTypes=types,
+            linkParents=parents,
+            jointTransformations=exu.Matrix3DList([np.eye(3)] * n),
+            jointOffsets=exu.Vector3DList(offsets),
+            linkInertiasCOM=exu.Matrix3DList(inertias),
+            linkCOMs=exu.Vector3DList(coms),
+            linkMasses=masses,
+            gravity=list(dy.GRAVITY),
+            jointPControlVector=[0.0] * N_BASE + stiff.tolist(),
+            jointDControlVector=[0.0] * N_BASE + damp.tolist(),
+            jointPositionOffsetVector=q0.tolist(),
+            jointVelocityOffsetVector=qd0.tolist(),
+            jointForceVector=[0.0] * N_BASE + (signs * plan.tau[0]).tolist(),
+        )
+    )
+    ground = make_ground(config, steps)
+    g_node = mbs.AddNode(eii.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
+    m_ground = mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=g_node))
+    gc = mbs.AddGeneralContact()
+    gc.sphereSphereContact = False
+    gc.frictionProportionalZone = v.friction_zone
+    gc.SetFrictionPairings(config.terrain.mu * np.eye(1))
+    lo = ground.points.min(axis=0) - 1.0
+    hi = ground.points.max(axis=0) + 1.0
+    hi[2] = max(hi[2], lo[2] + 2.0)
+    gc.SetSearchTreeBox(pMin=lo, pMax=hi)
+    cells = max(1, min(64, int((hi[0] - lo[0]) / 0.25)))
+    gc.SetSearchTreeCellSize(numberOfCells=[cells, 4, 1])
+    gc.AddTrianglesRigidBodyBased(
+        rigidBodyMarkerIndex=m_ground,
+        contactStiffness=v.contact_stiffness,
+        contactDamping=v.contact_damping,
+        frictionMaterialIndex=0,
+        pointList=ground.points.tolist(),
+        triangleList=ground.triangles.tolist(),
+        staticTriangles=True,
+    )
+    r = v.sphere_radius
+    spheres: dict[str, list[int]] = {}
+    for side, link in FEET.items():
+        spheres[side] = []
+        for corner in model.sole_corners():
+            local = (corner + np.array([0.0, 0.0, r])).tolist()
+            mk = mbs.AddMarker(
+                eii.MarkerKinematicTreeRigid(
+                    objectNumber=tree, linkNumber=N_BASE - 1 + link, localPosition=local
+                )
+            )
+            gc.AddSphereWithMarker(
+                mk,
+                radius=r,
+                contactStiffness=v.contact_stiffness,
+                contactDamping=v.contact_damping,
+                frictionMaterialIndex=0,
+            )
+            spheres[side].append(mk)
+    mbs.Assemble()
+    k = v.contact_stiffness
+    return World(
+        mbs=mbs,
+        sc=sc,
+        tree=tree,
+        node=node,
+        spheres=spheres,
+        ground=ground,
+        signs=signs,
+        stiffness=stiff,
+        damping=damp,
+        k_eff=0.5 * k,
+        d_eff=0.5 * v.contact_damping,
+        radius=r,
+    )
+
+
+# -- controllers ------------------------------------------------------------------------------
+class PlannedController:
+    """The default controller: the optimised plan, step by step (targets, rates, torques),
+    with an ankle strategy against drift: the stance ankle's pitch and roll targets lean the
+    robot back by `gain` times the pelvis' measured pitch and roll (plus `rate_gain` times
+    their rates), which moves the centre of pressure the way that rights it."""
+
+    def __init__(self, plan: Plan, gain: float = 0.0, rate_gain: float = 0.0):
+        self.plan = plan
+        self.gain, self.rate_gain = gain, rate_gain
+
+    def __call__(self, step: int, t: float, obs: dict[str, Any]) -> dict[str, Any]:
+        k = min(step, len(self.plan.t) - 1)
+        q = self.plan.q[k].copy()
+        if self.gain or self.rate_gain:
+            ypr = obs["base"]["yaw_pitch_roll"]
+            rates = obs["base"]["angular_rates"]
+            pitch = self.gain * ypr[1] + self.rate_gain * rates[1]
+            roll = self.gain * ypr[2] + self.rate_gain * rates[2]
+            first = 0 if self.plan.stance[k] == 0 else 6
+            side = 1.0 if first == 0 else -1.0
+            q[first + 4] += pitch
+            q[first + 5] += side * roll
+        return {
+            "joint_targets": q.tolist(),
+            "joint_velocities": self.plan.qd[k].tolist(),
+            "joint_torques": self.plan.tau[k].tolist(),
+        }
+
+
+# -- the walk ---------------------------------------------------------------------------------
+@dataclass
+@dataclass
+class WalkResult:
+    records: list[dict[str, Any]]
+    summary: dict[str, Any]  # deterministic (no wall times): it goes into result.json
+    plan: Plan
+    footholds: list[dict[str, Any]] = field(default_factory=list)
+    wall_s: float = 0.0  # for benchmarks
+    cpu_s: float = 0.0
+
+
+def _quaternion(yaw: np.ndarray, pitch: np.ndarray, roll: np.ndarray) -> np.ndarray:
+    """(w, x, y, z) of Rz(yaw) Ry(pitch) Rx(roll), (n, 4)."""
+    cy, sy = np.cos(0.5 * yaw), np.sin(0.5 * yaw)
+    cp, spi = np.cos(0.5 * pitch), np.sin(0.5 * pitch)
+    cr, sr = np.cos(0.5 * roll), np.sin(0.5 * roll)
+    return np.stack(
+        [
+            cr * cp * cy + sr * spi * sy,
+            sr * cp * cy - cr * spi * sy,
+            cr * spi * cy + sr * cp * sy,
+            cr * cp * sy - sr * spi * cy,
+        ],
+        axis=-1,
+    )
+
+
+def _rotation(yaw: Any, pitch: Any, roll: Any) -> sp.Mat:
+    """Rz(yaw) Ry(pitch) Rx(roll) as a tuple matrix (entries may be arrays)."""
+    r = sp.rot(2, np.cos(yaw), np.sin(yaw))
+    r = sp.rotate_about(r, 1, np.cos(pitch), np.sin(pitch))
+    return sp.rotate_about(r, 0, np.cos(roll), np.sin(roll))
+
+
+@dataclass
+class _Raw:
+    """What the control loop stores per control step (the records are made from it in
+    batches, vectorised)."""
+
+    t: list[float] = field(default_factory=list)
+    u: list[np.ndarray] = field(default_factory=list)
+    ud: list[np.ndarray] = field(default_factory=list)
+    spheres: list[np.ndarray] = field(default_factory=list)  # (8, 3) sphere bottoms
+    fz: list[np.ndarray] = field(default_factory=list)  # (8,) normal forces
+    pen: list[np.ndarray] = field(default_factory=list)  # (8,) penetrations
+    action: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
+
+
+def walk(
+    config: BipedConfig,
+    P: np.ndarray,
+    controller: Controller | None = None,
+    on_records: Callable[[list[dict[str, Any]]], None] | None = None,
+    batch: int = 20,
+) -> WalkResult:
+    """Walk `config.verify.steps` steps of gait P; one record per control step, handed to
+    `on_records` in batches of `batch` while the simulation runs."""
+    v = config.verify
+    model = build_model(config)
+    dt = v.control_dt
+    plan = make_plan(config, np.asarray(P, float), v.steps, dt)
+    world = build_world(config, model, plan, v.steps)
+    ctrl = controller or PlannedController(plan, v.balance_gain, v.balance_rate_gain)
+    mbs, h = world.mbs, v.step_size
+    n_ctrl = len(plan.t)
+    every = max(1, round(dt / h))
+    raw = _Raw()
+    records: list[dict[str, Any]] = []
+    failure: list[BaseException] = []
+    state = {"step": 0, "calls": 0, "fell": None, "done": 0}
+    z_fall = v.fall_height * float(plan.pelvis[0, 2] - world.ground.height(plan.pelvis[0, 0]))
+
+    def flush() -> None:
+        new = _records(world, model, plan, raw, state["done"], len(raw.t))
+        state["done"] = len(raw.t)
+        records.extend(new)
+        if on_records is not None and new:
+            on_records(new)
+
+    def control() -> bool:
+        k = state["step"]
+        t = k * dt
+        u = np.asarray(mbs.GetNodeOutput(world.node, exu.OutputVariableType.Coordinates), float)
+        ud = np.asarray(mbs.GetNodeOutput(world.node, exu.OutputVariableType.Coordinates_t), float)
+        pts, fz, pen = _spheres(world)
+        height = u[2] - float(world.ground.height(u[0]))
+        upright = abs(u[4]) < 0.8 and abs(u[5]) < 0.8
+        if state["fell"] is None and (not np.isfinite(u).all() or height < z_fall or not upright):
+            state["fell"] = t
+        q, qd = world.signs * u[N_BASE:], world.signs * ud[N_BASE:]
+        obs = {
+            "t": t,
+            "joints": {"q": q.tolist(), "qd": qd.tolist()},
+            "base": {
+                "position": u[:3].tolist(),
+                "quaternion": _quaternion(u[3], u[4], u[5]).tolist(),
+                "yaw_pitch_roll": u[3:6].tolist(),
+                "velocity": ud[:3].tolist(),
+                "angular_rates": ud[3:6].tolist(),
+            },
+            "contacts": {
+                side: [0.0, 0.0, float(fz[4 * i : 4 * i + 4].sum())] for i, side in enumerate(FEET)
+            },
+        }
+        if k == 0:  # an external agent learns the gait it is to walk
+            obs["gait"] = [float(p) for p in np.asarray(P, float)]
+        stop = k >= n_ctrl or state["fell"] is not None
+        action = _hold(raw) if stop else ctrl(k, t, obs)
+        target, rates, torques = _apply(world, action)
+        raw.t.append(t)
+        raw.u.append(u)
+        raw.ud.append(ud)
+        raw.spheres.append(pts)
+        raw.fz.append(fz)
+        raw.pen.append(pen)
+        raw.action.append((target, rates, torques))
+        if len(raw.t) - state["done"] >= batch:
+            flush()
+        state["step"] = k + 1
+        return not stop
+
+    def pre_step(mbs_, t_end: float) -> bool:
+        state["calls"] += 1
+        if (state["calls"] - 1) % every:
+            return True
+        try:
+            return control()
+        except BaseException as exc:  # re-raised after the solver stops
+            failure.append(exc)
+            return False
+
+    mbs.SetPreStepUserFunction(pre_step)
+    ss = exu.SimulationSettings()
+    ss.solution.file.write = False
+    ss.solution.sensors.writePeriod = 1e9
+    n_steps = (n_ctrl + 1) * every
+    ss.timeIntegration.numberOfSteps = n_steps
+    ss.timeIntegration.endTime = n_steps * h
+    ss.timeIntegration.verboseMode = 0
+    ss.timeIntegration.explicit.computeEndOfStepAccelerations = False
+    ss.show.computationTime = False
+    ss.parallel.numberOfThreads = 1
+    solver = (
+        exu.DynamicSolverType.ExplicitEuler
+        if v.integrator == "euler"
+        else exu.DynamicSolverType.RK44
+    )
+    wall, cpu = time.perf_counter(), time.process_time()
+    ok = bool(mbs.SolveDynamic(ss, solverType=solver))
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    if failure:
+        raise failure[0]
+    flush()
+    summary = _summary(model, plan, config, records, raw, ok, state["fell"])
+    return WalkResult(
+        records=records,
+        summary=summary,
+        plan=plan,
+        footholds=plan.footholds,
+        wall_s=wall,
+        cpu_s=cpu,
+    )
+
+
+def _hold(raw: _Raw) -> dict[str, Any]:
+    target, rates, torques = raw.action[-1] if raw.action else (np.zeros(N_JOINTS),) * 3
+    return {"joint_targets": target, "joint_velocities": rates, "joint_torques": torques}
+
+
+def _spheres(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Sphere contact points, the vertical part of their normal forces (GeneralContact's
+    penalty law: stiffness and damping of sphere and ground in series, as Exudyn does not keep
+    contact forces for explicit solvers) and penetrations; left foot first."""
+    mbs = world.mbs
+    pts, fz, pen = np.zeros((8, 3)), np.zeros(8), np.zeros(8)
+    for i, mk in enumerate(world.spheres["left"] + world.spheres["right"]):
+        p = np.asarray(mbs.GetMarkerOutput(mk, exu.OutputVariableType.Position), float)
+        vel = np.asarray(mbs.GetMarkerOutput(mk, exu.OutputVariableType.Velocity), float)
+        d, n = world.ground.contact(p, world.radius)
+        pts[i] = p - world.radius * n
+        pen[i] = d
+        if d > 0:  # normal force along n; its vertical part (friction is not seen here)
+            fz[i] = max(0.0, world.k_eff * d - world.d_eff * float(vel @ n)) * n[2]
+    return pts, fz, pen
+
+
+def _apply(world: World, action: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Set the PD offsets and feed-forward; `action` is {"joint_targets": [14], optional
+    "joint_velocities", "joint_torques"}, or one agent's such action keyed by its name (the
+    shape `bridge.zenoh_cosim.LockStepController` returns)."""
+    if "joint_targets" not in action and len(action) == 1:
+        action = next(iter(action.values()))
+    s = world.signs
+    q = np.asarray(action["joint_targets"], float)
+    if q.shape != (N_JOINTS,) or not np.all(np.isfinite(q)):
+        raise ValueError(f"joint_targets must be {N_JOINTS} finite numbers")
+    qd = np.asarray(action.get("joint_velocities", np.zeros(N_JOINTS)), float)
+    tau = np.asarray(action.get("joint_torques", np.zeros(N_JOINTS)), float)
+    mbs, tree = world.mbs, world.tree
+    zero = [0.0] * N_BASE
+    mbs.SetObjectParameter(tree, "jointPositionOffsetVector", zero + (s * q).tolist())
+    mbs.SetObjectParameter(tree, "jointVelocityOffsetVector", zero + (s * qd).tolist())
+    mbs.SetObjectParameter(tree, "jointForceVector", zero + (s * tau).tolist())
+    return q, qd, tau
+
+
+def _foot_frames(model: BipedModel, kin: dy.Kinematics, link: int) -> tuple[np.ndarray, Any]:
+    """Sole point under the ankle (n, 3) and yaw (n,) of a foot from link frames."""
+    r = kin.R[link]
+    ankle = np.stack([np.asarray(c, float) for c in kin.p[link]], axis=-1)
+    zaxis = np.stack([np.asarray(r[k][2], float) for k in range(3)], axis=-1)
+    sole = ankle - model.ankle_height * zaxis
+    yaw = np.arctan2(np.asarray(r[1][0], float), np.asarray(r[0][0], float))
+    return sole, yaw
+
+
+def _local(points: np.ndarray, origin: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """x-y of points in a foot frame (origin, yaw)."""
+    d = points[..., :2] - origin[..., :2]
+    c, s = np.cos(yaw), np.sin(yaw)
+    return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], axis=-1)
+
+
+def _records(
+    world: World, model: BipedModel, plan: Plan, raw: _Raw, a: int, b: int
+) -> list[dict[str, Any]]:
+    """Records of control steps a..b-1, vectorised over them."""
+    if b <= a:
+        return []
+    u = np.array(raw.u[a:b])
+    ud = np.array(raw.ud[a:b])
+    t = np.array(raw.t[a:b])
+    q = world.signs * u[:, N_BASE:]
+    qd = world.signs * ud[:, N_BASE:]
+    rot = _rotation(u[:, 3], u[:, 4], u[:, 5])
+    kin = dy.forward_kinematics(
+        sp.NP, model, (u[:, 0], u[:, 1], u[:, 2]), rot, [q[:, j] for j in range(N_JOINTS)]
+    )
+    com = np.stack([np.asarray(c, float) for c in dy.centre_of_mass(model, kin)], axis=-1)
+    pts = np.array(raw.spheres[a:b])
+    fz = np.array(raw.fz[a:b])
+    pen = np.array(raw.pen[a:b])
+    total = fz.sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cop = np.einsum("ns,nsk->nk", fz, pts) / total[:, None]
+    target = np.array([x[0] for x in raw.action[a:b]])
+    rates = np.array([x[1] for x in raw.action[a:b]])
+    ff = np.array([x[2] for x in raw.action[a:b]])
+    torque = ff + world.stiffness * (target - q) + world.damping * (rates - qd)
+    kp = np.minimum(np.arange(a, b), len(plan.t) - 1)
+    stance = plan.stance[kp]
+    soles = {side: _foot_frames(model, kin, link) for side, link in FEET.items()}
+    st_sole = np.where(stance[:, None] == 0, soles["left"][0], soles["right"][0])
+    st_yaw = np.where(stance == 0, soles["left"][1], soles["right"][1])
+    cop_foot = _local(cop, st_sole, st_yaw)
+    zmp_foot = _local(plan.zmp[kp], plan.stance_sole[kp], plan.stance_yaw[kp])
+    corners = model.sole_corners()
+    names = [lk.name for lk in model.links]
+    quat = _quaternion(u[:, 3], u[:, 4], u[:, 5])
+    out = []
+    for i in range(b - a):
+        links = {n: [float(kin.p[j][c][i]) for c in range(3)] for j, n in enumerate(names)}
+        sole_pts = {}
+        for side, link in FEET.items():
+            r = np.array([[kin.R[link][r_][c][i] for c in range(3)] for r_ in range(3)])
+            ankle = np.array([kin.p[link][c][i] for c in range(3)])
+            sole_pts[side] = (ankle + corners @ r.T).tolist()
+        ok = total[i] > 1e-6
+        out.append(
+            {
+                "t": float(t[i]),
+                "base": {
+                    "position": u[i, :3].tolist(),
+                    "quaternion": quat[i].tolist(),
+                    "yaw_pitch_roll": u[i, 3:6].tolist(),
+                },
+                "q": q[i].tolist(),
+                "qd": qd[i].tolist(),
+                "torque": torque[i].tolist(),
+                "planned_q": plan.q[kp[i]].tolist(),
+                "planned_torque": plan.tau[kp[i]].tolist(),
+                "links": links,
+                "soles": sole_pts,
+                "com": com[i].tolist(),
+                "cop": cop[i].tolist() if ok else None,
+                "cop_in_foot": cop_foot[i].tolist() if ok else None,
+                "zmp_planned": plan.zmp[kp[i]].tolist(),
+                "zmp_in_foot": zmp_foot[i].tolist(),
+                "contact_force": [0.0, 0.0, float(total[i])],
+                "feet": {
+                    side: {
+                        "force": [0.0, 0.0, float(fz[i, 4 * s : 4 * s + 4].sum())],
+                        "penetration": float(pen[i, 4 * s : 4 * s + 4].max()),
+                    }
+                    for s, side in enumerate(FEET)
+                },
+                "stance": "left" if stance[i] == 0 else "right",
+            }
+        )
+    return out
+
+
+def _summary(
+    model: BipedModel,
+    plan: Plan,
+    config: BipedConfig,
+    records: list[dict[str, Any]],
+    raw: _Raw,
+    ok: bool,
+    fell: float | None,
+) -> dict[str, Any]:
+    """Did it fall, CoP against the planned ZMP, torques against the plan, and the physics
+    checks: penetration, vertical momentum balance, distance against the plan."""
+    m, g = model.mass, 9.81
+    t = np.array([r["t"] for r in records])
+    com = np.array([r["com"] for r in records])
+    fz = np.array([r["contact_force"][2] for r in records])
+    dt = config.verify.control_dt
+    n = len(records)
+    kp = np.minimum(np.arange(n), len(plan.t) - 1)
+    cop_err = [
+        float(np.linalg.norm(np.subtract(r["cop"][:2], plan.zmp[k, :2])))
+        for r, k in zip(records, kp, strict=True)
+        if r["cop"] is not None
+    ]
+    foot_err = [
+        float(np.linalg.norm(np.subtract(r["cop_in_foot"], r["zmp_in_foot"])))
+        for r in records
+        if r["cop_in_foot"] is not None
+    ]
+    tq = np.array([r["torque"] for r in records])
+    tp = plan.tau[kp]
+    q_err = np.abs(np.array([r["q"] for r in records]) - plan.q[kp])
+    pelvis = np.array([r["base"]["position"] for r in records])
+    # vertical momentum: contact impulse - weight x time = m (vz_end - vz_start)
+    span = t[-1] - t[0] if n > 1 else 0.0
+    vz = np.gradient(com[:, 2], t) if n > 2 else np.zeros(n)
+    impulse = float(np.sum(fz[:-1]) * dt) if n > 1 else 0.0
+    momentum_gap = (impulse - m * g * span - m * (vz[-1] - vz[0])) / max(m * g * span, 1e-9)
+    sim_time = float(t[-1]) if n else 0.0
+    qd = np.array([r["qd"] for r in records])
+    work = float(np.sum(np.abs(tq[:-1] * qd[:-1])) * dt) if n > 1 else 0.0
+    return {
+        "solver_ok": ok,
+        "fell": fell is not None,
+        "fall_time": fell,
+        "steps": config.verify.steps,
+        "sim_time": sim_time,
+        "distance": float(np.linalg.norm(com[-1, :2] - com[0, :2])) if n else 0.0,
+        "planned_distance": float(np.linalg.norm(plan.com[-1, :2] - plan.com[0, :2])),
+        "pelvis_error_max": float(np.max(np.linalg.norm(pelvis - plan.pelvis[kp], axis=1))),
+        "cop_vs_zmp_mean": float(np.mean(cop_err)) if cop_err else None,
+        "cop_vs_zmp_max": float(np.max(cop_err)) if cop_err else None,
+        "cop_vs_zmp_in_foot_mean": float(np.mean(foot_err)) if foot_err else None,
+        "cop_vs_zmp_in_foot_max": float(np.max(foot_err)) if foot_err else None,
+        "torque_rms_error": float(np.sqrt(np.mean((tq - tp) ** 2))),
+        "torque_rms_plan": float(np.sqrt(np.mean(tp**2))),
+        "work_per_step": work / max(sim_time / config.gait.step_time, 1e-9),
+        "planned_work_per_step": float(
+            np.sum(np.abs(plan.tau * plan.qd))
+            * dt
+            / max(len(plan.t) * dt / config.gait.step_time, 1e-9)
+        ),
+        "joint_error_max": float(q_err.max()),
+        "max_penetration": float(np.max(np.array(raw.pen))) if raw.pen else 0.0,
+        "vertical_impulse_error": float(momentum_gap),
+        "mean_normal_force_per_weight": float(np.mean(fz) / (m * g)) if n else 0.0,
+    }

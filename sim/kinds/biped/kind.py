@@ -1,0 +1,278 @@
+"""The `biped` kind on the contract of `sim.core.kind`: the GA over the gait's 9 parameters, the
+IPOPT refinement (the GA's samples, then densely where needed), the step walked several times
+in Exudyn, and a 3D scene: the ground (flat, slope or stairs), the skeleton, the soles, the
+support polygon, the centre of mass, the planned ZMP and the measured centre of pressure."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim.core import foxglove as fg
+from sim.core.frames import Frame, seconds_to_ns
+from sim.core.kind import Cell, Kind, Plot, Policy, Simulated, Table, Views
+from sim.kinds.biped.config import BipedConfig
+from sim.kinds.biped.gait import PARAM_NAMES
+from sim.kinds.biped.problem import BipedProblem
+
+GROUND_RGBA = fg.color(0.45, 0.5, 0.45)
+BONE_RGBA = fg.color(0.9, 0.9, 0.95)
+SOLE_RGBA = fg.color(0.3, 0.6, 1.0)
+SUPPORT_RGBA = fg.color(1.0, 0.85, 0.2)
+COM_RGBA = fg.color(1.0, 0.3, 0.3)
+ZMP_RGBA = fg.color(0.2, 0.9, 0.4)
+COP_RGBA = fg.color(1.0, 0.5, 0.1)
+#: the planar view of the ground: the walk goes along +x
+GROUND_WIDTH = 1.0
+
+
+def _convex_hull(points: np.ndarray) -> np.ndarray:
+    """Counter-clockwise hull of points (k, 2), Andrew's monotone chain."""
+    pts = sorted({(float(x), float(y)) for x, y in points})
+    if len(pts) < 3:
+        return np.asarray(pts, float)
+
+    def half(seq):
+        out: list[tuple[float, float]] = []
+        for p in seq:
+            while len(out) >= 2:
+                (ax, ay), (bx, by) = out[-2], out[-1]
+                if (bx - ax) * (p[1] - ay) - (by - ay) * (p[0] - ax) > 0:
+                    break
+                out.pop()
+            out.append(p)
+        return out[:-1]
+
+    return np.asarray(half(pts) + half(reversed(pts)), float)
+
+
+class BipedKind(Kind):
+    state_topic = "/biped/state"
+    simulate_label = "walk"
+
+    def __init__(self, config: BipedConfig) -> None:
+        super().__init__(config)
+        self.problem: BipedProblem = BipedProblem(config)
+        self._model = self.problem.setup.model
+
+    def views(self) -> Views:
+        root = self.state_topic.strip("/")
+        return Views(
+            scene="3d",
+            plots=(
+                Plot("joint angles [rad]", (f"{root}/q/**",)),
+                Plot("joint torques [N m]", (f"{root}/torque/**",)),
+                Plot("work so far [J]", (f"{root}/work",)),
+                Plot("CoP - planned ZMP in the stance foot [m]", (f"{root}/cop_error",)),
+            ),
+        )
+
+    def static_frames(self) -> list[Frame]:
+        """The ground the robot walks on (the triangles Exudyn's feet touch)."""
+        from sim.kinds.biped.exudyn_model import make_ground
+
+        c = self.config
+        ground = make_ground(c, c.verify.steps)
+        points, tris = ground.points, ground.triangles
+        if ground.kind != "stairs":  # a strip along the walk, not the whole plane Exudyn has
+            x0, x1 = -0.4, (c.verify.steps + 1) * c.gait.step_length + 0.4
+            h = np.tan(ground.slope)
+            w = 0.5 * GROUND_WIDTH
+            points = np.array(
+                [[x0, -w, x0 * h], [x1, -w, x1 * h], [x1, w, x1 * h], [x0, w, x0 * h]]
+            )
+        tri = fg.triangles(points, tris.ravel(), rgba=GROUND_RGBA)
+        ent = fg.entity("ground", 0, triangles=[tri])
+        return [Frame("/scene", "foxglove.SceneUpdate", 0, fg.scene_update([ent]))]
+
+    def _scene(self, rec: dict[str, Any], ns: int) -> dict[str, Any]:
+        links = self._model.links
+        pos = rec["links"]
+        bones = []
+        for link in links:
+            if link.parent >= 0:
+                bones += [pos[links[link.parent].name], pos[link.name]]
+        soles = [
+            fg.line(pts, rgba=SOLE_RGBA, kind=fg.LINE_LOOP, thickness=0.004)
+            for pts in rec["soles"].values()
+        ]
+        feet = rec["feet"]
+        touching = [
+            np.asarray(rec["soles"][side])[:, :2]
+            for side in rec["soles"]
+            if feet[side]["force"][2] > 1.0
+        ]
+        lines = [fg.line(bones, rgba=BONE_RGBA, kind=fg.LINE_LIST, thickness=0.012), *soles]
+        if touching:
+            hull = _convex_hull(np.vstack(touching))
+            z = min(p[2] for pts in rec["soles"].values() for p in pts) + 0.002
+            lines.append(
+                fg.line(
+                    [(x, y, z) for x, y in hull],
+                    rgba=SUPPORT_RGBA,
+                    kind=fg.LINE_LOOP,
+                    thickness=0.006,
+                )
+            )
+        points = [
+            fg.sphere(rec["com"], 0.03, rgba=COM_RGBA),
+            fg.sphere(rec["zmp_planned"], 0.015, rgba=ZMP_RGBA),
+        ]
+        if rec["cop"] is not None:
+            points.append(fg.sphere(rec["cop"], 0.015, rgba=COP_RGBA))
+        entities = [
+            fg.entity("skeleton", ns, lines=lines),
+            fg.entity("com_zmp_cop", ns, spheres=points),
+        ]
+        return fg.scene_update(entities)
+
+    def simulate(
+        self,
+        solution: dict[str, Any],
+        index: int,
+        t0: float,
+        emit: Callable[[Frame], None] | None = None,
+        controller: Any = None,
+    ) -> Simulated:
+        """Walk the solution's step `verify.steps` times in Exudyn; state and scene frames every
+        control step (emitted in batches while the walk runs when `emit` is given)."""
+        from sim.kinds.biped.exudyn_model import walk
+
+        frames: list[Frame] = []
+        out = emit if emit is not None else frames.append
+        work = [0.0]
+        last_t = [None]
+
+        def on_records(batch: list[dict[str, Any]]) -> None:
+            for rec in batch:
+                t = float(rec["t"])
+                if last_t[0] is not None:
+                    dt = t - last_t[0]
+                    work[0] += dt * float(
+                        np.sum(np.abs(np.asarray(rec["torque"]) * np.asarray(rec["qd"])))
+                    )
+                last_t[0] = t
+                ns = seconds_to_ns(t0 + t)
+                cop_error = None
+                if rec["cop_in_foot"] is not None:
+                    cop_error = float(
+                        np.linalg.norm(np.subtract(rec["cop_in_foot"][:2], rec["zmp_in_foot"][:2]))
+                    )
+                data = rec | {
+                    "t": t0 + t,
+                    "solution": index,
+                    "work": work[0],
+                    "cop_error": cop_error,
+                }
+                out(Frame(self.state_topic, "cosim.BipedState", ns, data))
+                out(Frame("/scene", "foxglove.SceneUpdate", ns, self._scene(rec, ns)))
+
+        res = walk(
+            self.config,
+            np.asarray(solution["P_vector"], float),
+            controller=controller,
+            on_records=on_records,
+        )
+        s = res.summary
+        duration = float(s["sim_time"])
+        ns = seconds_to_ns(t0 + duration)
+        verdict = f"fell at {s['fall_time']:.2f} s" if s["fell"] else f"walked {s['steps']} steps"
+        text = f"solution {index}: {verdict}, {s['distance']:.3f} m"
+        level = "warning" if s["fell"] else "info"
+        frames.append(Frame("/log", "foxglove.Log", ns, fg.log(ns, text, level=level)))
+        summary = s | {"passed": not s["fell"]}
+        return Simulated(frames=frames, summary=summary, duration=duration)
+
+    def describe(self) -> dict[str, Any]:
+        c = self.config
+        return {
+            "robot": {"mass": self._model.mass, "links": len(self._model.links), "dof": 14},
+            "terrain": c.terrain.model_dump(mode="json"),
+            "gait": {
+                "step_length": c.gait.step_length,
+                "step_time": c.gait.step_time,
+                "turn": c.gait.turn,
+            },
+        }
+
+    # -- presentation --------------------------------------------------------------------------
+    def figures(
+        self, run_dir: Path, solutions: list[dict[str, Any]], history: list[dict[str, Any]]
+    ) -> None:
+        """gait.png of the best feasible (else best) solution: joint angles and torques over one
+        step, the ZMP inside the feet."""
+        from sim.kinds.biped.figures import gait_data, gait_figure
+
+        best = self._best(solutions)
+        if best is not None:
+            gait_figure(
+                run_dir / "gait.png", gait_data(self.problem, np.asarray(best["P_vector"], float))
+            )
+
+    @staticmethod
+    def _best(solutions: list[dict[str, Any]]) -> dict[str, Any] | None:
+        pool = [s for s in solutions if "P_vector" in s]
+        if not pool:
+            return None
+        return min(pool, key=lambda s: (not s["feasible"], s["objectives"]["work"]))
+
+    def summary(self, result: dict[str, Any]) -> list[Table]:
+        """The best step (W, ZMP margin, P) and its walk in Exudyn."""
+        best = self._best(result["solutions"])
+        if best is None:
+            return []
+        rows: list[list[str | Cell]] = [
+            ["stage", best["stage"]],
+            ["work W", f"{best['objectives']['work']:.4g} J per step"],
+            [
+                "feasible",
+                "yes"
+                if best["feasible"]
+                else Cell("NO: " + "; ".join(best.get("violated", [])) or "NO", True),
+            ],
+            ["ZMP margin", f"{1e3 * best['zmp_margin']:.1f} mm"],
+            ["P", ", ".join(f"{v:.3g}" for v in best["P_vector"])],
+        ]
+        walked = next(
+            (s["verification"] for s in result["solutions"] if s.get("verification")), None
+        )
+        if walked:
+            rows.append(
+                [
+                    "walk",
+                    Cell(f"fell at {walked['fall_time']:.2f} s", True)
+                    if walked["fell"]
+                    else f"{walked['steps']} steps, {walked['distance']:.3f} m",
+                ]
+            )
+            if walked.get("cop_vs_zmp_in_foot_mean") is not None:
+                rows.append(
+                    ["CoP vs planned ZMP", f"{1e3 * walked['cop_vs_zmp_in_foot_mean']:.1f} mm mean"]
+                )
+            err, plan = walked["torque_rms_error"], walked["torque_rms_plan"]
+            rows.append(["torques vs plan", f"{err:.2f} N m RMS (plan {plan:.2f})"])
+            done, planned = walked["work_per_step"], walked["planned_work_per_step"]
+            rows.append(["work walked", f"{done:.3g} J per step (planned {planned:.3g})"])
+        caption = "P: " + ", ".join(PARAM_NAMES)
+        return [
+            Table(title=f"{result['scenario']} (seed {result['seed']})", rows=rows, caption=caption)
+        ]
+
+    def agent_policy(self) -> Policy:
+        """The planned gait with the ankle correction, as the built-in walk does; it learns P
+        from the first observation."""
+        from sim.kinds.biped.exudyn_model import PlannedController, make_plan
+
+        v = self.config.verify
+        ctrl: list[PlannedController] = []
+
+        def policy(step: int, t: float, obs: dict[str, Any]) -> dict[str, Any]:
+            if not ctrl:
+                plan = make_plan(self.config, np.asarray(obs["gait"], float), v.steps, v.control_dt)
+                ctrl.append(PlannedController(plan, v.balance_gain, v.balance_rate_gain))
+            return ctrl[0](step, t, obs)
+
+        return policy
