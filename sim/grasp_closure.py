@@ -6,8 +6,6 @@ object frame, with the centre of gravity `c`, and returns one value per grasp.
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import shapely
 from scipy.optimize import linprog
@@ -37,10 +35,9 @@ def contact_polygon_area(P: np.ndarray) -> np.ndarray:
 
 def min_pairwise_distance(P: np.ndarray) -> np.ndarray:
     """Smallest distance between two contacts of a grasp (pop,)."""
-    d = np.linalg.norm(P[:, :, None, :] - P[:, None, :, :], axis=-1)
-    k = P.shape[1]
-    d[:, np.arange(k), np.arange(k)] = np.inf
-    return d.min(axis=(1, 2))
+    i, j = np.triu_indices(P.shape[1], 1)
+    D = P[:, i] - P[:, j]  # each pair once, not the k x k matrix
+    return np.sqrt((D[..., 0] ** 2 + D[..., 1] ** 2).min(axis=1))
 
 
 def largest_normal_gap(N: np.ndarray) -> np.ndarray:
@@ -82,18 +79,27 @@ def closure_margin(W: np.ndarray, tol: float = 1e-9) -> np.ndarray:
     The candidates v = w_a x w_b (both signs) contain an extreme ray of the cone
     {v : v . w_j >= 0 for all j} whenever that cone is not just {0}; a v with min_j v . w_j >= 0
     is a twist the contacts cannot resist. A rank-deficient set scores >= 0 too.
+
+    Arrays are laid out (component, wrench or pair, grasp) so that every reduction runs over a
+    short leading axis with the population contiguous (numpy is slow reducing a trailing axis
+    of 3 or 4); this is the hot spot of the exact enumeration.
     """
-    Wn = W / np.linalg.norm(W, axis=-1, keepdims=True)
-    pairs = np.array(list(itertools.combinations(range(W.shape[1]), 2)))
-    V = np.cross(Wn[:, pairs[:, 0]], Wn[:, pairs[:, 1]])  # (pop, p, 3)
-    norm = np.linalg.norm(V, axis=-1, keepdims=True)
-    valid = norm[..., 0] > 1e-9
-    V = np.where(valid[..., None], V / np.maximum(norm, 1e-300), 0.0)
-    dots = np.einsum("pvc,pmc->pvm", V, Wn)
-    score_pos = dots.min(axis=-1)
-    score_neg = (-dots).min(axis=-1)
-    score = np.where(valid, np.maximum(score_pos, score_neg), -np.inf)
-    best = score.max(axis=-1)
+    w = np.moveaxis(np.asarray(W, dtype=float), -1, 0)  # (3, pop, m)
+    w = w / np.sqrt(w[0] ** 2 + w[1] ** 2 + w[2] ** 2)
+    w = np.ascontiguousarray(np.moveaxis(w, -1, 1))  # (3, m, pop)
+    m = w.shape[1]
+    i, j = np.triu_indices(m, 1)
+    a, b = w[:, i], w[:, j]  # (3, pairs, pop)
+    v = np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    norm = np.sqrt(v[0] ** 2 + v[1] ** 2 + v[2] ** 2)
+    valid = norm > 1e-9
+    v = v * np.where(valid, 1.0 / np.maximum(norm, 1e-300), 0.0)
+    lo = hi = v[0] * w[0, 0] + v[1] * w[1, 0] + v[2] * w[2, 0]
+    for q in range(1, m):
+        d = v[0] * w[0, q] + v[1] * w[1, q] + v[2] * w[2, q]
+        lo, hi = np.minimum(lo, d), np.maximum(hi, d)
+    score = np.where(valid, np.maximum(lo, -hi), -np.inf)  # best of v and -v
+    best = score.max(axis=0)
     # no independent pair at all: everything collinear, certainly not closure
     return np.where(np.isfinite(best), best, 1.0) + tol
 
@@ -107,20 +113,68 @@ def cone_intersection(
     P: np.ndarray, N: np.ndarray, mu: float, outline: shapely.Polygon, reach: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """Area (pop,) and centroid (pop, 2) of the region where all friction cones overlap inside
-    the object (NaN centroid where empty). Vectorised through shapely's array functions."""
-    E = friction_edges(N, mu).reshape(N.shape[0], N.shape[1], 2, 2)
-    tri = np.stack([P, P + reach * E[:, :, 0], P + reach * E[:, :, 1], P], axis=2)
-    cones = shapely.polygons(tri.reshape(-1, 4, 2)).reshape(N.shape[0], N.shape[1])
-    region = np.full(N.shape[0], outline, dtype=object)
-    for j in range(N.shape[1]):
-        region = shapely.intersection(region, cones[:, j])
-    area = shapely.area(region)
-    cent = shapely.centroid(region)
-    xy = np.full((N.shape[0], 2), np.nan)
-    ok = area > 0
-    if ok.any():
-        xy[ok] = shapely.get_coordinates(cent[ok])
+    the object (NaN centroid where empty).
+
+    Each cone is the triangle (P, P + reach e_left, P + reach e_right); the outline (convex or
+    not) is clipped by the three half-planes of every triangle (Sutherland-Hodgman, vectorised
+    over the population): the same region as shapely's overlay, eight times faster, and the
+    shoelace area and centroid are exact for the degenerate edges clipping a concave outline
+    can leave.
+    """
+    pop, k, _ = P.shape
+    E = friction_edges(N, mu).reshape(pop, k, 2, 2)
+    V = np.asarray(outline.exterior.coords, dtype=float)[:-1]
+    Q = np.broadcast_to(V, (pop, *V.shape)).copy()
+    count = np.full(pop, len(V))
+    for i in range(k):
+        a, b, c = P[:, i], P[:, i] + reach * E[:, i, 0], P[:, i] + reach * E[:, i, 1]
+        side = np.sign(cross2(b - a, c - a))[:, None]  # the inside is left of each edge x side
+        for start, end in ((a, b), (b, c), (c, a)):
+            Q, count = clip_half_plane(Q, count, start, side * (end - start))
+    area, xy = polygon_area_centroid(Q, count)
+    xy[~(area > 0)] = np.nan
     return area, xy
+
+
+def clip_half_plane(
+    Q: np.ndarray, count: np.ndarray, a: np.ndarray, d: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Polygons Q (pop, M, 2) of `count` (pop,) vertices clipped to cross(d, x - a) >= 0, with
+    a point a and direction d (pop, 2) per polygon; returns the new vertices and counts."""
+    pop, M, _ = Q.shape
+    j = np.arange(M)[None]
+    valid = j < count[:, None]
+    nxt = np.where(j + 1 < count[:, None], j + 1, 0)
+    Qn = np.take_along_axis(Q, nxt[..., None], axis=1)
+    f = d[:, None, 0] * (Q[..., 1] - a[:, None, 1]) - d[:, None, 1] * (Q[..., 0] - a[:, None, 0])
+    f_next = np.take_along_axis(f, nxt, axis=1)
+    inside = (f >= 0) & valid
+    crosses = ((f >= 0) != (f_next >= 0)) & valid
+    t = np.where(crosses, f / np.where(crosses, f - f_next, 1.0), 0.0)
+    # each vertex gives itself if inside, then the crossing of its edge if there is one
+    emitted = inside.astype(np.intp) + crosses
+    offset = np.cumsum(emitted, axis=1) - emitted
+    new_count = emitted.sum(axis=1)
+    out = np.zeros((pop, max(int(new_count.max(initial=0)), 1), 2))
+    r, col = np.nonzero(inside)
+    out[r, offset[r, col]] = Q[r, col]
+    r, col = np.nonzero(crosses)
+    out[r, offset[r, col] + inside[r, col]] = Q[r, col] + t[r, col, None] * (Qn[r, col] - Q[r, col])
+    return out, new_count
+
+
+def polygon_area_centroid(Q: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """|area| (pop,) and centroid (pop, 2; NaN where the area is zero) of polygons Q (pop, M, 2)
+    with `count` vertices each, by the shoelace formula."""
+    j = np.arange(Q.shape[1])[None]
+    nxt = np.where(j + 1 < count[:, None], j + 1, 0)
+    Qn = np.take_along_axis(Q, nxt[..., None], axis=1)
+    cr = np.where(j < count[:, None], cross2(Q, Qn), 0.0)
+    area = 0.5 * cr.sum(axis=1)
+    moment = ((Q + Qn) * cr[..., None]).sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        xy = moment / (6.0 * area[:, None])
+    return np.abs(area), xy
 
 
 def positive_null_vector(W: np.ndarray) -> np.ndarray | None:
