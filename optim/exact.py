@@ -16,9 +16,9 @@ from collections.abc import Callable
 from typing import Literal
 
 import numpy as np
-from pymoo.util.nds.non_dominated_sorting import NonDominatedSorting
 
-from optim.ga import GAResult
+from optim.archive import non_dominated
+from optim.result import GAResult
 from sim.problem import Problem
 
 Optimiser = Literal["ga", "exact", "auto"]
@@ -67,16 +67,6 @@ def combinations_chunks(n: int, k: int, chunk: int = CHUNK):
 def _min_form(problem: Problem, F: np.ndarray) -> np.ndarray:
     sign = np.array([-1.0 if o.sense == "max" else 1.0 for o in problem.objectives])
     return F * sign
-
-
-def _non_dominated(F_min: np.ndarray) -> np.ndarray:
-    """Indices of the non-dominated rows (ties on every objective all kept), in input order."""
-    if len(F_min) == 0:
-        return np.zeros(0, dtype=int)
-    if F_min.shape[1] == 1:
-        return np.flatnonzero(F_min[:, 0] == F_min[:, 0].min())
-    front = NonDominatedSorting().do(F_min, only_non_dominated_front=True)
-    return np.sort(np.asarray(front, dtype=int))
 
 
 def solve_exact(
@@ -141,11 +131,11 @@ def solve_exact(
         if len(cand):
             # chunk's own front first (small), then merged with the running one; the running
             # set stays in enumeration order, so ties keep lexicographic order
-            cand = cand[_non_dominated(_min_form(problem, F[cand]))]
+            cand = cand[non_dominated(_min_form(problem, F[cand]))]
             keep_idx = np.concatenate([keep_idx, idx[cand]])
             keep_F = np.concatenate([keep_F, F[cand]])
             keep_G = np.concatenate([keep_G, G[cand]])
-            nd = _non_dominated(_min_form(problem, keep_F))
+            nd = non_dominated(_min_form(problem, keep_F))
             keep_idx, keep_F, keep_G = keep_idx[nd], keep_F[nd], keep_G[nd]
         if on_progress is not None:
             on_progress(done, total)

@@ -15,6 +15,7 @@ from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.algorithms.soo.nonconvex.ga import GA
 from pymoo.core.problem import Problem as PymooProblem
 
+from optim.archive import ParetoArchive
 from optim.operators import (
     KOnesCrossover,
     KOnesMutation,
@@ -23,33 +24,49 @@ from optim.operators import (
     RangeOnesMutation,
     RangeOnesSampling,
 )
+from optim.result import GAResult
 from sim.problem import Problem
 
 
 class _Adapter(PymooProblem):
-    """pymoo view of a cosim Problem: minimise everything, count evaluations."""
+    """pymoo view of a cosim Problem: minimise everything, count evaluations, and (several
+    objectives) keep every non-dominated feasible evaluation in an archive."""
 
-    def __init__(self, problem: Problem):
+    def __init__(self, problem: Problem, archive: bool = False):
         self.inner = problem
         self.sign = np.array([-1.0 if o.sense == "max" else 1.0 for o in problem.objectives])
         self.n_evals = 0
+        self.n_con = len(problem.constraints)
         bits = problem.k_ones or problem.ones_range
         kwargs: dict[str, Any] = {"vtype": bool} if bits else {}
         super().__init__(
             n_var=problem.n_var,
             n_obj=len(problem.objectives),
-            n_ieq_constr=len(problem.constraints),
+            n_ieq_constr=self.n_con,
             xl=problem.xl if problem.xl is not None else 0,
             xu=problem.xu if problem.xu is not None else 1,
             **kwargs,
         )
+        self.archive = (
+            ParetoArchive(
+                (problem.n_var,), len(problem.objectives), self.n_con, dtype=bool if bits else float
+            )
+            if archive
+            else None
+        )
 
     def _evaluate(self, X, out, *args, **kwargs):
-        ev = self.inner.evaluate(np.asarray(X))
+        X = np.asarray(X)
+        ev = self.inner.evaluate(X)
         self.n_evals += len(X)
-        out["F"] = ev.F * self.sign
-        if self.n_ieq_constr:
-            out["G"] = ev.G
+        F = ev.F * self.sign
+        G = ev.G if self.n_con else np.zeros((len(X), 0))
+        out["F"] = F
+        if self.n_con:
+            out["G"] = G
+        if self.archive is not None:
+            ok = ev.feasible
+            self.archive.add(X[ok], F[ok], G[ok])
 
 
 @dataclass(frozen=True)
@@ -64,18 +81,6 @@ class GenerationReport:
     cv_min: float
 
 
-@dataclass(frozen=True)
-class GAResult:
-    """The final non-dominated (or best-first) set, feasible ones first."""
-
-    X: np.ndarray
-    F: np.ndarray
-    G: np.ndarray
-    feasible: np.ndarray
-    n_evals: int
-    generations: int
-
-
 def run_ga(
     problem: Problem,
     *,
@@ -83,16 +88,19 @@ def run_ga(
     generations: int,
     seed: int,
     on_generation: Callable[[GenerationReport], None] | None = None,
+    archive: bool = True,
 ) -> GAResult:
-    """Optimise `problem`; calls `on_generation` after each generation."""
-    adapter = _Adapter(problem)
+    """Optimise `problem`; calls `on_generation` after each generation. With several
+    objectives (and `archive`), the reported set is the non-dominated feasible set of every
+    evaluation so far, not only of the current population."""
+    adapter = _Adapter(problem, archive=archive and len(problem.objectives) > 1)
     ops: dict[str, Any] = {}
     if problem.k_ones:
         k = problem.k_ones
         ops = {
             "sampling": KOnesSampling(k),
             "crossover": KOnesCrossover(k),
-            "mutation": KOnesMutation(),
+            "mutation": KOnesMutation(local=0.7, again=0.3),
         }
     elif problem.ones_range:
         lo, hi = problem.ones_range
@@ -116,6 +124,9 @@ def run_ga(
 
 
 def _opt_arrays(algorithm, adapter: _Adapter) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    if adapter.archive is not None and len(adapter.archive):
+        a = adapter.archive
+        return a.rows.copy(), a.F_min * adapter.sign, a.G.copy()
     opt = algorithm.opt
     X = np.asarray(opt.get("X"))
     F = np.asarray(opt.get("F"), dtype=float) * adapter.sign

@@ -58,27 +58,36 @@ class KOnesCrossover(Crossover):
 
 class KOnesMutation(Mutation):
     """Moves one finger: with probability `local` to a free neighbour within `reach` places
-    (a small step along the boundary), otherwise to any free place."""
+    (a small step along the boundary), otherwise to any free place; then, with probability
+    `again`, moves another one, and so on (at most k moves)."""
 
-    def __init__(self, prob: float = 0.9, local: float = 0.5, reach: int = 3):
+    def __init__(self, prob: float = 0.9, local: float = 0.5, reach: int = 3, again: float = 0.0):
         super().__init__(prob=prob)
         self.local = local
         self.reach = reach
+        self.again = again
 
     def _do(self, problem, X, random_state=None, **kwargs):
         X = X.astype(bool).copy()
         n_ind, n = X.shape
         rng = random_state
         rows = np.arange(n_ind)
-        src = np.argmax(np.where(X, rng.random((n_ind, n)), -1.0), axis=1)
-        anywhere = np.argmax(np.where(~X, rng.random((n_ind, n)), -1.0), axis=1)
-        step = rng.integers(1, self.reach + 1, n_ind) * rng.choice([-1, 1], n_ind)
-        near = (src + step) % n
-        local = (rng.random(n_ind) < self.local) & ~X[rows, near]
-        dst = np.where(local, near, anywhere)
-        movable = X.any(axis=1) & (~X).any(axis=1)
-        X[rows[movable], src[movable]] = False
-        X[rows[movable], dst[movable]] = True
+        active = X.any(axis=1) & (~X).any(axis=1)
+        k_max = int(X.sum(axis=1).max(initial=0))
+        for _ in range(max(k_max, 1)):
+            src = np.argmax(np.where(X, rng.random((n_ind, n)), -1.0), axis=1)
+            anywhere = np.argmax(np.where(~X, rng.random((n_ind, n)), -1.0), axis=1)
+            step = rng.integers(1, self.reach + 1, n_ind) * rng.choice([-1, 1], n_ind)
+            near = (src + step) % n
+            local = (rng.random(n_ind) < self.local) & ~X[rows, near]
+            dst = np.where(local, near, anywhere)
+            X[rows[active], src[active]] = False
+            X[rows[active], dst[active]] = True
+            if self.again <= 0:
+                break
+            active &= rng.random(n_ind) < self.again
+            if not active.any():
+                break
         return X
 
 

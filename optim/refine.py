@@ -13,7 +13,6 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from optim.select import as_min
@@ -43,6 +42,8 @@ def dominates_or_equals(
 
 def refine(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Refined:
     """Refine one solution; returns the accepted point (possibly the seed itself)."""
+    import casadi as ca  # here, so that importing optim (GA, exact) does not load CasADi
+
     sign = [(-1.0 if o.sense == "max" else 1.0) for o in objectives]
     no_worse = ca.vertcat(*[s * o for s, o in zip(sign, nlp.objectives, strict=True)])
     # bounds from the smooth model's own values at the seed (it may use stand-ins), tightened

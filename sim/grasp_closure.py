@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from scipy.optimize import linprog
 
 
 def cross2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -180,6 +179,8 @@ def polygon_area_centroid(Q: np.ndarray, count: np.ndarray) -> tuple[np.ndarray,
 def positive_null_vector(W: np.ndarray) -> np.ndarray | None:
     """lam >= 1 with W lam = 0 (an LP), or None when the wrenches are not in closure; the
     refinements start their closure multipliers from it."""
+    from scipy.optimize import linprog  # only refinement seeds need the LP
+
     n = W.shape[1]
     res = linprog(
         np.ones(n), A_eq=W, b_eq=np.zeros(W.shape[0]), bounds=[(1, None)] * n, method="highs"

@@ -71,6 +71,16 @@ class GAConfig(BaseModel):
     model_config = Strict
     population: int = Field(default=100, ge=4, le=5000)
     generations: int = Field(default=200, ge=1, le=5000)
+    optimiser: Literal["ga", "exact", "auto"] = Field(
+        default="auto",
+        description="exact: enumerate every finger set; auto: exact when C(n, k) <= exact_limit",
+    )
+    exact_limit: int = Field(
+        default=3_000_000,
+        ge=1,
+        le=50_000_000,
+        description="largest number of finger sets the exact enumeration may evaluate",
+    )
 
     @model_validator(mode="after")
     def _budget(self) -> GAConfig:

@@ -6,7 +6,6 @@ from __future__ import annotations
 import itertools
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from sim import geometry
@@ -111,6 +110,8 @@ class GraspProblem(Problem):
 
     # -- smooth twin for CasADi ----------------------------------------------------------
     def refinement(self, x: np.ndarray) -> NLP:
+        import casadi as ca  # here: only refinement needs CasADi (0.25 s to import)
+
         idx = self.indices(np.asarray(x)[None])[0]
         edges = self.boundary.edge[idx]
         a, u, L = self.edge_start[edges], self.edge_dir[edges], self.edge_len[edges]

@@ -67,10 +67,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import exudyn as exu
-import exudyn.itemInterface as eii
 import numpy as np
-from scipy.optimize import linprog
 
 from sim.exudyn_contact import add_polygon_walls
 
@@ -236,6 +233,8 @@ def _balanced_preload(
             np.hstack([-c_mu * eye, -eye, zero]),  # -t_i - c w_i <= 0
         ]
     )
+    from scipy.optimize import linprog
+
     res = linprog(
         cost,
         A_ub=a_ub,
@@ -383,6 +382,9 @@ def verify_grasp(
     h = t_end / n_steps
 
     # ------------------------------------------------------------------ Exudyn model
+    import exudyn as exu  # here, not at module level: only verification needs Exudyn (0.3 s)
+    import exudyn.itemInterface as eii
+
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
     ground = mbs.AddObject(eii.ObjectGround())

@@ -1,0 +1,113 @@
+"""Benchmark of issue 12: exact enumeration time, GA-vs-exact hypervolume, whole run vs GA.
+
+    python -m tools.bench.grasp_exact            # prints one JSON line
+
+Figures: seconds to enumerate every subset of n = 64 candidates for four frictionless fingers
+(C(64, 4) = 635,376) and three with friction (C(64, 3) = 41,664); the GA front's hypervolume
+as a share of the exact front's (optim.quality) on every grasp scenario and on seeded random
+polygons, with the lecture's relaxed constraints and with cosim's defaults, at each scenario's
+budget and seed; and the wall time of `cosim run scenarios/grasp_form_rectangle.yaml` (fresh
+process) against `optim.ga.run_ga` alone on the same problem and budget, in one process run.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import shapely
+
+from optim.exact import solve_exact
+from optim.ga import run_ga
+from optim.quality import front_quality
+from sim import geometry
+from sim.grasp_config import GraspConfig
+from sim.grasp_problem import GraspProblem
+from sim.scenario import load_scenario
+
+ROOT = Path(__file__).resolve().parents[2]
+SCENARIOS = ["grasp_form_rectangle", "grasp_form_star", "grasp_force_triangle"]
+RANDOM_POLYGONS = 4  # two convex, two not, per closure type
+
+
+def relaxed(config: GraspConfig) -> list[str]:
+    """The lecture's constraints: no closure margin, point fingers, spacing just under the
+    sample spacing (neighbouring candidates allowed, not the same one twice)."""
+    sample = geometry.perimeter(config.vertices) / config.boundary_points
+    return ["min_closure_margin=0", "finger_radius=0.0001", f"min_spacing={0.99 * sample:.6g}"]
+
+
+def random_polygon(rng: np.random.Generator, convex: bool, size: float = 0.1) -> np.ndarray:
+    """A counter-clockwise polygon about the origin: the hull of random points (convex) or a
+    star-shaped outline with random radii (not convex), 5 to 9 vertices, about `size` across."""
+    n = int(rng.integers(5, 10))
+    ang = np.sort(rng.uniform(0, 2 * np.pi, n))
+    ang += np.linspace(0, 2 * np.pi, n, endpoint=False) - ang  # spread, then jitter
+    ang += rng.uniform(-0.3, 0.3, n) * np.pi / n
+    if convex:
+        r = rng.uniform(0.7, 1.0, n) * size / 2
+        pts = np.column_stack([r * np.cos(ang), r * np.sin(ang)])
+        hull = shapely.MultiPoint(pts).convex_hull
+        pts = np.asarray(hull.exterior.coords)[:-1]
+        if geometry.signed_area(pts) < 0:
+            pts = pts[::-1]
+        return pts
+    r = np.where(np.arange(n) % 2 == 0, 1.0, rng.uniform(0.35, 0.7, n)) * size / 2
+    return np.column_stack([r * np.cos(ang), r * np.sin(ang)])
+
+
+def polygon_config(name: str, vertices: np.ndarray, closure: str, seed: int) -> GraspConfig:
+    data = {
+        "name": name,
+        "kind": "grasp",
+        "seed": seed,
+        "object": {"shape": "polygon", "vertices": [[float(x), float(y)] for x, y in vertices]},
+        "closure": closure,
+        "boundary_points": 64,
+    }
+    if closure == "force":
+        data["mu"] = 0.4
+    return GraspConfig.model_validate(data)
+
+
+def cases(polygon_seed: int = 12) -> list[tuple[str, GraspConfig]]:
+    """Every grasp scenario and the seeded random polygons, default constraints."""
+    out = [(name, load_scenario(ROOT / "scenarios" / f"{name}.yaml")) for name in SCENARIOS]
+    rng = np.random.default_rng(polygon_seed)
+    for closure in ("form", "force"):
+        for i in range(RANDOM_POLYGONS):
+            convex = i % 2 == 0
+            name = f"random_{'convex' if convex else 'concave'}_{closure}_{i}"
+            out.append((name, polygon_config(name, random_polygon(rng, convex), closure, 1 + i)))
+    return out
+
+
+def with_overrides(config: GraspConfig, overrides: list[str]) -> GraspConfig:
+    data = config.model_dump(mode="json", exclude_none=True)
+    for item in overrides:
+        key, _, value = item.partition("=")
+        data[key] = float(value)
+    return GraspConfig.model_validate(data)
+
+
+def quality(config: GraspConfig, seed: int | None = None) -> dict[str, float]:
+    """GA (the config's budget and seed) against exact, with timings."""
+    problem = GraspProblem(config)
+    t = time.perf_counter()
+    exact = solve_exact(problem)
+    t_exact = time.perf_counter() - t
+    t = time.perf_counter()
+    ga = run_ga(
+        problem,
+        population=config.ga.population,
+        generations=config.ga.generations,
+        seed=config.seed if seed is None else seed,
+    )
+    t_ga = time.perf_counter() - t
+    q = front_quality(ga.F[ga.feasible], exact.F[exact.feasible], problem.objectives)
+    return {"ratio": round(q.ratio, 5), "exact_s": round(t_exact, 3), "ga_s": round(t_ga, 3)}
