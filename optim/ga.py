@@ -27,6 +27,12 @@ from optim.operators import (
 from optim.result import GAResult
 from sim.problem import Problem
 
+# A moved finger steps locally (within 3 places) 7 times in 10, and 3 mutations in 10 move a
+# second finger (3 in 10 of those a third, ...): the balance and closure constraints cut the
+# feasible set into pieces that no single move connects (18 pieces on the rectangle with the
+# lecture's constraints, the low-angle end of the front only in small ones).
+K_ONES_MUTATION = {"local": 0.7, "again": 0.3}
+
 
 class _Adapter(PymooProblem):
     """pymoo view of a cosim Problem: minimise everything, count evaluations, and (several
@@ -100,7 +106,7 @@ def run_ga(
         ops = {
             "sampling": KOnesSampling(k),
             "crossover": KOnesCrossover(k),
-            "mutation": KOnesMutation(local=0.7, again=0.3),
+            "mutation": KOnesMutation(**K_ONES_MUTATION),
         }
     elif problem.ones_range:
         lo, hi = problem.ones_range

@@ -13,6 +13,7 @@ process) against `optim.ga.run_ga` alone on the same problem and budget, in one 
 from __future__ import annotations
 
 import json
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -95,6 +96,47 @@ def with_overrides(config: GraspConfig, overrides: list[str]) -> GraspConfig:
     return GraspConfig.model_validate(data)
 
 
+def exact_times(repeat: int = 3) -> dict[str, float]:
+    """Median seconds to enumerate every subset for n = 64: four frictionless fingers on the
+    rectangle, three with friction on the pentagon (cosim's default constraints)."""
+    rect = load_scenario(ROOT / "scenarios" / "grasp_form_rectangle.yaml", ["boundary_points=64"])
+    pent = load_scenario(ROOT / "scenarios" / "grasp_force_triangle.yaml", ["boundary_points=64"])
+    out = {}
+    for key, cfg in (("exact_s_n64_k4_form", rect), ("exact_s_n64_k3_force", pent)):
+        problem = GraspProblem(cfg)
+        samples = []
+        for _ in range(repeat):
+            t = time.perf_counter()
+            solve_exact(problem)
+            samples.append(time.perf_counter() - t)
+        out[key] = round(statistics.median(samples), 3)
+    return out
+
+
+def whole_run_vs_ga(repeat: int = 3) -> dict[str, float]:
+    """`cosim run` of the rectangle in a fresh process against `run_ga` alone on the same
+    problem and budget in this one, alternating, medians."""
+    path = ROOT / "scenarios" / "grasp_form_rectangle.yaml"
+    cfg = load_scenario(path)
+    problem = GraspProblem(cfg)
+    runs, gas = [], []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as tmp:
+            cmd = [sys.executable, "-m", "tools.cli", "run", str(path), "--out", f"{tmp}/r"]
+            t = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)
+            runs.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        run_ga(problem, population=cfg.ga.population, generations=cfg.ga.generations, seed=cfg.seed)
+        gas.append(time.perf_counter() - t)
+    run_s, ga_s = statistics.median(runs), statistics.median(gas)
+    return {
+        "cosim_run_s": round(run_s, 2),
+        "bare_ga_s": round(ga_s, 2),
+        "ratio": round(run_s / ga_s, 2),
+    }
+
+
 def quality(config: GraspConfig, seed: int | None = None) -> dict[str, float]:
     """GA (the config's budget and seed) against exact, with timings."""
     problem = GraspProblem(config)
@@ -111,3 +153,22 @@ def quality(config: GraspConfig, seed: int | None = None) -> dict[str, float]:
     t_ga = time.perf_counter() - t
     q = front_quality(ga.F[ga.feasible], exact.F[exact.feasible], problem.objectives)
     return {"ratio": round(q.ratio, 5), "exact_s": round(t_exact, 3), "ga_s": round(t_ga, 3)}
+
+
+def main() -> None:
+    figures: dict[str, object] = {"bench": "grasp_exact"}
+    figures |= exact_times()
+    ratios: dict[str, dict[str, float]] = {}
+    for name, cfg in cases():
+        for mode, c in (("relaxed", with_overrides(cfg, relaxed(cfg))), ("default", cfg)):
+            ratios[f"{name}/{mode}"] = quality(c)
+    figures["hv_ratio"] = {k: v["ratio"] for k, v in ratios.items()}
+    figures["hv_ratio_min"] = min(v["ratio"] for v in ratios.values())
+    figures["target_hv_ratio"] = 0.99
+    figures["whole_run_vs_ga"] = whole_run_vs_ga()
+    figures["target_whole_run_vs_ga"] = 2.0
+    print(json.dumps(figures))
+
+
+if __name__ == "__main__":
+    main()
