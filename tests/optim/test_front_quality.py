@@ -63,3 +63,16 @@ def test_same_seed_same_front() -> None:
     assert np.array_equal(a.X, b.X) and np.array_equal(a.F, b.F)
     c = run_ga(problem, population=40, generations=30, seed=6)
     assert not (a.X.shape == c.X.shape and np.array_equal(a.X, c.X))
+
+
+def test_archive_keeps_more_of_the_front_than_the_population_holds() -> None:
+    problem = rectangle_problem()  # 27 distinct objective vectors on its exact front
+    ga = run_ga(problem, population=20, generations=60, seed=1)
+    assert len(np.unique(ga.F, axis=0)) > 20
+    assert ga.feasible.all()
+    np.testing.assert_array_equal(problem.evaluate(ga.X).F, ga.F)
+    # and nothing in it is dominated by another member
+    sign = np.array([-1.0, 1.0])
+    M = ga.F * sign
+    worse = (M[:, None] >= M[None]).all(-1) & (M[:, None] > M[None]).any(-1)
+    assert not worse.any()

@@ -48,3 +48,13 @@ def test_operators_are_deterministic_for_a_seed() -> None:
         random_state=np.random.default_rng(5),
     )
     assert (a == b).all()
+
+
+def test_mutation_moves_several_fingers_sometimes_and_keeps_k() -> None:
+    X = random_k_ones(400, 40, 4, np.random.default_rng(2))
+    moved = KOnesMutation(again=0.3)._do(_P(40), X, random_state=np.random.default_rng(3))
+    assert (moved.sum(axis=1) == 4).all()
+    changed = (moved != X).sum(axis=1) // 2  # fingers that ended elsewhere
+    assert changed.max() <= 4
+    # about 3 in 10 move a second finger (a move can land back, so a little fewer)
+    assert 0.15 < np.mean(changed >= 2) < 0.4
