@@ -152,3 +152,32 @@ def solve_exact(
         n_evals=done,
         generations=0,
     )
+
+
+def run_optimiser(
+    problem: Problem,
+    *,
+    optimiser: Optimiser,
+    exact_limit: int,
+    population: int,
+    generations: int,
+    seed: int,
+    on_generation: Callable | None = None,
+    on_progress: Callable[[int, int], None] | None = None,
+) -> tuple[GAResult, Literal["ga", "exact"]]:
+    """The result and its stage name for result.json: the exact set when `choose_optimiser`
+    says so (`on_progress(done, total)` per chunk), else `optim.ga.run_ga`
+    (`on_generation(report)` per generation)."""
+    stage = choose_optimiser(problem, optimiser, exact_limit)
+    if stage == "exact":
+        return solve_exact(problem, limit=exact_limit, on_progress=on_progress), stage
+    from optim.ga import run_ga  # pymoo's NSGA-II only when the GA runs
+
+    result = run_ga(
+        problem,
+        population=population,
+        generations=generations,
+        seed=seed,
+        on_generation=on_generation,
+    )
+    return result, stage

@@ -9,7 +9,13 @@ import math
 import numpy as np
 import pytest
 
-from optim.exact import choose_optimiser, combinations_chunks, solve_exact, subset_count
+from optim.exact import (
+    choose_optimiser,
+    combinations_chunks,
+    run_optimiser,
+    solve_exact,
+    subset_count,
+)
 from sim.grasp_problem import GraspProblem
 from sim.problem import Evaluation, Objective, Problem
 from sim.scenario import parse_scenario
@@ -119,3 +125,12 @@ def test_choose_optimiser() -> None:
     assert choose_optimiser(problem, "auto", 10**6) == "ga"
     with pytest.raises(ValueError, match="k ones"):
         choose_optimiser(problem, "exact", 10**6)
+
+
+def test_run_optimiser_picks_the_stage() -> None:
+    problem = TableProblem(12, 3, seed=4)
+    budget = {"population": 10, "generations": 3, "seed": 1}
+    res, stage = run_optimiser(problem, optimiser="auto", exact_limit=220, **budget)
+    assert stage == "exact" and as_sets(res) == brute_force(problem)
+    res, stage = run_optimiser(problem, optimiser="auto", exact_limit=100, **budget)
+    assert stage == "ga" and res.generations == 3
