@@ -27,14 +27,12 @@ from optim.operators import (
 from optim.result import GAResult
 from sim.problem import Problem
 
-# A moved finger steps locally (within 3 places) 7 times in 10. With four or more ones, 3
-# mutations in 10 move a second one (3 in 10 of those a third, ...): the balance and closure
-# constraints of form closure cut the feasible set into pieces that no single move connects
-# (18 pieces on the rectangle with the lecture's constraints, the low-angle end of the front
-# only in small ones). With three, a second move leaves one place of three and searches
-# worse (HV ratio 0.988 against 0.996 on a random pentagon), so there is none.
+# A moved finger steps locally (within 3 places) 7 times in 10, and 3 mutations in 10 move a
+# second one (3 in 10 of those a third, ...): the constraints cut the feasible set into pieces
+# that no single move connects (18 pieces on the rectangle with the lecture's constraints, the
+# low-angle end of the front only in small ones). Measured on 16 random polygons, 8 seeds:
+# without the second move the worst HV ratio was 0.91 (three fingers) and 0.97 (four).
 K_ONES_MUTATION = {"local": 0.7, "again": 0.3}
-K_ONES_AGAIN_FROM = 4
 
 
 class _Adapter(PymooProblem):
@@ -90,13 +88,6 @@ class GenerationReport:
     cv_min: float
 
 
-def _k_ones_mutation(k: int) -> dict[str, float]:
-    kw = dict(K_ONES_MUTATION)
-    if k < K_ONES_AGAIN_FROM:
-        kw["again"] = 0.0
-    return kw
-
-
 def run_ga(
     problem: Problem,
     *,
@@ -116,7 +107,7 @@ def run_ga(
         ops = {
             "sampling": KOnesSampling(k),
             "crossover": KOnesCrossover(k),
-            "mutation": KOnesMutation(**_k_ones_mutation(k)),
+            "mutation": KOnesMutation(**K_ONES_MUTATION),
         }
     elif problem.ones_range:
         lo, hi = problem.ones_range
