@@ -13,6 +13,8 @@ process) against `optim.ga.run_ga` alone on the same problem and budget, in one 
 from __future__ import annotations
 
 import json
+import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -96,44 +98,57 @@ def with_overrides(config: GraspConfig, overrides: list[str]) -> GraspConfig:
     return GraspConfig.model_validate(data)
 
 
+def _cpu_children() -> float:
+    ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return ru.ru_utime + ru.ru_stime
+
+
 def exact_times(repeat: int = 3) -> dict[str, float]:
-    """Median seconds to enumerate every subset for n = 64: four frictionless fingers on the
-    rectangle, three with friction on the pentagon (cosim's default constraints)."""
+    """Median wall and CPU seconds to enumerate every subset for n = 64: four frictionless
+    fingers on the rectangle, three with friction on the pentagon (default constraints). CPU
+    time is the figure to trust on a shared machine."""
     rect = load_scenario(ROOT / "scenarios" / "grasp_form_rectangle.yaml", ["boundary_points=64"])
     pent = load_scenario(ROOT / "scenarios" / "grasp_force_triangle.yaml", ["boundary_points=64"])
     out = {}
-    for key, cfg in (("exact_s_n64_k4_form", rect), ("exact_s_n64_k3_force", pent)):
+    for key, cfg in (("n64_k4_form", rect), ("n64_k3_force", pent)):
         problem = GraspProblem(cfg)
-        samples = []
+        wall, cpu = [], []
         for _ in range(repeat):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             solve_exact(problem)
-            samples.append(time.perf_counter() - t)
-        out[key] = round(statistics.median(samples), 3)
+            wall.append(time.perf_counter() - t)
+            cpu.append(time.process_time() - c)
+        out[f"exact_s_{key}"] = round(statistics.median(wall), 3)
+        out[f"exact_cpu_s_{key}"] = round(statistics.median(cpu), 3)
     return out
 
 
 def whole_run_vs_ga(repeat: int = 3) -> dict[str, float]:
     """`cosim run` of the rectangle in a fresh process against `run_ga` alone on the same
-    problem and budget in this one, alternating, medians."""
+    problem and budget in this one, alternating, medians of wall and CPU seconds."""
     path = ROOT / "scenarios" / "grasp_form_rectangle.yaml"
     cfg = load_scenario(path)
     problem = GraspProblem(cfg)
-    runs, gas = [], []
+    runs, gas, run_cpu, ga_cpu = [], [], [], []
     for _ in range(repeat):
         with tempfile.TemporaryDirectory() as tmp:
             cmd = [sys.executable, "-m", "tools.cli", "run", str(path), "--out", f"{tmp}/r"]
-            t = time.perf_counter()
+            t, c = time.perf_counter(), _cpu_children()
             subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)
             runs.append(time.perf_counter() - t)
-        t = time.perf_counter()
+            run_cpu.append(_cpu_children() - c)
+        t, c = time.perf_counter(), time.process_time()
         run_ga(problem, population=cfg.ga.population, generations=cfg.ga.generations, seed=cfg.seed)
         gas.append(time.perf_counter() - t)
-    run_s, ga_s = statistics.median(runs), statistics.median(gas)
+        ga_cpu.append(time.process_time() - c)
+    med = statistics.median
     return {
-        "cosim_run_s": round(run_s, 2),
-        "bare_ga_s": round(ga_s, 2),
-        "ratio": round(run_s / ga_s, 2),
+        "cosim_run_s": round(med(runs), 2),
+        "bare_ga_s": round(med(gas), 2),
+        "ratio": round(med(runs) / med(gas), 2),
+        "cosim_run_cpu_s": round(med(run_cpu), 2),
+        "bare_ga_cpu_s": round(med(ga_cpu), 2),
+        "ratio_cpu": round(med(run_cpu) / med(ga_cpu), 2),
     }
 
 
@@ -156,7 +171,7 @@ def quality(config: GraspConfig, seed: int | None = None) -> dict[str, float]:
 
 
 def main() -> None:
-    figures: dict[str, object] = {"bench": "grasp_exact"}
+    figures: dict[str, object] = {"bench": "grasp_exact", "load_avg_1min": os.getloadavg()[0]}
     figures |= exact_times()
     ratios: dict[str, dict[str, float]] = {}
     for name, cfg in cases():
