@@ -4,7 +4,7 @@ When C(n, k) is small (four fingers on 64 candidates: 635,376 subsets), every pl
 judged with the Problem's own vectorised `evaluate`, chunk by chunk, and the non-dominated
 feasible set kept: the true front, as a solver in its own right and as the yardstick of the GA.
 Subsets are generated in lexicographic order by `itertools.combinations` fed to `np.fromiter`
-a chunk at a time (about 0.1 s for all 635,376 four-subsets of 64), so no Python runs per
+a chunk at a time (0.06 s for all 635,376 four-subsets of 64), so no Python runs per
 subset; the time goes into `evaluate`.
 """
 

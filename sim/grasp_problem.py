@@ -110,7 +110,7 @@ class GraspProblem(Problem):
 
     # -- smooth twin for CasADi ----------------------------------------------------------
     def refinement(self, x: np.ndarray) -> NLP:
-        import casadi as ca  # here: only refinement needs CasADi (0.25 s to import)
+        import casadi as ca  # here: only refinement needs CasADi
 
         idx = self.indices(np.asarray(x)[None])[0]
         edges = self.boundary.edge[idx]

@@ -382,7 +382,7 @@ def verify_grasp(
     h = t_end / n_steps
 
     # ------------------------------------------------------------------ Exudyn model
-    import exudyn as exu  # here, not at module level: only verification needs Exudyn (0.3 s)
+    import exudyn as exu  # here, not at module level: only verification needs Exudyn
     import exudyn.itemInterface as eii
 
     sc = exu.SystemContainer()
