@@ -52,6 +52,7 @@ def pareto(
 
     for ax, (i, j) in zip(axes[0], pairs, strict=True):
         for stage, style in (
+            ("exact", dict(edgecolors="0.55", s=70, marker="s", facecolors="none", linewidths=0.8)),
             ("ga", dict(c="tab:blue", s=18)),
             ("refined", dict(c="tab:red", s=40, marker="^")),
         ):

@@ -21,8 +21,11 @@ import numpy as np
 from bridge.mcap_sink import McapSink
 from bridge.rerun_sink import RerunSink
 from bridge.sink import FanOut, Sink
+from optim.exact import choose_optimiser, solve_exact, subset_count
 from optim.ga import GenerationReport, run_ga
+from optim.quality import front_quality, normalised_hv, normaliser
 from optim.refine import refine_stages
+from optim.result import GAResult
 from optim.select import hypervolume, spread, unique_rows
 from optim.single import SingleObjective
 from sim.core import registry
@@ -158,7 +161,9 @@ def _objectives(problem: Problem, F: np.ndarray) -> dict[str, float]:
     return {o.name: float(v) for o, v in zip(problem.objectives, F, strict=True)}
 
 
-def _generation_frame(problem: Problem, rep: GenerationReport) -> Frame:
+def _generation_frame(
+    problem: Problem, rep: GenerationReport, quality: Callable[[np.ndarray], float] | None = None
+) -> Frame:
     idx = unique_rows(rep.F[rep.feasible]) if rep.feasible.any() else np.array([], int)
     front = rep.F[rep.feasible][idx]
     best = {}
@@ -180,28 +185,72 @@ def _generation_frame(problem: Problem, rep: GenerationReport) -> Frame:
         "cv_min": rep.cv_min,
         "hypervolume": hv,
     }
+    if quality is not None:  # the exact front is known: the share of its hypervolume reached
+        data["hv_ratio"] = quality(front)
     return Frame("/optim/generation", "cosim.Generation", rep.generation, data)
+
+
+def _exact(
+    config: ScenarioBase, problem: Problem, progress: Progress, timing: dict[str, float]
+) -> GAResult | None:
+    """The exact set of a k-of-n problem when the scenario asks for it as its optimiser, or
+    as the yardstick of the GA's front (`ga.front_quality`) and it fits `ga.exact_limit`."""
+    count = subset_count(problem)
+    stage = choose_optimiser(problem, config.ga.optimiser, config.ga.exact_limit)
+    wanted = stage == "exact" or (
+        config.ga.front_quality and count is not None and count <= config.ga.exact_limit
+    )
+    if not wanted:
+        return None
+    t = time.perf_counter()
+    exact = solve_exact(
+        problem, limit=config.ga.exact_limit, on_progress=lambda d, n: progress("exact", d, n)
+    )
+    timing["exact_s"] = time.perf_counter() - t
+    timing["exact_evals"] = exact.n_evals
+    return exact
+
+
+def _exact_solutions(problem: Problem, exact: GAResult) -> list[dict[str, Any]]:
+    """The exact Pareto set as solutions of stage "exact" (one per objective vector)."""
+    rows = []
+    for i in unique_rows(exact.F):
+        if exact.feasible[i]:
+            sol = {
+                "objectives": _objectives(problem, exact.F[i]),
+                "feasible": True,
+                "stage": "exact",
+            }
+            rows.append(sol | problem.decode(exact.X[i]))
+    return rows
 
 
 def _optimise(
     config: ScenarioBase,
     problem: Problem,
+    exact: GAResult | None,
     on_generation: Callable[[GenerationReport], None],
     out: FanOut,
     progress: Progress,
     timing: dict[str, float],
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[int], np.ndarray]:
-    """GA, then the IPOPT refinement of a spread of its feasible front (solutions in place)."""
+    """The GA (or the exact set, `ga.optimiser`), then the IPOPT refinement of a spread of
+    its feasible front (solutions in place)."""
+    stage = choose_optimiser(problem, config.ga.optimiser, config.ga.exact_limit)
     t = time.perf_counter()
-    ga = run_ga(
-        problem,
-        population=config.ga.population,
-        generations=config.ga.generations,
-        seed=config.seed,
-        on_generation=on_generation,
-    )
-    timing["ga_s"] = time.perf_counter() - t
-    timing["ga_evals"] = ga.n_evals
+    if stage == "exact":
+        ga = exact
+        assert ga is not None
+    else:
+        ga = run_ga(
+            problem,
+            population=config.ga.population,
+            generations=config.ga.generations,
+            seed=config.seed,
+            on_generation=on_generation,
+        )
+        timing["ga_s"] = time.perf_counter() - t
+        timing["ga_evals"] = ga.n_evals
     last_gen = ga.generations
 
     keep = unique_rows(ga.F)
@@ -210,7 +259,7 @@ def _optimise(
         sol = {
             "objectives": _objectives(problem, ga.F[i]),
             "feasible": bool(ga.feasible[i]),
-            "stage": "ga",
+            "stage": stage,
         }
         sol |= problem.decode(ga.X[i])
         solutions.append(sol)
@@ -221,7 +270,7 @@ def _optimise(
             "/optim/solutions",
             "cosim.Solutions",
             last_gen,
-            {"stage": "ga", "solutions": solutions},
+            {"stage": stage, "solutions": solutions},
         )
     )
 
@@ -319,9 +368,17 @@ def _execute(
         out.write(frame)
 
     history: list[dict[str, Any]] = []
+    exact = _exact(config, problem, progress, timing) if problem is not None else None
+    quality = None
+    if exact is not None and exact.feasible.any():
+        ideal, span = normaliser(exact.F[exact.feasible], problem.objectives)
+        hv_exact = normalised_hv(exact.F[exact.feasible], problem.objectives, ideal, span)
+
+        def quality(front: np.ndarray) -> float:
+            return normalised_hv(front, problem.objectives, ideal, span) / hv_exact
 
     def on_generation(rep: GenerationReport) -> None:
-        frame = _generation_frame(problem, rep)
+        frame = _generation_frame(problem, rep, quality)
         history.append(frame.data)
         out.write(frame)
         progress("ga", rep.generation, config.ga.generations)
@@ -330,13 +387,24 @@ def _execute(
     refined: list[dict[str, Any]] = []
     feasible_idx: list[int] = []
     F_keep = np.zeros((0, 0))
+    extra: dict[str, Any] = {}
+    yardstick: list[dict[str, Any]] = []
     if problem is None:
         # nothing to optimise (the kind has no problem): one given solution is simulated
         solutions.append({"objectives": {}, "feasible": True, "stage": "given"})
     else:
         solutions, refined, feasible_idx, F_keep = _optimise(
-            config, problem, on_generation, out, progress, timing
+            config, problem, exact, on_generation, out, progress, timing
         )
+        if exact is not None and solutions and solutions[0]["stage"] == "ga":
+            # the GA's front against the exact one, and the exact set beside the GA's
+            ga_front = F_keep[feasible_idx]
+            if exact.feasible.any():
+                fq = front_quality(ga_front, exact.F[exact.feasible], problem.objectives)
+                extra["front_quality"] = fq.as_dict()
+            yardstick = _exact_solutions(problem, exact)
+            data = {"stage": "exact", "solutions": yardstick}
+            out.write(Frame("/optim/solutions", "cosim.Solutions", config.ga.generations, data))
     singles = _single_objective(config, problem, out, progress, timing)
 
     # simulate the chosen solutions in Exudyn: the refined ones, else a spread of the front
@@ -360,7 +428,7 @@ def _execute(
         t0 += sim.duration + 0.1
         progress(kind.simulate_label, n + 1, len(chosen))
     timing["verify_s"] = time.perf_counter() - t
-    solutions.extend(singles)
+    solutions.extend(singles + yardstick)
     for s in solutions:
         s.setdefault("verification", None)
 
@@ -371,4 +439,4 @@ def _execute(
         plots.write_all(work_dir, kind, solutions, history)
         timing["plots_s"] = time.perf_counter() - t
 
-    return kind.describe() | {"solutions": solutions, "timing": timing}
+    return kind.describe() | extra | {"solutions": solutions, "timing": timing}

@@ -38,6 +38,23 @@ class GAConfig(BaseModel):
     model_config = Strict
     population: int = Field(default=100, ge=4, le=5000)
     generations: int = Field(default=200, ge=1, le=5000)
+    optimiser: Literal["ga", "exact", "auto"] = Field(
+        default="ga",
+        description="ga: the GA (NSGA-II); exact: enumerate every k-of-n bit string (kinds "
+        "whose decision is one, e.g. grasp fingers); auto: exact when C(n, k) <= exact_limit",
+    )
+    exact_limit: int = Field(
+        default=3_000_000,
+        ge=1,
+        le=50_000_000,
+        description="largest number of subsets the exact enumeration may evaluate; with the "
+        "GA, its front is measured against the exact one when that many suffice",
+    )
+    front_quality: bool = Field(
+        default=True,
+        description="when the GA runs on a k-of-n problem whose exact set fits exact_limit, "
+        "also enumerate it and report the GA front's share of its hypervolume",
+    )
     single_objective: bool = Field(
         default=False,
         description="also optimise each objective alone (one GA each, same budget): the "

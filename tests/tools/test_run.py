@@ -65,7 +65,7 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
     assert len(set(keys)) == len(keys)
     for s in result["solutions"]:
         if s["stage"] == "refined":
-            assert result["solutions"][s["seed_solution"]]["stage"] == "ga"
+            assert result["solutions"][s["seed_solution"]]["stage"] in ("ga", "exact")
     for name in ("scenario.yaml", "recording.mcap", "recording.rrd"):
         assert (run / name).stat().st_size > 0
     pictures = {
@@ -200,8 +200,10 @@ def _read_until(proc: subprocess.Popen, generation: int) -> list[tuple[float, in
     seen = []
     for line in proc.stdout:
         stage, done = line.split()
+        if stage != "ga":
+            continue  # e.g. the exact front's progress before the GA
         seen.append((time.monotonic(), int(done)))
-        if stage == "ga" and int(done) >= generation:
+        if int(done) >= generation:
             return seen
     raise AssertionError(proc.stderr.read())
 

@@ -16,8 +16,8 @@ import time
 from pathlib import Path
 
 from optim.ga import run_ga
-from sim import swarm_mission
 from sim.core.scenario import load_scenario
+from sim.kinds.swarm import mission as swarm_mission
 from sim.kinds.swarm.kind import SwarmCaptureKind, places_from_solution
 
 ROOT = Path(__file__).resolve().parents[2]

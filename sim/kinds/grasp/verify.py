@@ -67,10 +67,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import exudyn as exu
-import exudyn.itemInterface as eii
 import numpy as np
-from scipy.optimize import linprog
 
 from sim.core.exudyn_contact import add_polygon_walls
 from sim.core.polygon import area_and_polar_moment
@@ -224,6 +221,8 @@ def _balanced_preload(
             np.hstack([-c_mu * eye, -eye, zero]),  # -t_i - c w_i <= 0
         ]
     )
+    from scipy.optimize import linprog  # here: only the squeeze needs it
+
     res = linprog(
         cost,
         A_ub=a_ub,
@@ -415,6 +414,9 @@ def _finger_radius(v, p, n, radius_obj: float, s: VerifySettings) -> float:
 def _solve(plan: _Plan, s: VerifySettings) -> tuple[bool, np.ndarray, np.ndarray]:
     """Build the Exudyn model of the plan and integrate it: (solver ok, stored coordinates
     (T, 1 + 3) and velocities (T, 1 + 3) with time in column 0)."""
+    import exudyn as exu  # here, not at module level: only verification needs Exudyn
+    import exudyn.itemInterface as eii
+
     h, n_steps = plan.h, plan.n_steps
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
