@@ -6,14 +6,22 @@ import json
 import os
 import sys
 import tempfile
+import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 from rich.table import Table
 
 from sim.core.kind import Cell
@@ -127,15 +135,74 @@ def check(
     out.print(f"kind {kind!r} keeps the contract", highlight=False)
 
 
-def _progress_bar() -> Progress:
-    return Progress(
-        TextColumn("{task.description:<8}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=err,
-        transient=False,
-    )
+class _StageLines:
+    """Progress where stderr is not a terminal (a log, a pipe): a line when a stage starts,
+    when it ends and, for long stages, at most every few seconds in between with an estimate
+    of what is left, so a log shows where a run is without the bars' redraws."""
+
+    EVERY_S = 5.0
+
+    def __init__(self) -> None:
+        self._started: dict[str, float] = {}
+        self._last: dict[str, float] = {}
+
+    def __enter__(self) -> _StageLines:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        now = time.monotonic()
+        first = stage not in self._started
+        started = self._started.setdefault(stage, now)
+        finished = done >= total
+        if not (first or finished or now - self._last.get(stage, now) >= self.EVERY_S):
+            return
+        self._last[stage] = now
+        elapsed = now - started
+        text = f"{stage} {done}/{total}"
+        if finished:
+            text += f" done in {elapsed:.1f} s"
+        elif done:
+            text += f" ({elapsed:.0f} s, about {elapsed * (total - done) / done:.0f} s left)"
+        err.print(text, highlight=False, markup=False)
+
+
+class _StageBars:
+    """Rich progress bars, one per stage, with elapsed time and an estimate of what is left."""
+
+    def __init__(self) -> None:
+        self.bar = Progress(
+            TextColumn("{task.description:<8}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TextColumn("left"),
+            TimeRemainingColumn(),
+            console=err,
+            transient=False,
+        )
+        self._tasks: dict[str, Any] = {}
+
+    def __enter__(self) -> _StageBars:
+        self.bar.__enter__()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.bar.__exit__(*exc)
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        new = stage not in self._tasks
+        if new:
+            self._tasks[stage] = self.bar.add_task(stage, total=total)
+        self.bar.update(self._tasks[stage], completed=done, total=total)
+        if new:
+            self.bar.refresh()  # a stage shows when it starts, not at the next redraw
+
+
+def _progress_display() -> _StageBars | _StageLines:
+    return _StageBars() if err.is_terminal else _StageLines()
 
 
 def _render(table: KindTable) -> Table:
@@ -276,17 +343,10 @@ def _attach_lockstep(config, session, options) -> None:
 def _run_with_progress(config, options):
     from tools.runner import run_config
 
-    bar = _progress_bar()
-    tasks: dict[str, int] = {}
-
-    def progress(stage: str, done: int, total: int) -> None:
-        if stage not in tasks:
-            tasks[stage] = bar.add_task(stage, total=total)
-        bar.update(tasks[stage], completed=done, total=total)
-
-    options.progress = progress
+    display = _progress_display()
+    options.progress = display
     try:
-        with bar:
+        with display:
             return run_config(config, options)
     except KeyboardInterrupt:
         err.print("interrupted: recordings closed, run folder left as .partial")

@@ -4,7 +4,7 @@ adds its own through `Kind.figures`)."""
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+from sim.core import interrupt
 from sim.core.kind import Kind
 from sim.core.problem import Objective
 
@@ -106,13 +107,29 @@ def convergence(path: Path, objectives: Sequence[Objective], history: list[dict[
 
 
 def write_all(
-    run_dir: Path, kind: Kind, solutions: list[dict[str, Any]], history: list[dict[str, Any]]
+    run_dir: Path,
+    kind: Kind,
+    solutions: list[dict[str, Any]],
+    history: list[dict[str, Any]],
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> None:
     """The run folder's pictures: the front (two or more objectives), convergence, and the
-    kind's own (`Kind.figures`)."""
+    kind's own (`Kind.figures`); Ctrl-C is taken between pictures."""
     problem = kind.problem
+    jobs: list[Callable[[], None]] = []
     if problem is not None:
         if len(problem.objectives) >= 2:
-            pareto(run_dir / "pareto.png", problem.objectives, solutions, kind.pareto_axes)
-        convergence(run_dir / "convergence.png", problem.objectives, history)
-    kind.figures(run_dir, solutions, history)
+            jobs.append(
+                lambda: pareto(
+                    run_dir / "pareto.png", problem.objectives, solutions, kind.pareto_axes
+                )
+            )
+        jobs.append(lambda: convergence(run_dir / "convergence.png", problem.objectives, history))
+    jobs.append(lambda: kind.figures(run_dir, solutions, history))
+    report = progress or (lambda stage, done, total: None)
+    report("plots", 0, len(jobs))
+    for n, job in enumerate(jobs):
+        interrupt.check("pictures")
+        job()
+        report("plots", n + 1, len(jobs))
+    interrupt.check("pictures")

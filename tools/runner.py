@@ -24,7 +24,7 @@ from bridge.sink import FanOut, Sink
 from optim.ga import GenerationReport, run_ga
 from optim.refine import refine
 from optim.select import hypervolume, spread, unique_rows
-from sim.core import registry
+from sim.core import interrupt, registry
 from sim.core.config import ScenarioBase
 from sim.core.frames import Frame
 from sim.core.kind import Kind
@@ -89,7 +89,20 @@ def run_text(text: str, options: RunOptions, file: str = "<scenario>") -> RunOut
 
 
 def run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
-    """Run a validated scenario and write its run folder."""
+    """Run a validated scenario and write its run folder.
+
+    Ctrl-C is deferred to safe points (`sim.core.interrupt`): the recordings are closed, the
+    folder stays `.partial` with `"status": "interrupted"`, and KeyboardInterrupt is raised.
+    """
+    with interrupt.deferred():
+        return _run_config(config, options)
+
+
+def _progress(options: RunOptions) -> Progress:
+    return options.progress or (lambda stage, done, total: None)
+
+
+def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     run_id = options.run_id or run_id_for(config.name, config.seed)
     final_dir = Path(options.out) if options.out else Path(options.runs_dir) / run_id
     if final_dir.exists():
@@ -131,19 +144,29 @@ def run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     }
     try:
         result |= _execute(config, kind, out, options, work_dir)
+        _progress(options)("record", 0, 1)
+        out.close()  # in the try: a Ctrl-C while the recordings close still counts
+        interrupt.check("closing the recordings")
+        _progress(options)("record", 1, 1)
         result["status"] = "ok"
     except KeyboardInterrupt:
         result["status"] = "interrupted"
         raise
     except BaseException as exc:
+        if interrupt.requested():  # whatever broke while stopping, the run was interrupted
+            result["status"] = "interrupted"
+            raise interrupt.Interrupted() from exc
         result["status"] = "failed"
         result["error"] = f"{type(exc).__name__}: {exc}"
         raise
     finally:
-        out.close()
-        _write_json(work_dir / "result.json", result)
-        if result["status"] == "ok":
-            os.replace(work_dir, final_dir)
+        try:
+            out.close()
+        finally:
+            _write_json(work_dir / "result.json", result)
+            if result["status"] == "ok":
+                os.replace(work_dir, final_dir)
+                interrupt.discard()  # a Ctrl-C after this point came after the run
     return RunOutcome(run_dir=final_dir, result=result, kind=kind)
 
 
@@ -192,6 +215,7 @@ def _optimise(
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[int], np.ndarray]:
     """GA, then the IPOPT refinement of a spread of its feasible front (solutions in place)."""
     t = time.perf_counter()
+    progress("ga", 0, config.ga.generations)
     ga = run_ga(
         problem,
         population=config.ga.population,
@@ -235,7 +259,10 @@ def _optimise(
         else []
     )
     refined: list[dict[str, Any]] = []
+    if picks:
+        progress("refine", 0, len(picks))
     for n, j in enumerate(picks):
+        interrupt.check("refinement")
         nlp = problem.refinement(ga.X[keep[j]])
         if nlp is None:
             continue
@@ -250,6 +277,7 @@ def _optimise(
         }
         sol |= r.decoded
         refined.append(sol)
+        interrupt.check("refinement")  # IPOPT runs to its end: the flag is seen after it
         progress("refine", n + 1, len(picks))
     timing["refine_s"] = time.perf_counter() - t
     if refined:
@@ -268,7 +296,7 @@ def _optimise(
 def _execute(
     config: ScenarioBase, kind: Kind, out: FanOut, options: RunOptions, work_dir: Path
 ) -> dict[str, Any]:
-    progress = options.progress or (lambda stage, done, total: None)
+    progress = _progress(options)
     timing: dict[str, float] = {}
     problem = kind.problem
     out.write(Frame("/views", "cosim.Views", 0, kind.views().to_json()))
@@ -281,6 +309,7 @@ def _execute(
         frame = _generation_frame(problem, rep)
         history.append(frame.data)
         out.write(frame)
+        interrupt.check("GA")
         progress("ga", rep.generation, config.ga.generations)
 
     solutions: list[dict[str, Any]] = []
@@ -308,12 +337,16 @@ def _execute(
         chosen = [0]  # nothing feasible: the least violating solution shows why
     chosen = chosen[: config.verify.solutions]
     t0 = 0.0
+    if chosen:
+        progress(kind.simulate_label, 0, len(chosen))
     for n, j in enumerate(chosen):
+        interrupt.check(kind.simulate_label)
         sim = kind.simulate(solutions[j], j, t0, out.write, options.controller)
         for frame in sim.frames:
             out.write(frame)
         solutions[j]["verification"] = sim.summary | {"t_start": t0}
         t0 += sim.duration + 0.1
+        interrupt.check(kind.simulate_label)
         progress(kind.simulate_label, n + 1, len(chosen))
     timing["verify_s"] = time.perf_counter() - t
     for s in solutions:
@@ -323,7 +356,7 @@ def _execute(
         from tools import plots
 
         t = time.perf_counter()
-        plots.write_all(work_dir, kind, solutions, history)
+        plots.write_all(work_dir, kind, solutions, history, progress)
         timing["plots_s"] = time.perf_counter() - t
 
     return kind.describe() | {"solutions": solutions, "timing": timing}

@@ -91,8 +91,11 @@ def _worker(
 ) -> None:
     """One run in a spawned process; exit code 0 ok, 1 failed, 130 cancelled (SIGTERM)."""
 
+    from sim.core import interrupt
+
     def on_term(*_: Any) -> None:
-        raise KeyboardInterrupt
+        # during the run: stop at the next safe point (recordings closed); before: at once
+        interrupt.request()
 
     signal.signal(signal.SIGTERM, on_term)
     from bridge.zenoh_cosim import lockstep_for, obs_key

@@ -73,6 +73,7 @@ import numpy as np
 from scipy.optimize import linprog
 
 from sim.core.exudyn_contact import add_polygon_walls
+from sim.core.exudyn_solve import solve_dynamic
 from sim.core.polygon import area_and_polar_moment
 from sim.core.transforms import cross2
 
@@ -464,20 +465,12 @@ def _solve(plan: _Plan, s: VerifySettings) -> tuple[bool, np.ndarray, np.ndarray
     t_mid = (np.arange(n_steps + 1) - 0.5) * h
     w_steps = _wrench_profile(t_mid, s).tolist()
 
-    interrupted: list[BaseException] = []
-
     def pre_step(mbs_, t):
-        try:
-            i = min(max(round(t / h), 1), n_steps)
-            wi = w_steps[i]
-            mbs_.SetLoadParameter(l_force, "loadVector", [wi[0], wi[1], 0.0])
-            mbs_.SetLoadParameter(l_torque, "loadVector", [0.0, 0.0, wi[2]])
-            return True
-        except BaseException as exc:  # Ctrl-C lands here: stop cleanly, re-raise after
-            interrupted.append(exc)
-            return False
-
-    mbs.SetPreStepUserFunction(pre_step)
+        i = min(max(round(t / h), 1), n_steps)
+        wi = w_steps[i]
+        mbs_.SetLoadParameter(l_force, "loadVector", [wi[0], wi[1], 0.0])
+        mbs_.SetLoadParameter(l_torque, "loadVector", [0.0, 0.0, wi[2]])
+        return True
 
     s_q = mbs.AddSensor(
         eii.SensorNode(
@@ -504,9 +497,8 @@ def _solve(plan: _Plan, s: VerifySettings) -> tuple[bool, np.ndarray, np.ndarray
     ss.timeIntegration.explicit.computeEndOfStepAccelerations = False
     ss.show.computationTime = False
     ss.parallel.numberOfThreads = 1
-    ok = mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.RK44)
-    if interrupted:
-        raise interrupted[0]
+    # Ctrl-C stops the solver cleanly and is raised here (sim.core.exudyn_solve)
+    ok = solve_dynamic(mbs, ss, exu.DynamicSolverType.RK44, pre_step)
     return (
         bool(ok),
         np.asarray(mbs.GetSensorStoredData(s_q)),

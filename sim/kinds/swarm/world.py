@@ -42,6 +42,7 @@ import exudyn.itemInterface as eii
 import numpy as np
 
 from sim.core.exudyn_contact import add_polygon_walls
+from sim.core.exudyn_solve import solve_dynamic
 from sim.core.polygon import area_and_polar_moment
 from sim.kinds.swarm.config import ObjectConfig, SimConfig
 from sim.kinds.swarm.diffdrive import DiffDrive
@@ -306,29 +307,19 @@ class World:
         step = [0]
         nxt = [0.0]
         k = [0]
-        failure: list[BaseException] = []  # raised by on_control: re-raised after the solver
 
         def pre_step(mbs_, t_end: float) -> bool:
             t = t_end - h  # the state seen here is at the start of the step
             step[0] += 1
             if t < nxt[0] - 0.5 * h:
                 if on_sample is not None and step[0] % sample_every == 0:
-                    try:
-                        on_sample(self.read(t))
-                    except BaseException as exc:
-                        failure.append(exc)
-                        return False
+                    on_sample(self.read(t))
                 return True
             state = self.read(k[0] * dt)
             k[0] += 1
             nxt[0] = k[0] * dt
-            try:
-                return bool(on_control(state))
-            except BaseException as exc:  # Exudyn would wrap it in a ModelError with its stack
-                failure.append(exc)
-                return False
+            return bool(on_control(state))
 
-        self.mbs.SetPreStepUserFunction(pre_step)
         n_steps = math.ceil(duration / h - 1e-9)
         ss = exu.SimulationSettings()
         ss.solution.file.write = False
@@ -339,7 +330,5 @@ class World:
         ss.timeIntegration.explicit.computeEndOfStepAccelerations = False
         ss.show.computationTime = False
         ss.parallel.numberOfThreads = 1
-        ok = bool(self.mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.RK44))
-        if failure:
-            raise failure[0]
-        return ok
+        # exceptions of on_control/on_sample and Ctrl-C are raised after the solver stopped
+        return solve_dynamic(self.mbs, ss, exu.DynamicSolverType.RK44, pre_step)
