@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import ipaddress
 import json
+import re
 import socket
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +44,15 @@ DEFAULT_LISTEN = "tcp/127.0.0.1:7447"
 
 class ZenohSessionError(RuntimeError):
     """A session that could not be opened, with the endpoint and what to do about it."""
+
+
+_RUST_LOCATION = re.compile(r"\s*\bat\s+\S+\.rs:\d+(:\d+)?\.?")
+
+
+def zenoh_reason(exc: BaseException) -> str:
+    """Zenoh's error text without the Rust source location it appends ("... at
+    /root/.cargo/git/checkouts/zenoh-.../orchestrator.rs:447."): it says nothing to a user."""
+    return _RUST_LOCATION.sub("", str(exc)).strip()
 
 
 @dataclass
@@ -74,7 +84,9 @@ def _base_config(config_file: str | Path | None) -> zenoh.Config:
     try:
         return zenoh.Config.from_file(str(path))
     except Exception as exc:  # zenoh raises ZError with the JSON5 problem
-        raise ZenohSessionError(f"Zenoh config file {path} is not valid: {exc}") from None
+        raise ZenohSessionError(
+            f"Zenoh config file {path} is not valid: {zenoh_reason(exc)}"
+        ) from None
 
 
 def _insert(config: zenoh.Config, key: str, value: object) -> None:
@@ -118,7 +130,7 @@ def open_router(listen: str | None = None, config_file: str | Path | None = None
         session = zenoh.open(router_config([endpoint], config_file))
     except Exception as exc:
         raise ZenohSessionError(
-            f"could not start a Zenoh router listening on {endpoint}: {exc} "
+            f"could not start a Zenoh router listening on {endpoint}: {zenoh_reason(exc)} "
             "(port in use? a bad TLS/auth config?)"
         ) from None
     return OpenedSession(session, endpoint, embedded=True)
@@ -130,7 +142,7 @@ def open_client(endpoint: str, config_file: str | Path | None = None) -> OpenedS
         session = zenoh.open(client_config(endpoint, config_file))
     except Exception as exc:
         raise ZenohSessionError(
-            f"could not connect to a Zenoh router at {endpoint}: {exc} "
+            f"could not connect to a Zenoh router at {endpoint}: {zenoh_reason(exc)} "
             "(is `cosim serve` or another router running there?)"
         ) from None
     return OpenedSession(session, endpoint, embedded=False)

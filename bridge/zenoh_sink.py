@@ -27,6 +27,7 @@ from typing import Self
 import zenoh
 
 from bridge import codec, zenoh_wire
+from bridge.zenoh_session import zenoh_reason
 from sim.core.frames import Frame
 
 
@@ -88,9 +89,11 @@ class ZenohSink:
             self._publisher(frame).put(payload, attachment=zenoh_wire.attachment_for(frame))
         except Exception as exc:  # any Zenoh failure: counted, the run goes on
             self.errors += 1
-            self.last_error = str(exc)
+            self.last_error = zenoh_reason(exc)
             if self.errors == 1:
-                self._warn(f"zenoh: publishing {frame.topic} failed ({exc}); the run goes on")
+                self._warn(
+                    f"zenoh: publishing {frame.topic} failed ({self.last_error}); the run goes on"
+                )
             return
         self.frames_published += 1
 

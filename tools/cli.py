@@ -66,7 +66,11 @@ def list_scenarios(
     folder: Annotated[Path, typer.Argument(help="folder of scenario files")] = Path("scenarios"),
 ) -> None:
     """Scenarios in a folder, with kind and one-line description."""
-    files = sorted(folder.glob("*.yaml")) if folder.is_dir() else []
+    if not folder.exists():
+        raise _fail(f"folder {folder} does not exist", EXIT_BAD_INPUT)
+    if not folder.is_dir():
+        raise _fail(f"{folder} is not a folder", EXIT_BAD_INPUT)
+    files = sorted(folder.glob("*.yaml"))
     if not files:
         raise _fail(f"no scenario files in {folder}", EXIT_BAD_INPUT)
     table = Table("file", "kind", "description", title=f"scenarios in {folder}")
@@ -542,7 +546,9 @@ def _check_keyexpr(keyexpr: str) -> None:
     try:
         zenoh.KeyExpr(keyexpr)
     except Exception as exc:
-        why = str(exc).split(" at /")[0]  # drop zenoh's Rust source location
+        from bridge.zenoh_session import zenoh_reason
+
+        why = zenoh_reason(exc)
         raise _fail(f"{keyexpr!r} is not a Zenoh key expression ({why})", EXIT_BAD_INPUT) from None
 
 

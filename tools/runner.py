@@ -29,7 +29,7 @@ from sim.core.config import ScenarioBase
 from sim.core.frames import Frame
 from sim.core.kind import Kind
 from sim.core.problem import Problem
-from sim.core.scenario import dump_scenario, load_scenario, parse_scenario
+from sim.core.scenario import Override, dump_scenario, load_scenario, parse_scenario
 
 Progress = Callable[[str, int, int], None]
 
@@ -72,9 +72,9 @@ def run_id_for(name: str, seed: int, now: datetime | None = None) -> str:
 
 def load_config(path: str | Path, options: RunOptions) -> ScenarioBase:
     """The validated scenario with overrides (and --seed) applied."""
-    overrides = list(options.overrides)
+    overrides: list[str | Override] = list(options.overrides)
     if options.seed is not None:
-        overrides.append(f"seed={options.seed}")
+        overrides.append(Override(f"seed={options.seed}", f"--seed {options.seed}"))
     return load_scenario(path, overrides)
 
 

@@ -12,7 +12,8 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-Strict = ConfigDict(extra="forbid", frozen=True)
+#: every model: unknown keys are errors, values frozen, floats finite (no .inf or .nan)
+Strict = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 Length = Annotated[float, Field(gt=0, le=100, description="m")]
 
 #: every GA run is capped at this many evaluations by the schema (the server caps lower)

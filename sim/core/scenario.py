@@ -6,6 +6,9 @@ traced back to the line and column of the offending key or value.
 
 from __future__ import annotations
 
+import difflib
+import math
+import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,7 +33,22 @@ class ScenarioIssue:
     message: str
 
     def __str__(self) -> str:
+        if self.line == 0:  # a command-line option: it has no line and column
+            return f"{self.file}: {self.field}: {self.message}"
         return f"{self.file}:{self.line}:{self.col}: {self.field}: {self.message}"
+
+
+@dataclass(frozen=True)
+class Override:
+    """A `path=value` override and the option the user typed for it (`--seed 3`), so that an
+    error names that option."""
+
+    text: str
+    label: str = ""
+
+    @property
+    def option(self) -> str:
+        return self.label or f"--set {self.text}"
 
 
 class ScenarioError(Exception):
@@ -96,8 +114,51 @@ def _field_path(path: tuple[Any, ...]) -> str:
     return text or "<root>"
 
 
+def _models_in(annotation: Any) -> list[type[BaseModel]]:
+    """The pydantic models an annotation may hold (through Optional, unions, Annotated, lists,
+    tuples and dict values)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    found: list[type[BaseModel]] = []
+    for arg in typing.get_args(annotation):
+        found += _models_in(arg)
+    return found
+
+
+def _keys_at(model: type[BaseModel], path: tuple[Any, ...], data: Any) -> list[str]:
+    """The keys the mapping at `path` may have: the fields of the model that holds it (of a
+    union, the member that knows most of the keys written there)."""
+    models, cur = [model], data
+    for part in path:
+        if isinstance(part, int):
+            cur = cur[part] if isinstance(cur, list) and part < len(cur) else None
+            continue
+        fields = [m.model_fields[part] for m in models if part in m.model_fields]
+        if not fields:
+            return []
+        models = _models_in(fields[0].annotation)
+        cur = cur.get(part) if isinstance(cur, dict) else None
+    if not models:
+        return []
+    written = set(cur) if isinstance(cur, dict) else set()
+    best = max(models, key=lambda m: len(written & set(m.model_fields)))
+    return list(best.model_fields)
+
+
+def _unknown_key(model: type[BaseModel] | None, path: tuple[Any, ...], data: Any) -> str:
+    if model is None or not path or not isinstance(path[-1], str):
+        return "unknown key"
+    known = _keys_at(model, path[:-1], data)
+    close = difflib.get_close_matches(path[-1], known, n=1, cutoff=0.6)
+    return f"unknown key; did you mean {close[0]!r}?" if close else "unknown key"
+
+
 def _issues_from_validation(
-    err: ValidationError, file: str, root: yaml.Node | None, data: Any
+    err: ValidationError,
+    file: str,
+    root: yaml.Node | None,
+    data: Any,
+    model: type[BaseModel] | None = None,
 ) -> list[ScenarioIssue]:
     issues = []
     seen = set()
@@ -112,7 +173,9 @@ def _issues_from_validation(
         mark = node.start_mark if node is not None else None
         line, col = (mark.line + 1, mark.column + 1) if mark else (1, 1)
         if e["type"] == "extra_forbidden":
-            msg = "unknown key"
+            msg = _unknown_key(model, path, data)
+        elif e["type"] == "finite_number":
+            msg = _not_finite(_non_finite_value(e.get("input")) or "inf or nan")
         elif msg.startswith("Value error, "):
             msg = msg[len("Value error, ") :]
         issue = ScenarioIssue(file, line, col, _field_path(path), msg)
@@ -122,21 +185,78 @@ def _issues_from_validation(
     return issues
 
 
-def _parse_overrides(overrides: list[str]) -> list[tuple[list[str], Any, str]]:
+def _parse_overrides(overrides: list[str | Override]) -> list[tuple[list[str], Any, str]]:
     out = []
-    for text in overrides:
-        key, sep, raw = text.partition("=")
-        label = f"--set {text}"
+    for item in overrides:
+        o = item if isinstance(item, Override) else Override(item)
+        key, sep, raw = o.text.partition("=")
+        label = o.option
         if not sep or not key.strip():
-            raise ScenarioError([ScenarioIssue(label, 1, 1, "<override>", "expected a.b=value")])
+            raise ScenarioError([ScenarioIssue(label, 0, 0, "<override>", "expected a.b=value")])
         try:
             value = yaml.safe_load(raw) if raw.strip() else ""
         except yaml.YAMLError as exc:
             raise ScenarioError(
-                [ScenarioIssue(label, 1, 1, key, f"value is not valid YAML: {exc}")]
+                [ScenarioIssue(label, 0, 0, key, f"value is not valid YAML: {exc}")]
             ) from None
+        bad = _non_finite_value(value)
+        if bad is not None:
+            raise ScenarioError([ScenarioIssue(label, 0, 0, key.strip(), _not_finite(bad))])
         out.append((key.strip().split("."), value, label))
     return out
+
+
+def _non_finite_value(value: Any) -> str | None:
+    """The YAML spelling of the first inf or nan in a parsed value, else None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return ".nan" if math.isnan(value) else (".inf" if value > 0 else "-.inf")
+    if isinstance(value, dict):
+        value = list(value.values())
+    if isinstance(value, list):
+        for v in value:
+            found = _non_finite_value(v)
+            if found is not None:
+                return found
+    return None
+
+
+def _not_finite(spelled: str) -> str:
+    return f"must be a finite number, not {spelled}"
+
+
+def _node_issues(file: str, root: yaml.Node | None) -> list[ScenarioIssue]:
+    """What the schema cannot see: duplicate keys in a mapping (YAML keeps the last one
+    silently) and non-finite floats (.inf, -.inf, .nan), located at the node."""
+    issues: list[ScenarioIssue] = []
+
+    def at(node: yaml.Node, path: tuple[Any, ...], message: str) -> None:
+        mark = node.start_mark
+        issues.append(
+            ScenarioIssue(file, mark.line + 1, mark.column + 1, _field_path(path), message)
+        )
+
+    def walk(node: yaml.Node, path: tuple[Any, ...]) -> None:
+        if isinstance(node, yaml.MappingNode):
+            first: dict[str, yaml.Node] = {}
+            for key, value in node.value:
+                name = str(key.value)
+                if name in first:
+                    line = first[name].start_mark.line + 1
+                    at(key, (*path, name), f"duplicate key {name!r} (first at line {line})")
+                else:
+                    first[name] = key
+                walk(value, (*path, name))
+        elif isinstance(node, yaml.SequenceNode):
+            for i, item in enumerate(node.value):
+                walk(item, (*path, i))
+        elif isinstance(node, yaml.ScalarNode) and node.tag == "tag:yaml.org,2002:float":
+            text = str(node.value).lower().lstrip("+")
+            if text in (".inf", "-.inf", ".nan"):
+                at(node, path, _not_finite(text))
+
+    if root is not None:
+        walk(root, ())
+    return issues
 
 
 def _apply_override(data: dict, path: list[str], value: Any, label: str) -> None:
@@ -148,14 +268,14 @@ def _apply_override(data: dict, path: list[str], value: Any, label: str) -> None
             cur[part] = nxt
         elif not isinstance(nxt, dict):
             raise ScenarioError(
-                [ScenarioIssue(label, 1, 1, ".".join(path[: i + 1]), "is not a mapping")]
+                [ScenarioIssue(label, 0, 0, ".".join(path[: i + 1]), "is not a mapping")]
             )
         cur = nxt
     cur[path[-1]] = value
 
 
 def parse_scenario(
-    text: str, file: str = "<scenario>", overrides: list[str] | None = None
+    text: str, file: str = "<scenario>", overrides: list[str | Override] | None = None
 ) -> BaseModel:
     """Parse and validate scenario text; raise ScenarioError with located issues."""
     if len(text.encode()) > MAX_SCENARIO_BYTES:
@@ -174,6 +294,7 @@ def parse_scenario(
         raise ScenarioError([ScenarioIssue(file, line, col, "<yaml>", problem)]) from None
     if not isinstance(data, dict):
         raise ScenarioError([ScenarioIssue(file, 1, 1, "<root>", "expected a mapping of fields")])
+    node_issues = _node_issues(file, root)
 
     parsed_overrides = _parse_overrides(overrides or [])
     for path, value, label in parsed_overrides:
@@ -191,9 +312,12 @@ def parse_scenario(
         )
     config_cls = registry.config_class(kind)
     try:
-        return config_cls.model_validate(data)
+        config = config_cls.model_validate(data)
     except ValidationError as err:
-        issues = _issues_from_validation(err, file, root, data)
+        issues = _issues_from_validation(err, file, root, data, config_cls)
+        where = {(i.line, i.col) for i in node_issues}
+        issues = node_issues + [i for i in issues if (i.line, i.col) not in where]
+        issues.sort(key=lambda i: (i.file != file, i.line, i.col))
         # an error in an overridden field points at the override, not the file
         relabelled = []
         for issue in issues:
@@ -204,12 +328,15 @@ def parse_scenario(
                     or f"{issue.field}.".startswith(f"{dotted}.")
                     or (dotted.startswith(f"{issue.field}."))
                 ):
-                    issue = ScenarioIssue(label, 1, 1, issue.field, issue.message)
+                    issue = ScenarioIssue(label, 0, 0, issue.field, issue.message)
             relabelled.append(issue)
         raise ScenarioError(relabelled) from None
+    if node_issues:
+        raise ScenarioError(node_issues)
+    return config
 
 
-def load_scenario(path: str | Path, overrides: list[str] | None = None) -> BaseModel:
+def load_scenario(path: str | Path, overrides: list[str | Override] | None = None) -> BaseModel:
     """Read a scenario file from disk and validate it."""
     p = Path(path)
     try:

@@ -168,7 +168,7 @@ def test_override_is_validated_and_blamed() -> None:
     assert cfg.ga.population == 30 and cfg.object.width == 0.3
     with pytest.raises(ScenarioError) as info:
         parse_scenario(GOOD, "s.yaml", ["ga.population=-1"])
-    assert str(info.value.issues[0]).startswith("--set ga.population=-1:1:1: ga.population:")
+    assert str(info.value.issues[0]).startswith("--set ga.population=-1: ga.population:")
     with pytest.raises(ScenarioError):
         parse_scenario(GOOD, "s.yaml", ["nonsense"])
     with pytest.raises(ScenarioError) as info:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from functools import cached_property
 from typing import Literal
 
@@ -32,8 +33,12 @@ class VerifyConfig(VerifyBase):
         "torque / object radius if larger); 0: the fingers just touch",
     )
     mass: float = Field(default=0.5, gt=0, le=1e3, description="kg")
-    disp_tol: float = Field(default=0.005, gt=0, description="m")
-    rot_tol: float = Field(default=0.05, gt=0, description="rad")
+    disp_tol: float = Field(
+        default=0.005, gt=0, le=1.0, description="m, largest displacement of a grasp that holds"
+    )
+    rot_tol: float = Field(
+        default=0.05, gt=0, le=math.pi, description="rad, largest rotation of a grasp that holds"
+    )
 
 
 class GraspConfig(ScenarioBase):
@@ -48,11 +53,12 @@ class GraspConfig(ScenarioBase):
     mu: float = Field(default=0.0, ge=0, le=2, description="finger friction coefficient")
     boundary_points: int = Field(default=64, ge=8, le=4096)
     min_spacing: float | None = Field(
-        default=None, gt=0, description="m between fingers; default 1.5 x sample spacing"
+        default=None, gt=0, le=100, description="m between fingers; default 1.5 x sample spacing"
     )
     finger_radius: float | None = Field(
         default=None,
         gt=0,
+        le=100,
         description="m, fingertip radius: contacts keep this far from sharp corners and the "
         "Exudyn fingers are spheres of it; default 5 % of the object's radius about its CG",
     )

@@ -6,6 +6,7 @@ rectangle centred at the origin; the object's pose is that of its centre of grav
 
 from __future__ import annotations
 
+import math
 from functools import cached_property
 from typing import Annotated, Literal
 
@@ -145,7 +146,9 @@ class ObstacleConfig(BaseModel):
     center: XY
     orbit: float = Field(default=0.0, ge=0, le=100, description="m, radius of the circle")
     speed: float = Field(default=0.0, ge=-10, le=10, description="m/s, > 0 counter-clockwise")
-    phase: float = Field(default=0.0, description="rad, start angle on the circle")
+    phase: float = Field(
+        default=0.0, ge=-2 * math.pi, le=2 * math.pi, description="rad, start angle on the circle"
+    )
     waypoints: list[XY] | None = Field(
         default=None, min_length=1, max_length=64, description="loop after center (m)"
     )
@@ -225,7 +228,9 @@ class GoalConfig(BaseModel):
     model_config = Strict
     position: XY
     tolerance: float = Field(default=0.1, gt=0, le=10, description="m")
-    heading: float | None = Field(default=None, description="rad, the object's final heading")
+    heading: float | None = Field(
+        default=None, ge=-2 * math.pi, le=2 * math.pi, description="rad, the object's final heading"
+    )
     heading_tol: float = Field(default=0.15, gt=0, le=3.2, description="rad")
 
 
