@@ -19,6 +19,19 @@ from sim.core.frames import Frame, timeline_of
 _MAGIC = b"\x89MCAP0\r\n"
 
 
+class NotMcapError(ValueError):
+    """The file does not start with MCAP's magic bytes: something else than a recording."""
+
+
+def check_mcap(f: IO[bytes], path: str | Path) -> None:
+    """Raise NotMcapError unless the file starts like an MCAP file. An empty file, or one cut
+    inside the magic, is a recording killed before anything reached the disk: not an error."""
+    head = f.read(len(_MAGIC))
+    f.seek(0)
+    if not _MAGIC.startswith(head):
+        raise NotMcapError(f"{path} is not an MCAP file (it does not start with MCAP's magic)")
+
+
 @dataclass(frozen=True)
 class TopicSummary:
     topic: str
@@ -145,9 +158,11 @@ def read_frames(path: str | Path, *, allow_truncated: bool = False) -> Iterator[
     """Frames in file order (the order they were written).
 
     A complete file is read with the seeking reader through its index. A truncated one raises
-    ValueError unless `allow_truncated`, then yields what the linear scan recovers.
+    ValueError unless `allow_truncated`, then yields what the linear scan recovers. A file
+    that is not an MCAP raises NotMcapError.
     """
     with open(path, "rb") as f:
+        check_mcap(f, path)
         if _is_complete(f):
             reader = SeekingReader(f)
             for schema, channel, message in reader.iter_messages(log_time_order=False):
@@ -234,6 +249,7 @@ def inspect(path: str | Path) -> McapSummary:
     """Topics, counts, time ranges, metadata and attachments; recovers what it can if truncated."""
     path = Path(path)
     with open(path, "rb") as f:
+        check_mcap(f, path)
         if _is_complete(f):
             reader = SeekingReader(f)
             summary = reader.get_summary()
@@ -263,6 +279,7 @@ def inspect(path: str | Path) -> McapSummary:
 def read_metadata(path: str | Path, name: str = METADATA_NAME) -> dict[str, str]:
     """The metadata record `name` (scenario name, seed, version for `cosim`); KeyError if absent."""
     with open(path, "rb") as f:
+        check_mcap(f, path)
         if _is_complete(f):
             records = {m.name: dict(m.metadata) for m in SeekingReader(f).iter_metadata()}
         else:
@@ -278,6 +295,7 @@ def read_metadata(path: str | Path, name: str = METADATA_NAME) -> dict[str, str]
 def read_attachment(path: str | Path, name: str) -> bytes:
     """The bytes of attachment `name` (e.g. `scenario.yaml`); KeyError if absent."""
     with open(path, "rb") as f:
+        check_mcap(f, path)
         if _is_complete(f):
             found = {a.name: bytes(a.data) for a in SeekingReader(f).iter_attachments()}
         else:

@@ -47,13 +47,14 @@ def replay(
     generation_interval_s: float = 0.02,
     clock: Callable[[], float] = time.monotonic,
     sleep: Callable[[float], None] = time.sleep,
+    allow_truncated: bool = False,
 ) -> int:
-    """Write the recording's frames into `sink` on the recorded schedule; returns the count."""
+    """Write the recording's frames into `sink` on the recorded schedule; returns the count.
+    `allow_truncated`: a recording whose writer did not finish gives what it holds."""
     start = clock()
     n = 0
-    for at, frame in schedule(
-        read_frames(mcap_path), speed=speed, generation_interval_s=generation_interval_s
-    ):
+    frames = read_frames(mcap_path, allow_truncated=allow_truncated)
+    for at, frame in schedule(frames, speed=speed, generation_interval_s=generation_interval_s):
         wait = start + at - clock()
         if wait > 0:
             sleep(wait)

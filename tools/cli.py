@@ -362,11 +362,62 @@ def _run_with_progress(config, options):
 
 
 def _mcap_of(path: Path) -> Path:
+    """The MCAP file of a run folder or the file itself; exit 2 if there is none, or if the
+    file is something else (a result.json, a scenario)."""
+    from bridge.mcap_read import NotMcapError, check_mcap
+
     if path.is_dir():
         path = path / "recording.mcap"
     if not path.is_file():
         raise _fail(f"no MCAP recording at {path}", EXIT_BAD_INPUT)
+    try:
+        with open(path, "rb") as f:
+            check_mcap(f, path)
+    except NotMcapError as exc:
+        raise _fail(str(exc), EXIT_BAD_INPUT) from None
+    except OSError as exc:
+        raise _fail(f"{path}: {exc.strerror or exc}", EXIT_BAD_INPUT) from None
     return path
+
+
+def _run_id_of(path: Path) -> str:
+    from bridge.mcap_read import read_metadata
+
+    try:
+        return read_metadata(path).get("run_id") or path.stem
+    except KeyError:
+        return path.stem
+
+
+def _recoverable(path: Path) -> bool:
+    """True for a complete MCAP. For a truncated one (a run killed before it closed its
+    recording): a warning saying what it still holds, or exit 2 when that is nothing."""
+    from bridge.mcap_read import inspect as inspect_mcap
+    from bridge.mcap_read import is_complete
+
+    if is_complete(path):
+        return True
+    summary = inspect_mcap(path)
+    if summary.recovered_messages == 0:
+        raise _fail(
+            f"{path} is truncated (the writer did not finish) and holds no complete frame: "
+            "nothing to replay",
+            EXIT_BAD_INPUT,
+        )
+    spans = []
+    if "sim_time" in summary.time_range:
+        spans.append(f"sim time up to {summary.time_range['sim_time'][1] / 1e9:.2f} s")
+    if "generation" in summary.time_range:
+        spans.append(f"generations up to {summary.time_range['generation'][1]}")
+    err.print(
+        f"warning: {path} is truncated (the writer did not finish): replaying the "
+        f"{summary.recovered_messages} frames it holds"
+        + (f" ({', '.join(spans)})" if spans else ""),
+        highlight=False,
+        markup=False,
+        soft_wrap=True,
+    )
+    return False
 
 
 @app.command()
@@ -398,31 +449,35 @@ def replay(
     ] = 1.0,
     zenoh_config: ZenohConfigOption = None,
 ) -> None:
-    """Replay a recording into Rerun or onto Zenoh, or re-simulate it and check it is identical."""
+    """Replay a recording into Rerun or onto Zenoh, or re-simulate it and check it is identical.
+
+    A truncated recording (a run killed before it closed it) is replayed as far as it goes,
+    with a warning; --verify needs a completed run."""
     path = _mcap_of(source)
     if verify:
-        raise typer.Exit(_verify(path, source if source.is_dir() else None))
+        own_run = path.name == "recording.mcap" and (path.parent / "result.json").is_file()
+        run_dir = source if source.is_dir() else (path.parent if own_run else None)
+        raise typer.Exit(_verify(path, run_dir))
     if to not in ("rerun", "zenoh"):
         raise _fail(f"--to {to}: use 'rerun' or 'zenoh'", EXIT_BAD_INPUT)
-    from bridge.mcap_read import read_metadata
-
+    complete = _recoverable(path)
     if to == "zenoh":
-        raise typer.Exit(_replay_to_zenoh(path, connect, zenoh_config, speed))
+        raise typer.Exit(_replay_to_zenoh(path, connect, zenoh_config, speed, complete))
     from bridge.replay import replay_to_rerun
 
     target = out_file or path.with_name(path.stem + ".replay.rrd")
-    run_id = read_metadata(path).get("run_id", path.stem)
-    n = replay_to_rerun(path, target, recording_id=run_id)
+    n = replay_to_rerun(path, target, recording_id=_run_id_of(path), allow_truncated=not complete)
     out.print(f"replayed {n} frames from {path} into {target}", highlight=False)
 
 
-def _replay_to_zenoh(path: Path, endpoint: str, config_file: Path | None, speed: float) -> int:
-    from bridge.mcap_read import read_metadata
+def _replay_to_zenoh(
+    path: Path, endpoint: str, config_file: Path | None, speed: float, complete: bool
+) -> int:
     from bridge.zenoh_replay import replay as replay_frames
     from bridge.zenoh_session import open_session
     from bridge.zenoh_sink import ZenohSink
 
-    run_id = read_metadata(path).get("run_id", path.stem)
+    run_id = _run_id_of(path)
     with _zenoh_input():
         opened = open_session(endpoint, config_file)
     try:
@@ -431,7 +486,7 @@ def _replay_to_zenoh(path: Path, endpoint: str, config_file: Path | None, speed:
             highlight=False,
         )
         with ZenohSink(opened.session, run_id) as sink:
-            n = replay_frames(path, sink, speed=speed)
+            n = replay_frames(path, sink, speed=speed, allow_truncated=not complete)
     except KeyboardInterrupt:
         return EXIT_INTERRUPTED
     finally:
@@ -552,27 +607,76 @@ def _check_keyexpr(keyexpr: str) -> None:
         raise _fail(f"{keyexpr!r} is not a Zenoh key expression ({why})", EXIT_BAD_INPUT) from None
 
 
+def _verify_refusal(mcap_path: Path, run_dir: Path | None) -> str | None:
+    """Why this recording cannot be verified, or None: only a completed run has something
+    complete to compare (an interrupted or failed one stops part-way by design)."""
+    from bridge.mcap_read import is_complete
+
+    result_file = run_dir / "result.json" if run_dir is not None else None
+    if result_file is not None and result_file.is_file():
+        try:
+            status = json.loads(result_file.read_text()).get("status")
+        except ValueError:
+            return f"{result_file} is not valid JSON"
+        if status != "ok":
+            return (
+                f"{run_dir}: the run ended {status!r}, so its recording stops part-way; "
+                "--verify compares completed runs (run the scenario again with `cosim run`)"
+            )
+    if not is_complete(mcap_path):
+        return (
+            f"{mcap_path} is truncated (the writer did not finish): --verify compares completed "
+            "recordings (`cosim replay` still shows what it holds)"
+        )
+    return None
+
+
 def _verify(mcap_path: Path, run_dir: Path | None) -> int:
     from bridge.mcap_read import read_attachment, read_frames, read_metadata
     from bridge.replay import frames_equal
     from sim.core.scenario import parse_scenario
     from tools.runner import RunOptions, run_config
 
-    meta = read_metadata(mcap_path)
+    refusal = _verify_refusal(mcap_path, run_dir)
+    if refusal is not None:
+        raise _fail(refusal, EXIT_BAD_INPUT)
+    try:
+        meta = read_metadata(mcap_path)
+    except KeyError:
+        meta = {}
     try:
         text = read_attachment(mcap_path, "scenario.yaml").decode()
     except KeyError:
         raise _fail(
-            f"{mcap_path} has no scenario.yaml attachment (recorded over Zenoh?): verify the "
-            "run folder or the run's own recording.mcap instead",
+            f"{mcap_path} has no scenario.yaml attachment (a bag recorded before runs published "
+            "their scenario?): verify the run folder or the run's own recording.mcap instead",
             EXIT_BAD_INPUT,
         ) from None
-    config = parse_scenario(text, f"{mcap_path}:scenario.yaml")
+    try:
+        config = parse_scenario(text, f"{mcap_path}:scenario.yaml")
+    except ScenarioError as exc:
+        raise _scenario_error(exc) from None
+    err.print(
+        f"re-running {config.name} (kind {config.kind}, seed {config.seed}) to compare",
+        highlight=False,
+    )
     with tempfile.TemporaryDirectory() as tmp:
-        redo = run_config(config, RunOptions(out=Path(tmp) / "run", rerun=False, plots=False))
+        options = RunOptions(out=Path(tmp) / "run", rerun=False, plots=False)
+        display = _progress_display()
+        options.progress = display
+        try:
+            with display:
+                redo = run_config(config, options)
+        except KeyboardInterrupt:
+            raise typer.Exit(EXIT_INTERRUPTED) from None
+        except Exception as exc:
+            if os.environ.get("COSIM_DEBUG"):
+                raise
+            raise _fail(f"the re-run failed: {type(exc).__name__}: {exc}") from None
         diff = frames_equal(read_frames(mcap_path), read_frames(redo.run_dir / "recording.mcap"))
-        if diff is None and run_dir is not None and (run_dir / "result.json").is_file():
-            old = json.loads((run_dir / "result.json").read_text())
+        result_file = run_dir / "result.json" if run_dir is not None else None
+        if diff is None and result_file is not None and result_file.is_file():
+            old = json.loads(result_file.read_text())
             new = redo.result
             for key in ("scenario", "kind", "seed", "version", "status", "solutions"):
                 if old.get(key) != json.loads(json.dumps(new.get(key))):
