@@ -173,36 +173,143 @@ class GraspKind(Kind):
         grasps(run_dir / "grasps.png", solutions, self.describe())
 
     def summary(self, result: dict[str, Any]) -> list[Table]:
-        """The refined and verified grasps (else the first GA ones) with their objectives and
-        the Exudyn check."""
+        """Three tables that fit an 80-column terminal: the grasps shown (refined and checked
+        ones, else the first GA ones) with their objectives and the Exudyn check; what IPOPT
+        did to each refined one; and the verdict: the best grasp by each objective, how many
+        hold, how many refinements improved on their GA seed."""
         sols = result["solutions"]
-        shown = [s for s in sols if s["stage"] == "refined" or s.get("verification")] or sols[:8]
-        names = list(sols[0]["objectives"]) if sols else []
-        columns = [Column("#", numeric=True), Column("stage")]
-        columns += [Column(n.replace("_", " "), numeric=True) for n in names]
-        columns += [Column("feas."), Column("Exudyn"), Column("disp", True), Column("rot", True)]
-        rows: list[list[str | Cell]] = []
-        for s in shown:
-            vals = [
-                f"{(v * 57.29577951308232 if k == 'angle_sum' else v):.3g}"
-                for k, v in s["objectives"].items()
-            ]
-            ver = s.get("verification")
-            check: list[str | Cell] = ["", "", ""]
-            if ver:
-                check = [
-                    "holds" if ver["passed"] else Cell("FAILS", alarm=True),
-                    f"{ver['max_displacement'] * 1e3:.3g}",
-                    f"{ver['max_rotation'] * 57.2958:.2g}",
-                ]
-            feasible = "yes" if s["feasible"] else "no"
-            rows.append([str(sols.index(s)), s["stage"], *vals, feasible, *check])
-        return [
+        shown = [s for s in sols if s["stage"] == "refined" or s.get("verification")]
+        listed = _listed(shown, sols)
+        shown = shown or sols[:8]
+        objectives = list(self.problem.objectives)
+        tables = [
             Table(
-                title=f"{result['scenario']} (seed {result['seed']}): {len(sols)} solutions",
-                columns=columns,
-                rows=rows,
-                caption="angles in degrees, displacement (disp) in mm; "
-                "Exudyn: the disturbance check",
+                title=f"{result['scenario']} (seed {result['seed']}): {listed}",
+                columns=[Column("#", numeric=True)]
+                + [Column(_header(o), numeric=True) for o in objectives]
+                + [Column("Exudyn"), Column("disp mm", True), Column("rot °", True)],
+                rows=[[str(sols.index(s)), *_values(s, objectives), *_check(s)] for s in shown],
+                caption="↑ maximised, ↓ minimised; Exudyn: held under the disturbances? "
+                "largest displacement and rotation",
             )
         ]
+        refined = [s for s in shown if s["stage"] == "refined"]
+        if refined:
+            tables.append(
+                Table(
+                    title="refinement by IPOPT, from a GA solution each",
+                    columns=[
+                        Column("#", numeric=True),
+                        Column("from GA #", numeric=True),
+                        Column("IPOPT"),
+                        Column("iterations", numeric=True),
+                        Column("improved"),
+                    ],
+                    rows=[
+                        [
+                            str(sols.index(s)),
+                            str(s.get("seed_solution", "")),
+                            _ipopt(s.get("solver", {}).get("status", "")),
+                            str(s.get("solver", {}).get("iterations", "")),
+                            "yes" if s.get("improved") else "no: kept the GA grasp",
+                        ]
+                        for s in refined
+                    ],
+                )
+            )
+        tables.append(
+            Table(title="verdict", rows=_verdict(sols, shown, refined, objectives, self.config))
+        )
+        return tables
+
+
+_IPOPT = {
+    "Solve_Succeeded": "solved",
+    "Solved_To_Acceptable_Level": "acceptable",
+    "Maximum_Iterations_Exceeded": "iteration limit",
+    "Maximum_CpuTime_Exceeded": "time limit",
+    "Infeasible_Problem_Detected": "infeasible",
+    "Restoration_Failed": "restoration failed",
+    "Search_Direction_Becomes_Too_Small": "step too small",
+}
+_ARROW = {"max": "↑", "min": "↓"}
+_UNIT = {"rad": "°", "m^2": "m²", "m^3": "m³"}
+
+
+def _ipopt(status: str) -> str | Cell:
+    text = _IPOPT.get(status, status.replace("_", " ").lower() or "-")
+    return text if status in ("Solve_Succeeded", "Solved_To_Acceptable_Level") else Cell(text)
+
+
+def _header(o: Any) -> str:
+    unit = _UNIT.get(o.unit, o.unit)
+    return f"{_ARROW[o.sense]} {o.name.replace('_', ' ')}" + (f" {unit}" if unit else "")
+
+
+def _shown(o: Any, v: float) -> float:
+    return float(np.degrees(v)) if o.unit == "rad" else float(v)
+
+
+def _values(s: dict[str, Any], objectives: list[Any]) -> list[str | Cell]:
+    return [f"{_shown(o, s['objectives'][o.name]):.3g}" for o in objectives]
+
+
+def _check(s: dict[str, Any]) -> list[str | Cell]:
+    ver = s.get("verification")
+    if not ver:
+        return ["-" if s["feasible"] else Cell("infeasible", alarm=True), "", ""]
+    return [
+        "holds" if ver["passed"] else Cell("FAILS", alarm=True),
+        f"{ver['max_displacement'] * 1e3:.3g}",
+        f"{np.degrees(ver['max_rotation']):.2g}",
+    ]
+
+
+def _listed(shown: list[dict[str, Any]], sols: list[dict[str, Any]]) -> str:
+    """What the first table lists, out of how many solutions result.json holds."""
+    refined = sum(s["stage"] == "refined" for s in shown)
+    checked = sum(bool(s.get("verification")) for s in shown)
+    if not shown:
+        return f"the first {min(8, len(sols))} of {len(sols)} GA solutions"
+    what = "refined and checked" if refined and checked else ("refined" if refined else "checked")
+    return f"{len(shown)} of {len(sols)} solutions, {what}"
+
+
+def _verdict(
+    sols: list[dict[str, Any]],
+    shown: list[dict[str, Any]],
+    refined: list[dict[str, Any]],
+    objectives: list[Any],
+    config: GraspConfig,
+) -> list[list[str | Cell]]:
+    rows: list[list[str | Cell]] = []
+    feasible = [s for s in shown if s["feasible"]]
+    for o in objectives:
+        if not feasible:
+            break
+        pick = max if o.sense == "max" else min
+        best = pick(feasible, key=lambda s, o=o: s["objectives"][o.name])
+        unit = _UNIT.get(o.unit, o.unit)
+        ver = best.get("verification")
+        held = "" if not ver else (", holds" if ver["passed"] else ", FAILS the check")
+        space = "" if unit == "°" else " "
+        value = f"{_shown(o, best['objectives'][o.name]):.3g}{f'{space}{unit}' if unit else ''}"
+        text = f"#{sols.index(best)}: {value}{held}"
+        rows.append(
+            [f"best {o.name.replace('_', ' ')}", Cell(text, alarm=bool(ver) and not ver["passed"])]
+        )
+    checked = [s for s in shown if s.get("verification")]
+    if checked:
+        held = sum(bool(s["verification"]["passed"]) for s in checked)
+        text = f"{held}/{len(checked)} hold"
+        rows.append(["Exudyn check", text if held == len(checked) else Cell(text, alarm=True)])
+    if refined:
+        better = sum(bool(s.get("improved")) for s in refined)
+        limit = sum(
+            s.get("solver", {}).get("status") == "Maximum_Iterations_Exceeded" for s in refined
+        )
+        text = f"{better}/{len(refined)} improved on their GA grasp"
+        if limit:
+            text += f"; {limit} stopped at refine.max_iter = {config.refine.max_iter}"
+        rows.append(["refinement", text])
+    return rows

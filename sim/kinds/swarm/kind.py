@@ -209,21 +209,32 @@ class SwarmKindBase(Kind):
         arena(run_dir / "arena.png", records, verts, self.config.robots.radius, self._goal())
         push_progress(run_dir / "push.png", records)
 
-    def _captured(self, sim: dict[str, Any]) -> str:
-        return f"{sim['captured']} at {_fmt(sim.get('capture_time'), ' s')}"
+    def _captured(self, sim: dict[str, Any]) -> str | Cell:
+        if not sim["captured"]:
+            return Cell("NO", alarm=True)
+        return f"yes, at {_fmt(sim.get('capture_time'), ' s')} of sim time"
 
     def summary(self, result: dict[str, Any]) -> list[Table]:
-        """What the simulation of the chosen placement gave."""
-        chosen = next((s for s in result["solutions"] if s.get("verification")), None)
+        """What the simulation of the chosen placement gave (a list that fits 80 columns)."""
+        sols = result["solutions"]
+        chosen = next((s for s in sols if s.get("verification")), None)
         sim = chosen["verification"] if chosen else None
         robots = result.get("robots") or {}
         rows: list[list[str | Cell]] = [["robots", str(robots.get("count", ""))]]
+        if chosen is not None and chosen.get("objectives"):
+            quality = ", ".join(
+                f"{k.replace('_', ' ')} {v:.3g}" for k, v in chosen["objectives"].items()
+            )
+            rows.append(["placement", f"#{sols.index(chosen)} of {len(sols)}: {quality}"])
         if chosen is not None and not chosen["feasible"]:
             rows.append(
                 ["placement", Cell("INFEASIBLE: none met the constraints; ran the least bad", True)]
             )
         if sim:
-            pen = ", ".join(f"{k} {v * 1e3:.2g} mm" for k, v in sim["max_penetration"].items())
+            pen = ", ".join(
+                f"{k.replace('_', '-')} {v * 1e3:.2g}" for k, v in sim["max_penetration"].items()
+            )
+            pen += " mm"
             rows += [
                 ["captured", self._captured(sim)],
                 ["sim time", _fmt(sim["sim_time"], " s")],
@@ -246,12 +257,17 @@ class SwarmKindBase(Kind):
                     ["final distance", _fmt(sim["final_distance"], " m")],
                 ]
                 if "heading_error" in sim:
-                    rows.append(["heading error", _fmt(sim["heading_error"], " rad")])
+                    err = sim["heading_error"]
+                    rows.append(
+                        ["heading error", _fmt(None if err is None else np.degrees(err), "°")]
+                    )
                 rows += [
                     ["push time", _fmt(sim.get("push_time"), " s")],
                     ["decisions / repositions", f"{sim['decisions']} / {sim['repositions']}"],
                 ]
-        return [Table(title=f"{result['scenario']} (seed {result['seed']})", rows=rows)]
+        return [
+            Table(title=f"{result['scenario']} (seed {result['seed']}): the simulation", rows=rows)
+        ]
 
     def agent_policy(self) -> Policy:
         """The built-in projective planner, answering with wheel speeds and its sidestep count."""
