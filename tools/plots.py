@@ -13,6 +13,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from sim.core import interrupt
 from sim.core.kind import Kind
@@ -31,12 +32,11 @@ def axis_label(objective: Objective) -> str:
     return f"{text} [{unit}]" if unit else text
 
 
-def pareto(
-    path: Path,
+def pareto_figure(
     objectives: Sequence[Objective],
     solutions: list[dict[str, Any]],
     axes_names: tuple[str, str] | None = None,
-) -> None:
+) -> Figure | None:
     """The given (x, y) objective pair, else every pair; GA front in blue, refined in red,
     verified ringed."""
     names = [o.name for o in objectives]
@@ -59,6 +59,12 @@ def pareto(
             rows = [s for s in solutions if s["stage"] == stage and s["feasible"]]
             if rows:
                 ax.scatter(*xy(rows, i, j), label=f"{stage} ({len(rows)})", **style)
+        for n, sol in enumerate(solutions):  # name the rows of the summary table
+            if sol["feasible"] and (sol["stage"] == "refined" or sol.get("verification")):
+                x, y = xy([sol], i, j)
+                ax.annotate(
+                    f"#{n}", (x[0], y[0]), xytext=(6, -10), textcoords="offset points", fontsize=7
+                )
         ver = [s for s in solutions if s.get("verification")]
         if ver:
             x, y = xy(ver, i, j)
@@ -77,33 +83,66 @@ def pareto(
         ax.set_ylabel(axis_label(objectives[j]))
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle("Pareto front")
+    fig.suptitle("Pareto front (# = row of the summary table)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    return fig
 
 
-def convergence(path: Path, objectives: Sequence[Objective], history: list[dict[str, Any]]) -> None:
-    """Best value of each objective and the hypervolume, per generation."""
+def pareto(path: Path, *args: Any, **kwargs: Any) -> None:
+    """Write `pareto_figure(...)` to `path` (nothing if there is nothing to draw)."""
+    fig = pareto_figure(*args, **kwargs)
+    if fig is not None:
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+
+
+def _hv_unit(objectives: Sequence[Objective]) -> str:
+    units = [{"m^2": "m²", "m^3": "m³"}.get(o.unit, o.unit) for o in objectives]
+    return "·".join(u for u in units if u)
+
+
+def convergence_figure(
+    objectives: Sequence[Objective], history: list[dict[str, Any]]
+) -> Figure | None:
+    """Best value of each objective per generation, and for several objectives the
+    hypervolume of the feasible front (one objective has no front to measure)."""
     if not history:
-        return
+        return None
     gens = np.array([h["generation"] for h in history])
-    n = len(objectives) + 1
-    fig, axes = plt.subplots(1, n, figsize=(3.6 * n, 3.2))
-    for ax, objective in zip(axes, objectives, strict=False):
+    hv = np.array([np.nan if h.get("hypervolume") is None else h["hypervolume"] for h in history])
+    with_hv = len(objectives) > 1 and bool(np.isfinite(hv).any())
+    n = len(objectives) + with_hv
+    fig, axes = plt.subplots(
+        1, n, figsize=(3.7 * n + 0.6, 3.3), layout="constrained", squeeze=False
+    )
+    for ax, objective in zip(axes[0], objectives, strict=False):
         vals = np.array([h["best"].get(objective.name, np.nan) for h in history], dtype=float)
         ax.plot(gens, shown(objective, vals))
-        ax.set_title(f"best {objective.name}", fontsize=9)
-        ax.set_xlabel("generation")
+        text = objective.label or objective.name.replace("_", " ")
+        ax.set_title(f"best {text}\n({objective.sense}imised)", fontsize=8.5)
+        ax.set_ylabel(axis_label(objective), fontsize=8)
+    if with_hv:
+        last = axes[0][-1]
+        last.plot(gens, hv, c="tab:purple")
+        last.set_title(
+            "hypervolume of the feasible front\n(grows as the front improves)", fontsize=8.5
+        )
+        unit = _hv_unit(objectives)
+        last.set_ylabel(f"hypervolume [{unit}]" if unit else "hypervolume", fontsize=8)
+    for ax in axes[0]:
+        ax.set_xlabel("generation", fontsize=8)
+        ax.tick_params(labelsize=7.5)
         ax.grid(alpha=0.3)
-    hv = np.array([h.get("hypervolume") or np.nan for h in history], dtype=float)
-    axes[-1].plot(gens, hv, c="tab:purple")
-    axes[-1].set_title("hypervolume", fontsize=9)
-    axes[-1].set_xlabel("generation")
-    axes[-1].grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    fig.suptitle("GA convergence", fontsize=10)
+    return fig
+
+
+def convergence(path: Path, *args: Any, **kwargs: Any) -> None:
+    """Write `convergence_figure(...)` to `path` (nothing if there is nothing to draw)."""
+    fig = convergence_figure(*args, **kwargs)
+    if fig is not None:
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
 
 
 def write_all(

@@ -170,7 +170,8 @@ class GraspKind(Kind):
     ) -> None:
         from sim.kinds.grasp.figures import grasps
 
-        grasps(run_dir / "grasps.png", solutions, self.describe())
+        focus = None if self.config.closure == "form" else self.problem.focus_point
+        grasps(run_dir / "grasps.png", solutions, self.describe(), self.problem.objectives, focus)
 
     def summary(self, result: dict[str, Any]) -> list[Table]:
         """Three tables that fit an 80-column terminal: the grasps shown (refined and checked

@@ -92,6 +92,12 @@ class GraspProblem(Problem):
             G = np.column_stack([spacing, g_area, cones, access, closure])
         return Evaluation(F=F, G=G)
 
+    def focus_point(self, P: np.ndarray, N: np.ndarray) -> np.ndarray | None:
+        """Where the friction cones of contacts P, N (k, 2) meet (the centroid of their
+        intersection, as `force_focus` measures it), or None if they do not meet."""
+        area, xy = gc.cone_intersection(P[None], N[None], self.mu, self.outline, 4 * self.scale)
+        return xy[0] if area[0] > 0 else None
+
     def decode(self, x: np.ndarray) -> dict[str, Any]:
         idx = self.indices(np.asarray(x)[None])[0]
         out = self.contacts_json(self.boundary.points[idx], self.boundary.normals[idx])

@@ -57,6 +57,16 @@ class RemoteWheels:
         return self.remote.held
 
 
+def _motion(ob: Any) -> str:
+    """How an obstacle moves, in words for a legend."""
+    if ob.waypoints is not None:
+        return f"loops {len(ob.waypoints) + 1} waypoints at {abs(ob.speed):g} m/s"
+    if ob.orbit > 0 and ob.speed != 0:
+        way = "counter-clockwise" if ob.speed > 0 else "clockwise"
+        return f"circles {ob.orbit:g} m about {tuple(ob.center)} {way}, {abs(ob.speed):g} m/s"
+    return "stands still"
+
+
 def _fmt(v: float | None, unit: str = "") -> str:
     return "-" if v is None else f"{v:.3g}{unit}"
 
@@ -202,12 +212,16 @@ class SwarmKindBase(Kind):
     def figures(
         self, run_dir: Path, solutions: list[dict[str, Any]], history: list[dict[str, Any]]
     ) -> None:
-        from sim.kinds.swarm.figures import arena, push_progress
+        from sim.kinds.swarm.figures import ObstacleDrawing, arena, push_progress
 
         records = self.last_records
-        verts = self.config.object.vertices
-        arena(run_dir / "arena.png", records, verts, self.config.robots.radius, self._goal())
-        push_progress(run_dir / "push.png", records)
+        c = self.config
+        obstacles = [ObstacleDrawing(ob.path(), ob.radius, _motion(ob)) for ob in c.obstacles]
+        goal = self._goal()
+        caught = (self.last.get("summary") or {}).get("capture_time") if self.last else None
+        verts, r = c.object.vertices, c.robots.radius
+        arena(run_dir / "arena.png", records, verts, r, goal, obstacles, caught)
+        push_progress(run_dir / "push.png", records, goal[1] if goal else None, caught)
 
     def _captured(self, sim: dict[str, Any]) -> str | Cell:
         if not sim["captured"]:
