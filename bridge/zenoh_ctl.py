@@ -7,7 +7,8 @@ Queryables (server in `tools/serve.py`), all replies JSON:
   `{"run_id", "state": "queued"}`;
 - `cosim/ctl/status/<run_id>`: `{"run_id", "state", "run_dir", "error", "exitcode", ...}` with
   state one of queued, running, cancelling, ok, failed, cancelled;
-- `cosim/ctl/cancel/<run_id>`: the status after the cancel request.
+- `cosim/ctl/cancel/<run_id>`: the status after the cancel request;
+- `cosim/ctl/runs`: the status of every run the server remembers, oldest first.
 
 Errors come back as Zenoh error replies `{"error": message, "issues": [lines]}`, raised here as
 `ControlError`.
@@ -27,6 +28,7 @@ SCENARIOS = f"{zenoh_wire.CTL}/scenarios"
 RUN = f"{zenoh_wire.CTL}/run"
 STATUS = f"{zenoh_wire.CTL}/status"
 CANCEL = f"{zenoh_wire.CTL}/cancel"
+RUNS = f"{zenoh_wire.CTL}/runs"
 FINAL_STATES = frozenset({"ok", "failed", "cancelled"})
 
 
@@ -77,6 +79,11 @@ def run_status(session: zenoh.Session, run_id: str) -> dict[str, Any]:
 
 def cancel_run(session: zenoh.Session, run_id: str) -> dict[str, Any]:
     return request(session, f"{CANCEL}/{run_id}")
+
+
+def list_runs(session: zenoh.Session) -> list[dict[str, Any]]:
+    """The status of every run the server remembers (queued, running and finished)."""
+    return request(session, RUNS)
 
 
 def wait_for_run(

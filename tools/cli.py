@@ -524,6 +524,142 @@ def serve(
         )
 
 
+@contextmanager
+def _control():
+    """The server's error replies: exit 2 with its message and issues; no server: exit 1."""
+    from bridge.zenoh_ctl import ControlError
+
+    try:
+        yield
+    except ControlError as exc:
+        for issue in exc.issues:
+            err.print(issue, highlight=False, markup=False, soft_wrap=True)
+        code = 1 if exc.message.startswith("no cosim server answered") else EXIT_BAD_INPUT
+        raise _fail(escape(exc.message), code) from None
+
+
+@contextmanager
+def _client(connect: str, config_file: Path | None):
+    from bridge.zenoh_session import open_client
+
+    with _zenoh_input():
+        opened = open_client(connect, config_file)
+    try:
+        yield opened.session
+    finally:
+        opened.close()
+
+
+def _progress_text(progress: dict[str, list[int]]) -> str:
+    return ", ".join(f"{stage} {done}/{total}" for stage, (done, total) in progress.items())
+
+
+def _follow(session, run_id: str, poll_s: float = 0.5) -> int:
+    """Print a served run's progress until it ends; its exit code (0 ok, 1 failed, 130
+    cancelled). Ctrl-C stops following, not the run."""
+    from bridge.zenoh_ctl import FINAL_STATES, run_status
+
+    shown: dict[str, list[int]] = {}
+    state = ""
+    try:
+        while True:
+            with _control():
+                status = run_status(session, run_id)
+            if status["state"] != state:
+                state = status["state"]
+                err.print(f"{run_id}: {state}", highlight=False, markup=False)
+            for stage, (done, total) in status.get("progress", {}).items():
+                if shown.get(stage) != [done, total] and (done in (0, total) or stage not in shown):
+                    err.print(f"{stage} {done}/{total}", highlight=False, markup=False)
+                shown[stage] = [done, total]
+            if state in FINAL_STATES:
+                break
+            time.sleep(poll_s)
+    except KeyboardInterrupt:
+        err.print(f"stopped following; the run goes on (cosim cancel {run_id} stops it)")
+        return EXIT_INTERRUPTED
+    if state == "ok":
+        out.print(f"run {run_id} ok: run folder {status['run_dir']} on the server", highlight=False)
+        return 0
+    if state == "cancelled":
+        err.print(f"run {run_id} cancelled", highlight=False, markup=False)
+        return EXIT_INTERRUPTED
+    err.print(f"error: run {run_id} failed: {status.get('error')}", highlight=False, markup=False)
+    return 1
+
+
+@app.command()
+def submit(
+    file: Annotated[Path, typer.Argument(help="scenario file")],
+    connect: ConnectOption = DEFAULT_ENDPOINT,
+    wait: Annotated[bool, typer.Option("--wait", help="follow the run until it ends")] = False,
+    zenoh_config: ZenohConfigOption = None,
+) -> None:
+    """Start a run on a `cosim serve` server; prints its run id (--wait: follow it to the end)."""
+    from bridge.zenoh_ctl import submit_run
+
+    try:
+        load_scenario(file)  # located errors here, before the server sees it
+    except ScenarioError as exc:
+        raise _scenario_error(exc) from None
+    text = file.read_text(encoding="utf-8")
+    with _client(connect, zenoh_config) as session:
+        with _control():
+            run_id = submit_run(session, text)
+        out.print(run_id, highlight=False)
+        if wait:
+            raise typer.Exit(_follow(session, run_id))
+
+
+@app.command()
+def status(
+    run_id: Annotated[str | None, typer.Argument(help="a run id (default: every run)")] = None,
+    connect: ConnectOption = DEFAULT_ENDPOINT,
+    zenoh_config: ZenohConfigOption = None,
+) -> None:
+    """The state of one run on a `cosim serve` server, or of every run it remembers."""
+    from bridge.zenoh_ctl import list_runs, run_status
+
+    with _client(connect, zenoh_config) as session, _control():
+        if run_id is not None:
+            st = run_status(session, run_id)
+            table = Table(title=f"run {escape(run_id)}", show_header=False)
+            for key in ("state", "run_dir", "progress", "error", "exitcode", "pid"):
+                value = st.get(key)
+                if key == "progress":
+                    value = _progress_text(value or {})
+                if value not in (None, ""):
+                    table.add_row(key, escape(str(value)))
+            out.print(table)
+            return
+        runs = list_runs(session)
+    if not runs:
+        out.print(f"no runs on the server at {connect}", highlight=False)
+        return
+    table = Table("run id", "state", "progress", title=f"runs on {escape(connect)}")
+    table.columns[0].no_wrap = True  # whole, to copy into `cosim status ID`
+    table.columns[0].min_width = max(len(st["run_id"]) for st in runs)
+    for st in runs:
+        state = st["state"]
+        shown = f"[red]{state}[/red]" if state == "failed" else state
+        table.add_row(escape(st["run_id"]), shown, escape(_progress_text(st.get("progress") or {})))
+    out.print(table)
+
+
+@app.command()
+def cancel(
+    run_id: Annotated[str, typer.Argument(help="the run id `cosim submit` printed")],
+    connect: ConnectOption = DEFAULT_ENDPOINT,
+    zenoh_config: ZenohConfigOption = None,
+) -> None:
+    """Cancel a queued or running run on a `cosim serve` server."""
+    from bridge.zenoh_ctl import cancel_run
+
+    with _client(connect, zenoh_config) as session, _control():
+        st = cancel_run(session, run_id)
+    out.print(f"{run_id}: {st['state']}", highlight=False)
+
+
 @app.command()
 def record(
     keyexpr: KeyExprArgument = "cosim/**",

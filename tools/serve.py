@@ -186,6 +186,7 @@ class Server:
             self.session.declare_queryable(zenoh_ctl.RUN, self._guard(self._run)),
             self.session.declare_queryable(f"{zenoh_ctl.STATUS}/*", self._guard(self._status)),
             self.session.declare_queryable(f"{zenoh_ctl.CANCEL}/*", self._guard(self._cancel)),
+            self.session.declare_queryable(zenoh_ctl.RUNS, self._guard(self._runs)),
         ]
         self._scheduler = threading.Thread(target=self._schedule, name="cosim-serve", daemon=True)
         self._scheduler.start()
@@ -241,6 +242,11 @@ class Server:
     def _status(self, query: zenoh.Query) -> Any:
         with self._lock:
             return self._record(query).status()
+
+    def _runs(self, query: zenoh.Query) -> Any:
+        with self._lock:
+            records = sorted(self.runs.values(), key=lambda r: r.submitted)
+            return [r.status() for r in records]
 
     def _cancel(self, query: zenoh.Query) -> Any:
         with self._lock:
