@@ -292,17 +292,21 @@ def read_metadata(path: str | Path, name: str = METADATA_NAME) -> dict[str, str]
     return records[name]
 
 
-def read_attachment(path: str | Path, name: str) -> bytes:
-    """The bytes of attachment `name` (e.g. `scenario.yaml`); KeyError if absent."""
+def read_attachments(path: str | Path) -> dict[str, bytes]:
+    """Every attachment by name (the last one of a name), truncated files too."""
     with open(path, "rb") as f:
         check_mcap(f, path)
         if _is_complete(f):
-            found = {a.name: bytes(a.data) for a in SeekingReader(f).iter_attachments()}
-        else:
-            scan = _Scan(f)
-            for _ in scan.messages():
-                pass
-            found = scan.attachments
+            return {a.name: bytes(a.data) for a in SeekingReader(f).iter_attachments()}
+        scan = _Scan(f)
+        for _ in scan.messages():
+            pass
+        return scan.attachments
+
+
+def read_attachment(path: str | Path, name: str) -> bytes:
+    """The bytes of attachment `name` (e.g. `scenario.yaml`); KeyError if absent."""
+    found = read_attachments(path)
     if name not in found:
         raise KeyError(f"{path} has no attachment {name!r} (has {sorted(found)})")
     return found[name]

@@ -103,6 +103,20 @@ class McapSink:
             self.flush()
             self._last_flush = now
 
+    def attach(self, name: str, data: bytes) -> None:
+        """Add an attachment after the start (e.g. a scenario that arrived over Zenoh)."""
+        if self._closed:
+            raise ValueError(f"McapSink {self.path} is closed")
+        self._writer.add_attachment(
+            create_time=0, log_time=0, name=name, media_type=media_type_of(name), data=data
+        )
+
+    def add_metadata(self, name: str, data: dict[str, str]) -> None:
+        """Add a metadata record; readers take the last record of a name."""
+        if self._closed:
+            raise ValueError(f"McapSink {self.path} is closed")
+        self._writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
+
     def flush(self) -> None:
         """Close the open chunk and hand everything to the OS (survives SIGKILL, not power loss)."""
         self._writer.flush()

@@ -49,12 +49,26 @@ def _data_difference(a: Any, b: Any, path: str, rel_tol: float) -> str | None:
     return None if a == b else f"{path}: {a!r} != {b!r}"
 
 
-def frames_equal(a: Iterable[Frame], b: Iterable[Frame], *, rel_tol: float = 0.0) -> str | None:
+def frames_equal(
+    a: Iterable[Frame], b: Iterable[Frame], *, rel_tol: float = 0.0, per_topic: bool = False
+) -> str | None:
     """None when both streams hold the same frames in the same order, else the first difference.
 
     Compares topic, schema, log_time_ns and data (exactly, or numbers within `rel_tol`); the
-    description names the frame index, topic and the data path that differs.
+    description names the frame index, topic and the data path that differs. `per_topic`:
+    the same frames in the same order on each topic (a bag recorded over Zenoh interleaves
+    topics as they arrived).
     """
+    if per_topic:
+        topics: dict[str, tuple[list[Frame], list[Frame]]] = {}
+        for side, frames in enumerate((a, b)):
+            for f in frames:
+                topics.setdefault(f.topic, ([], []))[side].append(f)
+        for topic in sorted(topics):
+            found = frames_equal(*topics[topic], rel_tol=rel_tol)
+            if found:
+                return f"topic {topic}: {found}"
+        return None
     missing = object()
     for i, (x, y) in enumerate(zip_longest(a, b, fillvalue=missing)):
         if x is missing or y is missing:

@@ -33,6 +33,14 @@ class FanOut:
         for sink in self.sinks:
             sink.write(frame)
 
+    def announce(self, metadata: dict[str, str], attachments: dict[str, bytes]) -> None:
+        """Tell the sinks that stream elsewhere (Zenoh) what the run's MCAP holds besides
+        frames: its metadata and attachments. Sinks without `announce` do not need it."""
+        for sink in self.sinks:
+            announce = getattr(sink, "announce", None)
+            if announce is not None:
+                announce(metadata, attachments)
+
     def close(self) -> None:
         if self._closed:
             return

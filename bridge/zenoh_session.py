@@ -148,10 +148,27 @@ def open_client(endpoint: str, config_file: str | Path | None = None) -> OpenedS
     return OpenedSession(session, endpoint, embedded=False)
 
 
-def open_session(endpoint: str, config_file: str | Path | None = None) -> OpenedSession:
-    """`embedded`: an in-process router on a free loopback port; anything else: a client."""
+def embedded_listen(endpoint: str) -> str | None:
+    """For `embedded` None (a free port), for `embedded:PORT` the loopback endpoint on PORT;
+    ZenohSessionError for anything else that starts with `embedded`."""
     if endpoint == EMBEDDED:
-        return open_router(None, config_file)
+        return None
+    port = endpoint.removeprefix(f"{EMBEDDED}:")
+    if not port.isdigit() or not 0 < int(port) < 65536:
+        raise ZenohSessionError(f"{endpoint!r}: use 'embedded' or 'embedded:PORT' (1-65535)")
+    return f"tcp/127.0.0.1:{int(port)}"
+
+
+def is_embedded(endpoint: str) -> bool:
+    return endpoint == EMBEDDED or endpoint.startswith(f"{EMBEDDED}:")
+
+
+def open_session(endpoint: str, config_file: str | Path | None = None) -> OpenedSession:
+    """`embedded`: an in-process router on a free loopback port, `embedded:PORT` on that
+    port (so a recorder or viewer can be started against it first); anything else: a client
+    of the router there."""
+    if is_embedded(endpoint):
+        return open_router(embedded_listen(endpoint), config_file)
     return open_client(endpoint, config_file)
 
 

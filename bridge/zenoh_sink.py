@@ -19,6 +19,7 @@ Why these choices:
 from __future__ import annotations
 
 import contextlib
+import json
 import sys
 from collections.abc import Callable
 from types import TracebackType
@@ -59,6 +60,8 @@ class ZenohSink:
             session.liveliness().declare_token(zenoh_wire.live_key(run_id)) if liveliness else None
         )
         self._closed = False
+        self._facts: dict[str, bytes] = {}
+        self._facts_queryable: zenoh.Queryable | None = None
         self.frames_published = 0
         self.errors = 0
         self.last_error: str | None = None
@@ -97,12 +100,45 @@ class ZenohSink:
             return
         self.frames_published += 1
 
+    def announce(self, metadata: dict[str, str], attachments: dict[str, bytes]) -> None:
+        """Put the run's facts (its MCAP metadata and attachments, e.g. `scenario.yaml`) on
+        `cosim/@run/<run_id>/<name>` and answer queries for them while the sink is open, so a
+        recorder that joins late still gets them (see `bridge.zenoh_wire`)."""
+        facts = dict(attachments)
+        facts[zenoh_wire.METADATA_FACT] = json.dumps(metadata, sort_keys=True).encode()
+        self._facts = facts
+        try:
+            for name, data in facts.items():
+                self.session.put(
+                    zenoh_wire.facts_key(self.run_id, name),
+                    data,
+                    congestion_control=zenoh.CongestionControl.BLOCK,
+                )
+            if self._facts_queryable is None:
+                self._facts_queryable = self.session.declare_queryable(
+                    zenoh_wire.facts_key(self.run_id), self._answer_facts
+                )
+        except Exception as exc:  # like publishing: the stream is a view, the run goes on
+            self.errors += 1
+            self.last_error = zenoh_reason(exc)
+            self._warn(f"zenoh: announcing run {self.run_id} failed ({self.last_error})")
+
+    def _answer_facts(self, query: zenoh.Query) -> None:
+        with contextlib.suppress(Exception):  # a Zenoh thread: never raise out of here
+            for name, data in self._facts.items():
+                key = zenoh_wire.facts_key(self.run_id, name)
+                if zenoh.KeyExpr(key).intersects(query.key_expr):
+                    query.reply(key, data)
+
     def close(self) -> None:
         """Undeclare publishers and the liveliness token (and close an owned session)."""
         if self._closed:
             return
         self._closed = True
         try:
+            if self._facts_queryable is not None:
+                with contextlib.suppress(zenoh.ZError):
+                    self._facts_queryable.undeclare()
             for publisher, _ in self._publishers.values():
                 with contextlib.suppress(zenoh.ZError):  # the session may already be closed
                     publisher.undeclare()

@@ -9,14 +9,24 @@
   repeated here rather than read from the encoding because an attachment is one opaque field
   we fully control, while an encoding's schema suffix may be rewritten by other tools.
 
-Reserved first chunks under `cosim/`: `ctl` (control queryables) and `@live` (liveliness
-tokens); a run id can be neither, nor contain Zenoh's special characters.
+Reserved first chunks under `cosim/`: `ctl` (control queryables), `@live` (liveliness
+tokens) and `@run` (run facts); a run id can be none of them, nor contain Zenoh's special
+characters.
+
+Run facts: when a run starts, its sink puts what the run's own MCAP holds besides frames on
+`cosim/@run/<run_id>/<name>`: `scenario.yaml` (the resolved scenario), `object.json` (the
+kind's facts) and `metadata.json` (the MCAP's `cosim` metadata record, as a JSON object), and
+answers queries on `cosim/@run/<run_id>/**` while it streams, for recorders that join late.
+So a bag recorded over Zenoh carries the scenario and can be verified by re-running it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import re
 import struct
+from collections.abc import Callable
+from typing import Any
 
 import zenoh
 
@@ -26,6 +36,8 @@ from sim.core.frames import Frame
 PREFIX = "cosim"
 CTL = f"{PREFIX}/ctl"
 LIVE = f"{PREFIX}/@live"
+RUN_FACTS = f"{PREFIX}/@run"
+METADATA_FACT = "metadata.json"
 _LOG_TIME = struct.Struct("<q")
 _RUN_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,199}$")
 _RESERVED = {"ctl"}
@@ -51,6 +63,37 @@ def key_for(run_id: str, topic: str) -> str:
 
 def live_key(run_id: str) -> str:
     return f"{LIVE}/{run_id}"
+
+
+def facts_key(run_id: str, name: str = "**") -> str:
+    """`cosim/@run/<run_id>/<name>`: where a run's facts (scenario, ...) are put and served."""
+    return f"{RUN_FACTS}/{check_run_id(run_id)}/{name}"
+
+
+def split_facts_key(key: str) -> tuple[str, str] | None:
+    """(run_id, fact name) of a run-facts key, else None."""
+    prefix = f"{RUN_FACTS}/"
+    if not key.startswith(prefix):
+        return None
+    run_id, _, name = key[len(prefix) :].partition("/")
+    return (run_id, name) if run_id and name else None
+
+
+def watch_runs(
+    session: zenoh.Session,
+    on_start: Callable[[str], None],
+    on_end: Callable[[str], None],
+) -> Any:
+    """Call `on_start(run_id)` when a run's liveliness token appears (also for runs already
+    streaming) and `on_end(run_id)` when it goes (the run ended, or its process died).
+    Returns the liveliness subscriber (undeclare it to stop)."""
+
+    def changed(sample: zenoh.Sample) -> None:
+        run_id = str(sample.key_expr)[len(LIVE) + 1 :]
+        with contextlib.suppress(Exception):  # a Zenoh thread: never raise out of here
+            (on_start if sample.kind == zenoh.SampleKind.PUT else on_end)(run_id)
+
+    return session.liveliness().declare_subscriber(f"{LIVE}/*", changed, history=True)
 
 
 def split_key(key: str) -> tuple[str, str] | None:

@@ -258,7 +258,17 @@ def run(
         str | None,
         typer.Option(
             help="also stream every frame to cosim/<run_id>/<topic> over Zenoh: a router "
-            "endpoint (tcp/127.0.0.1:7447) or 'embedded' for an in-process loopback router"
+            "endpoint (tcp/127.0.0.1:7447), or 'embedded[:PORT]' for an in-process loopback "
+            "router (on a free port, or on PORT)"
+        ),
+    ] = None,
+    wait_subscribers: Annotated[
+        float | None,
+        typer.Option(
+            help="--zenoh: wait up to this many seconds for a subscriber (cosim record, view) "
+            "before starting",
+            min=0,
+            max=3600,
         ),
     ] = None,
     zenoh_config: ZenohConfigOption = None,
@@ -284,9 +294,13 @@ def run(
     lockstep = config.lockstep()
     if lockstep is not None and not zenoh:
         raise _fail(f"{file}: {lockstep.source} (lock-step): give --zenoh ENDPOINT", EXIT_BAD_INPUT)
+    if wait_subscribers is not None and not zenoh:
+        raise _fail("--wait-subscribers: give --zenoh ENDPOINT too", EXIT_BAD_INPUT)
     opened = _open_zenoh(zenoh, zenoh_config, options) if zenoh else None
     try:
         if opened is not None:
+            if wait_subscribers is not None:
+                _wait_for_subscriber(opened.session, options.run_id, wait_subscribers)
             _attach_lockstep(config, opened.session, options)
         outcome = _run_with_progress(config, options)
     finally:
@@ -316,11 +330,34 @@ def _open_zenoh(endpoint: str, config_file: Path | None, options):
 
     with _zenoh_input():
         opened = open_session(endpoint, config_file)
-    if endpoint == "embedded":
+    if opened.embedded:
         err.print(f"zenoh: embedded router listening on {opened.endpoint}", highlight=False)
     err.print(f"zenoh: streaming to cosim/{options.run_id}/**", highlight=False)
     options.sink_factories.append(lambda run_id: ZenohSink(opened.session, run_id))
     return opened
+
+
+def _wait_for_subscriber(session, run_id: str, timeout_s: float) -> None:
+    """Wait until something subscribes to the run's frames (a publisher of its first topic
+    sees a matching subscriber), or `timeout_s` passes; say which."""
+    from bridge import zenoh_wire
+
+    key = zenoh_wire.key_for(run_id, "/views")
+    err.print(
+        f"zenoh: waiting up to {timeout_s:g} s for a subscriber to cosim/{run_id}/**",
+        highlight=False,
+    )
+    probe = session.declare_publisher(key)
+    try:
+        deadline = time.monotonic() + timeout_s
+        while not probe.matching_status.matching:
+            if time.monotonic() >= deadline:
+                err.print("zenoh: no subscriber yet; starting anyway", highlight=False)
+                return
+            time.sleep(0.05)
+        err.print("zenoh: a subscriber is listening; starting", highlight=False)
+    finally:
+        probe.undeclare()
 
 
 def _attach_lockstep(config, session, options) -> None:
@@ -380,13 +417,17 @@ def _mcap_of(path: Path) -> Path:
     return path
 
 
-def _run_id_of(path: Path) -> str:
+def _metadata_of(path: Path) -> dict[str, str]:
     from bridge.mcap_read import read_metadata
 
     try:
-        return read_metadata(path).get("run_id") or path.stem
+        return read_metadata(path)
     except KeyError:
-        return path.stem
+        return {}
+
+
+def _run_id_of(path: Path) -> str:
+    return _metadata_of(path).get("run_id") or path.stem
 
 
 def _recoverable(path: Path) -> bool:
@@ -473,6 +514,7 @@ def replay(
 def _replay_to_zenoh(
     path: Path, endpoint: str, config_file: Path | None, speed: float, complete: bool
 ) -> int:
+    from bridge.mcap_read import read_attachments
     from bridge.zenoh_replay import replay as replay_frames
     from bridge.zenoh_session import open_session
     from bridge.zenoh_sink import ZenohSink
@@ -486,6 +528,7 @@ def _replay_to_zenoh(
             highlight=False,
         )
         with ZenohSink(opened.session, run_id) as sink:
+            sink.announce(_metadata_of(path), read_attachments(path))  # recorders keep them
             n = replay_frames(path, sink, speed=speed, allow_truncated=not complete)
     except KeyboardInterrupt:
         return EXIT_INTERRUPTED
@@ -726,6 +769,7 @@ def view(
             duration_s=duration,
             config_file=str(zenoh_config) if zenoh_config else None,
             ready=ready,
+            say=lambda m: err.print(m, highlight=False, markup=False),
         )
     runs = ", ".join(f"{run} ({n} frames)" for run, n in stats.frames.items()) or "no runs"
     err.print(f"viewed {runs}", highlight=False)  # Ctrl-C is the normal stop: exit 0
@@ -768,7 +812,7 @@ def _verify_refusal(mcap_path: Path, run_dir: Path | None) -> str | None:
 
 
 def _verify(mcap_path: Path, run_dir: Path | None) -> int:
-    from bridge.mcap_read import read_attachment, read_frames, read_metadata
+    from bridge.mcap_read import read_attachment, read_frames
     from bridge.replay import frames_equal
     from sim.core.scenario import parse_scenario
     from tools.runner import RunOptions, run_config
@@ -776,10 +820,7 @@ def _verify(mcap_path: Path, run_dir: Path | None) -> int:
     refusal = _verify_refusal(mcap_path, run_dir)
     if refusal is not None:
         raise _fail(refusal, EXIT_BAD_INPUT)
-    try:
-        meta = read_metadata(mcap_path)
-    except KeyError:
-        meta = {}
+    meta = _metadata_of(mcap_path)
     try:
         text = read_attachment(mcap_path, "scenario.yaml").decode()
     except KeyError:
@@ -809,7 +850,13 @@ def _verify(mcap_path: Path, run_dir: Path | None) -> int:
             if os.environ.get("COSIM_DEBUG"):
                 raise
             raise _fail(f"the re-run failed: {type(exc).__name__}: {exc}") from None
-        diff = frames_equal(read_frames(mcap_path), read_frames(redo.run_dir / "recording.mcap"))
+        # a bag recorded over Zenoh keeps each topic's order, not the order across topics
+        per_topic = meta.get("source") == "zenoh"
+        diff = frames_equal(
+            read_frames(mcap_path),
+            read_frames(redo.run_dir / "recording.mcap"),
+            per_topic=per_topic,
+        )
         result_file = run_dir / "result.json" if run_dir is not None else None
         if diff is None and result_file is not None and result_file.is_file():
             old = json.loads(result_file.read_text())

@@ -117,15 +117,10 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
 
     meta = {"scenario": config.name, "kind": config.kind, "seed": str(config.seed)}
     meta |= {"version": cosim_version(), "run_id": run_id}
+    attachments = {"scenario.yaml": scenario_text.encode(), "object.json": facts}
     sinks: list[Sink] = []
     if options.mcap:
-        sinks.append(
-            McapSink(
-                work_dir / "recording.mcap",
-                metadata=meta,
-                attachments={"scenario.yaml": scenario_text.encode(), "object.json": facts},
-            )
-        )
+        sinks.append(McapSink(work_dir / "recording.mcap", metadata=meta, attachments=attachments))
     if options.rerun:
         sinks.append(RerunSink(work_dir / "recording.rrd", recording_id=run_id))
     sinks.extend(options.extra_sinks)
@@ -143,6 +138,7 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
         "status": "running",
     }
     try:
+        out.announce(meta, attachments)  # live streams carry the scenario too (bags keep it)
         result |= _execute(config, kind, out, options, work_dir)
         _progress(options)("record", 0, 1)
         out.close()  # in the try: a Ctrl-C while the recordings close still counts

@@ -179,12 +179,14 @@ def view(
     config_file: str | None = None,
     ready: threading.Event | None = None,
     stats: ViewerStats | None = None,
+    say: Callable[[str], None] | None = None,
 ) -> ViewerStats:
     """Subscribe to `keyexpr` at the router `endpoint` and view every run in Rerun.
 
     Exactly one target: `save` (.rrd path), `connect` (Rerun gRPC URL) or `spawn`. Returns
     when `stop` is set, after `duration_s`, or on SIGTERM / Ctrl-C. `ready` is set once the
-    subscription is declared; pass `stats` to watch the counts while it runs.
+    subscription is declared; pass `stats` to watch the counts while it runs. `say` is told
+    when a run starts and ends (its liveliness token).
     """
     stats = stats if stats is not None else ViewerStats()
     targets = _Targets(Path(save) if save is not None else None, connect, spawn, stats)
@@ -227,6 +229,16 @@ def view(
     opened = open_client(endpoint, config_file)
     try:
         subscriber = opened.session.declare_subscriber(keyexpr, on_sample)
+        watch = None
+        if say is not None:
+
+            def ended(run_id: str) -> None:
+                seen = stats.frames.get(run_id)
+                say(f"run {run_id} ended" + (f" ({seen} frames viewed)" if seen else ""))
+
+            watch = zenoh_wire.watch_runs(
+                opened.session, lambda run_id: say(f"run {run_id} started"), ended
+            )
         if ready is not None:
             ready.set()
         last_flush = time.monotonic()
@@ -259,6 +271,9 @@ def view(
             closing.set()
             with contextlib.suppress(Exception):
                 subscriber.undeclare()
+            if watch is not None:
+                with contextlib.suppress(Exception):
+                    watch.undeclare()
             while True:  # frames that arrived before the stop are written, not lost
                 try:
                     write(frames.get_nowait())

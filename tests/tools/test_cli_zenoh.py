@@ -107,8 +107,8 @@ def test_recording_a_run_over_zenoh_equals_its_own_mcap_and_replay_too(server, t
     chunks = list(RrdReader(str(live)).stream())
     assert {"sim_time", "generation"} <= {t for c in chunks for t in c.timeline_names}
     assert is_complete(bag)
-    done = cosim("replay", str(bag), "--verify")  # a bag has no scenario to re-run
-    assert done.returncode == 2 and "no scenario.yaml attachment" in done.stderr
+    done = cosim("replay", str(bag), "--verify")  # the bag keeps the scenario: re-run it
+    assert done.returncode == 0 and "identical" in done.stdout, done.stderr
     own = per_topic(read_frames(run_dir / "recording.mcap"))
     got = per_topic(read_frames(bag))
     assert set(got) == set(own)
