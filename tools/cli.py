@@ -262,11 +262,21 @@ def run(
             "router (on a free port, or on PORT)"
         ),
     ] = None,
+    foxglove: Annotated[
+        bool,
+        typer.Option(
+            "--foxglove",
+            help="serve every frame live to the Foxglove app (WebSocket on --foxglove-port)",
+        ),
+    ] = False,
+    foxglove_port: Annotated[
+        int, typer.Option(help="--foxglove: WebSocket port (loopback)", min=0, max=65535)
+    ] = 8765,
     wait_subscribers: Annotated[
         float | None,
         typer.Option(
-            help="--zenoh: wait up to this many seconds for a subscriber (cosim record, view) "
-            "before starting",
+            help="with --zenoh or --foxglove: wait up to this many seconds for a subscriber "
+            "(cosim record or view, the Foxglove app) before starting",
             min=0,
             max=3600,
         ),
@@ -294,10 +304,18 @@ def run(
     lockstep = config.lockstep()
     if lockstep is not None and not zenoh:
         raise _fail(f"{file}: {lockstep.source} (lock-step): give --zenoh ENDPOINT", EXIT_BAD_INPUT)
-    if wait_subscribers is not None and not zenoh:
-        raise _fail("--wait-subscribers: give --zenoh ENDPOINT too", EXIT_BAD_INPUT)
+    if wait_subscribers is not None and not (zenoh or foxglove):
+        raise _fail("--wait-subscribers: give --zenoh ENDPOINT or --foxglove too", EXIT_BAD_INPUT)
+    live = None
     opened = _open_zenoh(zenoh, zenoh_config, options) if zenoh else None
     try:
+        if foxglove:
+            from bridge.foxglove_live import RUN_TOPICS
+
+            live = _foxglove_server(foxglove_port, RUN_TOPICS)
+            options.extra_sinks.append(live)
+            if wait_subscribers is not None and not zenoh:
+                _wait_for_foxglove(live, wait_subscribers)
         if opened is not None:
             if wait_subscribers is not None:
                 _wait_for_subscriber(opened.session, options.run_id, wait_subscribers)
@@ -308,6 +326,8 @@ def run(
             options.controller.close()
         if opened is not None:
             opened.close()
+        if live is not None:
+            live.close()
     _summary(outcome)
 
 
@@ -358,6 +378,19 @@ def _wait_for_subscriber(session, run_id: str, timeout_s: float) -> None:
         err.print("zenoh: a subscriber is listening; starting", highlight=False)
     finally:
         probe.undeclare()
+
+
+def _wait_for_foxglove(live, timeout_s: float) -> None:
+    err.print(
+        f"foxglove: waiting up to {timeout_s:g} s for the Foxglove app to subscribe to "
+        f"/views or /optim/generation on {live.url}",
+        highlight=False,
+        markup=False,
+    )
+    if live.wait_for_subscriber(timeout_s):
+        err.print("foxglove: a client subscribed; starting", highlight=False, markup=False)
+    else:
+        err.print("foxglove: no subscriber yet; starting anyway", highlight=False, markup=False)
 
 
 def _attach_lockstep(config, session, options) -> None:
@@ -737,21 +770,35 @@ def view(
         typer.Option(help="a running Rerun viewer, e.g. rerun+http://127.0.0.1:9876/proxy"),
     ] = None,
     spawn: Annotated[bool, typer.Option(help="start a Rerun viewer (needs a display)")] = False,
+    foxglove: Annotated[
+        bool,
+        typer.Option(
+            "--foxglove", help="serve the frames to the Foxglove app (WebSocket on --port)"
+        ),
+    ] = False,
+    port: Annotated[
+        int, typer.Option(help="--foxglove: WebSocket port (loopback)", min=0, max=65535)
+    ] = 8765,
     duration: Annotated[float | None, typer.Option(help="s, then stop", min=0)] = None,
     zenoh_config: ZenohConfigOption = None,
 ) -> None:
-    """Live viewer: frames from Zenoh into Rerun as they arrive, one recording per run."""
+    """Live viewer: frames from Zenoh into Rerun as they arrive (one recording per run), or to
+    the Foxglove app with the MCAP's topics and schemas (--foxglove)."""
     from tools.viewer import view as run_viewer
 
     _check_keyexpr(keyexpr)
     if save is not None and not save.parent.is_dir():
         raise _fail(f"--save {save}: folder {save.parent} does not exist", EXIT_BAD_INPUT)
-    if sum([save is not None, rerun_url is not None, spawn]) != 1:
-        raise _fail("give exactly one of --save FILE.rrd, --rerun-url URL, --spawn", EXIT_BAD_INPUT)
+    if sum([save is not None, rerun_url is not None, spawn, foxglove]) != 1:
+        raise _fail(
+            "give exactly one of --save FILE.rrd, --rerun-url URL, --spawn, --foxglove",
+            EXIT_BAD_INPUT,
+        )
     import threading
 
+    live = _foxglove_server(port) if foxglove else None
     ready = threading.Event()
-    target = save or rerun_url or "a spawned viewer"
+    target = save or rerun_url or (f"Foxglove at {live.url}" if live else "a spawned viewer")
     threading.Thread(
         target=lambda: (
             ready.wait()
@@ -759,20 +806,42 @@ def view(
         ),
         daemon=True,
     ).start()
-    with _zenoh_input():
-        stats = run_viewer(
-            connect,
-            keyexpr,
-            save=save,
-            connect=rerun_url,
-            spawn=spawn,
-            duration_s=duration,
-            config_file=str(zenoh_config) if zenoh_config else None,
-            ready=ready,
-            say=lambda m: err.print(m, highlight=False, markup=False),
-        )
+    try:
+        with _zenoh_input():
+            stats = run_viewer(
+                connect,
+                keyexpr,
+                save=save,
+                connect=rerun_url,
+                spawn=spawn,
+                foxglove=live,
+                duration_s=duration,
+                config_file=str(zenoh_config) if zenoh_config else None,
+                ready=ready,
+                say=lambda m: err.print(m, highlight=False, markup=False),
+            )
+    finally:
+        if live is not None:
+            live.close()
     runs = ", ".join(f"{run} ({n} frames)" for run, n in stats.frames.items()) or "no runs"
     err.print(f"viewed {runs}", highlight=False)  # Ctrl-C is the normal stop: exit 0
+
+
+def _foxglove_server(port: int, advertise: tuple[tuple[str, str], ...] = ()):
+    """The Foxglove WebSocket server on loopback `port` (0: a free one); exit 2 if it cannot
+    start. Says where to point the Foxglove app."""
+    from bridge.foxglove_live import FoxgloveLiveSink, FoxgloveServerError
+
+    try:
+        live = FoxgloveLiveSink(port=port, advertise=advertise)
+    except FoxgloveServerError as exc:
+        raise _fail(escape(str(exc)), EXIT_BAD_INPUT) from None
+    err.print(
+        f"foxglove: serving on {live.url} (Foxglove app: Open connection > Foxglove WebSocket)",
+        highlight=False,
+        markup=False,
+    )
+    return live
 
 
 def _check_keyexpr(keyexpr: str) -> None:

@@ -38,6 +38,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import rerun as rr
 import zenoh
@@ -72,12 +73,22 @@ class ViewerStats:
 
 
 class _Targets:
-    """One RerunSink per run id, on the chosen target."""
+    """One RerunSink per run id on the chosen target, or one Foxglove server for all runs."""
 
-    def __init__(self, save: Path | None, connect: str | None, spawn: bool, stats: ViewerStats):
-        chosen = sum(x for x in (save is not None, connect is not None, spawn))
+    def __init__(
+        self,
+        save: Path | None,
+        connect: str | None,
+        spawn: bool,
+        stats: ViewerStats,
+        foxglove: Any = None,
+    ):
+        chosen = sum(
+            x for x in (save is not None, connect is not None, spawn, foxglove is not None)
+        )
         if chosen != 1:
-            raise ValueError("choose exactly one viewer target: save, connect or spawn")
+            raise ValueError("choose exactly one viewer target: save, connect, spawn or foxglove")
+        self.foxglove = foxglove
         if save is not None and save.suffix != ".rrd":
             raise ValueError(f"--save wants an .rrd path, got {save}")
         self.save = save
@@ -114,7 +125,10 @@ class _Targets:
             return lambda rec: rec.spawn(connect=True)
         return None
 
-    def sink(self, run_id: str) -> RerunSink:
+    def sink(self, run_id: str) -> Any:
+        if self.foxglove is not None:  # Foxglove shows one stream: runs follow each other
+            self.stats.frames.setdefault(run_id, 0)
+            return self.foxglove
         found = self.sinks.get(run_id)
         if found is not None:
             return found
@@ -141,6 +155,11 @@ class _Targets:
                 self.stats.errors.append(f"{run_id}: flush: {type(exc).__name__}: {exc}")
 
     def close(self) -> None:
+        if self.foxglove is not None:
+            try:
+                self.foxglove.close()
+            except Exception as exc:
+                self.stats.errors.append(f"foxglove: close: {type(exc).__name__}: {exc}")
         for run_id, sink in self.sinks.items():
             try:
                 sink.close()
@@ -180,16 +199,18 @@ def view(
     ready: threading.Event | None = None,
     stats: ViewerStats | None = None,
     say: Callable[[str], None] | None = None,
+    foxglove: Any = None,
 ) -> ViewerStats:
     """Subscribe to `keyexpr` at the router `endpoint` and view every run in Rerun.
 
-    Exactly one target: `save` (.rrd path), `connect` (Rerun gRPC URL) or `spawn`. Returns
+    Exactly one target: `save` (.rrd path), `connect` (Rerun gRPC URL), `spawn`, or `foxglove`
+    (a `bridge.foxglove_live.FoxgloveLiveSink`: the Foxglove app over WebSocket). Returns
     when `stop` is set, after `duration_s`, or on SIGTERM / Ctrl-C. `ready` is set once the
     subscription is declared; pass `stats` to watch the counts while it runs. `say` is told
     when a run starts and ends (its liveliness token).
     """
     stats = stats if stats is not None else ViewerStats()
-    targets = _Targets(Path(save) if save is not None else None, connect, spawn, stats)
+    targets = _Targets(Path(save) if save is not None else None, connect, spawn, stats, foxglove)
     started = time.monotonic()
     deadline = None if duration_s is None else started + duration_s
     frames: queue.Queue[tuple[str, Frame]] = queue.Queue(maxsize=QUEUE_FRAMES)
