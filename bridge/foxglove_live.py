@@ -12,7 +12,10 @@ Why these choices:
   in one process) never mix, and closing one sink closes only its channels.
 - Loopback by default, like every other cosim server; the port is the Foxglove app's default.
 - Channels are advertised when a topic's first frame arrives; `advertise` creates some up front
-  so that a client can subscribe before the run starts (`wait_for_subscriber`).
+  so that a client can subscribe before the run starts (`wait_for_subscriber`). While a client
+  watches, a new topic's first message waits up to `grace_s` for it to subscribe, so the
+  client sees that topic from its first message (a run's topics are few: it costs a moment
+  once per topic, and nothing when nobody watches).
 - Live viewing drops nothing on the run's side: a slow client loses its oldest messages in
   the server's per-client backlog, the run is never held up by it.
 """
@@ -34,6 +37,8 @@ DEFAULT_PORT = 8765
 #: messages buffered per client before the oldest are dropped (a burst of a whole GA or a
 #: swarm's first seconds of frames fits)
 BACKLOG = 16384
+#: s a new topic's first message waits for a watching client to subscribe to it
+GRACE_S = 0.5
 #: topics every run writes, whatever its kind (advertised before the run starts)
 RUN_TOPICS = (("/views", "cosim.Views"), ("/optim/generation", "cosim.Generation"))
 
@@ -43,18 +48,31 @@ class FoxgloveServerError(RuntimeError):
 
 
 class _Subscriptions:
-    """foxglove-sdk's server listener: counts clients' subscriptions."""
+    """foxglove-sdk's server listener: which topics clients subscribe to (called on the
+    server's thread)."""
 
     def __init__(self) -> None:
         self.active = 0
+        self.topics: dict[str, int] = {}
         self.ever = threading.Event()
+        self._changed = threading.Condition()
 
     def on_subscribe(self, client: Any, channel: Any) -> None:
-        self.active += 1
+        with self._changed:
+            self.active += 1
+            self.topics[channel.topic] = self.topics.get(channel.topic, 0) + 1
+            self._changed.notify_all()
         self.ever.set()
 
     def on_unsubscribe(self, client: Any, channel: Any) -> None:
-        self.active = max(0, self.active - 1)
+        with self._changed:
+            self.active = max(0, self.active - 1)
+            self.topics[channel.topic] = max(0, self.topics.get(channel.topic, 0) - 1)
+
+    def wait_for_topic(self, topic: str, timeout_s: float) -> bool:
+        """Wait until a client subscribes to `topic`, at most `timeout_s`."""
+        with self._changed:
+            return self._changed.wait_for(lambda: self.topics.get(topic, 0) > 0, timeout_s)
 
 
 class FoxgloveLiveSink:
@@ -68,6 +86,7 @@ class FoxgloveLiveSink:
         name: str = "cosim",
         advertise: Iterable[tuple[str, str]] = (),
         backlog: int = BACKLOG,
+        grace_s: float = GRACE_S,
     ) -> None:
         self._context = foxglove.Context()
         self._subscriptions = _Subscriptions()
@@ -86,6 +105,7 @@ class FoxgloveLiveSink:
                 "(port in use? try another --port)"
             ) from None
         self.host = host
+        self.grace_s = grace_s
         self.port = int(self.server.port)
         self._channels: dict[str, tuple[foxglove.Channel, str]] = {}
         self._closed = False
@@ -122,6 +142,8 @@ class FoxgloveLiveSink:
             context=self._context,
         )
         self._channels[topic] = (channel, schema)
+        if self._subscriptions.active:  # someone watches: let them subscribe to the new topic
+            self._subscriptions.wait_for_topic(topic, self.grace_s)
         return channel
 
     def write(self, frame: Frame) -> None:

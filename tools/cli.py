@@ -796,7 +796,12 @@ def view(
         )
     import threading
 
-    live = _foxglove_server(port) if foxglove else None
+    if foxglove:
+        from bridge.foxglove_live import RUN_TOPICS
+
+        live = _foxglove_server(port, RUN_TOPICS)
+    else:
+        live = None
     ready = threading.Event()
     target = save or rerun_url or (f"Foxglove at {live.url}" if live else "a spawned viewer")
     threading.Thread(

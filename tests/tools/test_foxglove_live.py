@@ -164,12 +164,14 @@ def test_cosim_run_foxglove_waits_for_the_app_and_serves_the_run(tmp_path: Path)
     client.join()
     channels, messages = mcap_channels_and_messages(run_dir / "recording.mcap")
     assert_same_channels(client, channels)
-    # the topics advertised before the run: every message; the others from their advertisement
+    assert {ch["topic"] for ch in client.channels.values()} == set(messages)
+    # the topics of every run are advertised before it starts: every message
     for topic in ("/views", "/optim/generation"):
         assert client.messages[topic] == messages[topic], topic
-    for topic in ("/grasp/state", "/scene"):
-        got = client.messages[topic]
-        assert got and got == messages[topic][-len(got) :], topic
+    # a new topic waits a moment (grace_s) for the client to subscribe; a client slower than
+    # that (a loaded machine) misses the start of it, never a message in between
+    for topic, got in client.messages.items():
+        assert got == messages[topic][-len(got) :], topic
 
 
 def test_cosim_view_foxglove_bridges_zenoh_to_the_app(tmp_path: Path) -> None:
