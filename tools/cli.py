@@ -782,8 +782,9 @@ def view(
     duration: Annotated[float | None, typer.Option(help="s, then stop", min=0)] = None,
     zenoh_config: ZenohConfigOption = None,
 ) -> None:
-    """Live viewer: frames from Zenoh into Rerun as they arrive (one recording per run), or to
-    the Foxglove app with the MCAP's topics and schemas (--foxglove)."""
+    """Live viewer: frames from Zenoh into Rerun or the Foxglove app (--foxglove).
+
+    Rerun gets one recording per run; Foxglove gets the MCAP's topics and schemas."""
     from tools.viewer import view as run_viewer
 
     _check_keyexpr(keyexpr)
