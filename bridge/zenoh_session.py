@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import ipaddress
 import json
+import re
 import socket
 from dataclasses import dataclass
 from pathlib import Path
@@ -43,6 +44,15 @@ DEFAULT_LISTEN = "tcp/127.0.0.1:7447"
 
 class ZenohSessionError(RuntimeError):
     """A session that could not be opened, with the endpoint and what to do about it."""
+
+
+_RUST_LOCATION = re.compile(r"\s*\bat\s+\S+\.rs:\d+(:\d+)?\.?")
+
+
+def zenoh_reason(exc: BaseException) -> str:
+    """Zenoh's error text without the Rust source location it appends ("... at
+    /root/.cargo/git/checkouts/zenoh-.../orchestrator.rs:447."): it says nothing to a user."""
+    return _RUST_LOCATION.sub("", str(exc)).strip()
 
 
 @dataclass
@@ -74,7 +84,9 @@ def _base_config(config_file: str | Path | None) -> zenoh.Config:
     try:
         return zenoh.Config.from_file(str(path))
     except Exception as exc:  # zenoh raises ZError with the JSON5 problem
-        raise ZenohSessionError(f"Zenoh config file {path} is not valid: {exc}") from None
+        raise ZenohSessionError(
+            f"Zenoh config file {path} is not valid: {zenoh_reason(exc)}"
+        ) from None
 
 
 def _insert(config: zenoh.Config, key: str, value: object) -> None:
@@ -118,7 +130,7 @@ def open_router(listen: str | None = None, config_file: str | Path | None = None
         session = zenoh.open(router_config([endpoint], config_file))
     except Exception as exc:
         raise ZenohSessionError(
-            f"could not start a Zenoh router listening on {endpoint}: {exc} "
+            f"could not start a Zenoh router listening on {endpoint}: {zenoh_reason(exc)} "
             "(port in use? a bad TLS/auth config?)"
         ) from None
     return OpenedSession(session, endpoint, embedded=True)
@@ -130,16 +142,33 @@ def open_client(endpoint: str, config_file: str | Path | None = None) -> OpenedS
         session = zenoh.open(client_config(endpoint, config_file))
     except Exception as exc:
         raise ZenohSessionError(
-            f"could not connect to a Zenoh router at {endpoint}: {exc} "
+            f"could not connect to a Zenoh router at {endpoint}: {zenoh_reason(exc)} "
             "(is `cosim serve` or another router running there?)"
         ) from None
     return OpenedSession(session, endpoint, embedded=False)
 
 
-def open_session(endpoint: str, config_file: str | Path | None = None) -> OpenedSession:
-    """`embedded`: an in-process router on a free loopback port; anything else: a client."""
+def embedded_listen(endpoint: str) -> str | None:
+    """For `embedded` None (a free port), for `embedded:PORT` the loopback endpoint on PORT;
+    ZenohSessionError for anything else that starts with `embedded`."""
     if endpoint == EMBEDDED:
-        return open_router(None, config_file)
+        return None
+    port = endpoint.removeprefix(f"{EMBEDDED}:")
+    if not port.isdigit() or not 0 < int(port) < 65536:
+        raise ZenohSessionError(f"{endpoint!r}: use 'embedded' or 'embedded:PORT' (1-65535)")
+    return f"tcp/127.0.0.1:{int(port)}"
+
+
+def is_embedded(endpoint: str) -> bool:
+    return endpoint == EMBEDDED or endpoint.startswith(f"{EMBEDDED}:")
+
+
+def open_session(endpoint: str, config_file: str | Path | None = None) -> OpenedSession:
+    """`embedded`: an in-process router on a free loopback port, `embedded:PORT` on that
+    port (so a recorder or viewer can be started against it first); anything else: a client
+    of the router there."""
+    if is_embedded(endpoint):
+        return open_router(embedded_listen(endpoint), config_file)
     return open_client(endpoint, config_file)
 
 

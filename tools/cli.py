@@ -6,14 +6,22 @@ import json
 import os
 import sys
 import tempfile
+import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TextColumn,
+    TimeElapsedColumn,
+    TimeRemainingColumn,
+)
 from rich.table import Table
 
 from sim.core.kind import Cell
@@ -58,7 +66,11 @@ def list_scenarios(
     folder: Annotated[Path, typer.Argument(help="folder of scenario files")] = Path("scenarios"),
 ) -> None:
     """Scenarios in a folder, with kind and one-line description."""
-    files = sorted(folder.glob("*.yaml")) if folder.is_dir() else []
+    if not folder.exists():
+        raise _fail(f"folder {folder} does not exist", EXIT_BAD_INPUT)
+    if not folder.is_dir():
+        raise _fail(f"{folder} is not a folder", EXIT_BAD_INPUT)
+    files = sorted(folder.glob("*.yaml"))
     if not files:
         raise _fail(f"no scenario files in {folder}", EXIT_BAD_INPUT)
     table = Table("file", "kind", "description", title=f"scenarios in {folder}")
@@ -127,15 +139,74 @@ def check(
     out.print(f"kind {kind!r} keeps the contract", highlight=False)
 
 
-def _progress_bar() -> Progress:
-    return Progress(
-        TextColumn("{task.description:<8}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=err,
-        transient=False,
-    )
+class _StageLines:
+    """Progress where stderr is not a terminal (a log, a pipe): a line when a stage starts,
+    when it ends and, for long stages, at most every few seconds in between with an estimate
+    of what is left, so a log shows where a run is without the bars' redraws."""
+
+    EVERY_S = 5.0
+
+    def __init__(self) -> None:
+        self._started: dict[str, float] = {}
+        self._last: dict[str, float] = {}
+
+    def __enter__(self) -> _StageLines:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        now = time.monotonic()
+        first = stage not in self._started
+        started = self._started.setdefault(stage, now)
+        finished = done >= total
+        if not (first or finished or now - self._last.get(stage, now) >= self.EVERY_S):
+            return
+        self._last[stage] = now
+        elapsed = now - started
+        text = f"{stage} {done}/{total}"
+        if finished:
+            text += f" done in {elapsed:.1f} s"
+        elif done:
+            text += f" ({elapsed:.0f} s, about {elapsed * (total - done) / done:.0f} s left)"
+        err.print(text, highlight=False, markup=False)
+
+
+class _StageBars:
+    """Rich progress bars, one per stage, with elapsed time and an estimate of what is left."""
+
+    def __init__(self) -> None:
+        self.bar = Progress(
+            TextColumn("{task.description:<8}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            TextColumn("left"),
+            TimeRemainingColumn(),
+            console=err,
+            transient=False,
+        )
+        self._tasks: dict[str, Any] = {}
+
+    def __enter__(self) -> _StageBars:
+        self.bar.__enter__()
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.bar.__exit__(*exc)
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        new = stage not in self._tasks
+        if new:
+            self._tasks[stage] = self.bar.add_task(stage, total=total)
+        self.bar.update(self._tasks[stage], completed=done, total=total)
+        if new:
+            self.bar.refresh()  # a stage shows when it starts, not at the next redraw
+
+
+def _progress_display() -> _StageBars | _StageLines:
+    return _StageBars() if err.is_terminal else _StageLines()
 
 
 def _render(table: KindTable) -> Table:
@@ -187,7 +258,27 @@ def run(
         str | None,
         typer.Option(
             help="also stream every frame to cosim/<run_id>/<topic> over Zenoh: a router "
-            "endpoint (tcp/127.0.0.1:7447) or 'embedded' for an in-process loopback router"
+            "endpoint (tcp/127.0.0.1:7447), or 'embedded[:PORT]' for an in-process loopback "
+            "router (on a free port, or on PORT)"
+        ),
+    ] = None,
+    foxglove: Annotated[
+        bool,
+        typer.Option(
+            "--foxglove",
+            help="serve every frame live to the Foxglove app (WebSocket on --foxglove-port)",
+        ),
+    ] = False,
+    foxglove_port: Annotated[
+        int, typer.Option(help="--foxglove: WebSocket port (loopback)", min=0, max=65535)
+    ] = 8765,
+    wait_subscribers: Annotated[
+        float | None,
+        typer.Option(
+            help="with --zenoh or --foxglove: wait up to this many seconds for a subscriber "
+            "(cosim record or view, the Foxglove app) before starting",
+            min=0,
+            max=3600,
         ),
     ] = None,
     zenoh_config: ZenohConfigOption = None,
@@ -213,9 +304,21 @@ def run(
     lockstep = config.lockstep()
     if lockstep is not None and not zenoh:
         raise _fail(f"{file}: {lockstep.source} (lock-step): give --zenoh ENDPOINT", EXIT_BAD_INPUT)
+    if wait_subscribers is not None and not (zenoh or foxglove):
+        raise _fail("--wait-subscribers: give --zenoh ENDPOINT or --foxglove too", EXIT_BAD_INPUT)
+    live = None
     opened = _open_zenoh(zenoh, zenoh_config, options) if zenoh else None
     try:
+        if foxglove:
+            from bridge.foxglove_live import RUN_TOPICS
+
+            live = _foxglove_server(foxglove_port, RUN_TOPICS)
+            options.extra_sinks.append(live)
+            if wait_subscribers is not None and not zenoh:
+                _wait_for_foxglove(live, wait_subscribers)
         if opened is not None:
+            if wait_subscribers is not None:
+                _wait_for_subscriber(opened.session, options.run_id, wait_subscribers)
             _attach_lockstep(config, opened.session, options)
         outcome = _run_with_progress(config, options)
     finally:
@@ -223,6 +326,8 @@ def run(
             options.controller.close()
         if opened is not None:
             opened.close()
+        if live is not None:
+            live.close()
     _summary(outcome)
 
 
@@ -245,11 +350,47 @@ def _open_zenoh(endpoint: str, config_file: Path | None, options):
 
     with _zenoh_input():
         opened = open_session(endpoint, config_file)
-    if endpoint == "embedded":
+    if opened.embedded:
         err.print(f"zenoh: embedded router listening on {opened.endpoint}", highlight=False)
     err.print(f"zenoh: streaming to cosim/{options.run_id}/**", highlight=False)
     options.sink_factories.append(lambda run_id: ZenohSink(opened.session, run_id))
     return opened
+
+
+def _wait_for_subscriber(session, run_id: str, timeout_s: float) -> None:
+    """Wait until something subscribes to the run's frames (a publisher of its first topic
+    sees a matching subscriber), or `timeout_s` passes; say which."""
+    from bridge import zenoh_wire
+
+    key = zenoh_wire.key_for(run_id, "/views")
+    err.print(
+        f"zenoh: waiting up to {timeout_s:g} s for a subscriber to cosim/{run_id}/**",
+        highlight=False,
+    )
+    probe = session.declare_publisher(key)
+    try:
+        deadline = time.monotonic() + timeout_s
+        while not probe.matching_status.matching:
+            if time.monotonic() >= deadline:
+                err.print("zenoh: no subscriber yet; starting anyway", highlight=False)
+                return
+            time.sleep(0.05)
+        err.print("zenoh: a subscriber is listening; starting", highlight=False)
+    finally:
+        probe.undeclare()
+
+
+def _wait_for_foxglove(live, timeout_s: float) -> None:
+    err.print(
+        f"foxglove: waiting up to {timeout_s:g} s for the Foxglove app to subscribe to "
+        f"/views or /optim/generation on {live.url}",
+        highlight=False,
+        markup=False,
+    )
+    if live.wait_for_subscriber(timeout_s):
+        err.print("foxglove: a client subscribed; starting", highlight=False, markup=False)
+    else:
+        err.print("foxglove: no subscriber yet; starting anyway", highlight=False, markup=False)
 
 
 def _attach_lockstep(config, session, options) -> None:
@@ -276,17 +417,10 @@ def _attach_lockstep(config, session, options) -> None:
 def _run_with_progress(config, options):
     from tools.runner import run_config
 
-    bar = _progress_bar()
-    tasks: dict[str, int] = {}
-
-    def progress(stage: str, done: int, total: int) -> None:
-        if stage not in tasks:
-            tasks[stage] = bar.add_task(stage, total=total)
-        bar.update(tasks[stage], completed=done, total=total)
-
-    options.progress = progress
+    display = _progress_display()
+    options.progress = display
     try:
-        with bar:
+        with display:
             return run_config(config, options)
     except KeyboardInterrupt:
         err.print("interrupted: recordings closed, run folder left as .partial")
@@ -298,11 +432,66 @@ def _run_with_progress(config, options):
 
 
 def _mcap_of(path: Path) -> Path:
+    """The MCAP file of a run folder or the file itself; exit 2 if there is none, or if the
+    file is something else (a result.json, a scenario)."""
+    from bridge.mcap_read import NotMcapError, check_mcap
+
     if path.is_dir():
         path = path / "recording.mcap"
     if not path.is_file():
         raise _fail(f"no MCAP recording at {path}", EXIT_BAD_INPUT)
+    try:
+        with open(path, "rb") as f:
+            check_mcap(f, path)
+    except NotMcapError as exc:
+        raise _fail(str(exc), EXIT_BAD_INPUT) from None
+    except OSError as exc:
+        raise _fail(f"{path}: {exc.strerror or exc}", EXIT_BAD_INPUT) from None
     return path
+
+
+def _metadata_of(path: Path) -> dict[str, str]:
+    from bridge.mcap_read import read_metadata
+
+    try:
+        return read_metadata(path)
+    except KeyError:
+        return {}
+
+
+def _run_id_of(path: Path) -> str:
+    return _metadata_of(path).get("run_id") or path.stem
+
+
+def _recoverable(path: Path) -> bool:
+    """True for a complete MCAP. For a truncated one (a run killed before it closed its
+    recording): a warning saying what it still holds, or exit 2 when that is nothing."""
+    from bridge.mcap_read import inspect as inspect_mcap
+    from bridge.mcap_read import is_complete
+
+    if is_complete(path):
+        return True
+    summary = inspect_mcap(path)
+    if summary.recovered_messages == 0:
+        raise _fail(
+            f"{path} is truncated (the writer did not finish) and holds no complete frame: "
+            "nothing to replay",
+            EXIT_BAD_INPUT,
+        )
+    spans = []
+    if "sim_time" in summary.time_range:
+        spans.append(f"sim time up to {summary.time_range['sim_time'][1] / 1e9:.2f} s")
+    if "generation" in summary.time_range:
+        spans.append(f"generations up to {summary.time_range['generation'][1]}")
+    err.print(
+        f"warning: {path} is truncated (the writer did not finish): replaying the "
+        f"{summary.recovered_messages} frames it holds"
+        + (f" ({', '.join(spans)})" if spans else ""),
+        highlight=False,
+        markup=False,
+        soft_wrap=True,
+    )
+    return False
 
 
 @app.command()
@@ -334,31 +523,36 @@ def replay(
     ] = 1.0,
     zenoh_config: ZenohConfigOption = None,
 ) -> None:
-    """Replay a recording into Rerun or onto Zenoh, or re-simulate it and check it is identical."""
+    """Replay a recording into Rerun or onto Zenoh, or re-simulate it and check it is identical.
+
+    A truncated recording (a run killed before it closed it) is replayed as far as it goes,
+    with a warning; --verify needs a completed run."""
     path = _mcap_of(source)
     if verify:
-        raise typer.Exit(_verify(path, source if source.is_dir() else None))
+        own_run = path.name == "recording.mcap" and (path.parent / "result.json").is_file()
+        run_dir = source if source.is_dir() else (path.parent if own_run else None)
+        raise typer.Exit(_verify(path, run_dir))
     if to not in ("rerun", "zenoh"):
         raise _fail(f"--to {to}: use 'rerun' or 'zenoh'", EXIT_BAD_INPUT)
-    from bridge.mcap_read import read_metadata
-
+    complete = _recoverable(path)
     if to == "zenoh":
-        raise typer.Exit(_replay_to_zenoh(path, connect, zenoh_config, speed))
+        raise typer.Exit(_replay_to_zenoh(path, connect, zenoh_config, speed, complete))
     from bridge.replay import replay_to_rerun
 
     target = out_file or path.with_name(path.stem + ".replay.rrd")
-    run_id = read_metadata(path).get("run_id", path.stem)
-    n = replay_to_rerun(path, target, recording_id=run_id)
+    n = replay_to_rerun(path, target, recording_id=_run_id_of(path), allow_truncated=not complete)
     out.print(f"replayed {n} frames from {path} into {target}", highlight=False)
 
 
-def _replay_to_zenoh(path: Path, endpoint: str, config_file: Path | None, speed: float) -> int:
-    from bridge.mcap_read import read_metadata
+def _replay_to_zenoh(
+    path: Path, endpoint: str, config_file: Path | None, speed: float, complete: bool
+) -> int:
+    from bridge.mcap_read import read_attachments
     from bridge.zenoh_replay import replay as replay_frames
     from bridge.zenoh_session import open_session
     from bridge.zenoh_sink import ZenohSink
 
-    run_id = read_metadata(path).get("run_id", path.stem)
+    run_id = _run_id_of(path)
     with _zenoh_input():
         opened = open_session(endpoint, config_file)
     try:
@@ -367,7 +561,8 @@ def _replay_to_zenoh(path: Path, endpoint: str, config_file: Path | None, speed:
             highlight=False,
         )
         with ZenohSink(opened.session, run_id) as sink:
-            n = replay_frames(path, sink, speed=speed)
+            sink.announce(_metadata_of(path), read_attachments(path))  # recorders keep them
+            n = replay_frames(path, sink, speed=speed, allow_truncated=not complete)
     except KeyboardInterrupt:
         return EXIT_INTERRUPTED
     finally:
@@ -405,6 +600,142 @@ def serve(
         )
 
 
+@contextmanager
+def _control():
+    """The server's error replies: exit 2 with its message and issues; no server: exit 1."""
+    from bridge.zenoh_ctl import ControlError
+
+    try:
+        yield
+    except ControlError as exc:
+        for issue in exc.issues:
+            err.print(issue, highlight=False, markup=False, soft_wrap=True)
+        code = 1 if exc.message.startswith("no cosim server answered") else EXIT_BAD_INPUT
+        raise _fail(escape(exc.message), code) from None
+
+
+@contextmanager
+def _client(connect: str, config_file: Path | None):
+    from bridge.zenoh_session import open_client
+
+    with _zenoh_input():
+        opened = open_client(connect, config_file)
+    try:
+        yield opened.session
+    finally:
+        opened.close()
+
+
+def _progress_text(progress: dict[str, list[int]]) -> str:
+    return ", ".join(f"{stage} {done}/{total}" for stage, (done, total) in progress.items())
+
+
+def _follow(session, run_id: str, poll_s: float = 0.5) -> int:
+    """Print a served run's progress until it ends; its exit code (0 ok, 1 failed, 130
+    cancelled). Ctrl-C stops following, not the run."""
+    from bridge.zenoh_ctl import FINAL_STATES, run_status
+
+    shown: dict[str, list[int]] = {}
+    state = ""
+    try:
+        while True:
+            with _control():
+                status = run_status(session, run_id)
+            if status["state"] != state:
+                state = status["state"]
+                err.print(f"{run_id}: {state}", highlight=False, markup=False)
+            for stage, (done, total) in status.get("progress", {}).items():
+                if shown.get(stage) != [done, total] and (done in (0, total) or stage not in shown):
+                    err.print(f"{stage} {done}/{total}", highlight=False, markup=False)
+                shown[stage] = [done, total]
+            if state in FINAL_STATES:
+                break
+            time.sleep(poll_s)
+    except KeyboardInterrupt:
+        err.print(f"stopped following; the run goes on (cosim cancel {run_id} stops it)")
+        return EXIT_INTERRUPTED
+    if state == "ok":
+        out.print(f"run {run_id} ok: run folder {status['run_dir']} on the server", highlight=False)
+        return 0
+    if state == "cancelled":
+        err.print(f"run {run_id} cancelled", highlight=False, markup=False)
+        return EXIT_INTERRUPTED
+    err.print(f"error: run {run_id} failed: {status.get('error')}", highlight=False, markup=False)
+    return 1
+
+
+@app.command()
+def submit(
+    file: Annotated[Path, typer.Argument(help="scenario file")],
+    connect: ConnectOption = DEFAULT_ENDPOINT,
+    wait: Annotated[bool, typer.Option("--wait", help="follow the run until it ends")] = False,
+    zenoh_config: ZenohConfigOption = None,
+) -> None:
+    """Start a run on a `cosim serve` server; prints its run id (--wait: follow it to the end)."""
+    from bridge.zenoh_ctl import submit_run
+
+    try:
+        load_scenario(file)  # located errors here, before the server sees it
+    except ScenarioError as exc:
+        raise _scenario_error(exc) from None
+    text = file.read_text(encoding="utf-8")
+    with _client(connect, zenoh_config) as session:
+        with _control():
+            run_id = submit_run(session, text)
+        out.print(run_id, highlight=False)
+        if wait:
+            raise typer.Exit(_follow(session, run_id))
+
+
+@app.command()
+def status(
+    run_id: Annotated[str | None, typer.Argument(help="a run id (default: every run)")] = None,
+    connect: ConnectOption = DEFAULT_ENDPOINT,
+    zenoh_config: ZenohConfigOption = None,
+) -> None:
+    """The state of one run on a `cosim serve` server, or of every run it remembers."""
+    from bridge.zenoh_ctl import list_runs, run_status
+
+    with _client(connect, zenoh_config) as session, _control():
+        if run_id is not None:
+            st = run_status(session, run_id)
+            table = Table(title=f"run {escape(run_id)}", show_header=False)
+            for key in ("state", "run_dir", "progress", "error", "exitcode", "pid"):
+                value = st.get(key)
+                if key == "progress":
+                    value = _progress_text(value or {})
+                if value not in (None, ""):
+                    table.add_row(key, escape(str(value)))
+            out.print(table)
+            return
+        runs = list_runs(session)
+    if not runs:
+        out.print(f"no runs on the server at {connect}", highlight=False)
+        return
+    table = Table("run id", "state", "progress", title=f"runs on {escape(connect)}")
+    table.columns[0].no_wrap = True  # whole, to copy into `cosim status ID`
+    table.columns[0].min_width = max(len(st["run_id"]) for st in runs)
+    for st in runs:
+        state = st["state"]
+        shown = f"[red]{state}[/red]" if state == "failed" else state
+        table.add_row(escape(st["run_id"]), shown, escape(_progress_text(st.get("progress") or {})))
+    out.print(table)
+
+
+@app.command()
+def cancel(
+    run_id: Annotated[str, typer.Argument(help="the run id `cosim submit` printed")],
+    connect: ConnectOption = DEFAULT_ENDPOINT,
+    zenoh_config: ZenohConfigOption = None,
+) -> None:
+    """Cancel a queued or running run on a `cosim serve` server."""
+    from bridge.zenoh_ctl import cancel_run
+
+    with _client(connect, zenoh_config) as session, _control():
+        st = cancel_run(session, run_id)
+    out.print(f"{run_id}: {st['state']}", highlight=False)
+
+
 @app.command()
 def record(
     keyexpr: KeyExprArgument = "cosim/**",
@@ -439,21 +770,41 @@ def view(
         typer.Option(help="a running Rerun viewer, e.g. rerun+http://127.0.0.1:9876/proxy"),
     ] = None,
     spawn: Annotated[bool, typer.Option(help="start a Rerun viewer (needs a display)")] = False,
+    foxglove: Annotated[
+        bool,
+        typer.Option(
+            "--foxglove", help="serve the frames to the Foxglove app (WebSocket on --port)"
+        ),
+    ] = False,
+    port: Annotated[
+        int, typer.Option(help="--foxglove: WebSocket port (loopback)", min=0, max=65535)
+    ] = 8765,
     duration: Annotated[float | None, typer.Option(help="s, then stop", min=0)] = None,
     zenoh_config: ZenohConfigOption = None,
 ) -> None:
-    """Live viewer: frames from Zenoh into Rerun as they arrive, one recording per run."""
+    """Live viewer: frames from Zenoh into Rerun or the Foxglove app (--foxglove).
+
+    Rerun gets one recording per run; Foxglove gets the MCAP's topics and schemas."""
     from tools.viewer import view as run_viewer
 
     _check_keyexpr(keyexpr)
     if save is not None and not save.parent.is_dir():
         raise _fail(f"--save {save}: folder {save.parent} does not exist", EXIT_BAD_INPUT)
-    if sum([save is not None, rerun_url is not None, spawn]) != 1:
-        raise _fail("give exactly one of --save FILE.rrd, --rerun-url URL, --spawn", EXIT_BAD_INPUT)
+    if sum([save is not None, rerun_url is not None, spawn, foxglove]) != 1:
+        raise _fail(
+            "give exactly one of --save FILE.rrd, --rerun-url URL, --spawn, --foxglove",
+            EXIT_BAD_INPUT,
+        )
     import threading
 
+    if foxglove:
+        from bridge.foxglove_live import RUN_TOPICS
+
+        live = _foxglove_server(port, RUN_TOPICS)
+    else:
+        live = None
     ready = threading.Event()
-    target = save or rerun_url or "a spawned viewer"
+    target = save or rerun_url or (f"Foxglove at {live.url}" if live else "a spawned viewer")
     threading.Thread(
         target=lambda: (
             ready.wait()
@@ -461,19 +812,42 @@ def view(
         ),
         daemon=True,
     ).start()
-    with _zenoh_input():
-        stats = run_viewer(
-            connect,
-            keyexpr,
-            save=save,
-            connect=rerun_url,
-            spawn=spawn,
-            duration_s=duration,
-            config_file=str(zenoh_config) if zenoh_config else None,
-            ready=ready,
-        )
+    try:
+        with _zenoh_input():
+            stats = run_viewer(
+                connect,
+                keyexpr,
+                save=save,
+                connect=rerun_url,
+                spawn=spawn,
+                foxglove=live,
+                duration_s=duration,
+                config_file=str(zenoh_config) if zenoh_config else None,
+                ready=ready,
+                say=lambda m: err.print(m, highlight=False, markup=False),
+            )
+    finally:
+        if live is not None:
+            live.close()
     runs = ", ".join(f"{run} ({n} frames)" for run, n in stats.frames.items()) or "no runs"
     err.print(f"viewed {runs}", highlight=False)  # Ctrl-C is the normal stop: exit 0
+
+
+def _foxglove_server(port: int, advertise: tuple[tuple[str, str], ...] = ()):
+    """The Foxglove WebSocket server on loopback `port` (0: a free one); exit 2 if it cannot
+    start. Says where to point the Foxglove app."""
+    from bridge.foxglove_live import FoxgloveLiveSink, FoxgloveServerError
+
+    try:
+        live = FoxgloveLiveSink(port=port, advertise=advertise)
+    except FoxgloveServerError as exc:
+        raise _fail(escape(str(exc)), EXIT_BAD_INPUT) from None
+    err.print(
+        f"foxglove: serving on {live.url} (Foxglove app: Open connection > Foxglove WebSocket)",
+        highlight=False,
+        markup=False,
+    )
+    return live
 
 
 def _check_keyexpr(keyexpr: str) -> None:
@@ -482,31 +856,85 @@ def _check_keyexpr(keyexpr: str) -> None:
     try:
         zenoh.KeyExpr(keyexpr)
     except Exception as exc:
-        why = str(exc).split(" at /")[0]  # drop zenoh's Rust source location
+        from bridge.zenoh_session import zenoh_reason
+
+        why = zenoh_reason(exc)
         raise _fail(f"{keyexpr!r} is not a Zenoh key expression ({why})", EXIT_BAD_INPUT) from None
 
 
+def _verify_refusal(mcap_path: Path, run_dir: Path | None) -> str | None:
+    """Why this recording cannot be verified, or None: only a completed run has something
+    complete to compare (an interrupted or failed one stops part-way by design)."""
+    from bridge.mcap_read import is_complete
+
+    result_file = run_dir / "result.json" if run_dir is not None else None
+    if result_file is not None and result_file.is_file():
+        try:
+            status = json.loads(result_file.read_text()).get("status")
+        except ValueError:
+            return f"{result_file} is not valid JSON"
+        if status != "ok":
+            return (
+                f"{run_dir}: the run ended {status!r}, so its recording stops part-way; "
+                "--verify compares completed runs (run the scenario again with `cosim run`)"
+            )
+    if not is_complete(mcap_path):
+        return (
+            f"{mcap_path} is truncated (the writer did not finish): --verify compares completed "
+            "recordings (`cosim replay` still shows what it holds)"
+        )
+    return None
+
+
 def _verify(mcap_path: Path, run_dir: Path | None) -> int:
-    from bridge.mcap_read import read_attachment, read_frames, read_metadata
+    from bridge.mcap_read import read_attachment, read_frames
     from bridge.replay import frames_equal
     from sim.core.scenario import parse_scenario
     from tools.runner import RunOptions, run_config
 
-    meta = read_metadata(mcap_path)
+    refusal = _verify_refusal(mcap_path, run_dir)
+    if refusal is not None:
+        raise _fail(refusal, EXIT_BAD_INPUT)
+    meta = _metadata_of(mcap_path)
     try:
         text = read_attachment(mcap_path, "scenario.yaml").decode()
     except KeyError:
         raise _fail(
-            f"{mcap_path} has no scenario.yaml attachment (recorded over Zenoh?): verify the "
-            "run folder or the run's own recording.mcap instead",
+            f"{mcap_path} has no scenario.yaml attachment (a bag recorded before runs published "
+            "their scenario?): verify the run folder or the run's own recording.mcap instead",
             EXIT_BAD_INPUT,
         ) from None
-    config = parse_scenario(text, f"{mcap_path}:scenario.yaml")
+    try:
+        config = parse_scenario(text, f"{mcap_path}:scenario.yaml")
+    except ScenarioError as exc:
+        raise _scenario_error(exc) from None
+    err.print(
+        f"re-running {config.name} (kind {config.kind}, seed {config.seed}) to compare",
+        highlight=False,
+    )
     with tempfile.TemporaryDirectory() as tmp:
-        redo = run_config(config, RunOptions(out=Path(tmp) / "run", rerun=False, plots=False))
-        diff = frames_equal(read_frames(mcap_path), read_frames(redo.run_dir / "recording.mcap"))
-        if diff is None and run_dir is not None and (run_dir / "result.json").is_file():
-            old = json.loads((run_dir / "result.json").read_text())
+        options = RunOptions(out=Path(tmp) / "run", rerun=False, plots=False)
+        display = _progress_display()
+        options.progress = display
+        try:
+            with display:
+                redo = run_config(config, options)
+        except KeyboardInterrupt:
+            raise typer.Exit(EXIT_INTERRUPTED) from None
+        except Exception as exc:
+            if os.environ.get("COSIM_DEBUG"):
+                raise
+            raise _fail(f"the re-run failed: {type(exc).__name__}: {exc}") from None
+        # a bag recorded over Zenoh keeps each topic's order, not the order across topics
+        per_topic = meta.get("source") == "zenoh"
+        diff = frames_equal(
+            read_frames(mcap_path),
+            read_frames(redo.run_dir / "recording.mcap"),
+            per_topic=per_topic,
+        )
+        result_file = run_dir / "result.json" if run_dir is not None else None
+        if diff is None and result_file is not None and result_file.is_file():
+            old = json.loads(result_file.read_text())
             new = redo.result
             for key in ("scenario", "kind", "seed", "version", "status", "solutions"):
                 if old.get(key) != json.loads(json.dumps(new.get(key))):

@@ -28,12 +28,12 @@ from optim.refine import refine_stages
 from optim.result import GAResult
 from optim.select import hypervolume, spread, unique_rows
 from optim.single import SingleObjective
-from sim.core import registry
+from sim.core import interrupt, registry
 from sim.core.config import ScenarioBase
 from sim.core.frames import Frame
 from sim.core.kind import Kind
 from sim.core.problem import Problem
-from sim.core.scenario import dump_scenario, load_scenario, parse_scenario
+from sim.core.scenario import Override, dump_scenario, load_scenario, parse_scenario
 
 Progress = Callable[[str, int, int], None]
 
@@ -76,9 +76,9 @@ def run_id_for(name: str, seed: int, now: datetime | None = None) -> str:
 
 def load_config(path: str | Path, options: RunOptions) -> ScenarioBase:
     """The validated scenario with overrides (and --seed) applied."""
-    overrides = list(options.overrides)
+    overrides: list[str | Override] = list(options.overrides)
     if options.seed is not None:
-        overrides.append(f"seed={options.seed}")
+        overrides.append(Override(f"seed={options.seed}", f"--seed {options.seed}"))
     return load_scenario(path, overrides)
 
 
@@ -93,7 +93,20 @@ def run_text(text: str, options: RunOptions, file: str = "<scenario>") -> RunOut
 
 
 def run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
-    """Run a validated scenario and write its run folder."""
+    """Run a validated scenario and write its run folder.
+
+    Ctrl-C is deferred to safe points (`sim.core.interrupt`): the recordings are closed, the
+    folder stays `.partial` with `"status": "interrupted"`, and KeyboardInterrupt is raised.
+    """
+    with interrupt.deferred():
+        return _run_config(config, options)
+
+
+def _progress(options: RunOptions) -> Progress:
+    return options.progress or (lambda stage, done, total: None)
+
+
+def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     run_id = options.run_id or run_id_for(config.name, config.seed)
     final_dir = Path(options.out) if options.out else Path(options.runs_dir) / run_id
     if final_dir.exists():
@@ -108,15 +121,10 @@ def run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
 
     meta = {"scenario": config.name, "kind": config.kind, "seed": str(config.seed)}
     meta |= {"version": cosim_version(), "run_id": run_id}
+    attachments = {"scenario.yaml": scenario_text.encode(), "object.json": facts}
     sinks: list[Sink] = []
     if options.mcap:
-        sinks.append(
-            McapSink(
-                work_dir / "recording.mcap",
-                metadata=meta,
-                attachments={"scenario.yaml": scenario_text.encode(), "object.json": facts},
-            )
-        )
+        sinks.append(McapSink(work_dir / "recording.mcap", metadata=meta, attachments=attachments))
     if options.rerun:
         sinks.append(RerunSink(work_dir / "recording.rrd", recording_id=run_id))
     sinks.extend(options.extra_sinks)
@@ -134,20 +142,31 @@ def run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
         "status": "running",
     }
     try:
+        out.announce(meta, attachments)  # live streams carry the scenario too (bags keep it)
         result |= _execute(config, kind, out, options, work_dir)
+        _progress(options)("record", 0, 1)
+        out.close()  # in the try: a Ctrl-C while the recordings close still counts
+        interrupt.check("closing the recordings")
+        _progress(options)("record", 1, 1)
         result["status"] = "ok"
     except KeyboardInterrupt:
         result["status"] = "interrupted"
         raise
     except BaseException as exc:
+        if interrupt.requested():  # whatever broke while stopping, the run was interrupted
+            result["status"] = "interrupted"
+            raise interrupt.Interrupted() from exc
         result["status"] = "failed"
         result["error"] = f"{type(exc).__name__}: {exc}"
         raise
     finally:
-        out.close()
-        _write_json(work_dir / "result.json", result)
-        if result["status"] == "ok":
-            os.replace(work_dir, final_dir)
+        try:
+            out.close()
+        finally:
+            _write_json(work_dir / "result.json", result)
+            if result["status"] == "ok":
+                os.replace(work_dir, final_dir)
+                interrupt.discard()  # a Ctrl-C after this point came after the run
     return RunOutcome(run_dir=final_dir, result=result, kind=kind)
 
 
@@ -203,9 +222,12 @@ def _exact(
     if not wanted:
         return None
     t = time.perf_counter()
-    exact = solve_exact(
-        problem, limit=config.ga.exact_limit, on_progress=lambda d, n: progress("exact", d, n)
-    )
+
+    def on_progress(done: int, total: int) -> None:
+        interrupt.check("exact enumeration")
+        progress("exact", done, total)
+
+    exact = solve_exact(problem, limit=config.ga.exact_limit, on_progress=on_progress)
     timing["exact_s"] = time.perf_counter() - t
     timing["exact_evals"] = exact.n_evals
     return exact
@@ -242,6 +264,7 @@ def _optimise(
         ga = exact
         assert ga is not None
     else:
+        progress("ga", 0, config.ga.generations)
         ga = run_ga(
             problem,
             population=config.ga.population,
@@ -285,7 +308,10 @@ def _optimise(
     else:
         picks = [0][: config.refine.solutions] if solutions else []
     refined: list[dict[str, Any]] = []
+    if picks:
+        progress("refine", 0, len(picks))
     for n, j in enumerate(picks):
+        interrupt.check("refinement")
         nlp = problem.refinement(ga.X[keep[j]])
         if nlp is None:
             continue
@@ -303,6 +329,7 @@ def _optimise(
         }
         sol |= r.decoded
         refined.append(sol)
+        interrupt.check("refinement")  # IPOPT runs to its end: the flag is seen after it
         progress("refine", n + 1, len(picks))
     timing["refine_s"] = time.perf_counter() - t
     if refined:
@@ -338,6 +365,7 @@ def _single_objective(
             population=config.ga.population,
             generations=config.ga.generations,
             seed=config.seed,
+            on_generation=lambda rep: interrupt.check("single-objective GA"),
         )
         x = ga.X[0]
         ev = problem.evaluate(x[None])
@@ -360,7 +388,7 @@ def _single_objective(
 def _execute(
     config: ScenarioBase, kind: Kind, out: FanOut, options: RunOptions, work_dir: Path
 ) -> dict[str, Any]:
-    progress = options.progress or (lambda stage, done, total: None)
+    progress = _progress(options)
     timing: dict[str, float] = {}
     problem = kind.problem
     out.write(Frame("/views", "cosim.Views", 0, kind.views().to_json()))
@@ -381,6 +409,7 @@ def _execute(
         frame = _generation_frame(problem, rep, quality)
         history.append(frame.data)
         out.write(frame)
+        interrupt.check("GA")
         progress("ga", rep.generation, config.ga.generations)
 
     solutions: list[dict[str, Any]] = []
@@ -420,12 +449,16 @@ def _execute(
         chosen = [0]  # nothing feasible: the least violating solution shows why
     chosen = chosen[: config.verify.solutions]
     t0 = 0.0
+    if chosen:
+        progress(kind.simulate_label, 0, len(chosen))
     for n, j in enumerate(chosen):
+        interrupt.check(kind.simulate_label)
         sim = kind.simulate(solutions[j], j, t0, out.write, options.controller)
         for frame in sim.frames:
             out.write(frame)
         solutions[j]["verification"] = sim.summary | {"t_start": t0}
         t0 += sim.duration + 0.1
+        interrupt.check(kind.simulate_label)
         progress(kind.simulate_label, n + 1, len(chosen))
     timing["verify_s"] = time.perf_counter() - t
     solutions.extend(singles + yardstick)
@@ -436,7 +469,7 @@ def _execute(
         from tools import plots
 
         t = time.perf_counter()
-        plots.write_all(work_dir, kind, solutions, history)
+        plots.write_all(work_dir, kind, solutions, history, progress)
         timing["plots_s"] = time.perf_counter() - t
 
     return kind.describe() | extra | {"solutions": solutions, "timing": timing}

@@ -91,8 +91,11 @@ def _worker(
 ) -> None:
     """One run in a spawned process; exit code 0 ok, 1 failed, 130 cancelled (SIGTERM)."""
 
+    from sim.core import interrupt
+
     def on_term(*_: Any) -> None:
-        raise KeyboardInterrupt
+        # during the run: stop at the next safe point (recordings closed); before: at once
+        interrupt.request()
 
     signal.signal(signal.SIGTERM, on_term)
     from bridge.zenoh_cosim import lockstep_for, obs_key
@@ -183,6 +186,7 @@ class Server:
             self.session.declare_queryable(zenoh_ctl.RUN, self._guard(self._run)),
             self.session.declare_queryable(f"{zenoh_ctl.STATUS}/*", self._guard(self._status)),
             self.session.declare_queryable(f"{zenoh_ctl.CANCEL}/*", self._guard(self._cancel)),
+            self.session.declare_queryable(zenoh_ctl.RUNS, self._guard(self._runs)),
         ]
         self._scheduler = threading.Thread(target=self._schedule, name="cosim-serve", daemon=True)
         self._scheduler.start()
@@ -238,6 +242,11 @@ class Server:
     def _status(self, query: zenoh.Query) -> Any:
         with self._lock:
             return self._record(query).status()
+
+    def _runs(self, query: zenoh.Query) -> Any:
+        with self._lock:
+            records = sorted(self.runs.values(), key=lambda r: r.submitted)
+            return [r.status() for r in records]
 
     def _cancel(self, query: zenoh.Query) -> Any:
         with self._lock:

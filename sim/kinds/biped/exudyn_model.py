@@ -28,6 +28,7 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
+from sim.core.exudyn_solve import solve_dynamic
 from sim.kinds.biped import dynamics as dy
 from sim.kinds.biped import gait
 from sim.kinds.biped import spatial as sp
@@ -497,7 +498,6 @@ def walk(
     every = max(1, round(dt / h))
     raw = _Raw()
     records: list[dict[str, Any]] = []
-    failure: list[BaseException] = []
     state = {"step": 0, "calls": 0, "fell": None, "done": 0}
     z_fall = v.fall_height * float(plan.pelvis[0, 2] - world.ground.height(plan.pelvis[0, 0]))
 
@@ -554,13 +554,8 @@ def walk(
         state["calls"] += 1
         if (state["calls"] - 1) % every:
             return True
-        try:
-            return control()
-        except BaseException as exc:  # re-raised after the solver stops
-            failure.append(exc)
-            return False
+        return control()
 
-    mbs.SetPreStepUserFunction(pre_step)
     ss = exu.SimulationSettings()
     ss.solution.file.write = False
     ss.solution.sensors.writePeriod = 1e9
@@ -577,10 +572,8 @@ def walk(
         else exu.DynamicSolverType.RK44
     )
     wall, cpu = time.perf_counter(), time.process_time()
-    ok = bool(mbs.SolveDynamic(ss, solverType=solver))
+    ok = solve_dynamic(mbs, ss, solver, pre_step)  # exceptions and Ctrl-C after it stops
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-    if failure:
-        raise failure[0]
     flush()
     summary = _summary(model, plan, config, records, raw, ok, state["fell"])
     return WalkResult(

@@ -40,6 +40,7 @@ import exudyn.itemInterface as eii
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from sim.core.exudyn_solve import solve_dynamic
 from sim.kinds.rover.config import RoverConfig
 from sim.kinds.rover.quasistatic import LEG_MASS_SHARE, G
 from sim.kinds.rover.terrain import Mesh, Terrain, mesh
@@ -263,7 +264,6 @@ class RoverWorld:
         nxt = [0.0]
         k = [0]
         count = [0]
-        failure: list[BaseException] = []
         sd = self.mbs.systemData
         sl = slice(self.i0, self.i0 + self.n)
 
@@ -274,22 +274,13 @@ class RoverWorld:
                 if on_sample is not None and count[0] % sample_every == 0:
                     q = np.asarray(sd.GetODE2Coordinates())[sl]
                     v = np.asarray(sd.GetODE2Coordinates_t())[sl]
-                    try:
-                        on_sample(t, q, v)
-                    except BaseException as exc:
-                        failure.append(exc)
-                        return False
+                    on_sample(t, q, v)
                 return True
             state = self.read(k[0] * dt)
             k[0] += 1
             nxt[0] = k[0] * dt
-            try:
-                return bool(on_control(state))
-            except BaseException as exc:  # re-raised after the solver stops
-                failure.append(exc)
-                return False
+            return bool(on_control(state))
 
-        self.mbs.SetPreStepUserFunction(pre_step)
         n_steps = math.ceil(duration / h - 1e-9)
         ss = exu.SimulationSettings()
         ss.solution.file.write = False
@@ -301,10 +292,8 @@ class RoverWorld:
         ss.timeIntegration.explicit.computeMassMatrixInversePerBody = True
         ss.show.computationTime = False
         ss.parallel.numberOfThreads = 1
-        ok = bool(self.mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.ExplicitEuler))
-        if failure:
-            raise failure[0]
-        return ok
+        # exceptions of the control code and Ctrl-C surface after the solver stops
+        return solve_dynamic(self.mbs, ss, exu.DynamicSolverType.ExplicitEuler, pre_step)
 
     # -- geometry of a state ---------------------------------------------------------------
     def rotation(self, q: np.ndarray) -> Rotation:

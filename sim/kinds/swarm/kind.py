@@ -57,6 +57,16 @@ class RemoteWheels:
         return self.remote.held
 
 
+def _motion(ob: Any) -> str:
+    """How an obstacle moves, in words for a legend."""
+    if ob.waypoints is not None:
+        return f"loops {len(ob.waypoints) + 1} waypoints at {abs(ob.speed):g} m/s"
+    if ob.orbit > 0 and ob.speed != 0:
+        way = "counter-clockwise" if ob.speed > 0 else "clockwise"
+        return f"circles {ob.orbit:g} m about {tuple(ob.center)} {way}, {abs(ob.speed):g} m/s"
+    return "stands still"
+
+
 def _fmt(v: float | None, unit: str = "") -> str:
     return "-" if v is None else f"{v:.3g}{unit}"
 
@@ -202,28 +212,43 @@ class SwarmKindBase(Kind):
     def figures(
         self, run_dir: Path, solutions: list[dict[str, Any]], history: list[dict[str, Any]]
     ) -> None:
-        from sim.kinds.swarm.figures import arena, push_progress
+        from sim.kinds.swarm.figures import ObstacleDrawing, arena, push_progress
 
         records = self.last_records
-        verts = self.config.object.vertices
-        arena(run_dir / "arena.png", records, verts, self.config.robots.radius, self._goal())
-        push_progress(run_dir / "push.png", records)
+        c = self.config
+        obstacles = [ObstacleDrawing(ob.path(), ob.radius, _motion(ob)) for ob in c.obstacles]
+        goal = self._goal()
+        caught = (self.last.get("summary") or {}).get("capture_time") if self.last else None
+        verts, r = c.object.vertices, c.robots.radius
+        arena(run_dir / "arena.png", records, verts, r, goal, obstacles, caught)
+        push_progress(run_dir / "push.png", records, goal[1] if goal else None, caught)
 
-    def _captured(self, sim: dict[str, Any]) -> str:
-        return f"{sim['captured']} at {_fmt(sim.get('capture_time'), ' s')}"
+    def _captured(self, sim: dict[str, Any]) -> str | Cell:
+        if not sim["captured"]:
+            return Cell("NO", alarm=True)
+        return f"yes, at {_fmt(sim.get('capture_time'), ' s')} of sim time"
 
     def summary(self, result: dict[str, Any]) -> list[Table]:
-        """What the simulation of the chosen placement gave."""
-        chosen = next((s for s in result["solutions"] if s.get("verification")), None)
+        """What the simulation of the chosen placement gave (a list that fits 80 columns)."""
+        sols = result["solutions"]
+        chosen = next((s for s in sols if s.get("verification")), None)
         sim = chosen["verification"] if chosen else None
         robots = result.get("robots") or {}
         rows: list[list[str | Cell]] = [["robots", str(robots.get("count", ""))]]
+        if chosen is not None and chosen.get("objectives"):
+            quality = ", ".join(
+                f"{k.replace('_', ' ')} {v:.3g}" for k, v in chosen["objectives"].items()
+            )
+            rows.append(["placement", f"#{sols.index(chosen)} of {len(sols)}: {quality}"])
         if chosen is not None and not chosen["feasible"]:
             rows.append(
                 ["placement", Cell("INFEASIBLE: none met the constraints; ran the least bad", True)]
             )
         if sim:
-            pen = ", ".join(f"{k} {v * 1e3:.2g} mm" for k, v in sim["max_penetration"].items())
+            pen = ", ".join(
+                f"{k.replace('_', '-')} {v * 1e3:.2g}" for k, v in sim["max_penetration"].items()
+            )
+            pen += " mm"
             rows += [
                 ["captured", self._captured(sim)],
                 ["sim time", _fmt(sim["sim_time"], " s")],
@@ -246,12 +271,17 @@ class SwarmKindBase(Kind):
                     ["final distance", _fmt(sim["final_distance"], " m")],
                 ]
                 if "heading_error" in sim:
-                    rows.append(["heading error", _fmt(sim["heading_error"], " rad")])
+                    err = sim["heading_error"]
+                    rows.append(
+                        ["heading error", _fmt(None if err is None else np.degrees(err), "°")]
+                    )
                 rows += [
                     ["push time", _fmt(sim.get("push_time"), " s")],
                     ["decisions / repositions", f"{sim['decisions']} / {sim['repositions']}"],
                 ]
-        return [Table(title=f"{result['scenario']} (seed {result['seed']})", rows=rows)]
+        return [
+            Table(title=f"{result['scenario']} (seed {result['seed']}): the simulation", rows=rows)
+        ]
 
     def agent_policy(self) -> Policy:
         """The built-in projective planner, answering with wheel speeds and its sidestep count."""
