@@ -224,19 +224,49 @@ def _rows(rows: list, width: int) -> np.ndarray:
     return np.array(rows, dtype=np.float64).reshape(-1, width)
 
 
-def numeric_leaves(data: Any, prefix: str = "") -> Iterator[tuple[str, float]]:
-    """(path, value) for every number or bool in `data`; dict keys and list indices joined by `/`.
-
-    Strings and None are skipped, as are lists longer than MAX_LIST and Foxglove `timestamp`
-    fields (the frame's log time already says when).
-    """
-    if isinstance(data, int | float):  # bool is an int: True -> 1.0
-        yield prefix, float(data)
+def leaves(data: Any, prefix: str = "") -> Iterator[tuple[str, float | int | bool | str]]:
+    """(path, value) for every number, bool or string in `data`; dict keys and list indices
+    joined by `/`. None is skipped, as are lists longer than MAX_LIST and Foxglove
+    `timestamp` fields (the frame's log time already says when)."""
+    if isinstance(data, int | float | str):
+        yield prefix, data
     elif isinstance(data, Mapping):
         for key, value in data.items():
             if key == "timestamp":
                 continue
-            yield from numeric_leaves(value, f"{prefix}/{key}" if prefix else str(key))
+            yield from leaves(value, f"{prefix}/{key}" if prefix else str(key))
     elif isinstance(data, list | tuple) and len(data) <= MAX_LIST:
         for i, value in enumerate(data):
-            yield from numeric_leaves(value, f"{prefix}/{i}" if prefix else str(i))
+            yield from leaves(value, f"{prefix}/{i}" if prefix else str(i))
+
+
+def numeric_leaves(data: Any, prefix: str = "") -> Iterator[tuple[str, float]]:
+    """(path, value) of the numbers and bools among `leaves(data)` (True -> 1.0)."""
+    for path, value in leaves(data, prefix):
+        if isinstance(value, int | float):  # bool is an int
+            yield path, float(value)
+
+
+def extent(kind: str, prims: Sequence[Json]) -> tuple[float, float, float, float] | None:
+    """(x0, y0, x1, y1) the primitives of `kind` cover in the plane (spheres with their radius,
+    arrows with their tips), or None if they cover nothing."""
+    pts: list[np.ndarray] = []
+    if kind == "lines":
+        pts = line_strips(prims)[0]
+    elif kind == "cubes":
+        pts = cubes(prims)[0]
+    elif kind == "arrows":
+        origins, vectors, _, _ = arrows(prims)
+        pts = [origins, origins + vectors]
+    elif kind in ("spheres", "cylinders"):
+        centers, radii, _ = spheres(prims)
+        r = np.asarray(radii, float)[:, None]
+        pts = [centers - r, centers + r]
+    elif kind == "texts":
+        pts = [texts(prims)[0]]
+    pts = [p for p in pts if len(p)]
+    if not pts:
+        return None
+    xy = np.vstack(pts)
+    lo, hi = xy.min(axis=0), xy.max(axis=0)
+    return float(lo[0]), float(lo[1]), float(hi[0]), float(hi[1])

@@ -1,4 +1,6 @@
-"""Rerun .rrd view of a run: scene in 2D, objective plots, Pareto front, state time series."""
+"""Rerun .rrd view of a run: the scene (2D or 3D), the kind's plots of its state, state lanes,
+the log, and the optimisation as Pareto and convergence charts; a blueprint with a tab for the
+simulation (`sim_time`) and one for the optimisation (`generation`)."""
 
 from __future__ import annotations
 
@@ -13,15 +15,26 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from bridge import rerun_map as rmap
+from bridge import rerun_plots as rplots
+from bridge.rerun_optim import Y_UP as _Y_UP
+from bridge.rerun_optim import OptimCharts
 from sim.core.frames import Frame, Timeline
 
-_Y_UP = rr.Transform3D(scale=[1.0, -1.0, 1.0])  # Rerun's 2D views draw y down
 _LOG_LEVELS = {0: "TRACE", 1: "DEBUG", 2: "INFO", 3: "WARN", 4: "ERROR", 5: "CRITICAL"}
-_PARETO_RADIUS = rr.Radius.ui_points(3.0)
 _TEXT_RADIUS = rr.Radius.ui_points(2.0)
 _CUBE_RADIUS = rr.Radius.ui_points(1.0)
 _KINDS = ("lines", "arrows", "spheres", "cubes", "cylinders", "texts")
-_STAGE_COLOURS = {"ga": (40, 110, 200), "refined": (210, 40, 40)}
+#: 2D draw order by primitive kind; later entities of a kind are drawn over earlier ones
+_DRAW_ORDER = {"lines": 10.0, "cubes": 10.0, "spheres": 20.0, "cylinders": 20.0}
+_DRAW_ORDER |= {"arrows": 30.0, "texts": 40.0}
+_Sized = tuple[rrb.View, float]  # a view and its height share in a column
+#: distinct colours for the series of one plot (when the kind gives none)
+_PALETTE = (
+    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189),
+    (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207),
+    (174, 199, 232), (255, 187, 120),
+)  # fmt: skip
+_FOCUS_PAD = 0.08  # share of the focused extent added on each side of the scene view
 
 
 def _time_column(timeline: Timeline, times: list[int]) -> rr.TimeColumn:
@@ -145,23 +158,6 @@ def _fields(kind: str, prims: list[dict[str, Any]], dims: int) -> dict[str, Any]
     }
 
 
-def _plot_view(plot: dict[str, Any]) -> rrb.TimeSeriesView:
-    """A time-series view of a kind's plot, its origin the longest path the contents share
-    before any wildcard (so series are named from there)."""
-    contents = [str(c).strip("/") for c in plot["contents"]]
-    fixed = [c.split("*", 1)[0].rstrip("/").split("/") for c in contents]
-    origin = []
-    for parts in zip(*fixed, strict=False):
-        if len(set(parts)) != 1:
-            break
-        origin.append(parts[0])
-    root = "/".join(origin)
-    if len(contents) == 1 and contents[0] == root:
-        return rrb.TimeSeriesView(origin=root, name=plot["name"])
-    rel = ["$origin" + c[len(root) :] for c in contents]
-    return rrb.TimeSeriesView(origin=root or "/", contents=rel, name=plot["name"])
-
-
 class RerunSink:
     """Maps frames to Rerun archetypes, by schema, into one recording saved to `path`.
 
@@ -192,7 +188,6 @@ class RerunSink:
             self.rec.save(self.path)
         else:
             target(self.rec)
-        self.rec.log("optim/pareto", _Y_UP, static=True)
         self._handlers: dict[str, Callable[[Frame], None]] = {
             "foxglove.SceneUpdate": self._scene,
             "foxglove.Log": self._log,
@@ -208,17 +203,25 @@ class RerunSink:
         self._rows: dict[str, _Rows] = {}  # geometry not yet sent, by entity path
         self._scene_paths: dict[str, set[str]] = {}  # topic -> entity paths it drew
         self._series_roots: dict[str, Timeline] = {}
-        self._plots: list[dict[str, Any]] = []  # the kind's own plots (its /views frame)
+        self._leaves: dict[str, set[str]] = {}  # state root -> leaf paths with scalars
+        self._specs: list[rplots.PlotSpec] = []  # the kind's own plots (its /views frame)
+        self._lane_of: dict[str, tuple[rplots.PlotSpec, str] | None] = {}  # leaf -> lane
+        self._lanes: dict[str, tuple[Timeline, list[int], list[str]]] = {}  # not yet sent
+        self._lane_last: dict[str, str] = {}  # lane path -> its last state
+        self._lane_values: dict[str, set[str]] = {}  # lane path -> states seen
+        self._styled: dict[str, Any] = {}  # path -> the style logged there
+        self._focus: set[str] = set()  # scene entity ids the scene view frames
+        self._extent: list[float] | None = None  # [x0, y0, x1, y1] of the focused geometry
+        self._entity_order: dict[str, int] = {}  # scene entity path -> first appearance
+        self._optim = OptimCharts(self.rec)
         self._dims: int | None = None  # 2 (planar, y up) or 3; fixed at the first scene flush
         self._frame_parent: dict[str, str] = {}  # frame id -> parent frame id (FrameTransforms)
         self._tf: dict[str, list] = {}  # entity path -> [(t, translation, quaternion)] to send
         self._meshes: list[tuple[str, Timeline, int, list]] = []  # triangle rows to send
         self._timelines: set[Timeline] = set()
-        self._last_front: np.ndarray | None = None
-        self._fronts: list[tuple[int, np.ndarray]] = []  # (generation, front) not yet sent
-        self._objective_names: list[str] = []
         self._has_world = False
         self._has_log = False
+        self._log_rows = 0
         self._scene_kind = "2d"
         self._last_mesh: dict[str, list] = {}
         self._closed = False
@@ -264,25 +267,11 @@ class RerunSink:
         if self._n_pending >= self._max_pending:
             self._flush_pending()
 
-    def flush(self) -> None:
-        """Send what is buffered now (a live viewer shows it); `close()` does this too."""
-        self._flush_pending()
-
     def _flush_pending(self) -> None:
-        if self._fronts:
-            times = [t for t, _ in self._fronts]
-            points = np.concatenate([f for _, f in self._fronts])
-            self.rec.send_columns(
-                "optim/pareto",
-                indexes=[_time_column("generation", times)],
-                columns=rr.Points2D.columns(
-                    positions=points, radii=np.full(len(points), _PARETO_RADIUS, np.float32)
-                ).partition([len(f) for _, f in self._fronts]),
-            )
-            self._fronts.clear()
         dims = self._scene_dims()
         for path, rows in self._rows.items():
             if rows.times:
+                self._style_geometry(path, rows.kind, dims)
                 self.rec.send_columns(
                     path,
                     indexes=[_time_column(rows.timeline, rows.times)],
@@ -321,7 +310,30 @@ class RerunSink:
                     columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)),
                 )
         self._pending.clear()
+        for path, (timeline, times, states) in self._lanes.items():
+            if times:
+                self.rec.send_columns(
+                    path,
+                    indexes=[_time_column(timeline, times)],
+                    columns=rr.StateChange.columns(state=states),
+                )
+        self._lanes.clear()
         self._n_pending = 0
+
+    def _style_geometry(self, path: str, kind: str, dims: int) -> None:
+        """Once per path: labels shown for texts; in 2D, a draw order (points over lines,
+        arrows over points, later entities over earlier ones: fingers over candidates)."""
+        if path in self._styled:
+            return
+        fields: dict[str, Any] = {"show_labels": True} if kind == "texts" else {}
+        if dims == 2:
+            base = path.rsplit("/", 1)[0]
+            order = self._entity_order.get(base, 0)
+            fields["draw_order"] = _DRAW_ORDER.get(kind, 20.0) + 0.01 * min(order, 99)
+        self._styled[path] = fields
+        archetype = _ARCHETYPES[(kind, dims)][0]
+        if fields:
+            self.rec.log(path, archetype.from_fields(**fields), static=True)
 
     def _scene(self, frame: Frame) -> None:
         drawn = self._scene_paths.setdefault(frame.topic, set())
@@ -342,10 +354,22 @@ class RerunSink:
             )
             drawn.add(base)
             self._has_world = True
+            self._entity_order.setdefault(base, len(self._entity_order))
+            focused = str(entity.get("id", "")) in self._focus
             for kind in _KINDS:
                 prims = entity.get(kind) or []
                 self._geometry(f"{base}/{kind}", kind, frame.timeline, t, prims)
+                if focused and prims and (box := rmap.extent(kind, prims)) is not None:
+                    self._extend(box)
             self._triangles(f"{base}/triangles", frame.timeline, t, entity.get("triangles") or [])
+
+    def _extend(self, box: tuple[float, float, float, float]) -> None:
+        if self._extent is None:
+            self._extent = list(box)
+            return
+        e = self._extent
+        e[0], e[1] = min(e[0], box[0]), min(e[1], box[1])
+        e[2], e[3] = max(e[2], box[2]), max(e[3], box[3])
 
     def _frame_path(self, frame_id: str) -> str:
         """Entity path of a Foxglove frame: `world`, or its chain of parents below `world`
@@ -388,8 +412,6 @@ class RerunSink:
             if not prims:
                 return  # nothing drawn there yet, nothing to hide
             rows = self._rows[path] = _Rows(kind, timeline)
-            if kind == "texts":
-                self.rec.log(path, rr.Points2D.from_fields(show_labels=True), static=True)
         if rows.last == prims:
             return
         rows.add(t, prims)
@@ -408,19 +430,14 @@ class RerunSink:
     def _log(self, frame: Frame) -> None:
         self._set_time(frame)
         self._has_log = True
+        self._log_rows += 1
         level = _LOG_LEVELS.get(frame.data.get("level", 2), "INFO")
         text = str(frame.data.get("message", ""))
         self.rec.log(frame.topic.strip("/"), rr.TextLog(text, level=level))
 
     def _generation(self, frame: Frame) -> None:
         data = frame.data
-        names = [str(n) for n in data.get("objectives") or []]
-        self._objective_names = names or self._objective_names
-        front = np.asarray(data.get("front") or [], dtype=np.float64)
-        if front.ndim == 2 and front.shape[1] >= 2:
-            self._last_front = front[:, :2]
-            self._fronts.append((frame.log_time_ns, self._last_front))
-            self._n_pending += len(front)
+        self._optim.generation(frame.log_time_ns, data)
         for name, value in (data.get("best") or {}).items():
             if isinstance(value, int | float):
                 path = f"optim/objectives/{name}"
@@ -432,90 +449,204 @@ class RerunSink:
                 self._scalar(f"optim/{key}", "generation", frame.log_time_ns, float(value))
 
     def _solutions(self, frame: Frame) -> None:
-        """A stage's solutions as labelled points in the Pareto plane (first two objectives),
-        static so they stay visible on both timelines; the full records live in the MCAP."""
-        stage = str(frame.data.get("stage", "solutions"))
-        points, labels = [], []
-        for i, sol in enumerate(frame.data.get("solutions") or []):
-            values = list((sol.get("objectives") or {}).values())[:2]
-            if len(values) == 2 and all(isinstance(v, int | float) for v in values):
-                points.append(values)
-                labels.append(f"{stage} {i}")
-        if not points:
-            return
-        path = f"optim/solutions/{stage}"
-        colour = _STAGE_COLOURS.get(stage, (120, 120, 120))
-        self.rec.log(path, _Y_UP, static=True)
-        self.rec.log(
-            path,
-            rr.Points2D(points, radii=_PARETO_RADIUS, colors=colour, labels=labels),
-            static=True,
-        )
+        """A stage's solutions: points in the Pareto charts (the full records live in the MCAP)."""
+        self._optim.solutions(frame.data)
 
     def _views(self, frame: Frame) -> None:
-        """The kind's presentation hints: its own plots (and, later, the scene's kind)."""
-        self._plots = [p for p in frame.data.get("plots") or [] if p.get("contents")]
+        """The kind's presentation: scene kind, plots, objective axes, Pareto pairs, focus."""
+        self._specs = rplots.parse(frame.data.get("plots") or [])
+        self._lane_of.clear()
+        self._optim.views(frame.data)
+        self._focus = {str(f) for f in frame.data.get("focus") or []}
         if self._dims is None and frame.data.get("scene") in ("2d", "3d"):
             self._scene_kind = frame.data["scene"]
+
+    def _lane(self, path: str) -> tuple[rplots.PlotSpec, str] | None:
+        """The state plot and series name a leaf belongs to, if one shows it as states."""
+        if path not in self._lane_of:
+            found = None
+            for spec in self._specs:
+                if not spec.lanes:
+                    continue
+                for series in spec.series:
+                    m = series.pattern.match(path)
+                    if m:
+                        found = (spec, rplots.resolve_name(series, m, path))
+                        break
+                if found:
+                    break
+            self._lane_of[path] = found
+        return self._lane_of[path]
 
     def _generic(self, frame: Frame) -> None:
         root = frame.topic.strip("/")
         self._series_roots.setdefault(root, frame.timeline)
-        for leaf, value in rmap.numeric_leaves(frame.data):
-            self._scalar(f"{root}/{leaf}", frame.timeline, frame.log_time_ns, value)
+        leaves = self._leaves.setdefault(root, set())
+        t = frame.log_time_ns
+        for leaf, value in rmap.leaves(frame.data):
+            path = f"{root}/{leaf}"
+            if self._specs and self._lane(path) is not None:
+                self._state(path, frame.timeline, t, rplots.state_text(value))
+            elif isinstance(value, int | float):
+                leaves.add(path)
+                self._scalar(path, frame.timeline, t, float(value))
+
+    def _state(self, path: str, timeline: Timeline, t: int, state: str) -> None:
+        """A state leaf: a row only when it changes (a lane of the state timeline)."""
+        if self._lane_last.get(path) == state:
+            return
+        self._lane_last[path] = state
+        self._lane_values.setdefault(path, set()).add(state)
+        entry = self._lanes.get(path)
+        if entry is None:
+            entry = self._lanes[path] = (timeline, [], [])
+        entry[1].append(t)
+        entry[2].append(state)
+        self._n_pending += 1
 
     # -- closing ----------------------------------------------------------------------------
 
-    def blueprint(self) -> rrb.Blueprint:
-        """Scene left; state, objective and Pareto plots right; on the timeline that has data."""
-        sim_views: list[rrb.View] = []
-        optim_views: list[rrb.View] = []
-        if self._objective_names:
-            name = "objectives (generation)"
-            optim_views.append(rrb.TimeSeriesView(origin="optim/objectives", name=name))
-        if self._last_front is not None:
-            pareto = " vs ".join(self._objective_names[:2]) or "objective 1 vs 2"
-            optim_views.append(
-                rrb.Spatial2DView(
-                    origin="/",
-                    contents=["optim/pareto", "optim/pareto_final", "optim/solutions/**"],
-                    name=f"Pareto front: {pareto}",
-                )
+    def _all_leaves(self) -> set[str]:
+        return set().union(*self._leaves.values()) if self._leaves else set()
+
+    def _style_series(self) -> None:
+        """Legend names and colours of the plotted series, labels and colours of each lane's
+        states; static (they hold on every timeline), logged again only when they change."""
+        leaves = self._all_leaves()
+        plotted = [rplots.resolve(spec, leaves) for spec in self._specs if not spec.lanes]
+        for root in self._series_roots:
+            if not rplots.covers(self._specs, root):
+                plotted += [lines for _, lines in rplots.fallback(root, self._leaves.get(root, ()))]
+        for lines in plotted:
+            for i, line in enumerate(lines):
+                colour = line.color or _PALETTE[i % len(_PALETTE)]
+                style = ("series", line.name, tuple(colour))
+                if self._styled.get(line.path) != style:
+                    self._styled[line.path] = style
+                    series = rr.SeriesLines(names=line.name, colors=colour)
+                    self.rec.log(line.path, series, static=True)
+        for path, values in self._lane_values.items():
+            lane = self._lane(path)
+            if lane is None:
+                continue
+            spec, name = lane
+            states = sorted(values, key=rplots.natural_key)
+            style = ("states", tuple(states))
+            if self._styled.get(path) == style:
+                continue
+            self._styled[path] = style
+            labels, colours = [], []
+            for k, state in enumerate(states):
+                label, colour = rplots.state_style(spec.states or (), name, state)
+                labels.append(label)
+                colours.append(colour or _PALETTE[k % len(_PALETTE)])
+            config = rr.StateConfiguration(values=states, labels=labels, colors=colours)
+            self.rec.log(path, config, static=True)
+
+    def _scene_view(self) -> rrb.View:
+        if self._scene_dims() == 3:
+            return rrb.Spatial3DView(origin="/", contents="world/**", name="scene")
+        bounds = None
+        if self._extent is not None:
+            x0, y0, x1, y1 = self._extent
+            pad = _FOCUS_PAD * max(x1 - x0, y1 - y0, 1e-6)
+            # the world is drawn y up (a y-flip at `world`): the view's y is minus the world's
+            bounds = rrb.VisualBounds2D(
+                x_range=[x0 - pad, x1 + pad], y_range=[-(y1 + pad), -(y0 - pad)]
             )
-        for plot in self._plots:
-            views = optim_views if plot.get("timeline") == "generation" else sim_views
-            views.append(_plot_view(plot))
-        for root, timeline in sorted(self._series_roots.items()):
-            views = optim_views if timeline == "generation" else sim_views
-            views.append(rrb.TimeSeriesView(origin=root, name=f"{root} ({timeline})"))
-        if self._has_log:
-            sim_views.append(rrb.TextLogView(origin="log", name="log"))
-        right = rrb.Vertical(*sim_views, *optim_views)
-        space = rrb.Spatial3DView if self._scene_dims() == 3 else rrb.Spatial2DView
-        scene = space(origin="/", contents="world/**", name="scene (sim_time)")
-        layout = rrb.Horizontal(scene, right, column_shares=[3, 2]) if self._has_world else right
-        timeline = "sim_time" if "sim_time" in self._timelines else "generation"
-        return rrb.Blueprint(
-            layout,
-            rrb.BlueprintPanel(state="collapsed"),
-            rrb.SelectionPanel(state="collapsed"),
-            rrb.TimePanel(timeline=timeline, state="expanded"),  # play and scrub stay at hand
+        return rrb.Spatial2DView(
+            origin="/", contents="world/**", name="scene", visual_bounds=bounds
         )
 
+    def _plot_views(self) -> tuple[list[_Sized], list[_Sized], list[_Sized]]:
+        """(sim_time plots, generation plots, state-lane views), each with its height share."""
+        leaves = self._all_leaves()
+        sim: list[_Sized] = []
+        optim: list[_Sized] = []
+        lanes: list[_Sized] = []
+        for spec in self._specs:
+            if spec.lanes:
+                lines = rplots.resolve(spec, self._lane_values)
+                if lines:
+                    lanes.append((_lane_view(spec.name, lines), 0.3 + 0.3 * min(len(lines), 9)))
+                continue
+            parts = rplots.chunks(rplots.resolve(spec, leaves))
+            views = optim if spec.timeline == "generation" else sim
+            for i, part in enumerate(parts):
+                suffix = f" ({i + 1}/{len(parts)})" if len(parts) > 1 else ""
+                views.append((_series_view(spec.name + suffix, part), _share(len(part))))
+        for root, timeline in sorted(self._series_roots.items()):
+            if rplots.covers(self._specs, root):
+                continue
+            views = optim if timeline == "generation" else sim
+            for name, lines in rplots.fallback(root, self._leaves.get(root, ())):
+                views.append((_series_view(name, lines), _share(len(lines))))
+        return sim, optim, lanes
+
+    def blueprint(self) -> rrb.Blueprint:
+        """A tab for the simulation (scene, log, state lanes and plots on `sim_time`) and one
+        for the optimisation (Pareto and convergence charts, readable on either timeline);
+        only views that have data."""
+        sim_plots, optim_plots, lanes = self._plot_views()
+        tabs: list[rrb.Container] = []
+        right = [v for v, _ in lanes + sim_plots]
+        shares = [share for _, share in lanes + sim_plots]
+        log = None
+        if self._has_log:
+            columns = rrb.archetypes.TextLogColumns(
+                timeline_columns=[rrb.components.TimelineColumn("sim_time")],
+                text_log_columns=[
+                    rrb.components.TextLogColumn("EntityPath", visible=False),
+                    rrb.components.TextLogColumn("LogLevel"),
+                    rrb.components.TextLogColumn("Body"),
+                ],
+            )
+            log = rrb.TextLogView(origin="log", name="log", columns=columns)
+        name = "simulation (sim_time)"
+        if self._has_world:
+            log_share = 0.6 + 0.2 * min(self._log_rows, 6)  # the scene's is 5
+            left = rrb.Vertical(self._scene_view(), log, row_shares=[5, log_share]) if log else None
+            left = left or self._scene_view()
+            if right:
+                column = rrb.Vertical(*right, row_shares=shares)
+                tabs.append(rrb.Horizontal(left, column, column_shares=[3, 2], name=name))
+            else:
+                tabs.append(rrb.Vertical(left, name=name))
+        elif right or log:
+            tabs.append(rrb.Vertical(*right, *([log] if log else []), name=name))
+        pareto, convergence = self._optim.blueprint_views()
+        convergence += [v for v, _ in optim_plots]
+        name = "optimisation (generation)"
+        fronts = rrb.Grid(*pareto, grid_columns=2) if len(pareto) > 1 else rrb.Vertical(*pareto)
+        if pareto and convergence:
+            charts = (fronts, rrb.Vertical(*convergence))
+            tabs.append(rrb.Horizontal(*charts, column_shares=[3, 2], name=name))
+        elif pareto:
+            tabs.append(rrb.Vertical(fronts, name=name))
+        elif convergence:
+            tabs.append(rrb.Vertical(*convergence, name=name))
+        layout = tabs[0] if len(tabs) == 1 else rrb.Tabs(*tabs, active_tab=0)
+        timeline = "sim_time" if "sim_time" in self._timelines else "generation"
+        return rrb.Blueprint(
+            layout if tabs else rrb.Vertical(),
+            rrb.BlueprintPanel(state="collapsed"),
+            rrb.SelectionPanel(state="collapsed"),
+            rrb.TimePanel(timeline=timeline, state="collapsed"),  # play and scrub stay
+        )
+
+    def flush(self) -> None:
+        """Send what is buffered now (a live viewer shows it); `close()` does this too."""
+        self._flush_pending()
+        self._optim.draw()
+        self._style_series()
+
     def close(self) -> None:
-        """Send buffered scalars, the final front (static: visible on every timeline), blueprint."""
+        """Send buffered rows, the optimisation charts, the series styles and the blueprint."""
         if self._closed:
             return
         self._closed = True
         try:
-            self._flush_pending()
-            if self._last_front is not None:
-                self.rec.log("optim/pareto_final", _Y_UP, static=True)
-                self.rec.log(
-                    "optim/pareto_final",
-                    rr.Points2D(self._last_front, radii=_PARETO_RADIUS, colors=(230, 140, 20)),
-                    static=True,
-                )
+            self.flush()
             self.rec.send_blueprint(self.blueprint())
             self.rec.flush()
         finally:
@@ -531,3 +662,26 @@ class RerunSink:
         tb: TracebackType | None,
     ) -> None:
         self.close()
+
+
+def _contents(lines: list[rplots.Line]) -> tuple[str, list[str]]:
+    """(origin, contents) naming exactly the paths of `lines` (no wildcards)."""
+    origin = rplots.common_origin([line.path for line in lines])
+    rel = [line.path[len(origin) :].strip("/") if origin else line.path for line in lines]
+    return (origin or "/"), [f"$origin/{r}" if origin else f"/{r}" for r in rel]
+
+
+def _share(series: int) -> float:
+    """Height share of a plot: more room for more series (and the legend that lists them)."""
+    return 0.7 + 0.15 * min(series, 12)
+
+
+def _series_view(name: str, lines: list[rplots.Line]) -> rrb.TimeSeriesView:
+    origin, contents = _contents(lines)
+    legend = rrb.PlotLegend(corner="RightTop", visible=len(lines) > 1)
+    return rrb.TimeSeriesView(origin=origin, contents=contents, name=name, plot_legend=legend)
+
+
+def _lane_view(name: str, lines: list[rplots.Line]) -> rrb.StateTimelineView:
+    origin, contents = _contents(lines)
+    return rrb.StateTimelineView(origin=origin, contents=contents, name=name)

@@ -34,6 +34,8 @@ has `held` (None, or how many steps the agent missed) for the summary.
 
 from __future__ import annotations
 
+import itertools
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -41,7 +43,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from sim.core.frames import Frame
-from sim.core.problem import Problem
+from sim.core.problem import Objective, Problem
 
 Emit = Callable[[Frame], None]
 Policy = Callable[[int, float, dict[str, Any]], Any]
@@ -82,32 +84,132 @@ class Table:
     caption: str = ""
 
 
+RGB = tuple[int, int, int]  # 0-255
+
+
+@dataclass(frozen=True)
+class Series:
+    """One line of a plot (or one lane of a state plot): a state leaf's entity path, where `*`
+    stands for one level (`push/state/robots/*/gap`, one series per robot), and the name the
+    legend shows, in which `{0}`, `{1}`, ... are the levels the `*`s matched (`"robot r{0}"`)."""
+
+    path: str
+    name: str = ""
+    color: RGB | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"path": self.path, "name": self.name}
+        if self.color is not None:
+            out["color"] = list(self.color)
+        return out
+
+
+@dataclass(frozen=True)
+class State:
+    """How a state plot shows one value of its leaves: `value` as text (`"true"`, `"push"`,
+    `"3"`; `"*"`: any value not listed), `label` with `{name}` (the series name) and `{value}`."""
+
+    value: str
+    label: str = "{value}"
+    color: RGB | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"value": self.value, "label": self.label}
+        if self.color is not None:
+            out["color"] = list(self.color)
+        return out
+
+
 @dataclass(frozen=True)
 class Plot:
-    """A time-series view of the Rerun blueprint: entity paths (or `path/**` subtrees) of
-    state leaves, e.g. `push/state/distance_to_goal`."""
+    """A view of the Rerun blueprint over state leaves: entity paths of leaves (or `path/**`
+    subtrees), e.g. `push/state/distance_to_goal`, or `Series` with names and colours.
+
+    One plot shows one quantity (its unit in the name) in at most a dozen series. With
+    `states` the leaves are drawn as lanes of discrete states over time (a phase, an on/off
+    flag, which solution is simulated) instead of lines; a leaf shown as states is not also
+    plotted as a signal."""
 
     name: str
-    contents: tuple[str, ...]
+    contents: tuple[str | Series, ...]
     timeline: Literal["sim_time", "generation"] = "sim_time"
+    states: tuple[State, ...] | None = None
+
+    @property
+    def series(self) -> tuple[Series, ...]:
+        return tuple(c if isinstance(c, Series) else Series(c) for c in self.contents)
+
+    def to_json(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "name": self.name,
+            "contents": [s.path for s in self.series],
+            "timeline": self.timeline,
+            "series": [s.to_json() for s in self.series],
+        }
+        if self.states is not None:
+            out["states"] = [s.to_json() for s in self.states]
+        return out
+
+
+_DISPLAY_UNITS = {"rad": ("deg", 180.0 / math.pi), "m^2": ("m²", 1.0), "m^3": ("m³", 1.0)}
+
+
+@dataclass(frozen=True)
+class Axis:
+    """An objective as charts show it: values times `scale` in `unit` (radians in degrees)."""
+
+    name: str
+    label: str
+    unit: str = ""
+    scale: float = 1.0
+    sense: Literal["min", "max"] = "min"
+
+    @classmethod
+    def of(cls, objective: Objective) -> Axis:
+        unit, scale = _DISPLAY_UNITS.get(objective.unit, (objective.unit, 1.0))
+        label = objective.label or objective.name.replace("_", " ")
+        return cls(objective.name, label, unit, scale, objective.sense)
+
+    @property
+    def title(self) -> str:
+        return f"{self.label} [{self.unit}]" if self.unit else self.label
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "name": self.name,
+            "label": self.label,
+            "unit": self.unit,
+            "scale": self.scale,
+            "sense": self.sense,
+        }
 
 
 @dataclass(frozen=True)
 class Views:
-    """How a reviewer sees the kind: a 2D (top-down) or 3D scene, and the plots worth a view of
-    their own beside it. Sent once as a `/views` frame, so replays and live viewers build the
-    same blueprint from the recording alone."""
+    """How a reviewer sees the kind in Rerun. Sent once as a `/views` frame, so replays and
+    live viewers build the same blueprint from the recording alone.
+
+    - `scene`: a 2D (top-down, y up) or 3D scene.
+    - `plots`: the views of state leaves worth showing, one quantity each.
+    - `objectives`: how the optimiser's objectives are labelled and scaled on chart axes.
+    - `pareto`: the (x, y) objective pairs shown as Pareto charts.
+    - `focus`: ids of scene entities the 2D scene view frames (over the whole run); empty:
+      everything drawn.
+    """
 
     scene: Literal["2d", "3d"] = "2d"
     plots: tuple[Plot, ...] = ()
+    objectives: tuple[Axis, ...] = ()
+    pareto: tuple[tuple[str, str], ...] = ()
+    focus: tuple[str, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         return {
             "scene": self.scene,
-            "plots": [
-                {"name": p.name, "contents": list(p.contents), "timeline": p.timeline}
-                for p in self.plots
-            ],
+            "plots": [p.to_json() for p in self.plots],
+            "objectives": [a.to_json() for a in self.objectives],
+            "pareto": [list(pair) for pair in self.pareto],
+            "focus": list(self.focus),
         }
 
 
@@ -145,7 +247,18 @@ class Kind(ABC):
         self.problem: Problem | None = None
 
     def views(self) -> Views:
-        return Views()
+        """The scene and plots a reviewer sees; the default labels the optimiser's objectives
+        and shows `pareto_axes` (else every pair, up to three) as Pareto charts. Kinds that
+        add plots start from `super().views()`."""
+        if self.problem is None:
+            return Views()
+        objectives = self.problem.objectives
+        if self.pareto_axes is not None:
+            pairs: tuple[tuple[str, str], ...] = (self.pareto_axes,)
+        else:
+            names = [o.name for o in objectives]
+            pairs = tuple(itertools.combinations(names, 2))[:3]
+        return Views(objectives=tuple(Axis.of(o) for o in objectives), pareto=pairs)
 
     def static_frames(self) -> list[Frame]:
         return []

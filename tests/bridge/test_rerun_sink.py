@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
-from bridge import rerun_map
+from bridge import rerun_chart, rerun_map
 from bridge.rerun_sink import RerunSink
 from sim.core import foxglove as fg
 from sim.core.frames import Frame
@@ -19,13 +19,14 @@ def write(path, frames, **kwargs):
 
 
 def chunks(path):
-    """entity path -> (timelines, total rows, static?) over every chunk of the recording."""
+    """entity path -> (timelines, rows on a timeline, static?) over every chunk of the
+    recording (a static row is a style or a picture that holds on every timeline)."""
     out: dict[str, tuple[set[str], int, bool]] = {}
     for c in RrdReader(path).stream():
         timelines, rows, static = out.get(c.entity_path, (set(), 0, False))
         out[c.entity_path] = (
             timelines | set(c.timeline_names),
-            rows + c.num_rows,
+            rows + (0 if c.is_static else c.num_rows),
             static or c.is_static,
         )
     return out
@@ -64,13 +65,15 @@ def test_entity_paths_and_timelines(tmp_path):
         "/log",
     ]:
         assert found[entity][0] == {"sim_time"}, entity
-    for entity in ["/optim/pareto", "/optim/objectives/force", "/optim/objectives/effort"]:
+    front = "/optim/pareto/force-effort/chart/front"
+    for entity in [front, "/optim/objectives/force", "/optim/objectives/effort"]:
         assert found[entity][0] == {"generation"}, entity
     assert found["/optim/objectives/effort"][1] == 11
     assert found["/grasp/state/t"][1] == 100
     assert found["/world/fingers/arrows"][1] == 100
     assert found["/world/object/lines"][1] == 1  # unchanged rows are not repeated
-    assert found["/world"][2] and found["/optim/pareto_final"][2]  # static y-up / final front
+    # static: the y-up world and the final front (shown on every timeline)
+    assert found["/world"][2] and found["/optim/pareto/force-effort/chart/final"][2]
     assert "/grasp/state/phase" not in found  # strings skipped
     assert not any("log_time" in timelines for timelines, _, _ in found.values())
 
@@ -116,8 +119,12 @@ def test_generation_and_generic_values(tmp_path):
     )
     path = write(tmp_path / "g.rrd", [synthetic.generation(0), synthetic.generation(1), state])
     assert column(path, "/optim/objectives/effort", "Scalars:scalars") == [[1.0], [0.5]]
-    pareto = column(path, "/optim/pareto", "Points2D:positions")
-    assert np.allclose(pareto[1], np.asarray(synthetic.generation(1).data["front"])[:, :2])
+    # each generation's front in the chart box, x and y each scaled onto it
+    pareto = column(path, "/optim/pareto/force-effort/chart/front", "Points2D:positions")
+    fronts = [np.asarray(synthetic.generation(g).data["front"]) for g in (0, 1)]
+    every = np.vstack(fronts)
+    frame = rerun_chart.chart_frame(every[:, 0], every[:, 1], 1.6, px=480.0)
+    assert np.allclose(pareto[1], frame.place(fronts[1]))
     found = chunks(path)
     assert column(path, "/rover/state/ok", "Scalars:scalars") == [[1.0]]
     assert column(path, "/rover/state/pose/y", "Scalars:scalars") == [[2.5]]
@@ -158,9 +165,12 @@ def test_blueprint_shows_scene_objectives_pareto_and_state(tmp_path):
         if "TimePanelBlueprint:timeline" in names:
             (timeline,) = batch.column("TimePanelBlueprint:timeline").to_pylist()[-1]
     assert views == {
-        "scene (sim_time)": ("2D", "/"),
-        "objectives (generation)": ("TimeSeries", "optim/objectives"),
-        "Pareto front: force vs effort": ("2D", "/"),
-        "grasp/state (sim_time)": ("TimeSeries", "grasp/state"),
+        "scene": ("2D", "/"),
+        "Pareto front: effort vs force": ("2D", "optim/pareto/force-effort"),
+        "best force (min) by generation": ("2D", "optim/convergence/force"),
+        "best effort (min) by generation": ("2D", "optim/convergence/effort"),
+        "grasp/state/t": ("TimeSeries", "grasp/state"),
+        "grasp/state/q": ("TimeSeries", "grasp/state/q"),
+        "grasp/state/contact": ("TimeSeries", "grasp/state/contact"),
     }
     assert timeline == "sim_time"

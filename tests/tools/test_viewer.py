@@ -113,12 +113,13 @@ def test_live_run_viewed_and_saved_per_run(router, tmp_path: Path) -> None:
     assert any(p.startswith("/world") for p in paths)
     assert any(p.startswith("/optim/objectives") for p in paths)
     assert any(p.startswith("/grasp/state") for p in paths)
-    assert any(p.startswith("/optim/solutions") for p in paths)
+    # the solutions are drawn in the Pareto chart
+    assert any(p.startswith("/optim/pareto/") and p.endswith("/refined") for p in paths)
 
     rid, paths, timelines = rrd_summary(second)
     assert rid == "synthetic-2"
     assert "/world/fingers/spheres" in paths
-    assert not any(p.startswith("/optim/solutions") for p in paths)  # only the real run has them
+    assert not any(p.endswith("/refined") for p in paths)  # only the real run has them
 
 
 def test_duration_stop_with_nothing_published(router, tmp_path: Path) -> None:
@@ -148,6 +149,8 @@ def test_frame_counts_match_what_the_sink_wrote(router, tmp_path: Path) -> None:
     assert rid == "only-1"
     state_topics = Counter(f.topic for f in frames)["/grasp/state"]
     rows = sum(
-        c.num_rows for c in RrdReader(str(save)).stream() if c.entity_path == "/grasp/state/t"
+        c.num_rows
+        for c in RrdReader(str(save)).stream()
+        if c.entity_path == "/grasp/state/t" and not c.is_static  # static: the series style
     )
     assert rows == state_topics

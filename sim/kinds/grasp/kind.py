@@ -6,6 +6,7 @@ recording holds all of them on a single `sim_time` timeline.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -13,16 +14,19 @@ import numpy as np
 
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
-from sim.core.kind import Cell, Column, Kind, Simulated, Table
+from sim.core.kind import Cell, Column, Kind, Plot, Series, Simulated, State, Table, Views
 from sim.core.transforms import to_world
 from sim.kinds.grasp.config import GraspConfig
 from sim.kinds.grasp.problem import GraspProblem
 from sim.kinds.grasp.verify import VerifyResult, VerifySettings, verify_grasp
 
 OBJECT_RGBA = fg.color(0.85, 0.25, 0.2)
-FINGER_RGBA = fg.color(0.15, 0.35, 0.85)
+FINGER_RGBA = fg.color(0.3, 0.6, 1.0)
+CANDIDATE_RGBA = fg.color(0.55, 0.55, 0.55, 0.7)
 FORCE_RGBA = fg.color(0.1, 0.7, 0.3)
 LOAD_RGBA = fg.color(0.95, 0.6, 0.1)
+#: one colour per finger in the plots (its F_x; F_y a lighter shade)
+FINGER_PLOT_RGB = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189))
 SCENE_PERIOD_S = 0.02  # 50 Hz is smooth to watch; the state topic keeps every sample
 
 
@@ -53,6 +57,43 @@ class GraspKind(Kind):
             finger_radius=config.fingertip,
         )
 
+    def views(self) -> Views:
+        """Which solution is verified (a lane), and the verification by quantity: the
+        fingers' contact forces, the object's displacement and rotation, the disturbance."""
+        root = self.state_topic.strip("/")
+        forces = []
+        for i in range(self.config.finger_count):
+            rgb = FINGER_PLOT_RGB[i % len(FINGER_PLOT_RGB)]
+            light = tuple(round(c + 0.5 * (255 - c)) for c in rgb)
+            forces.append(Series(f"{root}/contact_forces/{i}/0", f"finger {i + 1} F_x", rgb))
+            forces.append(Series(f"{root}/contact_forces/{i}/1", f"finger {i + 1} F_y", light))
+        plots = (
+            Plot(
+                "solution verified",
+                (Series(f"{root}/solution", "solution"),),
+                states=(State("*", "solution {value}"),),
+            ),
+            Plot("finger contact forces [N]", tuple(forces)),
+            Plot(
+                "object displacement [m]",
+                (
+                    Series(f"{root}/pose/0", "x", (31, 119, 180)),
+                    Series(f"{root}/pose/1", "y", (255, 127, 14)),
+                    Series(f"{root}/displacement", "|displacement|", (220, 220, 220)),
+                ),
+            ),
+            Plot("object rotation [rad]", (Series(f"{root}/pose/2", "rotation", (44, 160, 44)),)),
+            Plot(
+                "disturbance load (the applied wrench)",
+                (
+                    Series(f"{root}/wrench/0", "F_x [N]", (255, 165, 40)),
+                    Series(f"{root}/wrench/1", "F_y [N]", (255, 215, 120)),
+                    Series(f"{root}/wrench/2", "M_z [N m]", (227, 119, 194)),
+                ),
+            ),
+        )
+        return replace(super().views(), plots=plots)
+
     def describe(self) -> dict[str, Any]:
         """Kind-level facts for result.json: the polygon actually used."""
         return {
@@ -63,15 +104,12 @@ class GraspKind(Kind):
         }
 
     def static_frames(self) -> list[Frame]:
-        """The candidate points, drawn once at t = 0."""
+        """The candidate points, drawn once at t = 0 (small: the fingers sit on them)."""
         pts = self.problem.boundary.points
         ent = fg.entity(
             "candidates",
             0,
-            spheres=[
-                fg.sphere(p, 0.15 * self.config.spacing, rgba=fg.color(0.5, 0.5, 0.5, 0.6))
-                for p in pts
-            ],
+            spheres=[fg.sphere(p, 0.07 * self.config.spacing, rgba=CANDIDATE_RGBA) for p in pts],
         )
         return [Frame("/scene", "foxglove.SceneUpdate", 0, fg.scene_update([ent]))]
 
@@ -114,15 +152,23 @@ class GraspKind(Kind):
         outline = self.problem.vertices - self.problem.centroid
         c0 = self.problem.centroid
         force_scale = 0.25 * self.problem.scale / max(self.settings.force, 1e-12)
-        finger_r = 0.2 * self.config.spacing
+        finger_r = 0.3 * self.config.spacing
         fingers = [fg.sphere(p, finger_r, rgba=FINGER_RGBA) for p in P]
+        loop = {"kind": fg.LINE_LOOP, "thickness": 0.02 * self.problem.scale}
+        # numbered as in the plots, outside the object beside each finger
+        away = P - c0
+        away /= np.maximum(np.linalg.norm(away, axis=1, keepdims=True), 1e-12)
+        labels = [
+            fg.text(p + 2.5 * finger_r * a, f"finger {i + 1}", rgba=FINGER_RGBA)
+            for i, (p, a) in enumerate(zip(P, away, strict=True))
+        ]
         ns0 = seconds_to_ns(t0)
         frames.append(
             Frame(
                 "/scene",
                 "foxglove.SceneUpdate",
                 ns0,
-                fg.scene_update([fg.entity("fingers", ns0, spheres=fingers)]),
+                fg.scene_update([fg.entity("fingers", ns0, spheres=fingers, texts=labels)]),
             )
         )
         # the state at every sample; the scene (heavier) at most every SCENE_PERIOD_S
@@ -156,9 +202,7 @@ class GraspKind(Kind):
             if np.hypot(wrench[0], wrench[1]) > 1e-9:
                 arrows.append(fg.arrow(centre, wrench[:2] * force_scale, rgba=LOAD_RGBA))
             entities = [
-                fg.entity(
-                    "object", ns, lines=[fg.line(world, rgba=OBJECT_RGBA, kind=fg.LINE_LOOP)]
-                ),
+                fg.entity("object", ns, lines=[fg.line(world, rgba=OBJECT_RGBA, **loop)]),
                 fg.entity("forces", ns, arrows=arrows),
             ]
             frames.append(Frame("/scene", "foxglove.SceneUpdate", ns, fg.scene_update(entities)))

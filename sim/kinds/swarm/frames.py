@@ -18,14 +18,19 @@ from sim.core.frames import Frame, seconds_to_ns
 from sim.core.transforms import to_world
 from sim.kinds.swarm.diffdrive import DiffDrive
 
-OBJECT_RGBA = fg.color(0.85, 0.25, 0.2)
-BOUNDARY_RGBA = fg.color(0.2, 0.45, 0.95, 0.8)
-ROBOT_RGBA = fg.color(0.15, 0.15, 0.2)
-ACTIVE_RGBA = fg.color(0.1, 0.7, 0.3)
-IMAGE_RGBA = fg.color(0.5, 0.5, 0.6, 0.25)
-OBSTACLE_RGBA = fg.color(0.2, 0.7, 0.3)
-GOAL_RGBA = fg.color(0.95, 0.6, 0.1)
-HEADING_RGBA = fg.color(0.95, 0.95, 0.2)
+# colours that read on a dark background and keep the kinds of things apart: the object red,
+# robots blue (yellow while in the active pushing set), their projected images a faint blue,
+# obstacles grey, the goal green
+OBJECT_RGBA = fg.color(0.95, 0.3, 0.25)
+BOUNDARY_RGBA = fg.color(0.6, 0.6, 0.65, 0.6)
+ROBOT_RGBA = fg.color(0.35, 0.6, 1.0)
+ACTIVE_RGBA = fg.color(1.0, 0.82, 0.15)
+IMAGE_RGBA = fg.color(0.35, 0.6, 1.0, 0.3)
+OBSTACLE_RGBA = fg.color(0.55, 0.55, 0.55)
+GOAL_RGBA = fg.color(0.3, 0.85, 0.4)
+GOAL_FILL_RGBA = fg.color(0.3, 0.85, 0.4, 0.15)
+HEADING_RGBA = fg.color(0.95, 0.95, 0.95)
+LABEL_RGBA = fg.color(0.85, 0.85, 0.85)
 
 
 def circle(c: np.ndarray, r: float, n: int = 32) -> np.ndarray:
@@ -71,9 +76,11 @@ class SceneBuilder:
         return out
 
     def scene(self, rec: dict[str, Any], ns: int) -> dict[str, Any]:
+        """The arena at one control step; entities in drawing order (robots last, on top), each
+        named by a label beside it."""
         pose = np.asarray(rec["object"]["pose"], float)
         r = self.drive.radius
-        robots, arrows, images = [], [], []
+        robots, arrows, images, labels = [], [], [], []
         for rb in rec["robots"]:
             x, y, th = rb["pose"]
             rgba = ACTIVE_RGBA if rb["active"] else ROBOT_RGBA
@@ -81,25 +88,47 @@ class SceneBuilder:
             arrows.append(
                 fg.arrow(
                     (x, y),
-                    (1.2 * r * math.cos(th), 1.2 * r * math.sin(th)),
+                    (1.4 * r * math.cos(th), 1.4 * r * math.sin(th)),
                     rgba=HEADING_RGBA,
-                    shaft_diameter=0.2 * r,
+                    shaft_diameter=0.25 * r,
                 )
             )
+            labels.append(fg.text((x + 1.7 * r, y + 0.6 * r), str(rb["id"]), rgba=rgba))
             v, _ = self.drive.body_speeds(*rb["wheel_speeds"])
             ahead = np.array([x, y]) + v * self.horizon_s * np.array([math.cos(th), math.sin(th)])
             images.append(fg.sphere(ahead, r, rgba=IMAGE_RGBA))
-        entities = [
+        entities = []
+        if self.goal is not None:
+            g, tol = self.goal
+            entities.append(
+                fg.entity(
+                    "goal",
+                    ns,
+                    spheres=[
+                        fg.sphere(g, tol, rgba=GOAL_FILL_RGBA),
+                        fg.sphere(g, 0.03, rgba=GOAL_RGBA),
+                    ],
+                    lines=[
+                        fg.line(circle(g, tol), rgba=GOAL_RGBA, kind=fg.LINE_LOOP, thickness=0.01)
+                    ],
+                    texts=[fg.text((g[0], g[1] - tol), "goal", rgba=GOAL_RGBA)],
+                )
+            )
+        obstacles = rec["obstacles"]
+        entities += [
             fg.entity(
-                "object",
+                "obstacles",
                 ns,
-                lines=[
-                    fg.line(
-                        to_world(pose, self.vertices),
-                        rgba=OBJECT_RGBA,
-                        kind=fg.LINE_LOOP,
-                        thickness=0.01,
+                spheres=[
+                    fg.sphere(o["position"], o["radius"], rgba=OBSTACLE_RGBA) for o in obstacles
+                ],
+                texts=[
+                    fg.text(
+                        (o["position"][0], o["position"][1] - o["radius"]),
+                        "obstacle",
+                        rgba=OBSTACLE_RGBA,
                     )
+                    for o in obstacles
                 ],
             ),
             fg.entity(
@@ -109,25 +138,20 @@ class SceneBuilder:
                     fg.line(to_world(pose, self.expanded), rgba=BOUNDARY_RGBA, kind=fg.LINE_LOOP)
                 ],
             ),
-            fg.entity("robots", ns, spheres=robots, arrows=arrows),
             fg.entity("projected_images", ns, spheres=images),
             fg.entity(
-                "obstacles",
+                "object",
                 ns,
-                spheres=[
-                    fg.sphere(o["position"], o["radius"], rgba=OBSTACLE_RGBA)
-                    for o in rec["obstacles"]
+                lines=[
+                    fg.line(
+                        to_world(pose, self.vertices),
+                        rgba=OBJECT_RGBA,
+                        kind=fg.LINE_LOOP,
+                        thickness=0.015,
+                    )
                 ],
+                texts=[fg.text(pose[:2], "object", rgba=OBJECT_RGBA)],
             ),
+            fg.entity("robots", ns, spheres=robots, arrows=arrows, texts=labels),
         ]
-        if self.goal is not None:
-            g, tol = self.goal
-            entities.append(
-                fg.entity(
-                    "goal",
-                    ns,
-                    spheres=[fg.sphere(g, 0.03, rgba=GOAL_RGBA)],
-                    lines=[fg.line(circle(g, tol), rgba=GOAL_RGBA, kind=fg.LINE_LOOP)],
-                )
-            )
         return fg.scene_update(entities)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -20,15 +21,17 @@ import numpy as np
 
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
-from sim.core.kind import Cell, Kind, Plot, Policy, Simulated, Table, Views
+from sim.core.kind import Cell, Kind, Plot, Policy, Series, Simulated, State, Table, Views
 from sim.core.polygon import arc_points
 from sim.kinds.swarm.capture import Capture
 from sim.kinds.swarm.config import SwarmBase
 from sim.kinds.swarm.diffdrive import DiffDrive
-from sim.kinds.swarm.frames import SceneBuilder
+from sim.kinds.swarm.frames import ACTIVE_RGBA, SceneBuilder
 from sim.kinds.swarm.mission import Mission, MissionResult, Places, StageFactory
 from sim.kinds.swarm.placement import SwarmPlacementProblem, places_json
 from sim.kinds.swarm.push import Push
+
+ACTIVE_RGB = tuple(round(255 * ACTIVE_RGBA[k]) for k in "rgb")
 
 
 def places_from_solution(solution: dict[str, Any]) -> Places:
@@ -81,16 +84,35 @@ class SwarmKindBase(Kind):
         return (np.asarray(goal.position, float), goal.tolerance) if goal else None
 
     def views(self) -> Views:
-        """The goal kinds add the distance to the goal and the active robots beside the arena."""
-        if self._goal() is None:
-            return Views()
+        """The arena framed on the action, lanes of the mission phase (and, when pushing, of
+        the robots in the active set), and the mission by quantity."""
         root = self.state_topic.strip("/")
-        return Views(
-            plots=(
-                Plot("distance to goal", (f"{root}/distance_to_goal",)),
-                Plot("active robots", (f"{root}/robots/*/active",)),
-            )
+        goal = self._goal() is not None
+        lanes = [Series(f"{root}/phase", "phase")]
+        if goal:
+            lanes.append(Series(f"{root}/robots/*/active", "r{0}"))
+        states = (
+            State("true", "{name} pushing", ACTIVE_RGB),
+            State("false", "{name} idle", (60, 75, 110)),
+            State("*", "{value}"),
         )
+        title = "mission phase, robots pushing" if goal else "mission phase"
+        plots = [Plot(title, tuple(lanes), states=states)]
+        if goal:
+            plots.append(
+                Plot("distance to goal [m]", (Series(f"{root}/distance_to_goal", "distance"),))
+            )
+        plots += [
+            Plot("robot gap to the object [m]", (Series(f"{root}/robots/*/gap", "r{0}"),)),
+            Plot(
+                "object position [m]",
+                (Series(f"{root}/object/pose/0", "x"), Series(f"{root}/object/pose/1", "y")),
+            ),
+            Plot("object heading [rad]", (Series(f"{root}/object/pose/2", "heading"),)),
+            Plot("wheel energy used [J]", (Series(f"{root}/energy", "energy"),)),
+        ]
+        focus = ("object", "expanded_boundary", "robots", "projected_images", "obstacles", "goal")
+        return replace(super().views(), plots=tuple(plots), focus=focus)
 
     def static_frames(self) -> list[Frame]:
         """The arena outline at t = 0; its metadata carries the object's outline (object frame,
