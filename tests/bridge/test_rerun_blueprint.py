@@ -15,10 +15,12 @@ import pytest
 from rerun.chunk import RrdReader
 
 from bridge import rerun_chart
+from bridge.replay import replay_to_rerun
 from bridge.rerun_sink import RerunSink
 from sim.core.frames import Frame
 from sim.core.kind import Axis, Plot, Series, State, Views
 from sim.core.problem import Objective
+from sim.core.scenario import load_scenario
 from tools import synthetic
 from tools.runner import RunOptions, run_scenario
 
@@ -177,10 +179,49 @@ def check_blueprint(path: Path) -> tuple[list[View], dict[str, Data]]:
     return views, data
 
 
+def scene_bounds(path: Path) -> tuple[list[float], list[float]] | None:
+    """(x range, y range) the scene view opens on, in world coordinates (y up), if set."""
+    reader = RrdReader(path)
+    (store,) = reader.blueprints()
+    scene_view = None
+    bounds: dict[str, dict] = {}
+    for c in reader.stream(store=store):
+        batch = c.to_record_batch()
+        names = batch.schema.names
+        if "ViewBlueprint:display_name" in names and batch.column(
+            "ViewBlueprint:display_name"
+        ).to_pylist()[-1] == ["scene"]:
+            scene_view = c.entity_path
+        if "VisualBounds2D:range" in names:
+            (value,) = batch.column("VisualBounds2D:range").to_pylist()[-1]
+            bounds[c.entity_path.rsplit("/", 1)[0]] = value
+    if scene_view not in bounds:
+        return None
+    b = bounds[scene_view]
+    return b["x_range"], sorted(-y for y in b["y_range"])
+
+
+def first_static(path: Path, entity: str, component: str):
+    for c in RrdReader(path).stream():
+        if c.entity_path.strip("/") == entity:
+            batch = c.to_record_batch()
+            if component in batch.schema.names:
+                return batch.column(component).to_pylist()[0]
+    return None
+
+
 @pytest.mark.parametrize("scenario", SCENARIOS, ids=[p.stem for p in SCENARIOS])
 def test_every_scenario_blueprint_shows_data_in_readable_views(scenario: Path, tmp_path: Path):
     out = run_scenario(scenario, RunOptions(out=tmp_path / "run", overrides=TINY))
-    views, data = check_blueprint(out.run_dir / "recording.rrd")
+    rrd = out.run_dir / "recording.rrd"
+    views, data = check_blueprint(rrd)
+    # `cosim replay` builds the same blueprint from the MCAP alone
+    replayed = tmp_path / "replayed.rrd"
+    replay_to_rerun(out.run_dir / "recording.mcap", replayed, "replayed")
+    again, _ = check_blueprint(replayed)
+    assert sorted((v.kind, v.name, v.origin, v.queries, v.tab) for v in again) == sorted(
+        (v.kind, v.name, v.origin, v.queries, v.tab) for v in views
+    )
     kinds = {v.kind for v in views}
     assert {"2D", "StateTimeline", "TimeSeries", "TextLog"} <= kinds
     scene = next(v for v in views if v.name == "scene")
@@ -188,9 +229,25 @@ def test_every_scenario_blueprint_shows_data_in_readable_views(scenario: Path, t
     charts = [v for v in views if v.tab.startswith("optimisation")]
     if scenario.stem.startswith("grasp"):
         assert any(v.name.startswith("Pareto front") for v in charts)
+        # fingers drawn over the candidate points, and larger than them
+        order = {
+            e: first_static(rrd, f"world/{e}/spheres", "Points2D:draw_order")[0]
+            for e in ("candidates", "fingers")
+        }
+        assert order["fingers"] > order["candidates"]
+        radius = {e: first_static(rrd, f"world/{e}/spheres", "Points2D:radii")[0] for e in order}
+        assert radius["fingers"] > 3 * radius["candidates"]
         # the solution index is a lane, never a line
         assert "StateChange:state" in data["grasp/state/solution"].components
         assert "Scalars:scalars" not in data["grasp/state/solution"].components
+    else:
+        # the view opens on the action, not on the 10 x 10 m arena; the goal is in it
+        (x0, x1), (y0, y1) = scene_bounds(rrd)
+        config = load_scenario(scenario)
+        assert max(x1 - x0, y1 - y0) < 0.8 * min(config.arena.width, config.arena.height)
+        if getattr(config, "goal", None) is not None:
+            gx, gy = config.goal.position
+            assert x0 < gx < x1 and y0 < gy < y1
     if scenario.stem in ("push_to_goal", "capture_and_push"):
         lanes = next(v for v in views if v.kind == "StateTimeline")
         active = [q for q in lanes.queries if q.endswith("/active")]
@@ -355,3 +412,50 @@ def test_pareto_chart_axes_stages_and_the_exact_front(tmp_path: Path):
     fronts = _rows(path, f"{chart}/front", "Points2D:positions")
     assert len(fronts) == 10  # one row per generation: scrub the generation timeline
     assert "generation" in data[f"{chart}/front"].timelines
+
+
+def _growing(g: int) -> Frame:
+    """A front that reaches further every generation: the chart limits change as it runs."""
+    front = [[(1 + g) * x / 10, (1 + g) * (1 - x / 10) ** 2] for x in range(11)]
+    data = {"generation": g, "n_evals": 10 * g, "objectives": ["force", "effort"]}
+    data |= {"front": front, "best": {"force": 0.0, "effort": 0.0}, "hypervolume": float(g)}
+    return Frame("/optim/generation", "cosim.Generation", g, data)
+
+
+def _last_rows(path: Path, entity: str, component: str) -> dict[int, list]:
+    """time -> the row logged last at that time (what the viewer shows there)."""
+    out: dict[int, list] = {}
+    for c in RrdReader(path).stream():
+        if c.entity_path.strip("/") == entity and not c.is_static:
+            batch = c.to_record_batch()
+            for t, v in zip(
+                batch.column(c.timeline_names[0]).to_pylist(),
+                batch.column(component).to_pylist(),
+                strict=True,
+            ):
+                out[t] = v
+    return out
+
+
+def test_a_live_view_flushed_as_it_goes_ends_with_the_same_charts(tmp_path: Path):
+    """Flushed every generation (a live viewer), the limits grow and everything drawn before
+    is drawn again in the new limits: the end is the same as one write at close."""
+    frames = [_growing(g) for g in range(8)]
+    once = _write(tmp_path / "once.rrd", frames)
+    live = tmp_path / "live.rrd"
+    with RerunSink(live, recording_id="bp") as sink:
+        for frame in frames:
+            sink.write(frame)
+            sink.flush()
+    for entity, component in [
+        ("optim/pareto/force-effort/chart/front", "Points2D:positions"),
+        ("optim/convergence/hypervolume/chart/cursor", "LineStrips2D:strips"),
+    ]:
+        a, b = _last_rows(once, entity, component), _last_rows(live, entity, component)
+        assert a.keys() == b.keys() == set(range(8))
+        for g in a:
+            assert np.allclose(np.asarray(a[g], float), np.asarray(b[g], float)), (entity, g)
+    assert (
+        _static(once)["optim/pareto/force-effort/chart/ticks"]
+        == _static(live)["optim/pareto/force-effort/chart/ticks"]
+    )

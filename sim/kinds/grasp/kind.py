@@ -84,7 +84,7 @@ class GraspKind(Kind):
             ),
             Plot("object rotation [rad]", (Series(f"{root}/pose/2", "rotation", (44, 160, 44)),)),
             Plot(
-                "disturbance load (the applied wrench)",
+                "disturbance load [N, N m]",
                 (
                     Series(f"{root}/wrench/0", "F_x [N]", (255, 165, 40)),
                     Series(f"{root}/wrench/1", "F_y [N]", (255, 215, 120)),
