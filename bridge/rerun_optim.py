@@ -42,9 +42,9 @@ GRID = (50, 50, 55)
 TEXT = (215, 215, 215)
 CURSOR = (235, 235, 235)
 _LEGEND = {
-    "front": "front at this generation",
+    "front": "generation's front",
     "final": "final front",
-    "population": "GA final population",
+    "population": "final population",
     "refined": "refined (IPOPT)",
     "exact": "exact Pareto set",
 }

@@ -161,11 +161,16 @@ def _fields(kind: str, prims: list[dict[str, Any]], dims: int) -> dict[str, Any]
 class RerunSink:
     """Maps frames to Rerun archetypes, by schema, into one recording saved to `path`.
 
-    Scalars (objective bests, generic state leaves) and scene geometry are buffered and sent
-    as columns (`send_columns`, ~100x faster than one `log` per row) when `max_pending` rows
-    are waiting and at `close()`; a scene row equal to the previous one at its path is
-    skipped. The blueprint is sent at `close()`, once the topics are known. The .rrd is not
-    crash-safe (a truncated one cannot be read back): it is a view, the MCAP is the record.
+    Scalars (objective bests, generic state leaves), state changes and scene geometry are
+    buffered and sent as columns (`send_columns`, ~100x faster than one `log` per row) when
+    `max_pending` rows are waiting and at `flush()`/`close()`; a scene row equal to the
+    previous one at its path is skipped, a state lane gets a row only when it changes. What
+    the blueprint shows comes from the kind's `/views` frame (plots, lanes, objective axes,
+    Pareto pairs, the entities the scene frames), resolved against the paths that have data;
+    the sink never names a kind. The optimisation charts and the series styles are drawn at
+    `flush()` and `close()`, the blueprint is sent at `close()`, once everything is known.
+    The .rrd is not crash-safe (a truncated one cannot be read back): it is a view, the MCAP
+    is the record.
 
     `target`, when given, connects the recording instead of saving it to `path` (which then
     only names the sink in messages), e.g. `lambda rec: rec.connect_grpc(url)` or
@@ -204,6 +209,7 @@ class RerunSink:
         self._scene_paths: dict[str, set[str]] = {}  # topic -> entity paths it drew
         self._series_roots: dict[str, Timeline] = {}
         self._leaves: dict[str, set[str]] = {}  # state root -> leaf paths with scalars
+        self._clocks: dict[str, tuple[bool, int]] = {}  # leaf -> (repeats sim_time?, samples)
         self._specs: list[rplots.PlotSpec] = []  # the kind's own plots (its /views frame)
         self._lane_of: dict[str, tuple[rplots.PlotSpec, str] | None] = {}  # leaf -> lane
         self._lanes: dict[str, tuple[Timeline, list[int], list[str]]] = {}  # not yet sent
@@ -490,6 +496,15 @@ class RerunSink:
             elif isinstance(value, int | float):
                 leaves.add(path)
                 self._scalar(path, frame.timeline, t, float(value))
+                if frame.timeline == "sim_time":
+                    same, n = self._clocks.get(path, (True, 0))
+                    self._clocks[path] = (same and abs(float(value) - 1e-9 * t) <= 1e-6, n + 1)
+
+    def _plottable(self, root: str) -> set[str]:
+        """Leaves of `root` worth a generic plot: not those that repeat the timeline (a `t`
+        in seconds is a straight line against sim_time)."""
+        clocks = {p for p, (same, n) in self._clocks.items() if same and n > 1}
+        return self._leaves.get(root, set()) - clocks
 
     def _state(self, path: str, timeline: Timeline, t: int, state: str) -> None:
         """A state leaf: a row only when it changes (a lane of the state timeline)."""
@@ -516,7 +531,7 @@ class RerunSink:
         plotted = [rplots.resolve(spec, leaves) for spec in self._specs if not spec.lanes]
         for root in self._series_roots:
             if not rplots.covers(self._specs, root):
-                plotted += [lines for _, lines in rplots.fallback(root, self._leaves.get(root, ()))]
+                plotted += [lines for _, lines in rplots.fallback(root, self._plottable(root))]
         for lines in plotted:
             for i, line in enumerate(lines):
                 colour = line.color or _PALETTE[i % len(_PALETTE)]
@@ -579,7 +594,7 @@ class RerunSink:
             if rplots.covers(self._specs, root):
                 continue
             views = optim if timeline == "generation" else sim
-            for name, lines in rplots.fallback(root, self._leaves.get(root, ())):
+            for name, lines in rplots.fallback(root, self._plottable(root)):
                 views.append((_series_view(name, lines), _share(len(lines))))
         return sim, optim, lanes
 

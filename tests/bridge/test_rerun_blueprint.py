@@ -261,8 +261,9 @@ def test_synthetic_stream_blueprint(tmp_path: Path):
     path = _write(tmp_path / "s.rrd", [*frames, wide])
     views, _ = check_blueprint(path)
     names = {v.name for v in views}
-    assert {"grasp/state/q", "grasp/state/contact", "grasp/state/t"} <= names
+    assert {"grasp/state/q", "grasp/state/contact"} <= names
     assert {"rover/state/v (1/2)", "rover/state/v (2/2)", "rover/state/w"} <= names
+    assert "grasp/state/t" not in names  # it repeats sim_time: a straight line
 
 
 def _write(path: Path, frames) -> Path:

@@ -169,7 +169,6 @@ def test_blueprint_shows_scene_objectives_pareto_and_state(tmp_path):
         "Pareto front: effort vs force": ("2D", "optim/pareto/force-effort"),
         "best force (min) by generation": ("2D", "optim/convergence/force"),
         "best effort (min) by generation": ("2D", "optim/convergence/effort"),
-        "grasp/state/t": ("TimeSeries", "grasp/state"),
         "grasp/state/q": ("TimeSeries", "grasp/state/q"),
         "grasp/state/contact": ("TimeSeries", "grasp/state/contact"),
     }
