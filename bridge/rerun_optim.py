@@ -285,14 +285,15 @@ class OptimCharts:
         self._legend(root, frame, legend)
         self._drawn[f"pareto/{x}-{y}"].legend = tuple(t for t, _ in legend)
         rows = [frame.place(f) for f in fronts[start:]]
+        if start == 0:  # the rows carry positions only: their style, once, holds on every row
+            style = rr.Points2D.from_fields(colors=FRONT, radii=_PT(3.0))
+            self.rec.log(f"{root}/front", style, static=True)
         if rows:
             self.rec.send_columns(
                 f"{root}/front",
                 indexes=[_generations(self.generations[start:])],
                 columns=rr.Points2D.columns(
-                    positions=np.vstack([*rows, np.zeros((0, 2))]),
-                    colors=np.full(sum(len(r) for r in rows), _rgba(FRONT), np.uint32),
-                    radii=np.full(sum(len(r) for r in rows), float(_PT(3.0)), np.float32),
+                    positions=np.vstack([*rows, np.zeros((0, 2))])
                 ).partition([len(r) for r in rows]),
             )
 
@@ -325,16 +326,15 @@ class OptimCharts:
         )
         if start >= len(gens):
             return
+        if start == 0:
+            style = rr.LineStrips2D.from_fields(colors=CURSOR, radii=_PT(0.75))
+            self.rec.log(f"{root}/cursor", style, static=True)
         xs = np.array([frame.place_x(g) for g in gens[start:]])
         strips = [np.array([[x, 0.0], [x, chart.HEIGHT]]) for x in xs]
         self.rec.send_columns(
             f"{root}/cursor",
             indexes=[_generations(self.generations[start:])],
-            columns=rr.LineStrips2D.columns(
-                strips=strips,
-                colors=np.full(len(strips), _rgba(CURSOR), np.uint32),
-                radii=np.full(len(strips), float(_PT(0.75)), np.float32),
-            ).partition([1] * len(strips)),
+            columns=rr.LineStrips2D.columns(strips=strips).partition([1] * len(strips)),
         )
         step = 1.0 if counts else chart.step_of(frame.y_ticks) / 10
         shown = [(g, v) for g, v in zip(gens[start:], values[start:], strict=True)]
