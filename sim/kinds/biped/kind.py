@@ -6,6 +6,7 @@ support polygon, the centre of mass, the planned ZMP and the measured centre of 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -13,9 +14,10 @@ import numpy as np
 
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
-from sim.core.kind import Cell, Kind, Plot, Policy, Simulated, Table, Views
+from sim.core.kind import Cell, Kind, Plot, Policy, Series, Simulated, State, Table, Views
 from sim.kinds.biped.config import BipedConfig
 from sim.kinds.biped.gait import PARAM_NAMES
+from sim.kinds.biped.model import JOINTS
 from sim.kinds.biped.problem import BipedProblem
 
 GROUND_RGBA = fg.color(0.45, 0.5, 0.45)
@@ -59,16 +61,37 @@ class BipedKind(Kind):
         self._model = self.problem.setup.model
 
     def views(self) -> Views:
+        """A 3D scene; lanes of the stance foot and the solution walked; joint angles and
+        torques per leg and torso; the work so far; the CoP against the planned ZMP."""
         root = self.state_topic.strip("/")
-        return Views(
-            scene="3d",
-            plots=(
-                Plot("joint angles [rad]", (f"{root}/q/**",)),
-                Plot("joint torques [N m]", (f"{root}/torque/**",)),
-                Plot("work so far [J]", (f"{root}/work",)),
-                Plot("CoP - planned ZMP in the stance foot [m]", (f"{root}/cop_error",)),
+        parts = {"left leg": range(0, 6), "right leg": range(6, 12), "torso": range(12, 14)}
+
+        def joints(leaf: str, title: str) -> list[Plot]:
+            return [
+                Plot(
+                    f"{part} {title}",
+                    tuple(
+                        Series(
+                            f"{root}/{leaf}/{j}", JOINTS[j].removeprefix("l_").removeprefix("r_")
+                        )
+                        for j in idx
+                    ),
+                )
+                for part, idx in parts.items()
+            ]
+
+        lanes = (Series(f"{root}/stance", "stance foot"), Series(f"{root}/solution", "solution"))
+        plots = (
+            Plot("stance foot, solution walked", lanes, states=(State("*", "{name}: {value}"),)),
+            *joints("q", "joint angles [rad]"),
+            *joints("torque", "joint torques [N m]"),
+            Plot("work so far [J]", (Series(f"{root}/work", "sum of |tau theta_dot| dt"),)),
+            Plot(
+                "CoP - planned ZMP in the stance foot [m]",
+                (Series(f"{root}/cop_error", "|CoP - ZMP|"),),
             ),
         )
+        return replace(super().views(), scene="3d", plots=plots)
 
     def static_frames(self) -> list[Frame]:
         """The ground the robot walks on (the triangles Exudyn's feet touch)."""

@@ -6,6 +6,7 @@ its own frame `rover`, wheels, traction and normal-force arrows at the contacts)
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +14,7 @@ import numpy as np
 
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
-from sim.core.kind import Cell, Column, Kind, Plot, Policy, Simulated, Table, Views
+from sim.core.kind import Cell, Column, Kind, Plot, Policy, Series, Simulated, State, Table, Views
 from sim.core.transforms import quat_from_rpy, quat_multiply
 from sim.kinds.rover.config import OBJECTIVE_NAMES, RoverConfig
 from sim.kinds.rover.problem import WEIGHT_NAMES, RoverProblem
@@ -61,16 +62,25 @@ class RoverKind(Kind):
 
     # -- frames ----------------------------------------------------------------------------
     def views(self) -> Views:
+        """A 3D scene; the solution driven as a lane; per wheel (A1..A6: front, middle, rear,
+        left then right) its speed, traction, normal force and motor torque."""
         root = self.state_topic.strip("/")
-        return Views(
-            scene="3d",
-            plots=(
-                Plot("wheel speeds [rad/s]", (f"{root}/wheels/omega/**",)),
-                Plot("traction [N]", (f"{root}/wheels/traction/**",)),
-                Plot("normal forces [N]", (f"{root}/wheels/normal/**",)),
-                Plot("motor torques [N m]", (f"{root}/wheels/torque/**",)),
+
+        def wheels(leaf: str, title: str) -> Plot:
+            return Plot(title, (Series(f"{root}/wheels/{leaf}/*", "A{0}"),))
+
+        plots = (
+            Plot(
+                "solution driven",
+                (Series(f"{root}/solution", "solution"),),
+                states=(State("*", "solution {value}"),),
             ),
+            wheels("omega", "wheel speeds [rad/s]"),
+            wheels("traction", "traction [N]"),
+            wheels("normal", "normal forces [N]"),
+            wheels("torque", "motor torques [N m]"),
         )
+        return replace(super().views(), scene="3d", plots=plots)
 
     def _ground(self, xy: np.ndarray) -> np.ndarray:
         """Terrain height at points (k, 2), rocks included."""
