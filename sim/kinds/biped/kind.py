@@ -100,7 +100,9 @@ class BipedKind(Kind):
         c = self.config
         ground = make_ground(c, c.verify.steps)
         points, tris = ground.points, ground.triangles
-        if ground.kind != "stairs":  # a strip along the walk, not the whole plane Exudyn has
+        if ground.kind == "stairs":  # the same treads, as wide as the strip below
+            points = points * np.array([1.0, 0.5 * GROUND_WIDTH / np.abs(points[:, 1]).max(), 1.0])
+        else:  # a strip along the walk, not the whole plane Exudyn has
             x0, x1 = -0.4, (c.verify.steps + 1) * c.gait.step_length + 0.4
             h = np.tan(ground.slope)
             w = 0.5 * GROUND_WIDTH

@@ -62,12 +62,12 @@ class RoverKind(Kind):
 
     # -- frames ----------------------------------------------------------------------------
     def views(self) -> Views:
-        """A 3D scene; the solution driven as a lane; per wheel (A1..A6: front, middle, rear,
+        """A 3D scene; the solution driven as a lane; per wheel (0..5: front, middle, rear axle,
         left then right) its speed, traction, normal force and motor torque."""
         root = self.state_topic.strip("/")
 
         def wheels(leaf: str, title: str) -> Plot:
-            return Plot(title, (Series(f"{root}/wheels/{leaf}/*", "A{0}"),))
+            return Plot(title, (Series(f"{root}/wheels/{leaf}/*", "wheel {0}"),))
 
         plots = (
             Plot(
