@@ -297,6 +297,130 @@ def _run_with_progress(config, options):
         raise _fail(f"run failed: {type(exc).__name__}: {exc}") from None
 
 
+@app.command()
+def sweep(
+    file: Annotated[Path, typer.Argument(help="scenario file")],
+    grid: Annotated[
+        list[str] | None, typer.Option(help="a.b=v1,v2,...: every combination of the values")
+    ] = None,
+    random: Annotated[
+        int | None, typer.Option(help="N points drawn in the --range box", min=1)
+    ] = None,
+    range_: Annotated[
+        list[str] | None, typer.Option("--range", help="a.b=lo:hi, with --random N")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="seed of the --random draw")] = 0,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="override a field at every point: a.b=value")
+    ] = None,
+    workers: Annotated[int, typer.Option(help="local worker processes", min=1, max=256)] = 1,
+    dask: Annotated[
+        str | None, typer.Option(help="run on a Dask cluster: scheduler address, tcp://HOST:PORT")
+    ] = None,
+    out_dir: Annotated[
+        Path | None, typer.Option("--out", help="sweep folder (default: runs/<name>-sweep-<hash>)")
+    ] = None,
+    runs_dir: Annotated[Path, typer.Option(help="parent folder of sweep folders")] = Path("runs"),
+    mcap: Annotated[
+        bool, typer.Option("--mcap/--no-mcap", help="each point's recording.mcap")
+    ] = True,
+    rerun: Annotated[bool, typer.Option("--rerun/--no-rerun", help="each point's .rrd")] = False,
+    plots: Annotated[bool, typer.Option("--plots/--no-plots", help="each point's pictures")] = True,
+    zenoh: Annotated[
+        str | None,
+        typer.Option(help="publish each finished point on cosim/<sweep_id>/sweep/point"),
+    ] = None,
+    zenoh_config: ZenohConfigOption = None,
+) -> None:
+    """Run the scenario at every point of a grid or a random draw: a run folder per point and
+    one table (sweep.parquet, sweep.csv); started again, it skips the points already done."""
+    from tools import sweep as sw
+
+    try:
+        if (grid is None) == (random is None):
+            raise sw.SweepError("give --grid a.b=v1,v2 (repeatable) or --random N with --range")
+        if random is not None:
+            if not range_:
+                raise sw.SweepError("--random N needs --range a.b=lo:hi")
+            points = sw.random_points(random, [sw.parse_range(r) for r in range_], seed)
+        else:
+            if range_:
+                raise sw.SweepError("--range goes with --random N, not --grid")
+            points = sw.grid_points([sw.parse_grid(g) for g in grid or []])
+        plan = sw.plan_sweep(
+            file,
+            points,
+            overrides=list(set_ or []),
+            out=out_dir,
+            runs_dir=runs_dir,
+            mcap=mcap,
+            rerun=rerun,
+            plots=plots,
+        )
+    except ScenarioError as exc:
+        raise _scenario_error(exc) from None
+    except sw.SweepError as exc:
+        raise _fail(str(exc), EXIT_BAD_INPUT) from None
+    where = f"Dask at {dask}" if dask else f"{workers} local worker(s)"
+    err.print(
+        f"sweep {plan.sweep_id}: {len(plan.jobs)} points, {len(plan.done)} done already, "
+        f"on {where}; folder {plan.sweep_dir}",
+        highlight=False,
+    )
+    publish, opened, sink = None, None, None
+    if zenoh:
+        from bridge.zenoh_session import open_session
+        from bridge.zenoh_sink import ZenohSink
+        from sim.core.frames import Frame
+
+        with _zenoh_input():
+            opened = open_session(zenoh, zenoh_config)
+        sink = ZenohSink(opened.session, plan.sweep_id)
+        err.print(f"zenoh: points on cosim/{plan.sweep_id}/sweep/point", highlight=False)
+
+        def publish(row) -> None:
+            sink.write(Frame(sw.ZENOH_TOPIC, "cosim.SweepPoint", int(row["point"]), row))
+
+    bar = _progress_bar()
+    task = bar.add_task("sweep", total=len(plan.jobs))
+    failed = [0]
+
+    def on_row(row, done, total) -> None:
+        if row.get("status") != "ok":
+            failed[0] += 1
+            if not row.get("skipped"):
+                err.print(
+                    f"point {row['point']} ({row['folder']}): {row['status']}: {row['error']}",
+                    highlight=False,
+                    markup=False,
+                )
+        bar.update(
+            task,
+            completed=done,
+            description=f"sweep ({failed[0]} failed)" if failed[0] else "sweep",
+        )
+
+    try:
+        with bar:
+            rows = sw.run_sweep(plan, workers=workers, dask=dask, on_row=on_row, publish=publish)
+    except KeyboardInterrupt:
+        err.print("interrupted: the table holds the points done; run again to resume")
+        raise typer.Exit(EXIT_INTERRUPTED) from None
+    except OSError as exc:  # a Dask scheduler that is not there
+        raise _fail(f"sweep: {exc}") from None
+    finally:
+        if sink is not None:
+            sink.close()
+        if opened is not None:
+            opened.close()
+    ok = sum(r.get("status") == "ok" for r in rows)
+    out.print(
+        f"{ok} of {len(rows)} points ok; table {plan.sweep_dir / 'sweep.parquet'} (and .csv), "
+        f"picture {plan.sweep_dir / 'sweep.png'}",
+        highlight=False,
+    )
+
+
 def _mcap_of(path: Path) -> Path:
     if path.is_dir():
         path = path / "recording.mcap"

@@ -1,0 +1,405 @@
+"""`cosim sweep`: one scenario run at many points of its parameters, each point a normal run.
+
+A point is a list of `--set` overrides (`terrain.angle=0.1`, ...); each is run by
+`tools.runner.run_config` into its own run folder `<sweep>/pNNNN` (so every kind works, and
+each point's folder is what `cosim run` writes), and gives one row of the sweep table
+(`sweep.parquet`, `sweep.csv`): the point's parameters, its status (ok, failed, invalid) and
+error, the best value of each objective among the feasible solutions, a digest of its
+result.json less timing (`result_hash`: equal runs, equal digests), and timing.
+
+Where the points run:
+
+- locally, in-process with `workers=1`, else in a `concurrent.futures.ProcessPoolExecutor` of
+  `workers` spawned processes;
+- on an existing Dask distributed cluster (`dask.distributed.Client(address)`, futures
+  streamed back with `as_completed`): the workers need the sweep folder (and the scenario's
+  folder, for files it names) on a file system they share with this process.
+
+A point's run depends only on the scenario, its overrides and the seed, never on which
+worker ran it or in what order: the table of a Dask sweep equals the local one's except the
+timing columns (`TIMING_COLUMNS`). A sweep started again in the same folder skips the points
+whose run folder completed (a `.partial` one is run again), so an interrupted sweep resumes.
+The folder is named after a hash of the scenario and the points, so the same command finds
+the same folder again.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import os
+import shutil
+import socket
+import time
+from collections.abc import Callable, Iterable
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+ROW_FILE = "sweep_row.json"
+MANIFEST = "sweep.json"
+#: columns that differ between two sweeps of the same points (where and how fast they ran)
+TIMING_PREFIX = "time."
+TIMING_COLUMNS = ("worker",)
+#: topic of the finished points over Zenoh: cosim/<sweep_id>/sweep/point
+ZENOH_TOPIC = "/sweep/point"
+
+
+class SweepError(ValueError):
+    """Bad sweep arguments (a grid that does not parse, a folder holding another sweep)."""
+
+
+# -- the points --------------------------------------------------------------------------
+def _value(text: str, option: str) -> Any:
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise SweepError(f"{option}: {text!r} is not a YAML value ({exc})") from None
+
+
+def parse_grid(text: str) -> tuple[str, list[Any]]:
+    """`a.b=v1,v2,...` -> ("a.b", [v1, v2, ...]); each value read as YAML (numbers, words)."""
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    if not sep or not key or not raw.strip():
+        raise SweepError(f"--grid {text}: expected a.b=v1,v2,...")
+    values = [_value(v.strip(), f"--grid {text}") for v in raw.split(",") if v.strip()]
+    if not values:
+        raise SweepError(f"--grid {text}: no values")
+    return key, values
+
+
+def parse_range(text: str) -> tuple[str, float, float]:
+    """`a.b=lo:hi` -> ("a.b", lo, hi) with lo < hi."""
+    key, sep, raw = text.partition("=")
+    key = key.strip()
+    lo_text, colon, hi_text = raw.partition(":")
+    try:
+        lo, hi = float(lo_text), float(hi_text)
+    except ValueError:
+        lo = hi = float("nan")
+    if not sep or not key or not colon or not (lo < hi):
+        raise SweepError(f"--range {text}: expected a.b=lo:hi with lo < hi")
+    return key, lo, hi
+
+
+def grid_points(grids: list[tuple[str, list[Any]]]) -> list[dict[str, Any]]:
+    """Every combination, the last --grid varying fastest."""
+    keys = [k for k, _ in grids]
+    if len(set(keys)) != len(keys):
+        raise SweepError("a parameter is given twice")
+    return [
+        dict(zip(keys, combo, strict=True)) for combo in itertools.product(*(v for _, v in grids))
+    ]
+
+
+def random_points(
+    n: int, ranges: list[tuple[str, float, float]], seed: int
+) -> list[dict[str, Any]]:
+    """n points drawn uniformly in the ranges from `numpy.random.default_rng(seed)`."""
+    keys = [k for k, _, _ in ranges]
+    if len(set(keys)) != len(keys):
+        raise SweepError("a parameter is given twice")
+    rng = np.random.default_rng(seed)
+    lo = np.array([r[1] for r in ranges])
+    hi = np.array([r[2] for r in ranges])
+    draws = lo + (hi - lo) * rng.random((n, len(ranges)))
+    return [{k: float(v) for k, v in zip(keys, row, strict=True)} for row in draws]
+
+
+def overrides_of(params: dict[str, Any]) -> list[str]:
+    """A point's parameters as `--set` overrides (values as YAML, so lists and words work)."""
+    return [f"{k}={json.dumps(v)}" for k, v in params.items()]
+
+
+# -- one point ---------------------------------------------------------------------------
+@dataclass(frozen=True)
+class PointJob:
+    """Everything a worker needs to run one point (plain data: it is pickled to workers)."""
+
+    index: int
+    params: dict[str, Any]
+    scenario_text: str
+    scenario_file: str
+    scenario_dir: str | None
+    overrides: tuple[str, ...]  # the sweep's own --set, then the point's
+    run_dir: str
+    mcap: bool = True
+    rerun: bool = False
+    plots: bool = True
+
+
+def _best(result: dict[str, Any], senses: dict[str, str]) -> dict[str, Any]:
+    """Best value of each objective among the feasible solutions (None if there is none)."""
+    out: dict[str, Any] = {}
+    feasible = [s for s in result.get("solutions", []) if s.get("feasible")]
+    for name, sense in senses.items():
+        vals = [s["objectives"][name] for s in feasible if name in s.get("objectives", {})]
+        out[f"best.{name}"] = (max(vals) if sense == "max" else min(vals)) if vals else None
+    return out
+
+
+def run_point(job: PointJob) -> dict[str, Any]:
+    """Run one point into `job.run_dir` and return its row; never raises for a bad point (the
+    row carries status and error). Safe to call in any process: imports happen here."""
+    from sim.core.scenario import ScenarioError, parse_scenario
+    from tools.runner import RunOptions, run_config
+
+    t0, c0 = time.perf_counter(), time.process_time()
+    row: dict[str, Any] = {"point": job.index, "folder": Path(job.run_dir).name, **job.params}
+    row |= {"status": "ok", "error": None, "feasible": None, "solutions": None}
+    row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
+    run_dir = Path(job.run_dir)
+    partial = run_dir.with_name(run_dir.name + ".partial")
+    try:
+        config = parse_scenario(
+            job.scenario_text, job.scenario_file, list(job.overrides), job.scenario_dir
+        )
+    except ScenarioError as exc:
+        return row | {"status": "invalid", "error": str(exc)} | _timing(t0, c0, {})
+    if partial.exists():  # an interrupted or failed try: run it again
+        shutil.rmtree(partial)
+    options = RunOptions(out=run_dir, mcap=job.mcap, rerun=job.rerun, plots=job.plots)
+    try:
+        outcome = run_config(config, options)
+    except KeyboardInterrupt:
+        raise
+    except BaseException as exc:
+        return (
+            row
+            | {"status": "failed", "error": f"{type(exc).__name__}: {exc}"}
+            | _timing(t0, c0, {})
+        )
+    result = outcome.result
+    problem = outcome.kind.problem
+    senses = {o.name: o.sense for o in problem.objectives} if problem is not None else {}
+    sols = result.get("solutions", [])
+    row |= _best(result, senses)
+    row["feasible"] = any(s.get("feasible") for s in sols)
+    row["solutions"] = len(sols)
+    verified = [s["verification"].get("passed") for s in sols if s.get("verification")]
+    row["passed"] = (all(v is True for v in verified)) if verified else None
+    row["result_hash"] = result_hash(result)
+    row |= _timing(t0, c0, result.get("timing", {}))
+    (run_dir / ROW_FILE).write_text(json.dumps(row, indent=1, allow_nan=False) + "\n")
+    return row
+
+
+def result_hash(result: dict[str, Any]) -> str:
+    """A digest of result.json less its timing: equal for two runs of one point (same
+    scenario, overrides and seed), wherever they ran."""
+    kept = {k: v for k, v in result.items() if k != "timing"}
+    blob = json.dumps(kept, sort_keys=True, allow_nan=False, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _timing(t0: float, c0: float, timing: dict[str, float]) -> dict[str, Any]:
+    out = {f"{TIMING_PREFIX}{k}": float(v) for k, v in sorted(timing.items())}
+    out[f"{TIMING_PREFIX}wall_s"] = time.perf_counter() - t0
+    out[f"{TIMING_PREFIX}cpu_s"] = time.process_time() - c0
+    return out
+
+
+# -- the sweep ---------------------------------------------------------------------------
+@dataclass
+class SweepPlan:
+    sweep_dir: Path
+    sweep_id: str
+    jobs: list[PointJob]
+    done: dict[int, dict[str, Any]] = field(default_factory=dict)  # rows of completed points
+
+    @property
+    def todo(self) -> list[PointJob]:
+        return [j for j in self.jobs if j.index not in self.done]
+
+
+def sweep_hash(scenario_text: str, overrides: list[str], points: list[dict[str, Any]]) -> str:
+    blob = json.dumps([scenario_text, overrides, points], sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:10]
+
+
+def plan_sweep(
+    scenario: Path,
+    points: list[dict[str, Any]],
+    *,
+    overrides: list[str] | None = None,
+    out: Path | None = None,
+    runs_dir: Path = Path("runs"),
+    mcap: bool = True,
+    rerun: bool = False,
+    plots: bool = True,
+) -> SweepPlan:
+    """The sweep folder (made or found again) and the points still to run. The scenario is
+    validated once with the sweep's own overrides; each point is validated by its worker (a
+    point whose values the schema refuses is a row of status 'invalid')."""
+    from sim.core.scenario import load_scenario
+
+    if not points:
+        raise SweepError("no points: give --grid or --random N with --range")
+    overrides = list(overrides or [])
+    config = load_scenario(scenario, overrides)  # ScenarioError: the caller reports it
+    text = scenario.read_text()
+    digest = sweep_hash(text, overrides, points)
+    sweep_id = f"{config.name}-sweep-{digest}"
+    sweep_dir = Path(out) if out is not None else Path(runs_dir) / sweep_id
+    manifest = {
+        "sweep_id": sweep_id,
+        "scenario": str(scenario),
+        "hash": digest,
+        "overrides": overrides,
+        "points": points,
+    }
+    found = sweep_dir / MANIFEST
+    if found.is_file():
+        old = json.loads(found.read_text())
+        if old.get("hash") != digest:
+            raise SweepError(
+                f"{sweep_dir} holds another sweep ({old.get('sweep_id')}); give a new --out"
+            )
+        sweep_id = old["sweep_id"]
+    elif sweep_dir.exists() and any(sweep_dir.iterdir()):
+        raise SweepError(f"{sweep_dir} exists and is not a sweep folder")
+    sweep_dir.mkdir(parents=True, exist_ok=True)
+    found.write_text(json.dumps(manifest, indent=1, default=str) + "\n")
+    width = max(4, len(str(len(points) - 1)))
+    jobs, done = [], {}
+    for i, params in enumerate(points):
+        run_dir = (sweep_dir / f"p{i:0{width}d}").resolve()
+        job = PointJob(
+            index=i,
+            params=params,
+            scenario_text=text,
+            scenario_file=str(scenario),
+            scenario_dir=str(scenario.resolve().parent),
+            overrides=tuple(overrides + overrides_of(params)),
+            run_dir=str(run_dir),
+            mcap=mcap,
+            rerun=rerun,
+            plots=plots,
+        )
+        jobs.append(job)
+        row_file = run_dir / ROW_FILE
+        if row_file.is_file():
+            done[i] = json.loads(row_file.read_text())
+        elif run_dir.exists():  # completed but its row never written: run again
+            shutil.rmtree(run_dir)
+    return SweepPlan(sweep_dir=sweep_dir, sweep_id=sweep_id, jobs=jobs, done=done)
+
+
+OnRow = Callable[[dict[str, Any], int, int], None]
+
+
+def _local(jobs: list[PointJob], workers: int) -> Iterable[dict[str, Any]]:
+    if workers <= 1:
+        for job in jobs:
+            yield run_point(job)
+        return
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
+    futures = {pool.submit(run_point, job): job for job in jobs}
+    try:
+        for fut in as_completed(futures):
+            yield _collect(fut, futures[fut])
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _dask(jobs: list[PointJob], address: str) -> Iterable[dict[str, Any]]:
+    from dask.distributed import Client
+    from dask.distributed import as_completed as dask_completed
+
+    with Client(address) as client:
+        futures = client.map(run_point, jobs, pure=False)
+        by_key = {f.key: job for f, job in zip(futures, jobs, strict=True)}
+        try:
+            for fut in dask_completed(futures):
+                yield _collect(fut, by_key[fut.key])
+        finally:
+            client.cancel(futures)
+
+
+def _collect(fut: Any, job: PointJob) -> dict[str, Any]:
+    """A finished future's row; a worker that died gives a failed row naming why."""
+    try:
+        return fut.result()
+    except Exception as exc:
+        row = {"point": job.index, "folder": Path(job.run_dir).name, **job.params}
+        return row | {"status": "failed", "error": f"worker: {type(exc).__name__}: {exc}"}
+
+
+def run_sweep(
+    plan: SweepPlan,
+    *,
+    workers: int = 1,
+    dask: str | None = None,
+    on_row: OnRow | None = None,
+    publish: Callable[[dict[str, Any]], None] | None = None,
+) -> list[dict[str, Any]]:
+    """Run the points still to do; every finished point goes to `on_row(row, done, total)`
+    and `publish(row)`; the table and the picture are written at the end, and also when the
+    sweep is interrupted (Ctrl-C: the rows so far)."""
+    rows = dict(plan.done)
+    total = len(plan.jobs)
+    if on_row is not None:
+        for row in sorted(rows.values(), key=lambda r: r["point"]):
+            on_row(row | {"skipped": True}, len(rows), total)
+    todo = plan.todo
+    stream = _dask(todo, dask) if dask else _local(todo, workers)
+    try:
+        for row in stream:
+            rows[row["point"]] = row
+            if publish is not None:
+                publish(row)
+            if on_row is not None:
+                on_row(row, len(rows), total)
+    finally:
+        ordered = [rows[i] for i in sorted(rows)]
+        write_table(plan.sweep_dir, ordered)
+        if ordered:
+            from tools.sweep_plot import sweep_figure
+
+            params = list(plan.jobs[0].params) if plan.jobs else []
+            sweep_figure(plan.sweep_dir / "sweep.png", ordered, params)
+    return [rows[i] for i in sorted(rows)]
+
+
+def table(rows: list[dict[str, Any]]):
+    """The rows as a pandas DataFrame, point order, columns: point, folder, parameters,
+    status, error, objectives, the rest, timing last."""
+    import pandas as pd
+
+    df = pd.DataFrame(rows).sort_values("point").reset_index(drop=True)
+    if "skipped" in df:
+        df = df.drop(columns="skipped")
+    for c in df.columns:  # a column of mixed types (0.1 and "bad"): text, for parquet
+        kinds = {type(v) for v in df[c] if v is not None and v == v}
+        if len(kinds) > 1 and not kinds <= {int, float, bool}:
+            df[c] = df[c].map(lambda v: v if v is None or v != v else str(v))
+    timing = [c for c in df.columns if c.startswith(TIMING_PREFIX) or c in TIMING_COLUMNS]
+    rest = [c for c in df.columns if c not in timing]
+    return df[rest + sorted(timing)]
+
+
+def write_table(sweep_dir: Path, rows: list[dict[str, Any]]) -> None:
+    """sweep.parquet and sweep.csv (written next to each other, each atomically)."""
+    if not rows:
+        return
+    df = table(rows)
+    for name, write in (
+        ("sweep.parquet", lambda p: df.to_parquet(p, index=False)),
+        ("sweep.csv", lambda p: df.to_csv(p, index=False)),
+    ):
+        tmp = sweep_dir / (name + ".tmp")
+        write(tmp)
+        os.replace(tmp, sweep_dir / name)
+
+
+def without_timing(df):
+    """The table less the columns that depend on where and how fast points ran."""
+    drop = [c for c in df.columns if c.startswith(TIMING_PREFIX) or c in TIMING_COLUMNS]
+    return df.drop(columns=drop)
