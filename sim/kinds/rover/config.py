@@ -32,13 +32,12 @@ from sim.core.config import (
     ScenarioBase,
     VerifyBase,
 )
+from sim.core.heightmap import MAX_GRID, HeightmapFile, read_heightmap
 from sim.core.kind import LockStepSpec
 
 Strict = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 Length = Annotated[float, Field(gt=0, le=1000, description="m")]
 XY = tuple[float, float]
-#: largest heightmap side, samples (a 4096 x 4096 float64 grid is 128 MB)
-MAX_GRID = 4096
 #: largest (rate x step) of the model's fastest parts that explicit Euler takes (see
 #: RoverConfig._check_step); 1e-3 s with the defaults is at 0.34
 STABLE = 0.6
@@ -50,17 +49,6 @@ def _ordered(v: XY, field: str) -> XY:
     if v[0] > v[1]:
         raise FieldValueError(field, f"lower {v[0]:g} is above upper {v[1]:g}")
     return v
-
-
-class HeightmapFile(BaseModel):
-    """A heightmap next to the scenario: `.npy` (2D array, row index = y, metres times
-    `height_scale`) or a greyscale `.png` (top row = largest y, white = `height_scale` m)."""
-
-    model_config = Strict
-    file: str = Field(min_length=1, max_length=255, description="path relative to the scenario")
-    height_scale: float = Field(
-        default=1.0, gt=0, le=1e4, description="m per unit (npy), m at white (png)"
-    )
 
 
 class RandomFeatures(BaseModel):
@@ -405,7 +393,7 @@ class RoverConfig(ScenarioBase):
                 raise FieldValueError(
                     "terrain.size", "follows from the heightmap's shape x resolution; leave it out"
                 )
-            self._heightmap = _read_heightmap(t.heightmap, self._scenario_dir)
+            self._heightmap = read_heightmap(t.heightmap, self._scenario_dir)
         elif t.size is None:
             raise FieldValueError("terrain.size", "needed without a heightmap file")
         sx, sy = self.extent
@@ -524,64 +512,6 @@ class RoverConfig(ScenarioBase):
     def heightmap(self) -> np.ndarray | None:
         """The file's heights in metres (row index = y), as validated; None if procedural."""
         return self._heightmap
-
-
-def _read_heightmap(spec: HeightmapFile, folder: Path | None) -> np.ndarray:
-    field = "terrain.heightmap.file"
-    if folder is None:
-        raise FieldValueError(
-            field, "heightmap files need a scenario file on disk (no folder here)"
-        )
-    rel = Path(spec.file)
-    if rel.is_absolute():
-        raise FieldValueError(field, "must be relative to the scenario's folder")
-    base = Path(folder).resolve()
-    path = (base / rel).resolve()
-    if not path.is_relative_to(base):
-        raise FieldValueError(field, "must lie in the scenario's folder or below it")
-    if not path.is_file():
-        raise FieldValueError(field, f"no such file: {spec.file} (relative to the scenario)")
-    suffix = path.suffix.lower()
-    try:
-        if suffix == ".npy":
-            data = np.load(path, allow_pickle=False)
-        elif suffix == ".png":
-            data = _read_png(path)
-        else:
-            raise FieldValueError(field, f"unknown format {suffix!r}: use .npy or .png")
-    except FieldValueError:
-        raise
-    except Exception as exc:  # numpy and Pillow raise many kinds on a damaged file
-        raise FieldValueError(field, f"cannot read {spec.file}: {exc}") from None
-    data = np.asarray(data)
-    if data.ndim != 2 or not np.issubdtype(data.dtype, np.number):
-        raise FieldValueError(
-            field, f"needs a 2D numeric array, got shape {data.shape} {data.dtype}"
-        )
-    if min(data.shape) < 8 or max(data.shape) > MAX_GRID:
-        raise FieldValueError(field, f"shape {data.shape}: each side must be 8..{MAX_GRID}")
-    data = data.astype(float)
-    if not np.all(np.isfinite(data)):
-        raise FieldValueError(field, "contains NaN or infinite heights")
-    return data * spec.height_scale
-
-
-def _read_png(path: Path) -> np.ndarray:
-    """Greyscale PNG as heights in [0, 1], flipped so that row 0 is y = 0."""
-    from PIL import Image  # Pillow comes with matplotlib
-
-    with Image.open(path) as img:
-        if img.format != "PNG":
-            raise FieldValueError("terrain.heightmap.file", f"not a PNG file ({img.format})")
-        if img.mode in ("I;16", "I;16B", "I;16L", "I"):
-            arr = np.asarray(img, dtype=float) / 65535.0
-        else:
-            grey = img.convert("RGB")
-            rgb = np.asarray(grey, dtype=float)
-            if np.ptp(rgb, axis=2).max() > 1:
-                raise FieldValueError("terrain.heightmap.file", "PNG is not greyscale")
-            arr = rgb[..., 0] / 255.0
-    return arr[::-1].copy()
 
 
 def grid_shape(config: RoverConfig) -> tuple[int, int]:

@@ -23,7 +23,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
+from sim.core.heightmap import GridSampler, Mesh, mesh
 from sim.kinds.rover.config import RoverConfig, grid_shape
+
+__all__ = ["GridSampler", "Mesh", "Terrain", "build_terrain", "derive", "mesh"]
 
 #: rocks keep this far (m) beyond the rover's reach from the start and the goal
 ROCK_KEEP_OUT = 0.5
@@ -80,40 +83,6 @@ class Terrain:
             a = getattr(self, n)
             chans.append(a[..., None] if a.ndim == 2 else a)
         return GridSampler(np.concatenate(chans, axis=-1), self.resolution)
-
-
-class GridSampler:
-    """Bilinear lookups of a (ny, nx, C) stack of maps at many points at once; points are
-    clamped to the grid (the callers test `Terrain.inside` themselves)."""
-
-    def __init__(self, stack: np.ndarray, resolution: float):
-        self.stack = np.ascontiguousarray(stack, dtype=float)
-        self.ny, self.nx, self.c = self.stack.shape
-        self.inv = 1.0 / resolution
-        self.flat = self.stack.reshape(-1, self.c)
-
-    def __call__(self, xy: np.ndarray) -> np.ndarray:
-        """Values (..., C) at points (..., 2)."""
-        u = xy[..., 0] * self.inv
-        v = xy[..., 1] * self.inv
-        np.maximum(u, 0.0, out=u)
-        np.minimum(u, self.nx - 1.000001, out=u)
-        np.maximum(v, 0.0, out=v)
-        np.minimum(v, self.ny - 1.000001, out=v)
-        i = u.astype(np.intp)
-        j = v.astype(np.intp)
-        fu = (u - i)[..., None]
-        fv = (v - j)[..., None]
-        k = j * self.nx + i
-        f = self.flat
-        a = f[k]
-        b = f[k + 1]
-        c = f[k + self.nx]
-        d = f[k + self.nx + 1]
-        a += (b - a) * fu
-        c += (d - c) * fu
-        a += (c - a) * fv
-        return a
 
 
 # -- building -------------------------------------------------------------------------------
@@ -235,59 +204,3 @@ def _rocks(config: RoverConfig, rng: np.random.Generator) -> np.ndarray:
         out.append((float(c[0]), float(c[1]), r))
         placed += 1
     return np.array(out, float).reshape(-1, 3)
-
-
-# -- meshes ---------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Mesh:
-    """The surface as triangles (the one Exudyn's wheels touch): vertices (rows * cols, 3) on a
-    grid, counter-clockwise triangles (normals up) split along each cell's a-c diagonal."""
-
-    points: np.ndarray
-    triangles: np.ndarray
-    xs: np.ndarray
-    ys: np.ndarray
-
-    def height(self, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Height (k,) and upward unit normal (k, 3) of the piecewise-linear surface at (k, 2)."""
-        xs, ys = self.xs, self.ys
-        n, m = len(xs), len(ys)
-        i = np.clip(np.searchsorted(xs, xy[:, 0], side="right") - 1, 0, n - 2)
-        j = np.clip(np.searchsorted(ys, xy[:, 1], side="right") - 1, 0, m - 2)
-        dx = xs[i + 1] - xs[i]
-        dy = ys[j + 1] - ys[j]
-        u = (xy[:, 0] - xs[i]) / dx
-        v = (xy[:, 1] - ys[j]) / dy
-        z = self.points[:, 2].reshape(m, n)
-        za, zb = z[j, i], z[j, i + 1]
-        zc, zd = z[j + 1, i + 1], z[j + 1, i]
-        lower = u >= v  # triangle (a, b, c) below the diagonal a-c, else (a, c, d)
-        h = np.where(lower, za + u * (zb - za) + v * (zc - zb), za + u * (zc - zd) + v * (zd - za))
-        gx = np.where(lower, (zb - za) / dx, (zc - zd) / dx)
-        gy = np.where(lower, (zc - zb) / dy, (zd - za) / dy)
-        nrm = np.column_stack([-gx, -gy, np.ones_like(gx)])
-        return h, nrm / np.linalg.norm(nrm, axis=1, keepdims=True)
-
-
-def mesh(terrain: Terrain, spacing: float | None = None) -> Mesh:
-    """The surface every `spacing` m (rounded to a multiple of the grid's; default the grid)."""
-    stride = 1 if spacing is None else max(1, round(spacing / terrain.resolution))
-    z = terrain.heights
-    ny, nx = z.shape
-    jj = _strided(ny, stride)
-    ii = _strided(nx, stride)
-    zz = z[np.ix_(jj, ii)]
-    xs, ys = ii * terrain.resolution, jj * terrain.resolution
-    X, Y = np.meshgrid(xs, ys)
-    pts = np.column_stack([X.ravel(), Y.ravel(), zz.ravel()])
-    m, n = zz.shape
-    idx = np.arange(m * n).reshape(m, n)
-    a, b = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
-    c, d = idx[1:, 1:].ravel(), idx[1:, :-1].ravel()
-    tris = np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
-    return Mesh(points=pts, triangles=tris, xs=xs.astype(float), ys=ys.astype(float))
-
-
-def _strided(n: int, stride: int) -> np.ndarray:
-    idx = np.arange(0, n, stride)
-    return idx if idx[-1] == n - 1 else np.append(idx, n - 1)
