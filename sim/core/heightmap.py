@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
+from sim.core import foxglove as fg
 from sim.core.config import FieldValueError
 from sim.core.files import scenario_file
 
@@ -169,3 +170,14 @@ def mesh(terrain, spacing: float | None = None) -> Mesh:
 def _strided(n: int, stride: int) -> np.ndarray:
     idx = np.arange(0, n, stride)
     return idx if idx[-1] == n - 1 else np.append(idx, n - 1)
+
+
+def height_colours(z: np.ndarray) -> list[dict[str, float]]:
+    """Low ground blue-green, high ground sand to white."""
+    s = (z - z.min()) / max(float(np.ptp(z)), 1e-9)
+    stops = np.array([[0.15, 0.35, 0.3], [0.45, 0.55, 0.3], [0.75, 0.65, 0.45], [0.95, 0.93, 0.9]])
+    pos = s * (len(stops) - 1)
+    i = np.minimum(pos.astype(int), len(stops) - 2)
+    f = (pos - i)[:, None]
+    rgb = stops[i] * (1 - f) + stops[i + 1] * f
+    return [fg.color(*c) for c in rgb]

@@ -13,6 +13,7 @@ import numpy as np
 
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
+from sim.core.heightmap import height_colours
 from sim.core.kind import Cell, Column, Kind, Plot, Policy, Simulated, Table, Views
 from sim.core.transforms import quat_from_rpy, quat_multiply
 from sim.kinds.rover.config import OBJECTIVE_NAMES, RoverConfig
@@ -37,17 +38,6 @@ LIFT = 0.05
 FORCE_SCALE = 0.01
 #: wheel axles: a cylinder's axis (z) turned onto the chassis' y axis
 AXLE = quat_from_rpy(np.pi / 2, 0.0, 0.0)
-
-
-def height_colours(z: np.ndarray) -> list[dict[str, float]]:
-    """Low ground blue-green, high ground sand to white."""
-    s = (z - z.min()) / max(float(np.ptp(z)), 1e-9)
-    stops = np.array([[0.15, 0.35, 0.3], [0.45, 0.55, 0.3], [0.75, 0.65, 0.45], [0.95, 0.93, 0.9]])
-    pos = s * (len(stops) - 1)
-    i = np.minimum(pos.astype(int), len(stops) - 2)
-    f = (pos - i)[:, None]
-    rgb = stops[i] * (1 - f) + stops[i + 1] * f
-    return [fg.color(*c) for c in rgb]
 
 
 class RoverKind(Kind):
