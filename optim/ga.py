@@ -151,3 +151,24 @@ def _final(algorithm, adapter: _Adapter, generations: int) -> GAResult:
         n_evals=adapter.n_evals,
         generations=generations,
     )
+
+
+def evaluate_seeds(problem: Problem, X: np.ndarray) -> GAResult:
+    """Given decisions (a kind's `Problem.warm_start`) as a GA result of zero generations:
+    evaluated once, in the GA's final order (feasible first, then the first objective)."""
+    X = np.atleast_2d(np.asarray(X, float))
+    if problem.xl is not None and problem.xu is not None:
+        X = np.clip(X, problem.xl, problem.xu)
+    ev = problem.evaluate(X)
+    G = ev.G if ev.G.size else np.zeros((len(X), 0))
+    feasible = ev.feasible
+    sign = -1.0 if problem.objectives[0].sense == "max" else 1.0
+    order = np.lexsort((sign * ev.F[:, 0], ~feasible))
+    return GAResult(
+        X=X[order],
+        F=np.asarray(ev.F, float)[order],
+        G=G[order],
+        feasible=feasible[order],
+        n_evals=len(X),
+        generations=0,
+    )

@@ -83,6 +83,11 @@ def refine(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Re
     g = ca.vertcat(nlp.g, no_worse)
     lbg = np.concatenate([nlp.lbg, np.full(len(objectives), -np.inf)])
     ubg = np.concatenate([nlp.ubg, smooth_seed - 1e-7 * scale])
+    if not bool(nlp.exact(nlp.w0[None]).feasible[0]):
+        # an infeasible seed (a warm start, a GA without a feasible solution) gives way to
+        # any feasible point (see below): "no worse" would forbid the feasible optimum when
+        # it costs more than the infeasible seed, and leave IPOPT an empty set
+        ubg[len(nlp.ubg) :] = np.inf
     solver = ca.nlpsol(
         "refine",
         "ipopt",

@@ -43,8 +43,11 @@ def optimise_step(
     on_generation: Callable[[GenerationReport], None] | None = None,
 ) -> StepSolution:
     """GA (config.ga, seed config.seed) then IPOPT (config.refine.max_iter); with a warm start
-    P the GA is skipped and IPOPT starts from it."""
+    P (given, or the learned model's of `gait.warm_start`) the GA is skipped and IPOPT starts
+    from it."""
     problem = problem or BipedProblem(config)
+    if warm_start is None:  # the config's own (gait.warm_start), if any
+        warm_start = problem.warm_start()
     timing: dict[str, float] = {}
     t0, c0 = time.perf_counter(), time.process_time()
     if warm_start is None:
@@ -58,7 +61,7 @@ def optimise_step(
         seed = np.asarray(res.X[0], float)
         seed_work, seed_feasible = float(res.F[0, 0]), bool(res.feasible[0])
     else:
-        seed = np.clip(np.asarray(warm_start, float), problem.xl, problem.xu)
+        seed = np.clip(np.asarray(warm_start, float).ravel(), problem.xl, problem.xu)
         ev = problem.evaluate(seed[None])
         seed_work, seed_feasible = float(ev.F[0, 0]), bool(ev.feasible[0])
     timing["ga_s"] = time.perf_counter() - t0

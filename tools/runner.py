@@ -21,7 +21,7 @@ import numpy as np
 from bridge.mcap_sink import McapSink
 from bridge.rerun_sink import RerunSink
 from bridge.sink import FanOut, Sink
-from optim.ga import GenerationReport, run_ga
+from optim.ga import GenerationReport, evaluate_seeds, run_ga
 from optim.refine import refine_stages
 from optim.select import hypervolume, spread, unique_rows
 from optim.single import SingleObjective
@@ -191,15 +191,22 @@ def _optimise(
     progress: Progress,
     timing: dict[str, float],
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[int], np.ndarray]:
-    """GA, then the IPOPT refinement of a spread of its feasible front (solutions in place)."""
+    """GA (or the kind's warm start, `Problem.warm_start`), then the IPOPT refinement of a
+    spread of its feasible front (solutions in place)."""
     t = time.perf_counter()
-    ga = run_ga(
-        problem,
-        population=config.ga.population,
-        generations=config.ga.generations,
-        seed=config.seed,
-        on_generation=on_generation,
-    )
+    seeds = problem.warm_start()
+    if seeds is None:
+        ga = run_ga(
+            problem,
+            population=config.ga.population,
+            generations=config.ga.generations,
+            seed=config.seed,
+            on_generation=on_generation,
+        )
+        first_stage = "ga"
+    else:  # the kind trusts these: no GA, they are refined as the GA's best would be
+        ga = evaluate_seeds(problem, seeds)
+        first_stage = "warm"
     timing["ga_s"] = time.perf_counter() - t
     timing["ga_evals"] = ga.n_evals
     last_gen = ga.generations
@@ -210,7 +217,7 @@ def _optimise(
         sol = {
             "objectives": _objectives(problem, ga.F[i]),
             "feasible": bool(ga.feasible[i]),
-            "stage": "ga",
+            "stage": first_stage,
         }
         sol |= problem.decode(ga.X[i])
         solutions.append(sol)
@@ -221,7 +228,7 @@ def _optimise(
             "/optim/solutions",
             "cosim.Solutions",
             last_gen,
-            {"stage": "ga", "solutions": solutions},
+            {"stage": first_stage, "solutions": solutions},
         )
     )
 

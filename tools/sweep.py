@@ -235,15 +235,25 @@ def plan_sweep(
     rerun: bool = False,
     plots: bool = True,
 ) -> SweepPlan:
-    """The sweep folder (made or found again) and the points still to run. The scenario is
-    validated once with the sweep's own overrides; each point is validated by its worker (a
-    point whose values the schema refuses is a row of status 'invalid')."""
-    from sim.core.scenario import load_scenario
+    """The sweep folder (made or found again) and the points still to run. The scenario
+    must validate at one point at least (its name names the folder; ScenarioError
+    otherwise, with the first point's issues); each point is validated by its worker (a point
+    whose values the schema refuses is a row of status 'invalid')."""
+    from sim.core.scenario import ScenarioError, load_scenario
 
     if not points:
         raise SweepError("no points: give --grid or --random N with --range")
     overrides = list(overrides or [])
-    config = load_scenario(scenario, overrides)  # ScenarioError: the caller reports it
+    config, first = None, None
+    for params in points:
+        try:
+            config = load_scenario(scenario, overrides + overrides_of(params))
+            break
+        except ScenarioError as exc:
+            first = first or exc
+    if config is None:
+        assert first is not None
+        raise first
     text = scenario.read_text()
     digest = sweep_hash(text, overrides, points)
     sweep_id = f"{config.name}-sweep-{digest}"

@@ -64,6 +64,17 @@ class Problem(ABC):
         """A CasADi formulation seeded at GA solution x, or None if the kind has none."""
         return None
 
+    def warm_start(self) -> np.ndarray | None:
+        """Decisions (k, n_var) the kind already trusts (a learned model's prediction, a
+        stored optimum), or None (the default): the GA searches.
+
+        When a kind gives them, the runner runs no GA: it evaluates these rows with
+        `evaluate`, keeps them as solutions of stage "warm" (in the GA's order: feasible
+        first, then by the first objective) and refines them with `refinement` exactly as it
+        would the GA's best. So a warm start costs k evaluations and the refinement, and a
+        config chooses it (e.g. the biped's `gait.warm_start`), not the runner."""
+        return None
+
 
 @dataclass
 class NLP:

@@ -59,13 +59,13 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
     assert set(result) >= {"scenario", "kind", "seed", "version", "status", "solutions", "timing"}
     _no_nan(result)
     stages = {s["stage"] for s in result["solutions"]}
-    assert result["solutions"] and stages <= {"ga", "refined", "given", "single", "exact"}
+    assert result["solutions"] and stages <= {"ga", "warm", "refined", "given", "single", "exact"}
     # every solution once; a refined one points at its GA seed
     keys = [json.dumps(s, sort_keys=True) for s in result["solutions"]]
     assert len(set(keys)) == len(keys)
     for s in result["solutions"]:
         if s["stage"] == "refined":
-            assert result["solutions"][s["seed_solution"]]["stage"] == "ga"
+            assert result["solutions"][s["seed_solution"]]["stage"] in ("ga", "warm")
     for name in ("scenario.yaml", "recording.mcap", "recording.rrd"):
         assert (run / name).stat().st_size > 0
     pictures = {

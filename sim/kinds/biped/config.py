@@ -8,9 +8,10 @@ y left, z up; every joint angle is zero with the robot standing straight, feet f
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, ValidationInfo, model_validator
 
 from sim.core.config import (
     ControllerConfig,
@@ -21,12 +22,15 @@ from sim.core.config import (
     ScenarioBase,
     VerifyBase,
 )
+from sim.core.files import scenario_file
 from sim.core.kind import LockStepSpec
 
 Strict = ConfigDict(extra="forbid", frozen=True)
 Mass = Annotated[float, Field(gt=0, le=1000, description="kg")]
 Length = Annotated[float, Field(gt=0, le=10, description="m")]
 Inertia = tuple[float, float, float] | None
+#: `gait.warm_start` names of the models trained on the shipped dataset (`learned.MODELS`)
+LEARNED_MODELS = ("mlp", "svr")
 
 
 class Link(BaseModel):
@@ -186,6 +190,14 @@ class Gait(BaseModel):
     min_normal_force: float = Field(
         default=0.1, ge=0, le=1, description="least normal ground force, share of the weight"
     )
+    warm_start: str | None = Field(
+        default=None,
+        min_length=1,
+        max_length=255,
+        description="start IPOPT from a learned gait instead of running the GA: 'mlp' or "
+        "'svr' (trained on the gait dataset shipped with the kind, sim/kinds/biped/data), or "
+        "a model file a run saved (gait_model.skops, relative to the scenario)",
+    )
 
 
 class WalkConfig(VerifyBase):
@@ -247,9 +259,14 @@ class BipedConfig(ScenarioBase):
     verify: WalkConfig = WalkConfig()
     controller: BipedController = BipedController()
 
+    _warm_start_file: Path | None = PrivateAttr(default=None)
+
     @model_validator(mode="after")
-    def _consistent(self) -> BipedConfig:
+    def _consistent(self, info: ValidationInfo) -> BipedConfig:
         r, g, t = self.robot, self.gait, self.terrain
+        if g.warm_start is not None and g.warm_start not in LEARNED_MODELS:
+            folder = (info.context or {}).get("scenario_dir")
+            self._warm_start_file = scenario_file(g.warm_start, folder, "gait.warm_start")
         if g.dense_factor % 2 == 0:
             raise FieldValueError("gait.dense_factor", "must be odd")
         rise = self.rise
@@ -318,6 +335,11 @@ class BipedConfig(ScenarioBase):
             observation_schema=lockstep.OBSERVATION,
             action_schema=lockstep.ACTION,
         )
+
+    @property
+    def warm_start_file(self) -> Path | None:
+        """The model file `gait.warm_start` names, resolved (None for 'mlp', 'svr' or none)."""
+        return self._warm_start_file
 
     @property
     def spacing(self) -> float:

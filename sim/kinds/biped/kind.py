@@ -188,7 +188,17 @@ class BipedKind(Kind):
 
     def describe(self) -> dict[str, Any]:
         c = self.config
-        return {
+        facts: dict[str, Any] = {}
+        model = self.problem.learned_model
+        if model is not None:
+            from sim.kinds.biped.learned import FEATURES, descriptors
+
+            facts["warm_start"] = {
+                "model": model.name,
+                "trained_on": model.source,
+                "descriptors": dict(zip(FEATURES, descriptors(c).tolist(), strict=True)),
+            }
+        return facts | {
             "robot": {"mass": self._model.mass, "links": len(self._model.links), "dof": 14},
             "terrain": c.terrain.model_dump(mode="json"),
             "gait": {
@@ -203,9 +213,13 @@ class BipedKind(Kind):
         self, run_dir: Path, solutions: list[dict[str, Any]], history: list[dict[str, Any]]
     ) -> None:
         """gait.png of the best feasible (else best) solution: joint angles and torques over one
-        step, the ZMP inside the feet."""
+        step, the ZMP inside the feet; with a learned warm start, its model
+        (gait_model.skops, loadable with `gait.warm_start: <run>/gait_model.skops`)."""
         from sim.kinds.biped.figures import gait_data, gait_figure
 
+        model = self.problem.learned_model
+        if model is not None:  # the warm start's model goes with the run (skops)
+            model.save(run_dir / "gait_model.skops")
         best = self._best(solutions)
         if best is not None:
             gait_figure(

@@ -126,6 +126,28 @@ class BipedProblem(Problem):
             self.config.model_copy(update={"gait": g.model_copy(update={"turn": -g.turn})})
         )
 
+    def warm_start(self) -> np.ndarray | None:
+        """With `gait.warm_start`, the learned model's P for this step's terrain descriptors
+        (one row): the runner then refines it instead of running the GA."""
+        model = self.learned_model
+        if model is None:
+            return None
+        from sim.kinds.biped.learned import descriptors
+
+        return model.gait(descriptors(self.config)[None])
+
+    @cached_property
+    def learned_model(self):
+        """The `learned.GaitModel` of `gait.warm_start`, or None."""
+        name = self.config.gait.warm_start
+        if name is None:
+            return None
+        from sim.kinds.biped import learned
+
+        if self.config.warm_start_file is not None:
+            return learned.load_cached(str(self.config.warm_start_file))
+        return learned.shipped(name)
+
     # -- smooth twin for CasADi ----------------------------------------------------------
     @cached_property
     def smooth(self):
