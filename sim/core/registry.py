@@ -47,6 +47,7 @@ BUILTIN: dict[str, str] = {
     "capture_and_push": "sim.kinds.swarm:CAPTURE_AND_PUSH",
     "rover": "sim.kinds.rover:SPEC",
     "biped": "sim.kinds.biped:SPEC",
+    "biped_walk": "sim.kinds.biped:WALK",
 }
 
 

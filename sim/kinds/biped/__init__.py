@@ -19,3 +19,14 @@ SPEC = KindSpec(
     example="scenarios/biped_flat.yaml",
     smoke=("ga.population=12", "ga.generations=3", "refine.max_iter=8", "verify.steps=1"),
 )
+
+#: the biped walking from a start to a goal over a heightmap: wavefront footstep planning,
+#: learned and refined gaits per step, the whole walk in Exudyn (walk_config, walk_terrain,
+#: footsteps, walk_problem, walk_kind, walk_figures); same package: it is the biped's model
+WALK = KindSpec(
+    name="biped_walk",
+    config="sim.kinds.biped.walk_config:BipedWalkConfig",
+    kind="sim.kinds.biped.walk_kind:WalkKind",
+    example="scenarios/biped_rough.yaml",
+    smoke=("refine.max_iter=3", "footsteps.max_steps=6", "footsteps.goal_tol=1.5"),
+)

@@ -153,6 +153,99 @@ def make_plan(config: BipedConfig, P: np.ndarray, steps: int, dt: float) -> Plan
     )
 
 
+def make_walk_plan(
+    configs: list[BipedConfig],
+    Ps: list[np.ndarray],
+    dt: float,
+    origin: np.ndarray,
+    heading: float,
+) -> Plan:
+    """Steps of different gaits laid end to end (the footstep planner's), step k with its
+    own config (length, turn, slope) and P; even steps on the left foot, odd ones mirrored,
+    from the left sole at `origin` facing `heading`. Where two steps meet, the joints'
+    jump between the end of one plan and the start of the next is blended out over the
+    next step's first half (a smoothstep of the difference: the feet stay where they are,
+    the pelvis moves from one plan to the other)."""
+    T = configs[0].gait.step_time
+    n_per = round(T / dt)
+    local_t = np.arange(n_per) * dt
+    origin = np.asarray(origin, float).copy()
+    parts: dict[str, list[np.ndarray]] = {k: [] for k in ("t", "q", "qd", "tau", "zmp")}
+    parts |= {"pelvis": [], "yaw": [], "com": [], "stance": [], "sole": [], "sole_yaw": []}
+    footholds: list[dict[str, Any]] = []
+    v0, yaw_rate0 = np.zeros(3), 0.0
+    q_end_prev: np.ndarray | None = None
+    blend = np.clip(local_t / (0.5 * T), 0.0, 1.0)
+    fade = 1.0 - blend * blend * (3 - 2 * blend)
+    dfade = -6 * blend * (1 - blend) / (0.5 * T) * (local_t < 0.5 * T)
+    for k, (config, P) in enumerate(zip(configs, Ps, strict=True)):
+        P = np.asarray(P, float)
+        mirrored = k % 2 == 1
+        s = gait.make_setup(config)
+        ev = gait.evaluate_at(s, P, np.append(local_t, T))
+        c, sn = math.cos(heading), math.sin(heading)
+        rz = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]])
+        m = np.diag([1.0, -1.0, 1.0]) if mirrored else np.eye(3)
+        frame = rz @ m
+
+        def world(points: np.ndarray, frame=frame, origin=origin) -> np.ndarray:
+            return origin + points @ frame.T
+
+        sign = -1.0 if mirrored else 1.0
+        q, qd, tau = ev["q"], ev["qd"], ev["tau"]
+        if mirrored:
+            q, qd, tau = _swap(q), _swap(qd), _swap(tau)
+        q, qd = q.copy(), qd.copy()
+        if q_end_prev is not None:
+            jump = q_end_prev - q[0]
+            q[:-1] += fade[:, None] * jump
+            qd[:-1] += dfade[:, None] * jump
+        q_end_prev = q[-1]
+        if k == 0:
+            lift = world(s.lift_off.sole[None])[0]
+            footholds += [
+                {"side": "right", "sole": lift.tolist(), "yaw": heading - sign * s.turn},
+                {"side": "left", "sole": origin.tolist(), "yaw": heading},
+            ]
+            pel = gait.pelvis(sp.NP, s, [np.float64(v) for v in P], 0, 0.0)
+            v0 = frame @ np.asarray(pel.v, float)
+            yaw_rate0 = float(sign * pel.w[2])
+        parts["t"].append(k * T + local_t)
+        parts["q"].append(q[:-1])
+        parts["qd"].append(qd[:-1])
+        parts["tau"].append(tau[:-1])
+        parts["zmp"].append(world(ev["zmp_world"][:-1]))
+        parts["pelvis"].append(world(ev["pelvis"][:-1]))
+        parts["yaw"].append(heading + sign * ev["pelvis_yaw"][:-1])
+        parts["com"].append(world(ev["com"][:-1]))
+        parts["stance"].append(np.full(n_per, 1 if mirrored else 0))
+        parts["sole"].append(np.tile(origin, (n_per, 1)))
+        parts["sole_yaw"].append(np.full(n_per, heading))
+        landing = world(s.landing.sole[None])[0]
+        land_yaw = heading + sign * s.turn
+        footholds.append(
+            {"side": "left" if mirrored else "right", "sole": landing.tolist(), "yaw": land_yaw}
+        )
+        origin, heading = landing, land_yaw
+    cat = {k: np.concatenate(v) for k, v in parts.items()}
+    return Plan(
+        t=cat["t"],
+        q=cat["q"],
+        qd=cat["qd"],
+        tau=cat["tau"],
+        zmp=cat["zmp"],
+        pelvis=cat["pelvis"],
+        pelvis_yaw=cat["yaw"],
+        com=cat["com"],
+        stance=cat["stance"].astype(int),
+        stance_sole=cat["sole"],
+        stance_yaw=cat["sole_yaw"],
+        footholds=footholds,
+        pelvis_v0=v0,
+        yaw_rate0=yaw_rate0,
+    )
+
+
 # -- ground -----------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Ground:
@@ -191,10 +284,38 @@ class Ground:
                 normal = d / max(np.linalg.norm(d), 1e-12) if dist > 0 else np.array([0, 0, 1.0])
         return best, normal
 
+    def height_at(self, x: float, y: float) -> float:
+        """Ground height under (x, y)."""
+        return float(self.height(np.asarray(x)))
+
     def height(self, x: np.ndarray) -> np.ndarray:
         if self.kind == "stairs":
             return self.rise * np.floor((np.asarray(x) - self.offset) / self.tread + 0.5)
         return np.asarray(x) * math.tan(self.slope)
+
+
+@dataclass(frozen=True)
+class MeshGround:
+    """A heightmap as triangles (`sim.core.heightmap.Mesh`): penetration along the local
+    normal of the piecewise-linear surface, the interface of `Ground`."""
+
+    mesh: Any
+    kind: str = "mesh"
+
+    @property
+    def points(self) -> np.ndarray:
+        return self.mesh.points
+
+    @property
+    def triangles(self) -> np.ndarray:
+        return self.mesh.triangles
+
+    def contact(self, c: np.ndarray, r: float) -> tuple[float, np.ndarray]:
+        h, n = self.mesh.height(np.asarray(c, float)[None, :2])
+        return r - float((c[2] - h[0]) * n[0, 2]), n[0]
+
+    def height_at(self, x: float, y: float) -> float:
+        return float(self.mesh.height(np.array([[x, y]], float))[0][0])
 
 
 def make_ground(config: BipedConfig, steps: int) -> Ground:
@@ -284,7 +405,9 @@ class World:
     radius: float
 
 
-def build_world(config: BipedConfig, model: BipedModel, plan: Plan, steps: int) -> World:
+def build_world(
+    config: BipedConfig, model: BipedModel, plan: Plan, steps: int, ground: Any = None
+) -> World:
     v = config.verify
     sc = exu.SystemContainer()
     mbs = sc.AddSystem()
@@ -339,7 +462,7 @@ def build_world(config: BipedConfig, model: BipedModel, plan: Plan, steps: int) 
             jointForceVector=[0.0] * N_BASE + (signs * plan.tau[0]).tolist(),
         )
     )
-    ground = make_ground(config, steps)
+    ground = ground if ground is not None else make_ground(config, steps)
     g_node = mbs.AddNode(eii.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
     m_ground = mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=g_node))
     gc = mbs.AddGeneralContact()
@@ -351,7 +474,8 @@ def build_world(config: BipedConfig, model: BipedModel, plan: Plan, steps: int) 
     hi[2] = max(hi[2], lo[2] + 2.0)
     gc.SetSearchTreeBox(pMin=lo, pMax=hi)
     cells = max(1, min(64, int((hi[0] - lo[0]) / 0.25)))
-    gc.SetSearchTreeCellSize(numberOfCells=[cells, 4, 1])
+    cells_y = max(4, min(64, int((hi[1] - lo[1]) / 0.25))) if ground.kind == "mesh" else 4
+    gc.SetSearchTreeCellSize(numberOfCells=[cells, cells_y, 1])
     gc.AddTrianglesRigidBodyBased(
         rigidBodyMarkerIndex=m_ground,
         contactStiffness=v.contact_stiffness,
@@ -483,14 +607,18 @@ def walk(
     controller: Controller | None = None,
     on_records: Callable[[list[dict[str, Any]]], None] | None = None,
     batch: int = 20,
+    plan: Plan | None = None,
+    ground: Any = None,
 ) -> WalkResult:
-    """Walk `config.verify.steps` steps of gait P; one record per control step, handed to
-    `on_records` in batches of `batch` while the simulation runs."""
+    """Walk `config.verify.steps` steps of gait P (or a given `plan` of that many steps on a
+    given `ground`, e.g. `make_walk_plan` on a `MeshGround`); one record per control step,
+    handed to `on_records` in batches of `batch` while the simulation runs."""
     v = config.verify
     model = build_model(config)
     dt = v.control_dt
-    plan = make_plan(config, np.asarray(P, float), v.steps, dt)
-    world = build_world(config, model, plan, v.steps)
+    if plan is None:
+        plan = make_plan(config, np.asarray(P, float), v.steps, dt)
+    world = build_world(config, model, plan, v.steps, ground)
     ctrl = controller or PlannedController(plan, v.balance_gain, v.balance_rate_gain)
     mbs, h = world.mbs, v.step_size
     n_ctrl = len(plan.t)
@@ -499,7 +627,8 @@ def walk(
     records: list[dict[str, Any]] = []
     failure: list[BaseException] = []
     state = {"step": 0, "calls": 0, "fell": None, "done": 0}
-    z_fall = v.fall_height * float(plan.pelvis[0, 2] - world.ground.height(plan.pelvis[0, 0]))
+    p0 = plan.pelvis[0]
+    z_fall = v.fall_height * float(p0[2] - world.ground.height_at(p0[0], p0[1]))
 
     def flush() -> None:
         new = _records(world, model, plan, raw, state["done"], len(raw.t))
@@ -514,7 +643,7 @@ def walk(
         u = np.asarray(mbs.GetNodeOutput(world.node, exu.OutputVariableType.Coordinates), float)
         ud = np.asarray(mbs.GetNodeOutput(world.node, exu.OutputVariableType.Coordinates_t), float)
         pts, fz, pen = _spheres(world)
-        height = u[2] - float(world.ground.height(u[0]))
+        height = u[2] - world.ground.height_at(u[0], u[1])
         upright = abs(u[4]) < 0.8 and abs(u[5]) < 0.8
         if state["fell"] is None and (not np.isfinite(u).all() or height < z_fall or not upright):
             state["fell"] = t

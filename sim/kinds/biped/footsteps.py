@@ -1,0 +1,275 @@
+"""Wavefront footstep planning (lecture 20): fast marching on the terrain's speed map, the path
+down the arrival time's gradient, and footsteps along it within the gait's reach and turning
+limits, each step described for the learned gait model.
+
+- Speed F (see `walk_config.SpeedConfig`): 1 over the product of (1 + (|grad h| / g)^2),
+  (1 + sv / v) and (1 + ((h - h_start) / d)^2); obstacles masked.
+- Arrival time T: `skfmm.travel_time` of the wave started at the goal (a small disk); the
+  path from the start follows -grad T (bilinear) until the goal.
+- Footsteps: the walk's own foothold recurrence (`sim.kinds.biped.exudyn_model.make_walk_plan`
+  lays the steps out the same way): step k from stance pose (origin, heading) with length L
+  and turn psi puts the swing foot at origin + Rz(heading) M (L cos(psi/2) + 2d sin(psi/2),
+  +-(L sin(psi/2) - 2d cos(psi/2))), M mirroring the right-foot steps. Each step aims at the
+  path point `lookahead` ahead (turn within `max_turn`, zero on a step that rises or falls:
+  the gait turns on flat ground only), its length the nominal one, or the nearest within
+  [min_step, max_step] and `max_change` of the last whose sole lands on steppable ground (off
+  obstacles, the ground under the sole within `sole_tol` of its plane).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sim.kinds.biped.walk_terrain import WalkGround
+
+#: speed (share of flat ground's) over cells stepped over, and the least speed anywhere
+STEP_OVER_SPEED = 0.3
+MIN_SPEED = 1e-3
+
+
+class PlanningError(RuntimeError):
+    """No path or no foothold: says where."""
+
+
+def speed_map(ground: WalkGround, config) -> np.ndarray:
+    sp = config.speed
+    rel = ground.heights - ground.h_start
+    f = (1.0 + (ground.gradient / sp.gradient) ** 2) * (1.0 + ground.variance / sp.variance)
+    f *= 1.0 + (rel / sp.height) ** 2
+    F = 1.0 / f
+    # cells the robot steps over (obstacles narrower than speed.step_over) cost their width
+    # at a fixed share of the flat-ground speed, not their (vertical) walls'
+    over = (ground.too_steep | ground.too_deep) & ~ground.obstacle
+    F = np.where(over, STEP_OVER_SPEED, F)
+    return np.maximum(F, MIN_SPEED)
+
+
+def arrival_time(ground: WalkGround, config, speed: np.ndarray | None = None) -> np.ma.MaskedArray:
+    """T (s, with F in m/s) from the goal; masked on obstacles and where the wave never goes."""
+    import skfmm
+
+    res = ground.resolution
+    ny, nx = ground.shape
+    X, Y = np.meshgrid(np.arange(nx) * res, np.arange(ny) * res)
+    gx, gy = config.goal
+    phi = np.hypot(X - gx, Y - gy) - max(config.speed.goal_radius, 1.5 * res)
+    phi = np.ma.MaskedArray(phi, mask=ground.obstacle)
+    F = speed if speed is not None else speed_map(ground, config)
+    return skfmm.travel_time(phi, np.maximum(F, 1e-6), dx=float(res), order=2)
+
+
+def descend(T: np.ma.MaskedArray, ground: WalkGround, start, goal, tol: float) -> np.ndarray:
+    """The path (k, 2) from start down the arrival time to within `tol` of the goal:
+    steepest descent over the 8 neighbours of each cell (T decreases at every move, so it
+    cannot stall or circle), then smoothed over 5 cells and resampled every 2 cells."""
+    res = ground.resolution
+    t = np.ma.filled(T, np.nan)
+    j, i = ground.cell(start)
+    if not np.isfinite(t[j, i]):
+        raise PlanningError(f"the wave from the goal {goal} never reaches the start {start}")
+    t = np.where(np.isfinite(t), t, np.inf)
+    ny, nx = t.shape
+    goal = np.asarray(goal, float)
+    cells = [(j, i)]
+    moves = [(a, b) for a in (-1, 0, 1) for b in (-1, 0, 1) if (a, b) != (0, 0)]
+    for _ in range(ny * nx):
+        if math.hypot(i * res - goal[0], j * res - goal[1]) <= tol:
+            break
+        best, nxt = t[j, i], None
+        for a, b in moves:
+            jj, ii = j + a, i + b
+            if 0 <= jj < ny and 0 <= ii < nx:
+                # the drop per metre: diagonal moves are longer
+                v = t[jj, ii]
+                if v < best:
+                    best, nxt = v, (jj, ii)
+        if nxt is None:
+            raise PlanningError(f"the arrival time has a pit at ({i * res:.2f}, {j * res:.2f})")
+        j, i = nxt
+        cells.append(nxt)
+    else:  # pragma: no cover - T decreases strictly, the loop ends
+        raise PlanningError("the path down the arrival time does not reach the goal")
+    path = np.array([(i_ * res, j_ * res) for j_, i_ in cells] + [tuple(goal)], float)
+    if len(path) > 5:
+        k = np.ones(5) / 5
+        inner = np.column_stack(
+            [np.convolve(path[:, 0], k, "valid"), np.convolve(path[:, 1], k, "valid")]
+        )
+        path = np.vstack([path[:1], inner, path[-1:]])
+    path[0] = start
+    return _resample(path, 2 * res)
+
+
+def _resample(path: np.ndarray, ds: float) -> np.ndarray:
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(seg)])
+    n = max(2, int(s[-1] / ds) + 1)
+    u = np.linspace(0.0, s[-1], n)
+    return np.column_stack([np.interp(u, s, path[:, 0]), np.interp(u, s, path[:, 1])])
+
+
+@dataclass(frozen=True)
+class Step:
+    """One step: the walk's step k with stance foot `stance` (x, y, z, yaw), landing the swing
+    foot at `landing`; L (m), turn (rad, heading change), rise (m) and the terrain type the
+    learned model and the gait see."""
+
+    index: int
+    side: str  # stance foot: "left" (even steps) or "right"
+    stance: tuple[float, float, float, float]
+    landing: tuple[float, float, float, float]
+    length: float
+    turn: float
+    rise: float
+    terrain: str  # flat, slope
+
+    @property
+    def slope(self) -> float:
+        return math.atan2(self.rise, self.length) if self.terrain == "slope" else 0.0
+
+    @property
+    def descriptors(self) -> tuple[float, float, float, float]:
+        """(slope, stair_height, turn, step_length) as the gait dataset has them."""
+        return (self.slope, 0.0, self.turn, self.length)
+
+
+@dataclass
+class FootstepPlan:
+    path: np.ndarray
+    steps: list[Step]
+    start_pose: tuple[float, float, float, float]  # left sole, first stance
+    rear: tuple[float, float, float, float]  # the right foot before the first step
+    rejected: int = 0  # candidate footholds refused as unsteppable
+    notes: list[str] = field(default_factory=list)
+
+
+def landing_of(stance, side: str, L: float, turn: float, d: float, rise: float):
+    """The swing foot's sole (x, y, z, yaw) after a step from `stance` turning the heading by
+    `turn` (as `make_walk_plan` lays it out: a right-foot step is the mirror image of a left
+    one turning the other way)."""
+    x, y, z, yaw = stance
+    c, s = math.cos(turn / 2), math.sin(turn / 2)
+    if side == "left":
+        lx, ly = L * c + 2 * d * s, L * s - 2 * d * c
+    else:
+        lx, ly = L * c - 2 * d * s, L * s + 2 * d * c
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return (x + cy * lx - sy * ly, y + sy * lx + cy * ly, z + rise, yaw + turn)
+
+
+def sole_ok(ground: WalkGround, foot, pose, tol: float) -> str:
+    """'' when the whole sole at `pose` (x, y, z, yaw) rests on steppable ground, else why."""
+    x, y, _, yaw = pose
+    u = np.linspace(-foot.l_ab, foot.l_af, 7)
+    v = np.linspace(-0.5 * foot.l_fw, 0.5 * foot.l_fw, 5)
+    U, V = np.meshgrid(u, v)
+    c, s = math.cos(yaw), math.sin(yaw)
+    pts = np.column_stack([(x + c * U - s * V).ravel(), (y + s * U + c * V).ravel()])
+    sx, sy = ground.extent
+    if (pts < 0).any() or (pts[:, 0] > sx).any() or (pts[:, 1] > sy).any():
+        return "off the terrain"
+    cells = [ground.cell(p) for p in pts]
+    if any(ground.obstacle[c_] for c_ in cells):
+        return "on an obstacle"
+    h = ground.height(pts)
+    A = np.column_stack([pts - pts.mean(axis=0), np.ones(len(pts))])
+    coef, *_ = np.linalg.lstsq(A, h, rcond=None)
+    off = float(np.abs(A @ coef - h).max())
+    if off > tol:
+        return f"ground {off * 1e3:.0f} mm off the sole's plane"
+    return ""
+
+
+def plan_footsteps(ground: WalkGround, config, path: np.ndarray) -> FootstepPlan:
+    """Footsteps from the start along `path` to within `footsteps.goal_tol` of the goal."""
+    fs, foot = config.footsteps, config.robot.foot
+    d = 0.5 * (config.gait.foot_spacing or config.robot.hip_width)
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    heading = math.atan2(
+        path[min(5, len(path) - 1), 1] - path[0, 1], path[min(5, len(path) - 1), 0] - path[0, 0]
+    )
+    c, s = math.cos(heading), math.sin(heading)
+    sx, sy = config.start
+    left = (sx - s * d, sy + c * d)
+    z0 = float(ground.height(np.array([left]))[0])
+    stance = (left[0], left[1], z0, heading)
+    rear_xy = (sx + s * d - c * fs.step_length, sy - c * d - s * fs.step_length)
+    rear = (rear_xy[0], rear_xy[1], float(ground.height(np.array([rear_xy]))[0]), heading)
+    goal = np.asarray(config.goal, float)
+    steps: list[Step] = []
+    last_L = fs.step_length
+    rejected = 0
+    for k in range(fs.max_steps):
+        side = "left" if k % 2 == 0 else "right"
+        centre = np.array(stance[:2]) + (d if side == "left" else -d) * np.array(
+            [math.sin(stance[3]), -math.cos(stance[3])]
+        )
+        if np.linalg.norm(centre - goal) <= fs.goal_tol:
+            break
+        i = int(np.argmin(np.linalg.norm(path - centre, axis=1)))
+        j = int(np.searchsorted(arc, arc[i] + fs.lookahead))
+        target = path[min(j, len(path) - 1)]
+        want = math.atan2(target[1] - centre[1], target[0] - centre[0]) - stance[3]
+        want = (want + math.pi) % (2 * math.pi) - math.pi
+        remaining = float(np.linalg.norm(goal - centre))
+        nominal = min(fs.step_length, max(fs.min_step, remaining))
+        lo, hi = fs.min_step, fs.max_step
+        # within max_change of the last step first (nearest the nominal), then the rest of
+        # the reach (a crack to step over needs a long step)
+        lengths = sorted(
+            np.arange(lo, hi + 1e-9, 0.01),
+            key=lambda L_: (abs(L_ - last_L) > fs.max_change + 1e-9, abs(L_ - nominal), L_),
+        )
+        chosen, why_first = None, ""
+        for L in lengths:
+            aim = float(np.clip(want, -fs.max_turn, fs.max_turn))
+            turns = dict.fromkeys([aim, 0.0, 0.5 * aim, fs.max_turn, -fs.max_turn])
+            for turn in turns:
+                land = landing_of(stance, side, L, turn, d, 0.0)
+                z = float(ground.height(np.array([land[:2]]))[0])
+                rise = z - stance[2]
+                flat = abs(rise) <= fs.flat_tol
+                if not flat and turn != 0.0:
+                    continue  # the gait turns on flat ground only
+                land = (land[0], land[1], z, land[3])
+                why = sole_ok(ground, foot, land, fs.sole_tol)
+                if why:
+                    rejected += 1
+                    why_first = why_first or f"{L:.2f} m: {why}"
+                    continue
+                chosen = Step(
+                    index=k,
+                    side=side,
+                    stance=stance,
+                    landing=land,
+                    length=float(L),
+                    turn=float(turn),
+                    rise=float(rise if not flat else 0.0),
+                    terrain="flat" if flat else "slope",
+                )
+                break
+            if chosen is not None:
+                break
+        if chosen is None:
+            raise PlanningError(
+                f"step {k}: no steppable foothold within reach of ({stance[0]:.2f}, "
+                f"{stance[1]:.2f}) (lengths {lo:.2f}..{hi:.2f} m; {why_first})"
+            )
+        steps.append(chosen)
+        last_L = chosen.length
+        stance = chosen.landing
+    else:
+        raise PlanningError(
+            f"the goal is not reached in {fs.max_steps} steps (footsteps.max_steps)"
+        )
+    return FootstepPlan(
+        path=path,
+        steps=steps,
+        start_pose=steps[0].stance if steps else stance,
+        rear=rear,
+        rejected=rejected,
+    )

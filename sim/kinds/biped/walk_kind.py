@@ -1,0 +1,313 @@
+"""The `biped_walk` kind: wavefront footstep planning over a heightmap, then the learned and
+refined gait of every step walked end to end in Exudyn on the terrain's mesh.
+
+At construction: terrain features -> speed map -> fast marching from the goal -> the path
+down the arrival time -> footsteps -> each step's biped config and the learned gait
+(`WalkProblem`). The runner refines the learned gaits (no GA: `Problem.warm_start`), then
+`simulate` walks them. Scene: the terrain coloured by height and, beside it, the same mesh
+coloured by arrival time, both with the path and the footsteps; the walking skeleton."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sim.core import foxglove as fg
+from sim.core.frames import Frame, seconds_to_ns
+from sim.core.heightmap import height_colours, mesh
+from sim.core.kind import Cell, Kind, Plot, Simulated, Table, Views
+from sim.kinds.biped import footsteps as fs
+from sim.kinds.biped import walk_terrain
+from sim.kinds.biped.kind import BipedKind
+from sim.kinds.biped.walk_config import BipedWalkConfig
+from sim.kinds.biped.walk_problem import NP, WalkProblem, step_config
+
+PATH_RGBA = fg.color(0.1, 0.3, 0.9)
+FOOT_RGBA = {"left": fg.color(0.95, 0.6, 0.1), "right": fg.color(0.2, 0.8, 0.9)}
+GOAL_RGBA = fg.color(0.9, 0.2, 0.2)
+#: most vertices a side of the drawn meshes
+DISPLAY_SIDE = 120
+#: m between the vertices of the mesh Exudyn's feet touch
+CONTACT_SPACING = 0.04
+LIFT = 0.004
+
+
+def time_colours(t: np.ndarray) -> list[dict[str, float]]:
+    """Arrival time: early blue, late yellow (viridis); never reached grey."""
+    import matplotlib
+
+    cmap = matplotlib.colormaps["viridis"]
+    ok = np.isfinite(t)
+    s = np.zeros_like(t)
+    if ok.any():
+        s[ok] = (t[ok] - t[ok].min()) / max(float(np.ptp(t[ok])), 1e-9)
+    rgba = cmap(s)
+    rgba[~ok] = (0.4, 0.4, 0.4, 1.0)
+    return [fg.color(*c[:3]) for c in rgba]
+
+
+class WalkKind(Kind):
+    state_topic = "/biped/state"
+    simulate_label = "walk"
+    _scene = BipedKind._scene  # the skeleton, soles, support polygon, CoM, ZMP and CoP
+
+    def __init__(self, config: BipedWalkConfig) -> None:
+        super().__init__(config)
+        from sim.kinds.biped import learned
+
+        self.ground = walk_terrain.build(config)
+        self.speed = fs.speed_map(self.ground, config)
+        self.arrival = fs.arrival_time(self.ground, config, self.speed)
+        self.path = fs.descend(
+            self.arrival, self.ground, config.start, config.goal, config.footsteps.goal_tol / 2
+        )
+        self.footsteps = fs.plan_footsteps(self.ground, config, self.path)
+        steps = self.footsteps.steps
+        self.step_configs = [step_config(config, s, len(steps)) for s in steps]
+        model = (
+            learned.load_cached(str(config.model_file))
+            if config.model_file is not None
+            else learned.shipped(config.gait.model)
+        )
+        self.problem: WalkProblem = WalkProblem(self.step_configs, steps, model)
+        self._model = self.problem.problems[0].setup.model
+
+    # -- frames ----------------------------------------------------------------------------
+    def views(self) -> Views:
+        root = self.state_topic.strip("/")
+        return Views(
+            scene="3d",
+            plots=(
+                Plot("joint angles [rad]", (f"{root}/q/**",)),
+                Plot("work so far [J]", (f"{root}/work",)),
+                Plot("CoP - planned ZMP in the stance foot [m]", (f"{root}/cop_error",)),
+            ),
+        )
+
+    def _display_mesh(self):
+        g = self.ground
+        spacing = max(g.extent) / (DISPLAY_SIDE - 1)
+        return mesh(g, spacing if spacing > g.resolution else None)
+
+    def _on_ground(self, xy: np.ndarray, dx: float = 0.0) -> list[tuple[float, float, float]]:
+        xy = np.asarray(xy, float).reshape(-1, 2)
+        z = self.ground.height(xy) + LIFT
+        return [(float(x) + dx, float(y), float(h)) for (x, y), h in zip(xy, z, strict=True)]
+
+    def _soles(self, dx: float) -> list[dict[str, Any]]:
+        f = self.config.robot.foot
+        corners = np.array(
+            [
+                [f.l_af, 0.5 * f.l_fw],
+                [-f.l_ab, 0.5 * f.l_fw],
+                [-f.l_ab, -0.5 * f.l_fw],
+                [f.l_af, -0.5 * f.l_fw],
+            ]
+        )
+        out = []
+        feet = [(self.footsteps.start_pose, "left")]
+        feet += [(s.landing, "right" if s.side == "left" else "left") for s in self.footsteps.steps]
+        for (x, y, _, yaw), side in feet:
+            c, s = np.cos(yaw), np.sin(yaw)
+            pts = np.column_stack(
+                [
+                    x + c * corners[:, 0] - s * corners[:, 1],
+                    y + s * corners[:, 0] + c * corners[:, 1],
+                ]
+            )
+            out.append(
+                fg.line(
+                    self._on_ground(pts, dx),
+                    rgba=FOOT_RGBA[side],
+                    kind=fg.LINE_LOOP,
+                    thickness=0.006,
+                )
+            )
+        return out
+
+    def static_frames(self) -> list[Frame]:
+        m = self._display_mesh()
+        t = np.ma.filled(self.arrival, np.nan)
+        from sim.core.heightmap import GridSampler
+
+        t_at = GridSampler(np.nan_to_num(t, nan=np.inf)[..., None], self.ground.resolution)(
+            m.points[:, :2].copy()
+        )[:, 0]
+        dx = self.ground.extent[0] + 0.5  # the arrival-time copy stands beside the terrain
+        shifted = m.points + np.array([dx, 0.0, 0.0])
+        entities = [
+            fg.entity(
+                "terrain",
+                0,
+                triangles=[
+                    fg.triangles(
+                        m.points,
+                        m.triangles.ravel(),
+                        rgba=fg.color(0.5, 0.5, 0.4),
+                        colors=height_colours(m.points[:, 2]),
+                    )
+                ],
+            ),
+            fg.entity(
+                "arrival_time",
+                0,
+                triangles=[
+                    fg.triangles(
+                        shifted,
+                        m.triangles.ravel(),
+                        rgba=fg.color(0.4, 0.4, 0.4),
+                        colors=time_colours(t_at),
+                    )
+                ],
+            ),
+        ]
+        for name, off in (("plan", 0.0), ("plan_on_arrival_time", dx)):
+            lines = [fg.line(self._on_ground(self.path, off), rgba=PATH_RGBA, thickness=0.01)]
+            lines += self._soles(off)
+            goal = self._on_ground(np.array([self.config.goal]), off)[0]
+            entities.append(
+                fg.entity(name, 0, lines=lines, spheres=[fg.sphere(goal, 0.05, rgba=GOAL_RGBA)])
+            )
+        return [Frame("/scene", "foxglove.SceneUpdate", 0, fg.scene_update(entities))]
+
+    def simulate(
+        self,
+        solution: dict[str, Any],
+        index: int,
+        t0: float,
+        emit: Callable[[Frame], None] | None = None,
+        controller: Any = None,
+    ) -> Simulated:
+        """Walk every planned step with its gait on the terrain's mesh in Exudyn."""
+        from sim.kinds.biped.exudyn_model import MeshGround, make_walk_plan, walk
+
+        c = self.config
+        x = np.asarray(solution["P_vector"], float)
+        Ps = [x[NP * k : NP * (k + 1)] for k in range(len(self.step_configs))]
+        start = self.footsteps.start_pose
+        plan = make_walk_plan(
+            self.step_configs, Ps, c.verify.control_dt, np.array(start[:3]), start[3]
+        )
+        ground = MeshGround(mesh(self.ground, CONTACT_SPACING))
+        frames: list[Frame] = []
+        out = emit if emit is not None else frames.append
+        work = [0.0]
+        last_t = [None]
+        self.walked: list[list[float]] = []
+
+        def on_records(batch: list[dict[str, Any]]) -> None:
+            for rec in batch:
+                t = float(rec["t"])
+                if last_t[0] is not None:
+                    work[0] += (t - last_t[0]) * float(
+                        np.sum(np.abs(np.asarray(rec["torque"]) * np.asarray(rec["qd"])))
+                    )
+                last_t[0] = t
+                self.walked.append(rec["com"][:2])
+                ns = seconds_to_ns(t0 + t)
+                cop_error = None
+                if rec["cop_in_foot"] is not None:
+                    cop_error = float(
+                        np.linalg.norm(np.subtract(rec["cop_in_foot"][:2], rec["zmp_in_foot"][:2]))
+                    )
+                data = rec | {
+                    "t": t0 + t,
+                    "solution": index,
+                    "work": work[0],
+                    "cop_error": cop_error,
+                }
+                out(Frame(self.state_topic, "cosim.BipedState", ns, data))
+                out(Frame("/scene", "foxglove.SceneUpdate", ns, self._scene(rec, ns)))
+
+        res = walk(
+            self.step_configs[0],
+            Ps[0],
+            controller=controller,
+            on_records=on_records,
+            plan=plan,
+            ground=ground,
+        )
+        s = res.summary
+        goal = np.asarray(c.goal, float)
+        com = np.asarray(self.walked[-1]) if self.walked else np.asarray(c.start)
+        s = s | {"final_distance_to_goal": float(np.linalg.norm(com - goal))}
+        duration = float(s["sim_time"])
+        ns = seconds_to_ns(t0 + duration)
+        verdict = f"fell at {s['fall_time']:.2f} s" if s["fell"] else f"walked {s['steps']} steps"
+        text = f"solution {index}: {verdict}, {s['final_distance_to_goal']:.2f} m from the goal"
+        frames.append(
+            Frame(
+                "/log",
+                "foxglove.Log",
+                ns,
+                fg.log(ns, text, level="warning" if s["fell"] else "info"),
+            )
+        )
+        return Simulated(frames=frames, summary=s | {"passed": not s["fell"]}, duration=duration)
+
+    def describe(self) -> dict[str, Any]:
+        seg = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
+        t = np.ma.filled(self.arrival, np.nan)
+        return {
+            "terrain": {
+                "extent": list(self.ground.extent),
+                "resolution": self.ground.resolution,
+                "obstacle_share": float(self.ground.obstacle.mean()),
+            },
+            "plan": {
+                "path_length": float(seg.sum()),
+                "arrival_time_at_start": float(t[self.ground.cell(self.config.start)]),
+                "steps": len(self.footsteps.steps),
+                "footholds_refused": self.footsteps.rejected,
+                "learned_model": self.problem.model.name,
+                "footsteps": [
+                    {
+                        "side": s.side,
+                        "length": s.length,
+                        "turn": s.turn,
+                        "rise": s.rise,
+                        "terrain": s.terrain,
+                        "landing": [float(v) for v in s.landing],
+                    }
+                    for s in self.footsteps.steps
+                ],
+            },
+        }
+
+    def figures(self, run_dir: Path, solutions, history) -> None:
+        from sim.kinds.biped.walk_figures import walk_figure
+
+        walk_figure(run_dir / "walk.png", self, getattr(self, "walked", []))
+
+    def summary(self, result: dict[str, Any]) -> list[Table]:
+        sols = [s for s in result["solutions"] if "steps" in s]
+        if not sols:
+            return []
+        best = min(sols, key=lambda s: (not s["feasible"], s["objectives"]["work"]))
+        plan = result["plan"]
+        rows: list[list[str | Cell]] = [
+            ["path", f"{plan['path_length']:.2f} m, {plan['steps']} steps"],
+            ["stage", best["stage"]],
+            ["work W", f"{best['objectives']['work']:.4g} J"],
+            [
+                "feasible steps",
+                f"{best['feasible_steps']} of {len(best['steps'])}"
+                if best["feasible"]
+                else Cell(f"{best['feasible_steps']} of {len(best['steps'])}", True),
+            ],
+        ]
+        walked = next((s["verification"] for s in sols if s.get("verification")), None)
+        if walked:
+            rows.append(
+                [
+                    "walk",
+                    Cell(f"fell at {walked['fall_time']:.2f} s", True)
+                    if walked["fell"]
+                    else f"{walked['steps']} steps",
+                ]
+            )
+            rows.append(["to the goal", f"{walked['final_distance_to_goal']:.2f} m"])
+        return [Table(title=f"{result['scenario']} (seed {result['seed']})", rows=rows)]
