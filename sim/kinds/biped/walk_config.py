@@ -84,10 +84,10 @@ class WalkTerrain(BaseModel):
 
 class SpeedConfig(BaseModel):
     """The wavefront's speed F = 1 / ((1 + (|grad h| / gradient)^2) (1 + sv / variance)
-    (1 + ((h - h_start) / height)^2)) from the height gradient, the roughness as the spherical
+    (1 + ((h - h_median) / height)^2)) from the height gradient, the roughness as the spherical
     variance sv of the surface normals over `window` m, and the height (Garrido et al. 2013);
     obstacles (F = 0) are where the ground is steeper than `max_slope` or lower than
-    `max_depth` below the start, unless narrower than `step_over` (stepped over)."""
+    `max_depth` below its median level, unless narrower than `step_over` (stepped over)."""
 
     model_config = Strict
     gradient: float = Field(default=0.1, gt=0, le=10, description="|grad h| scale")
@@ -95,7 +95,7 @@ class SpeedConfig(BaseModel):
     height: float = Field(default=0.05, gt=0, le=10, description="m, height scale")
     window: float = Field(default=0.1, gt=0, le=10, description="m, spherical variance window")
     max_slope: float = Field(default=0.5, gt=0, le=1.5, description="rad")
-    max_depth: float = Field(default=0.08, gt=0, le=10, description="m below the start")
+    max_depth: float = Field(default=0.08, gt=0, le=10, description="m below the median level")
     step_over: float = Field(
         default=0.1, ge=0, le=1, description="m, obstacles narrower than this are stepped over"
     )

@@ -6,10 +6,10 @@ Heights on a grid, x = i * resolution, y = j * resolution, index [j, i] (as
 - `gradient`: |grad h|, central differences;
 - `variance`: the spherical variance of the unit surface normals over a window,
   sv = 1 - |mean of the normals| (0 on a plane, growing with roughness);
-- `relative`: h minus the height at the start.
+- the height relative to the ground's median level (`h_start`, the reference).
 
 Obstacles are where the ground is steeper than `speed.max_slope` or deeper than
-`speed.max_depth` below the start, less those narrower than `speed.step_over` (a
+`speed.max_depth` below the ground's median level, less those narrower than `speed.step_over` (a
 morphological opening: a crack the robot steps over is not an obstacle, its cells are just
 slow); the free space's connected parts decide whether the goal can be reached at all.
 """
@@ -61,7 +61,7 @@ class WalkGround:
             return ""
         h = self.heights[j, i] - self.h_start
         if self.too_deep[j, i]:
-            return f"ground {-h:.3f} m below the start"
+            return f"ground {-h:.3f} m below its usual level"
         deg = math.degrees(math.atan(self.gradient[j, i]))
         return f"ground sloping {deg:.0f} deg"
 
@@ -141,8 +141,7 @@ def build(config) -> WalkGround:
     size = max(1, round(sp.window / res))
     mean = np.stack([ndimage.uniform_filter(n[..., k], size, mode="nearest") for k in range(3)], -1)
     variance = np.clip(1.0 - np.linalg.norm(mean, axis=-1), 0.0, 1.0)
-    j0, i0 = _cell(config.start, res, z.shape)
-    h0 = float(z[j0, i0])
+    h0 = float(np.median(z))  # the ground's usual level (the start may be off it)
     steep = grad > math.tan(sp.max_slope)
     deep = (h0 - z) > sp.max_depth
     raw = steep | deep
@@ -165,8 +164,3 @@ def build(config) -> WalkGround:
         too_deep=deep,
         labels=labels,
     )
-
-
-def _cell(xy, res: float, shape) -> tuple[int, int]:
-    ny, nx = shape
-    return (min(max(round(xy[1] / res), 0), ny - 1), min(max(round(xy[0] / res), 0), nx - 1))
