@@ -207,6 +207,9 @@ def _optimise(
     else:  # the kind trusts these: no GA, they are refined as the GA's best would be
         ga = evaluate_seeds(problem, seeds)
         first_stage = "warm"
+        # the seeds as generation 0: the recording and the convergence picture show them
+        cv = np.maximum(ga.G, 0).sum(axis=1) if ga.G.size else np.zeros(len(ga.X))
+        on_generation(GenerationReport(0, ga.n_evals, ga.X, ga.F, ga.feasible, float(cv.min())))
     timing["ga_s"] = time.perf_counter() - t
     timing["ga_evals"] = ga.n_evals
     last_gen = ga.generations

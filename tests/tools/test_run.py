@@ -73,6 +73,7 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
         "swarm_capture": ["convergence.png", "arena.png"],
         "rover": ["pareto.png", "convergence.png", "terrain.png"],
         "biped": ["convergence.png", "gait.png"],
+        "biped_walk": ["walk.png"],
     }.get(result["kind"], ["arena.png", "push.png"])
     for name in pictures:
         assert (run / name).read_bytes()[:4] == b"\x89PNG", name
@@ -95,6 +96,8 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
         assert len(facts["terrain"]["extent"]) == 2 and facts["rocks"]
     elif kind == "biped":
         assert facts["robot"]["dof"] == 14
+    elif kind == "biped_walk":
+        assert facts["plan"]["steps"] >= 1 and facts["plan"]["path_length"] > 0
     else:
         assert len(facts["object"]["vertices"]) >= 3
     if kind not in ("grasp", "rover", "biped"):

@@ -50,7 +50,7 @@ def time_colours(t: np.ndarray) -> list[dict[str, float]]:
 
 
 class WalkKind(Kind):
-    state_topic = "/biped/state"
+    state_topic = "/biped_walk/state"
     simulate_label = "walk"
     _scene = BipedKind._scene  # the skeleton, soles, support polygon, CoM, ZMP and CoP
 
@@ -133,9 +133,12 @@ class WalkKind(Kind):
         t = np.ma.filled(self.arrival, np.nan)
         from sim.core.heightmap import GridSampler
 
-        t_at = GridSampler(np.nan_to_num(t, nan=np.inf)[..., None], self.ground.resolution)(
+        reached = np.isfinite(t)
+        filled = np.where(reached, t, 0.0)
+        at = GridSampler(np.stack([filled, reached.astype(float)], -1), self.ground.resolution)(
             m.points[:, :2].copy()
-        )[:, 0]
+        )
+        t_at = np.where(at[:, 1] > 0.999, at[:, 0], np.nan)  # all four neighbours reached
         dx = self.ground.extent[0] + 0.5  # the arrival-time copy stands beside the terrain
         shifted = m.points + np.array([dx, 0.0, 0.0])
         entities = [

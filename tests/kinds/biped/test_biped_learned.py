@@ -72,7 +72,8 @@ def test_the_warm_start_replaces_the_ga_and_reaches_the_cold_work(tmp_path):
     stages = [s["stage"] for s in warm.result["solutions"]]
     assert stages == ["warm", "refined"]
     assert warm.result["timing"]["ga_evals"] == 1  # the one learned gait, no GA
-    assert not (tmp_path / "warm" / "convergence.png").exists()
+    # the learned gait is generation 0 of the recording
+    assert len(warm.result["solutions"][0]["P_vector"]) == 9
 
     def best(result):
         return min(s["objectives"]["work"] for s in result["solutions"] if s["feasible"])
