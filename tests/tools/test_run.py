@@ -100,7 +100,7 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
         assert facts["plan"]["steps"] >= 1 and facts["plan"]["path_length"] > 0
     else:
         assert len(facts["object"]["vertices"]) >= 3
-    if kind not in ("grasp", "rover", "biped"):
+    if kind not in ("grasp", "rover", "biped", "biped_walk"):
         assert facts["robot_radius"] > 0
     # the .rrd opens with rerun's reader, with both timelines
     chunks = list(RrdReader(str(run / "recording.rrd")).stream())
