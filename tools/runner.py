@@ -22,7 +22,7 @@ from bridge.mcap_sink import McapSink
 from bridge.rerun_sink import RerunSink
 from bridge.sink import FanOut, Sink
 from optim.exact import choose_optimiser, solve_exact, subset_count
-from optim.ga import GenerationReport, run_ga
+from optim.ga import GenerationReport, evaluate_seeds, run_ga
 from optim.quality import front_quality, normalised_hv, normaliser
 from optim.refine import refine_stages
 from optim.result import GAResult
@@ -256,11 +256,20 @@ def _optimise(
     progress: Progress,
     timing: dict[str, float],
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]], list[int], np.ndarray]:
-    """The GA (or the exact set, `ga.optimiser`), then the IPOPT refinement of a spread of
-    its feasible front (solutions in place)."""
+    """The GA, the exact set (`ga.optimiser`) or the kind's warm start (`Problem.warm_start`),
+    then the IPOPT refinement of a spread of its feasible front (solutions in place)."""
     stage = choose_optimiser(problem, config.ga.optimiser, config.ga.exact_limit)
     t = time.perf_counter()
-    if stage == "exact":
+    seeds = problem.warm_start()
+    if seeds is not None:  # the kind trusts these: no GA, refined as the GA's best would be
+        ga = evaluate_seeds(problem, seeds)
+        stage = "warm"
+        # the seeds as generation 0: the recording and the convergence picture show them
+        cv = np.maximum(ga.G, 0).sum(axis=1) if ga.G.size else np.zeros(len(ga.X))
+        on_generation(GenerationReport(0, ga.n_evals, ga.X, ga.F, ga.feasible, float(cv.min())))
+        timing["ga_s"] = time.perf_counter() - t
+        timing["ga_evals"] = ga.n_evals
+    elif stage == "exact":
         ga = exact
         assert ga is not None
     else:

@@ -59,13 +59,13 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
     assert set(result) >= {"scenario", "kind", "seed", "version", "status", "solutions", "timing"}
     _no_nan(result)
     stages = {s["stage"] for s in result["solutions"]}
-    assert result["solutions"] and stages <= {"ga", "refined", "given", "single", "exact"}
+    assert result["solutions"] and stages <= {"ga", "warm", "refined", "given", "single", "exact"}
     # every solution once; a refined one points at its GA seed
     keys = [json.dumps(s, sort_keys=True) for s in result["solutions"]]
     assert len(set(keys)) == len(keys)
     for s in result["solutions"]:
         if s["stage"] == "refined":
-            assert result["solutions"][s["seed_solution"]]["stage"] in ("ga", "exact")
+            assert result["solutions"][s["seed_solution"]]["stage"] in ("ga", "exact", "warm")
     for name in ("scenario.yaml", "recording.mcap", "recording.rrd"):
         assert (run / name).stat().st_size > 0
     pictures = {
@@ -73,6 +73,7 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
         "swarm_capture": ["convergence.png", "arena.png"],
         "rover": ["pareto.png", "convergence.png", "terrain.png"],
         "biped": ["convergence.png", "gait.png"],
+        "biped_walk": ["walk.png"],
     }.get(result["kind"], ["arena.png", "push.png"])
     for name in pictures:
         assert (run / name).read_bytes()[:4] == b"\x89PNG", name
@@ -95,9 +96,11 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
         assert len(facts["terrain"]["extent"]) == 2 and facts["rocks"]
     elif kind == "biped":
         assert facts["robot"]["dof"] == 14
+    elif kind == "biped_walk":
+        assert facts["plan"]["steps"] >= 1 and facts["plan"]["path_length"] > 0
     else:
         assert len(facts["object"]["vertices"]) >= 3
-    if kind not in ("grasp", "rover", "biped"):
+    if kind not in ("grasp", "rover", "biped", "biped_walk"):
         assert facts["robot_radius"] > 0
     # the .rrd opens with rerun's reader, with both timelines
     chunks = list(RrdReader(str(run / "recording.rrd")).stream())

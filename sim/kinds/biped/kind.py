@@ -51,6 +51,38 @@ def _convex_hull(points: np.ndarray) -> np.ndarray:
     return np.asarray(half(pts) + half(reversed(pts)), float)
 
 
+def walk_views(state_topic: str, base: Views) -> Views:
+    """A 3D scene; lanes of the stance foot and the solution walked; joint angles and torques
+    per leg and torso; the work so far; the CoP against the planned ZMP (the biped kinds)."""
+    root = state_topic.strip("/")
+    parts = {"left leg": range(0, 6), "right leg": range(6, 12), "torso": range(12, 14)}
+
+    def joints(leaf: str, title: str) -> list[Plot]:
+        return [
+            Plot(
+                f"{part} {title}",
+                tuple(
+                    Series(f"{root}/{leaf}/{j}", JOINTS[j].removeprefix("l_").removeprefix("r_"))
+                    for j in idx
+                ),
+            )
+            for part, idx in parts.items()
+        ]
+
+    lanes = (Series(f"{root}/stance", "stance foot"), Series(f"{root}/solution", "solution"))
+    plots = (
+        Plot("stance foot, solution walked", lanes, states=(State("*", "{name}: {value}"),)),
+        *joints("q", "joint angles [rad]"),
+        *joints("torque", "joint torques [N m]"),
+        Plot("work so far [J]", (Series(f"{root}/work", "sum of |tau theta_dot| dt"),)),
+        Plot(
+            "CoP - planned ZMP in the stance foot [m]",
+            (Series(f"{root}/cop_error", "|CoP - ZMP|"),),
+        ),
+    )
+    return replace(base, scene="3d", plots=plots)
+
+
 class BipedKind(Kind):
     state_topic = "/biped/state"
     simulate_label = "walk"
@@ -61,37 +93,7 @@ class BipedKind(Kind):
         self._model = self.problem.setup.model
 
     def views(self) -> Views:
-        """A 3D scene; lanes of the stance foot and the solution walked; joint angles and
-        torques per leg and torso; the work so far; the CoP against the planned ZMP."""
-        root = self.state_topic.strip("/")
-        parts = {"left leg": range(0, 6), "right leg": range(6, 12), "torso": range(12, 14)}
-
-        def joints(leaf: str, title: str) -> list[Plot]:
-            return [
-                Plot(
-                    f"{part} {title}",
-                    tuple(
-                        Series(
-                            f"{root}/{leaf}/{j}", JOINTS[j].removeprefix("l_").removeprefix("r_")
-                        )
-                        for j in idx
-                    ),
-                )
-                for part, idx in parts.items()
-            ]
-
-        lanes = (Series(f"{root}/stance", "stance foot"), Series(f"{root}/solution", "solution"))
-        plots = (
-            Plot("stance foot, solution walked", lanes, states=(State("*", "{name}: {value}"),)),
-            *joints("q", "joint angles [rad]"),
-            *joints("torque", "joint torques [N m]"),
-            Plot("work so far [J]", (Series(f"{root}/work", "sum of |tau theta_dot| dt"),)),
-            Plot(
-                "CoP - planned ZMP in the stance foot [m]",
-                (Series(f"{root}/cop_error", "|CoP - ZMP|"),),
-            ),
-        )
-        return replace(super().views(), scene="3d", plots=plots)
+        return walk_views(self.state_topic, super().views())
 
     def static_frames(self) -> list[Frame]:
         """The ground the robot walks on (the triangles Exudyn's feet touch)."""
@@ -213,7 +215,17 @@ class BipedKind(Kind):
 
     def describe(self) -> dict[str, Any]:
         c = self.config
-        return {
+        facts: dict[str, Any] = {}
+        model = self.problem.learned_model
+        if model is not None:
+            from sim.kinds.biped.learned import FEATURES, descriptors
+
+            facts["warm_start"] = {
+                "model": model.name,
+                "trained_on": model.source,
+                "descriptors": dict(zip(FEATURES, descriptors(c).tolist(), strict=True)),
+            }
+        return facts | {
             "robot": {"mass": self._model.mass, "links": len(self._model.links), "dof": 14},
             "terrain": c.terrain.model_dump(mode="json"),
             "gait": {
@@ -228,9 +240,13 @@ class BipedKind(Kind):
         self, run_dir: Path, solutions: list[dict[str, Any]], history: list[dict[str, Any]]
     ) -> None:
         """gait.png of the best feasible (else best) solution: joint angles and torques over one
-        step, the ZMP inside the feet."""
+        step, the ZMP inside the feet; with a learned warm start, its model
+        (gait_model.skops, loadable with `gait.warm_start: <run>/gait_model.skops`)."""
         from sim.kinds.biped.figures import gait_data, gait_figure
 
+        model = self.problem.learned_model
+        if model is not None:  # the warm start's model goes with the run (skops)
+            model.save(run_dir / "gait_model.skops")
         best = self._best(solutions)
         if best is not None:
             gait_figure(

@@ -23,7 +23,7 @@ def test_defaults_are_a_child_sized_robot() -> None:
 @pytest.mark.parametrize("path", BIPED, ids=[p.stem for p in BIPED])
 def test_shipped_scenarios_load(path: Path) -> None:
     cfg = load_scenario(path)
-    assert cfg.kind == "biped"
+    assert cfg.kind in ("biped", "biped_walk")
 
 
 def test_the_four_terrain_scenarios_exist() -> None:

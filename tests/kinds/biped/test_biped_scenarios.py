@@ -12,7 +12,10 @@ from sim.kinds.biped.exudyn_model import walk
 from tools.biped_optimise import optimise_step
 
 ROOT = Path(__file__).resolve().parents[3]
-CASES = [(p, []) for p in sorted((ROOT / "scenarios").glob("biped_*.yaml"))] + [
+STEPS = [
+    p for p in sorted((ROOT / "scenarios").glob("biped_*.yaml")) if "kind: biped\n" in p.read_text()
+]  # one step each (biped_walk scenarios walk a planned path)
+CASES = [(p, []) for p in STEPS] + [
     (ROOT / "scenarios" / "biped_slope.yaml", ["terrain.angle=-0.1"]),  # downhill
     (ROOT / "scenarios" / "biped_stairs.yaml", ["terrain.height=-0.04"]),  # downstairs
 ]
