@@ -226,8 +226,14 @@ class AgentClient:
             if action is None:
                 return  # the policy chose not to answer (tests use this to go silent)
             reply = json.dumps({"step": step, "action": action}, allow_nan=False)
-            self._publisher(run_id).put(reply.encode())
+            # counted before the answer leaves: the simulation may return from its step (and
+            # a caller read `steps`) as soon as put() has delivered it
             self.steps[run_id] = self.steps.get(run_id, 0) + 1
+            try:
+                self._publisher(run_id).put(reply.encode())
+            except Exception:
+                self.steps[run_id] -= 1  # not sent after all
+                raise
         except Exception as exc:  # a broken policy shows up as timeouts on the sim side
             self.errors.append(f"{run_id}: {type(exc).__name__}: {exc}")
 
