@@ -35,3 +35,14 @@ def wait_until(predicate: Callable[[], bool], timeout_s: float = 10.0) -> bool:
             return True
         time.sleep(0.02)
     return predicate()
+
+
+def wait_routed(session, key: str, timeout_s: float = 10.0) -> bool:
+    """Wait until the router knows a subscriber (on another session) for `key`: a publisher
+    declared on `session` reports it as matching. Replaces "sleep until the subscription has
+    reached the router"."""
+    probe = session.declare_publisher(key)
+    try:
+        return wait_until(lambda: probe.matching_status.matching, timeout_s)
+    finally:
+        probe.undeclare()

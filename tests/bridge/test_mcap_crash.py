@@ -1,71 +1,80 @@
-"""A writer SIGKILLed mid-stream keeps all but about the last second of frames."""
+"""A writer SIGKILLed mid-stream keeps every frame written before its last flush.
 
-import os
+Nothing here depends on speed: the child says when its sink has flushed (and how many frames
+it had written then), the parent kills it right after such a report and checks that all of
+those frames come back, and that the same stream without flushing loses them."""
+
+import queue
 import signal
 import subprocess
 import sys
-import time
+import threading
 
 import pytest
 
 from bridge.mcap_read import inspect, read_frames
-
-RATE = 200  # frames per second, as a sim streaming at 200 Hz
 
 CHILD = """
 import sys, time
 from bridge import synthetic
 from bridge.mcap_sink import McapSink
 
-sinks = [
-    McapSink(sys.argv[1], metadata={"scenario": "crash"}, attachments={"scenario.yaml": b"k: v"}),
-    # control: the mcap defaults (1 MB chunks, no flushing)
-    McapSink(sys.argv[2], metadata={}, chunk_size=1024 * 1024, flush_interval_s=float("inf")),
-]
-rate = int(sys.argv[3])
-n, t0, report = 0, time.monotonic(), 1
+class Reporting(McapSink):
+    def flush(self):
+        super().flush()
+        print(self.messages_written, flush=True)  # everything up to here is with the OS
+
+sink = Reporting(
+    sys.argv[1], metadata={"scenario": "crash"}, attachments={"scenario.yaml": b"k: v"},
+    flush_interval_s=0.05,
+)
+# control: the mcap defaults (1 MB chunks, no flushing)
+control = McapSink(sys.argv[2], metadata={}, chunk_size=1024 * 1024, flush_interval_s=float("inf"))
+n = 0
 while True:
-    due = int((time.monotonic() - t0) * rate)
-    while n < due:
-        for sink in sinks:
-            sink.write(synthetic.state(n))
-        n += 1
-    if time.monotonic() - t0 >= report:
-        print(n, flush=True)
-        report += 1
-    time.sleep(0.001)
+    for s in (control, sink):
+        s.write(synthetic.state(n))
+    n += 1
+    time.sleep(0.0005)
 """
 
 
+def read_lines(stream, count: int, timeout_s: float = 120.0) -> list[str]:
+    """`count` lines from a child's stdout; fails (instead of hanging) if they never come."""
+    lines: queue.Queue[str] = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(x) for x in stream], daemon=True).start()
+    try:
+        return [lines.get(timeout=timeout_s) for _ in range(count)]
+    except queue.Empty:
+        raise AssertionError(f"the child reported fewer than {count} flushes") from None
+
+
 @pytest.mark.slow
-def test_sigkill_keeps_all_but_the_last_second(tmp_path):
+def test_sigkill_keeps_every_frame_written_before_the_last_flush(tmp_path):
     path, control = tmp_path / "run.mcap", tmp_path / "control.mcap"
     child = subprocess.Popen(
-        [sys.executable, "-c", CHILD, str(path), str(control), str(RATE)],
+        [sys.executable, "-c", CHILD, str(path), str(control)],
         stdout=subprocess.PIPE,
         text=True,
     )
     try:
-        counts = [int(child.stdout.readline()) for _ in range(3)]
-        time.sleep(0.3)
+        flushed = [int(x) for x in read_lines(child.stdout, 4)]
         child.send_signal(signal.SIGKILL)
     finally:
         child.kill()
-        child.wait(5)
+        child.wait(60)
     assert child.returncode == -signal.SIGKILL
-    written = counts[-1] + int(0.3 * RATE)  # roughly, at the kill
-    assert counts[-1] > 2 * RATE, f"child too slow to make the test meaningful: {counts}"
+    assert flushed == sorted(flushed) and flushed[-1] > flushed[0] > 0
 
     s = inspect(path)
     assert not s.complete and s.error
     assert s.metadata == {"scenario": "crash"} and s.attachments == ["scenario.yaml"]
-    assert written - RATE <= s.recovered_messages <= written + RATE, (counts, s)
+    # every frame written before the last reported flush, maybe a few more since
+    assert s.recovered_messages >= flushed[-1], (flushed, s)
     frames = list(read_frames(path, allow_truncated=True))
+    assert len(frames) == s.recovered_messages
     assert [f.log_time_ns for f in frames] == [i * 5_000_000 for i in range(len(frames))]
 
-    # the same stream without our flushing: nothing survives (why McapSink flushes)
-    assert inspect(control).recovered_messages < s.recovered_messages - RATE
-    print(
-        f"reported {counts}, ~{written} at kill, recovered {s.recovered_messages}", file=sys.stderr
-    )
-    assert os.path.getsize(control) < os.path.getsize(path)
+    # the same stream without our flushing: those frames are lost (why McapSink flushes);
+    # the control got every frame first, so it wrote at least as many
+    assert inspect(control).recovered_messages < flushed[-1]

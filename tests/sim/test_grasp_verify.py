@@ -232,25 +232,6 @@ def test_bad_input_is_rejected(vertices, points, normals, match):
         verify_grasp(vertices, ORIGIN, points, normals, None)
 
 
-def test_wall_time():
-    run("pinwheel")  # warm (imports, first Exudyn system)
-    times = []
-    for name in ("pinwheel", "tri_mu05"):
-        t0 = time.perf_counter()
-        verify_grasp(
-            *{
-                "pinwheel": (RECT, ORIGIN, PINWHEEL_P, PINWHEEL_N, None, RECT_S),
-                "tri_mu05": (TRI, TRI_C, TRI_P, TRI_N, 0.5, TRI_S),
-            }[name]
-        )
-        times.append(time.perf_counter() - t0)
-    print(
-        f"verify_grasp wall time: pinwheel {times[0] * 1e3:.0f} ms, "
-        f"friction triangle {times[1] * 1e3:.0f} ms"
-    )
-    assert max(times) < 1.0  # aim (measured ~40-70 ms); generous for a loaded CI machine
-
-
 def test_fingers_in_a_concave_notch_are_accepted():
     """Near the inner corner of an L the default finger sphere would hit the other edge; it is
     made smaller instead of rejecting the grasp, and the squeeze still balances."""

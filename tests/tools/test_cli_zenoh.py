@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import signal
@@ -15,8 +16,12 @@ from pathlib import Path
 import pytest
 from rerun.chunk import RrdReader
 
-from bridge.mcap_read import is_complete, read_frames
+from bridge import synthetic
+from bridge.mcap_read import is_complete, read_frames, read_metadata
 from bridge.zenoh_session import ZenohSessionError, free_port, open_client
+from bridge.zenoh_sink import ZenohSink
+from sim.frames import Frame
+from tests.conftest import wait_routed, wait_until
 
 ROOT = Path(__file__).resolve().parents[2]
 SMALL = ["ga.population=20", "ga.generations=10", "refine.solutions=1", "verify.solutions=1"]
@@ -69,11 +74,57 @@ def wait_for_file_text(proc: subprocess.Popen, needle: str, timeout_s: float = 3
     raise AssertionError(f"no {needle!r} within {timeout_s} s")
 
 
+SENTINEL = "/test/sentinel"
+
+
 def per_topic(frames) -> dict[str, list]:
     out: dict[str, list] = defaultdict(list)
     for f in frames:
-        out[f.topic].append((f.schema, f.log_time_ns, f.data))
+        if f.topic != SENTINEL:
+            out[f.topic].append((f.schema, f.log_time_ns, f.data))
     return dict(out)
+
+
+def subscribed(endpoint: str) -> None:
+    """Wait until the router has a subscriber for run frames (the one just started)."""
+    probe = open_client(endpoint)
+    try:
+        assert wait_routed(probe.session, "cosim/probe/x", 60)
+    finally:
+        probe.close()
+
+
+def run_frames_in(path: Path) -> int:
+    """Run frames (not sentinels) a recording being written holds so far."""
+    try:
+        return sum(f.topic != SENTINEL for f in read_frames(path, allow_truncated=True))
+    except (OSError, ValueError):  # not created yet, or nothing readable yet
+        return 0
+
+
+def drain(bag: Path, own: Path, endpoint: str, want: int | None = None) -> None:
+    """Wait until the recorder writing `bag` holds `want` frames (default: every frame of the
+    run recorded in `own`).
+
+    The recorder flushes its MCAP only when a frame arrives, so sentinel frames of the same
+    run (on a topic of their own, left out of the comparisons) keep it writing while the
+    file is polled; then the recorder can be stopped without losing the run's last frames."""
+    run_id = read_metadata(own)["run_id"]
+    if want is None:
+        want = sum(1 for _ in read_frames(own))
+    timeout_s = 120.0
+    client = open_client(endpoint)
+    deadline = time.monotonic() + timeout_s
+    try:
+        with ZenohSink(client.session, run_id, liveliness=False) as sink:
+            for i in itertools.count():
+                sink.write(Frame(SENTINEL, "cosim.State", i, synthetic.state(i).data))
+                if run_frames_in(bag) >= want:
+                    return
+                assert time.monotonic() < deadline, f"{bag} never held the {want} frames"
+                time.sleep(0.05)  # polling interval, not synchronisation
+    finally:
+        client.close()
 
 
 @pytest.fixture
@@ -92,15 +143,15 @@ def test_recording_a_run_over_zenoh_equals_its_own_mcap_and_replay_too(server, t
     bag = tmp_path / "bag.mcap"
     rec = start("record", "--connect", server, "--out", str(bag))
     wait_for_file_text(rec, "recording")
+    subscribed(server)  # the recorder is the only subscriber so far: it gets every frame
     live = tmp_path / "live.rrd"
     viewer = start("view", "--connect", server, "--save", str(live))
-    wait_for_file_text(viewer, "viewing")
-    time.sleep(0.5)  # the subscription has reached the router
+    wait_for_file_text(viewer, "viewing")  # (the viewer needs only some of the frames)
     run_dir = tmp_path / "run"
     args = ["scenarios/grasp_form_rectangle.yaml", "--out", str(run_dir), "--zenoh", server]
     done = cosim("run", *args, *[f"--set={s}" for s in SMALL])
     assert done.returncode == 0, done.stderr
-    time.sleep(0.5)
+    drain(bag, run_dir / "recording.mcap", server)
     stop(rec)
     _, view_err = stop(viewer)
     assert "frames)" in view_err, view_err
@@ -119,10 +170,10 @@ def test_recording_a_run_over_zenoh_equals_its_own_mcap_and_replay_too(server, t
     bag2 = tmp_path / "bag2.mcap"
     rec2 = start("record", "--connect", server, "--out", str(bag2))
     wait_for_file_text(rec2, "recording")
-    time.sleep(0.5)
+    subscribed(server)  # the first recorder is gone: this is the second one
     done = cosim("replay", str(run_dir), "--to", "zenoh", "--connect", server, "--speed", "50")
     assert done.returncode == 0, done.stderr
-    time.sleep(0.5)
+    drain(bag2, run_dir / "recording.mcap", server)
     stop(rec2)
     assert per_topic(read_frames(bag2)) == own
 
@@ -176,9 +227,10 @@ def test_router_restart_while_a_run_publishes(tmp_path):
     )
     try:
         wait_for_file_text(run, "streaming to")
-        time.sleep(1.0)
-        stop(serve, signal.SIGKILL)  # the router dies mid-run
-        time.sleep(0.5)
+        partial = run_dir.with_name("run.partial") / "recording.mcap"
+        # the run is publishing generations when the router dies
+        assert wait_until(lambda: run_frames_in(partial) > 0, 120)
+        stop(serve, signal.SIGKILL)
         serve = start("serve", "--listen", endpoint, "--runs-dir", str(tmp_path / "served"))
         wait_for_router(endpoint)
         bag = tmp_path / "after.mcap"
@@ -186,7 +238,7 @@ def test_router_restart_while_a_run_publishes(tmp_path):
         wait_for_file_text(rec, "recording")
         _, run_err = run.communicate(timeout=180)
         assert run.returncode == 0, run_err
-        time.sleep(0.3)
+        drain(bag, run_dir / "recording.mcap", endpoint, want=1)  # publishing resumed
         stop(rec)
     finally:
         for p in (run, serve):
@@ -195,7 +247,7 @@ def test_router_restart_while_a_run_publishes(tmp_path):
                 p.communicate()
     assert is_complete(run_dir / "recording.mcap")
     assert json.loads((run_dir / "result.json").read_text())["status"] == "ok"
-    after = list(read_frames(bag))
+    after = [f for f in read_frames(bag) if f.topic != SENTINEL]
     assert after, "publishing did not resume after the router restarted"
     own = {
         (f.topic, f.log_time_ns, json.dumps(f.data, sort_keys=True))

@@ -50,7 +50,9 @@ def test_external_controller_gives_the_same_result_as_the_built_in_one(net, tmp_
         agents, "same-result", "swarm", make_policy=lambda: projective_policy(config)
     )
     try:
-        remote = run(tmp_path, "remote", ["controller.kind=zenoh"], sim, "same-result")
+        # a timeout no live answer comes near, even on a loaded machine
+        overrides = ["controller.kind=zenoh", "controller.timeout_s=30"]
+        remote = run(tmp_path, "remote", overrides, sim, "same-result")
     finally:
         agent.close()
     local = run(tmp_path, "local", [])
@@ -75,7 +77,7 @@ def test_agent_that_stops_answering_aborts_with_a_clear_message(net, tmp_path):
             run(
                 tmp_path,
                 "abort",
-                ["controller.kind=zenoh", "controller.timeout_s=0.2"],
+                ["controller.kind=zenoh", "controller.timeout_s=2.0"],
                 sim,
                 "abort-test",
             )
@@ -91,14 +93,21 @@ def test_hold_keeps_the_last_wheel_speeds_and_finishes(net, tmp_path):
     sim, agents = net
     config = load_scenario(SCENARIO, TINY)
     agent = AgentClient(agents, "hold-test", "swarm", make_policy=silent_after(config, 20))
-    overrides = ["controller.kind=zenoh", "controller.timeout_s=0.01", "controller.on_timeout=hold"]
+    # 1.2 s at 20 Hz: steps 0..23, the agent answers 0..20 well within the generous timeout
+    # and stays silent for 21..23, each held after one timeout
+    overrides = [
+        "controller.kind=zenoh",
+        "controller.timeout_s=1.0",
+        "controller.on_timeout=hold",
+        "sim.duration=1.2",
+    ]
     try:
         result = run(tmp_path, "hold", overrides, sim, "hold-test")
     finally:
         agent.close()
     assert result["status"] == "ok"
     sim = next(s["verification"] for s in result["solutions"] if s.get("verification"))
-    assert sim["lockstep"]["held_steps"] > 0 and sim["lockstep"]["first_held_step"] == 21
+    assert sim["lockstep"] == {"held_steps": 3, "first_held_step": 21}
 
 
 def test_cli_refuses_a_lockstep_scenario_without_zenoh(tmp_path):

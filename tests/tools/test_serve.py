@@ -23,6 +23,7 @@ from bridge.zenoh_ctl import (
     wait_for_run,
 )
 from bridge.zenoh_session import open_client, open_router
+from tests.conftest import wait_routed, wait_until
 from tools.serve import Caps, Server
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -157,17 +158,21 @@ def test_four_concurrent_runs_keep_their_frames_apart(server):
             seen[found[0]].append(found[1])
 
     sub = session.declare_subscriber("cosim/**", on_sample)
-    time.sleep(0.3)
+    assert wait_routed(_srv.opened.session, "cosim/probe/x")
     names = [f"run{k}" for k in range(4)]
     ids = [submit_run(session, small(name=n, generations=8 + k)) for k, n in enumerate(names)]
     assert len(set(ids)) == 4
     statuses = [wait_for_run(session, i, timeout_s=90) for i in ids]
     assert [s["state"] for s in statuses] == ["ok"] * 4, statuses
-    time.sleep(0.3)
+    owns = {
+        i: list(read_frames(Path(s["run_dir"]) / "recording.mcap"))
+        for i, s in zip(ids, statuses, strict=True)
+    }
+    # the last frames may still be on their way when a run reports done
+    assert wait_until(lambda: all(len(seen[i]) >= len(owns[i]) for i in ids), 60)
     sub.undeclare()
-    for run_id, status in zip(ids, statuses, strict=True):
-        own = list(read_frames(Path(status["run_dir"]) / "recording.mcap"))
-        assert frames_equal(_sorted(own), _sorted(seen[run_id])) is None, run_id
+    for run_id in ids:
+        assert frames_equal(_sorted(owns[run_id]), _sorted(seen[run_id])) is None, run_id
     assert set(seen) == set(ids)  # nothing under any other run id
 
 
@@ -195,7 +200,8 @@ def test_subscriber_killed_and_worker_killed_mid_run(server):
         cwd=ROOT,
     )
     try:
-        time.sleep(1.5)
+        # nothing else subscribes on this router: matching means the child has subscribed
+        assert wait_routed(srv.opened.session, "cosim/probe/x", 60)
         run_id = submit_run(session, small(population=40, generations=60, name="victim"))
         doomed = submit_run(session, small(population=40, generations=400, name="doomed"))
         assert sub.stdout.readline().strip() == "got"  # it is receiving frames mid-run

@@ -12,7 +12,7 @@ from rerun.chunk import RrdReader
 from bridge import synthetic
 from bridge.zenoh_session import open_client
 from bridge.zenoh_sink import ZenohSink
-from tests.conftest import wait_until
+from tests.conftest import wait_routed, wait_until
 from tools.runner import RunOptions, run_scenario
 from tools.viewer import ViewerStats, view
 
@@ -23,7 +23,8 @@ TINY = ["ga.population=16", "ga.generations=6", "refine.solutions=1", "verify.so
 class Viewer:
     """`view()` in a thread, saving to `save`."""
 
-    def __init__(self, endpoint: str, save: Path, keyexpr: str = "cosim/**") -> None:
+    def __init__(self, router, save: Path, keyexpr: str = "cosim/**") -> None:
+        endpoint = router.endpoint
         self.stop = threading.Event()
         self.ready = threading.Event()
         self.stats = ViewerStats()
@@ -45,8 +46,9 @@ class Viewer:
 
         self.thread = threading.Thread(target=target, daemon=True)
         self.thread.start()
-        assert self.ready.wait(5), "the viewer did not subscribe"
-        time.sleep(0.3)  # let the subscription reach the router
+        assert self.ready.wait(30), "the viewer did not subscribe"
+        # the router's own session sees the viewer's subscription once it has arrived
+        assert wait_routed(router.session, keyexpr.replace("**", "probe"))
 
     def finish(self) -> ViewerStats:
         self.stop.set()
@@ -71,7 +73,7 @@ def rrd_summary(path: Path) -> tuple[str, set[str], set[str]]:
 
 def test_live_run_viewed_and_saved_per_run(router, tmp_path: Path) -> None:
     save = tmp_path / "live.rrd"
-    viewer = Viewer(router.endpoint, save)
+    viewer = Viewer(router, save)
     pub = open_client(router.endpoint)
     try:
         real = ZenohSink(pub.session, "grasp-live-1")
@@ -124,14 +126,14 @@ def test_live_run_viewed_and_saved_per_run(router, tmp_path: Path) -> None:
 def test_duration_stop_with_nothing_published(router, tmp_path: Path) -> None:
     t = time.monotonic()
     stats = view(router.endpoint, save=tmp_path / "none.rrd", duration_s=0.5)
-    assert 0.5 <= time.monotonic() - t < 5
+    assert time.monotonic() - t >= 0.5  # it watched for the whole duration, then stopped
     assert stats.stopped_by == "duration" and stats.frames == {} and stats.paths == {}
 
 
 def test_frame_counts_match_what_the_sink_wrote(router, tmp_path: Path) -> None:
     """Rows in the .rrd come from exactly the frames sent (one run, one file, `save` itself)."""
     save = tmp_path / "one.rrd"
-    viewer = Viewer(router.endpoint, save, "cosim/only-1/**")
+    viewer = Viewer(router, save, "cosim/only-1/**")
     pub = open_client(router.endpoint)
     frames = list(synthetic.run(200, 10))
     try:

@@ -4,8 +4,10 @@
 
 Figures: wall time of `cosim run` (fresh process, 64 boundary points, population 100,
 200 generations); candidate evaluations/s of the vectorised objective alone and inside
-NSGA-II; the same NSGA-II with a plain per-individual Python objective; and the run's wall
-time with MCAP + Rerun recording against without.
+NSGA-II; the same NSGA-II with a plain per-individual Python objective; the run's wall
+time with MCAP + Rerun recording against without; and the wall time of one Exudyn
+verification (`verify_grasp`) of a form-closure pinwheel on the rectangle and of a
+frictional grasp on a triangle (median of 3, after a warm-up).
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ import numpy as np
 from optim.ga import run_ga
 from optim.operators import random_k_ones
 from sim.grasp_problem import GraspProblem
+from sim.grasp_verify import VerifySettings, verify_grasp
 from sim.problem import Evaluation
 from sim.scenario import load_scenario
 from tools.runner import RunOptions, run_config
@@ -87,7 +90,29 @@ def _time(fn, repeat: int = 3) -> float:
     return statistics.median(samples)
 
 
+def verify_times_ms() -> tuple[float, float]:
+    """(pinwheel, friction triangle) ms per `verify_grasp`, median of 3 after a warm-up."""
+    rect = np.array([[-0.1, -0.05], [0.1, -0.05], [0.1, 0.05], [-0.1, 0.05]])
+    pin_p = np.array([[0.05, -0.05], [-0.05, 0.05], [-0.1, 0.025], [0.1, -0.025]])
+    pin_n = np.array([[0.0, 1.0], [0.0, -1.0], [1.0, 0.0], [-1.0, 0.0]])
+    tri = np.array([[0.0, 0.0], [0.2, 0.0], [0.1, 0.1 * math.sqrt(3)]])
+    edges = np.roll(tri, -1, axis=0) - tri
+    tri_p = 0.5 * (tri + np.roll(tri, -1, axis=0))
+    tri_n = np.stack([-edges[:, 1], edges[:, 0]], axis=1) / 0.2
+
+    def pinwheel():
+        verify_grasp(rect, np.zeros(2), pin_p, pin_n, None, VerifySettings(force=1.0, torque=0.1))
+
+    def triangle():
+        s = VerifySettings(force=1.0, torque=0.05)
+        verify_grasp(tri, tri.mean(axis=0), tri_p, tri_n, 0.5, s)
+
+    pinwheel()  # warm: imports, the first Exudyn system
+    return _time(pinwheel) * 1e3, _time(triangle) * 1e3
+
+
 def main() -> None:
+    verify_pin_ms, verify_tri_ms = verify_times_ms()
     cfg = load_scenario(SCENARIO, BUDGET)
     problem = GraspProblem(cfg)
     X = random_k_ones(100, problem.n_var, problem.k_ones, np.random.default_rng(0))
@@ -141,6 +166,9 @@ def main() -> None:
                 "run_s_recording_off": round(rec_off, 3),
                 "recording_overhead": round(rec_on / rec_off, 3),
                 "target_recording_overhead": 1.2,
+                "verify_ms_form_pinwheel": round(verify_pin_ms, 1),
+                "verify_ms_friction_triangle": round(verify_tri_ms, 1),
+                "target_verify_ms": 1000,
             }
         )
     )

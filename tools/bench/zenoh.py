@@ -13,12 +13,15 @@ as `cosim run --zenoh embedded` and `cosim view` use them. Figures:
   carried in the payload and read in the subscriber callback;
 - wall time of the rectangle form-closure run (default budget, MCAP + Rerun recording, no
   plots) with a `ZenohSink` extra sink (and a subscriber receiving it) against without,
-  median of 3 each, and the seconds spent inside `ZenohSink.write` (JSON encoding + put).
+  median of 3 each, and the seconds spent inside `ZenohSink.write` (JSON encoding + put);
+- resident memory growth while 120 MB of 20 kB samples go to a subscriber that takes 0.3 ms
+  per sample (BLOCK backpressure paces the publisher), from the first quarter to the end.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import statistics
 import struct
 import tempfile
@@ -222,9 +225,50 @@ def run_overhead(endpoint: str) -> tuple[float, float, int, float]:
         sub.close()
 
 
+def _rss_bytes() -> int:
+    """Resident set size of this process (Linux /proc)."""
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+def slow_subscriber_rss_growth(endpoint: str, n: int = 6000, size: int = 20_000) -> float:
+    """MB of resident memory gained after the first quarter of a stream to a slow subscriber
+    (router, publisher and subscriber all in this process)."""
+    pub, sub = open_client(endpoint), open_client(endpoint)
+    got: list[int] = []
+
+    def slow(_sample: zenoh.Sample) -> None:
+        got.append(1)
+        time.sleep(0.0003)
+
+    try:
+        subscriber = sub.session.declare_subscriber("bench/slow", slow)
+        publisher = pub.session.declare_publisher(
+            "bench/slow", congestion_control=zenoh.CongestionControl.BLOCK
+        )
+        if not _wait(lambda: publisher.matching_status.matching, 10):
+            raise RuntimeError("the subscription did not reach the router")
+        filler = bytes(size)
+        quarter = 0
+        for i in range(n):
+            publisher.put(filler)
+            if i == n // 4:
+                quarter = _rss_bytes()
+        end = _rss_bytes()
+        if not _wait(lambda: len(got) == n, 120):
+            raise RuntimeError(f"lost messages: {len(got)} of {n}")
+        publisher.undeclare()
+        subscriber.undeclare()
+        return (end - quarter) / 1e6
+    finally:
+        pub.close()
+        sub.close()
+
+
 def main() -> None:
     router = open_router()
     try:
+        rss_growth = slow_subscriber_rss_growth(router.endpoint)
         tp = throughput(router.endpoint)
         p50, p99, worst = latency(router.endpoint)
         viewer_rate = viewer_throughput(router.endpoint)
@@ -250,6 +294,8 @@ def main() -> None:
                 "us_per_frame_in_zenoh_sink_write": round(1e6 * in_sink / max(received, 1), 1),
                 "zenoh_sink_overhead": round(on / off, 3),
                 "target_zenoh_sink_overhead": 1.1,
+                "rss_growth_mb_slow_subscriber_120MB": round(rss_growth, 1),
+                "target_rss_growth_mb": 25,
             }
         )
     )
