@@ -33,7 +33,7 @@ _RESERVED = {"ctl"}
 
 def check_run_id(run_id: str) -> str:
     """The run id, if it can be a single key chunk that is not reserved; else ValueError."""
-    if not _RUN_ID.match(run_id) or run_id in _RESERVED:
+    if not _RUN_ID.fullmatch(run_id) or run_id in _RESERVED:
         raise ValueError(
             f"run id {run_id!r} cannot be a Zenoh key chunk: use letters, digits, _ . - "
             "(not 'ctl', at most 200 characters)"
