@@ -81,7 +81,7 @@ def test_nothing_feasible_reports_the_least_violating_set() -> None:
     moment 0.5 (sum 1.0)."""
     D = np.array([1.0, 0.0])
     got = choose_active(D, F, M, 0.1, population=16, generations=6, seed=1, moment_target=5.0)
-    assert not got.feasible
+    assert got.feasible is False
     assert got.active.tolist() == [True, False, True, False]
     assert got.moment == pytest.approx(1.0) and got.gain == pytest.approx(0.0)
 
@@ -108,3 +108,35 @@ def test_same_seed_same_choice() -> None:
     runs = [choose_active(D, F, M, 0.3, population=8, generations=2, seed=9) for _ in range(2)]
     assert np.array_equal(runs[0].active, runs[1].active)
     assert (runs[0].gain, runs[0].moment) == (runs[1].gain, runs[1].moment)
+
+
+def test_a_force_limit_can_leave_nothing_feasible() -> None:
+    """Target moment 0.5 (tol 0.05): only the bottom or the top robot alone meets it, each
+    pushing with a unit force; a force limit of 0.01 rules both out."""
+    D = np.array([0.0, 1.0])
+    free = choose_active(D, F, M, 0.05, population=16, generations=6, seed=3, moment_target=0.5)
+    assert free.feasible is True and free.active.tolist() == [True, False, False, False]
+    capped = choose_active(
+        D, F, M, 0.05, population=16, generations=6, seed=3, moment_target=0.5, max_force=0.01
+    )
+    assert capped.feasible is False
+
+
+def test_the_budget_is_population_times_generations(monkeypatch) -> None:
+    """Every generation evaluates `population` individuals (duplicates are kept: with four
+    bits there are only 16 strings), and the run stops after `generations`."""
+    rows: list[int] = []
+    original = _ActiveSetProblem._evaluate
+
+    def counting(self, X, out, *args, **kwargs):
+        rows.append(len(X))
+        return original(self, X, out, *args, **kwargs)
+
+    monkeypatch.setattr(_ActiveSetProblem, "_evaluate", counting)
+    choose_active(np.array([1.0, 0.0]), F, M, 0.3, population=12, generations=5, seed=1)
+    assert rows == [12] * 5
+
+
+def test_choose_active_prints_nothing(capsys) -> None:
+    choose_active(np.array([1.0, 0.0]), F, M, 0.3, population=8, generations=2, seed=1)
+    assert capsys.readouterr() == ("", "")

@@ -1,0 +1,176 @@
+"""`optim/refine.py` on small NLPs solved by hand: IPOPT's optimum when the smooth model is
+exact, the backtracking step when it over-promises, and never a loss to the seed."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from optim.refine import Refined, dominates_or_equals, refine
+from sim.problem import NLP, Evaluation, Objective
+
+MIN = (Objective("d2", "min"),)
+
+
+def bowl_nlp(w0, exact_extra=None, constraint=None, sense="min", g=None) -> NLP:
+    """Smooth objective (w0 - 1)^2 + (w1 - 1)^2 (negated when maximised) on [-5, 5]^2.
+
+    `exact` judges candidates with the same formula plus `exact_extra(W)` and constraint
+    values `constraint(W)` (feasible where <= 0): the non-smooth truth the model misses."""
+    w = ca.SX.sym("w", 2)
+    f = (w[0] - 1) ** 2 + (w[1] - 1) ** 2
+    if sense == "max":
+        f = -f
+
+    def exact(W: np.ndarray) -> Evaluation:
+        W = np.atleast_2d(W)
+        d = ((W - 1.0) ** 2).sum(axis=1)
+        if exact_extra is not None:
+            d = d + exact_extra(W)
+        F = (-d if sense == "max" else d)[:, None]
+        G = constraint(W)[:, None] if constraint is not None else np.zeros((len(W), 0))
+        return Evaluation(F=F, G=G)
+
+    gexpr, lbg, ubg = g if g is not None else (ca.SX(0, 1), np.zeros(0), np.zeros(0))
+    return NLP(
+        w=w,
+        w0=np.asarray(w0, float),
+        lbw=np.full(2, -5.0),
+        ubw=np.full(2, 5.0),
+        objectives=[f],
+        g=gexpr,
+        lbg=lbg,
+        ubg=ubg,
+        exact=exact,
+        decode=lambda v: {"w": [float(x) for x in v]},
+    )
+
+
+def test_an_exact_model_reaches_the_optimum_in_one_full_step() -> None:
+    r = refine(bowl_nlp([0.0, 0.0]), MIN)
+    assert isinstance(r, Refined)
+    np.testing.assert_allclose(r.w, [1.0, 1.0], atol=1e-6)
+    assert r.F[0] == pytest.approx(0.0, abs=1e-10)
+    assert r.step == 1.0 and r.improved and r.feasible
+    assert r.decoded == {"w": [float(x) for x in r.w]}
+    assert r.status == "Solve_Succeeded" and r.iterations > 0
+    assert r.G.shape == (0,)
+
+
+def test_an_over_promising_model_is_cut_back_to_the_longest_step_that_wins() -> None:
+    """Truth = model + 10 max(0, w0 - 0.3). Along w = t (1, 1): t = 1 gives 7, t = 0.5 gives
+    0.5 + 2 = 2.5, both worse than the seed's 2; t = 0.25 gives 2 (0.75)^2 = 1.125: taken."""
+    nlp = bowl_nlp([0.0, 0.0], exact_extra=lambda W: 10 * np.maximum(0.0, W[:, 0] - 0.3))
+    r = refine(nlp, MIN)
+    assert r.step == 0.25
+    np.testing.assert_allclose(r.w, [0.25, 0.25], atol=1e-6)
+    assert r.F[0] == pytest.approx(1.125, abs=1e-5) and r.improved
+
+
+def test_a_step_that_breaks_a_constraint_the_seed_meets_is_refused() -> None:
+    """Truth: feasible only while w0 <= 0.6. t = 1 (w0 = 1) is infeasible; t = 0.5 is the
+    longest feasible step, and it improves 2 -> 0.5."""
+    nlp = bowl_nlp([0.0, 0.0], constraint=lambda W: W[:, 0] - 0.6)
+    r = refine(nlp, MIN)
+    assert r.step == 0.5 and r.feasible
+    assert r.F[0] == pytest.approx(0.5, abs=1e-5)
+    assert r.G[0] == pytest.approx(0.5 - 0.6, abs=1e-6)
+
+
+def test_an_infeasible_seed_takes_any_step_that_does_not_lose() -> None:
+    """The seed breaks the (truth's) constraint and so does every step: feasibility cannot be
+    lost, so the full step is taken."""
+    nlp = bowl_nlp([0.0, 0.0], constraint=lambda W: 5.0 - W[:, 0])
+    r = refine(nlp, MIN)
+    assert r.step == 1.0 and not r.feasible and r.improved
+
+
+def test_when_nothing_wins_the_seed_itself_comes_back() -> None:
+    """Truth = model + 100 |w - w_seed|: every step away loses, so the seed is returned."""
+    nlp = bowl_nlp([0.0, 0.0], exact_extra=lambda W: 100 * np.abs(W).sum(axis=1))
+    r = refine(nlp, MIN)
+    assert r.step == 0.0 and not r.improved
+    np.testing.assert_array_equal(r.w, [0.0, 0.0])
+    assert r.F[0] == 2.0
+
+
+def test_a_seed_at_the_optimum_is_not_called_improved() -> None:
+    r = refine(bowl_nlp([1.0, 1.0]), MIN)
+    assert r.F[0] == pytest.approx(0.0) and not r.improved
+    np.testing.assert_allclose(r.w, [1.0, 1.0], atol=1e-9)
+
+
+def test_a_maximised_objective_is_refined_upwards() -> None:
+    r = refine(bowl_nlp([3.0, -1.0], sense="max"), (Objective("q", "max"),))
+    assert r.F[0] == pytest.approx(0.0, abs=1e-10) and r.improved  # from -8 up to 0
+    np.testing.assert_allclose(r.w, [1.0, 1.0], atol=1e-6)
+
+
+def test_no_objective_may_get_worse() -> None:
+    """Two objectives, (w0 - 1)^2 and w1^2 from (0, 1): the first wants w0 = 1, the second
+    w1 = 0; neither may exceed its seed value, and their normalised sum falls."""
+    w = ca.SX.sym("w", 2)
+    objs = [(w[0] - 1) ** 2, w[1] ** 2]
+
+    def exact(W):
+        W = np.atleast_2d(W)
+        return Evaluation(
+            F=np.column_stack([(W[:, 0] - 1) ** 2, W[:, 1] ** 2]), G=np.zeros((len(W), 0))
+        )
+
+    nlp = NLP(
+        w,
+        np.array([0.0, 1.0]),
+        np.full(2, -5.0),
+        np.full(2, 5.0),
+        objs,
+        ca.SX(0, 1),
+        np.zeros(0),
+        np.zeros(0),
+        exact,
+        lambda v: {},
+    )
+    senses = (Objective("a", "min"), Objective("b", "min"))
+    r = refine(nlp, senses)
+    assert np.all(r.F - 1e-12 <= 1.0)  # neither worse than at the seed (1, 1)
+    np.testing.assert_allclose(r.F, [0.0, 0.0], atol=1e-8)
+
+
+def test_smooth_constraints_are_kept() -> None:
+    """With the smooth constraint w0 + w1 <= 1 the optimum of the bowl is (0.5, 0.5)."""
+    w = ca.SX.sym("w", 2)
+    nlp = bowl_nlp([0.0, 0.0])
+    nlp.w = w
+    nlp.objectives = [(w[0] - 1) ** 2 + (w[1] - 1) ** 2]
+    nlp.g, nlp.lbg, nlp.ubg = w[0] + w[1], np.array([-np.inf]), np.array([1.0])
+    r = refine(nlp, MIN)
+    np.testing.assert_allclose(r.w, [0.5, 0.5], atol=1e-6)
+    assert r.F[0] == pytest.approx(0.5, abs=1e-6)
+
+
+def test_bounds_are_kept() -> None:
+    nlp = bowl_nlp([0.0, 0.0])
+    nlp.ubw = np.array([0.2, 5.0])
+    r = refine(nlp, MIN)
+    np.testing.assert_allclose(r.w, [0.2, 1.0], atol=1e-6)
+
+
+def test_the_iteration_limit_is_passed_to_ipopt() -> None:
+    r = refine(bowl_nlp([0.0, 0.0]), MIN, max_iter=0)
+    assert r.iterations == 0 and r.status == "Maximum_Iterations_Exceeded"
+
+
+def test_dominates_or_equals() -> None:
+    objs = (Objective("a", "max"), Objective("b", "min"))
+    assert dominates_or_equals(np.array([2.0, 1.0]), np.array([1.0, 1.0]), objs)
+    assert dominates_or_equals(np.array([1.0, 1.0]), np.array([1.0, 1.0]), objs)
+    assert not dominates_or_equals(np.array([2.0, 1.1]), np.array([1.0, 1.0]), objs)
+    assert not dominates_or_equals(np.array([0.9, 0.5]), np.array([1.0, 1.0]), objs)
+    # within rtol (relative to max(1, |b|)) counts as equal, beyond it does not
+    assert dominates_or_equals(np.array([1.0, 1.0 + 5e-10]), np.array([1.0, 1.0]), objs)
+    assert not dominates_or_equals(np.array([1.0, 1.0 + 2e-9]), np.array([1.0, 1.0]), objs)
+    assert dominates_or_equals(np.array([1.0, 1e6 + 5e-4]), np.array([1.0, 1e6]), objs)
+    assert not dominates_or_equals(np.array([1.0, 1e6 + 2e-3]), np.array([1.0, 1e6]), objs)
+    assert dominates_or_equals(np.array([1.0, 1.1]), np.array([1.0, 1.0]), objs, rtol=0.2)
+    assert type(dominates_or_equals(np.ones(2), np.ones(2), objs)) is bool
