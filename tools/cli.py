@@ -329,11 +329,22 @@ def _run_with_progress(config, options):
         raise _fail(f"run failed: {type(exc).__name__}: {exc}") from None
 
 
+_MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
 def _mcap_of(path: Path) -> Path:
+    """The recording of a run folder or an MCAP file; exit 2 when it is neither."""
     if path.is_dir():
         path = path / "recording.mcap"
     if not path.is_file():
         raise _fail(f"no MCAP recording at {path}", EXIT_BAD_INPUT)
+    try:
+        with open(path, "rb") as f:
+            magic = f.read(len(_MCAP_MAGIC))
+    except OSError as exc:
+        raise _fail(f"{path}: {exc.strerror or exc}", EXIT_BAD_INPUT) from None
+    if magic != _MCAP_MAGIC:
+        raise _fail(f"{path} is not an MCAP file (no MCAP magic at its start)", EXIT_BAD_INPUT)
     return path
 
 
