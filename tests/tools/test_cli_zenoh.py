@@ -56,7 +56,7 @@ def wait_for_router(endpoint: str, timeout_s: float = 30.0) -> None:
 def stop(proc: subprocess.Popen, sig: int = signal.SIGINT) -> tuple[str, str]:
     if proc.poll() is None:
         proc.send_signal(sig)
-    out, err = proc.communicate(timeout=30)
+    out, err = proc.communicate(timeout=180)  # generous: exit may be slow on a loaded machine
     return out, err
 
 

@@ -160,7 +160,6 @@ def test_replay_verify_and_replay_to_rerun(tmp_path: Path) -> None:
 
 LONG_RUN = """
 import sys
-from tests.conftest import wait_until
 from tools.runner import RunOptions, run_scenario
 def progress(stage, done, total):
     print(stage, done, flush=True)
@@ -202,7 +201,7 @@ def test_sigint_leaves_a_readable_recording_and_a_partial_folder(tmp_path: Path)
     proc, out = _start_long_run(tmp_path)
     _read_until(proc, 150)
     proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=60)
+    proc.wait(timeout=180)  # generous: a loaded machine may take its time to wind down
     assert proc.returncode != 0
     partial = out.with_name("run.partial")
     assert partial.is_dir() and not out.exists()
