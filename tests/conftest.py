@@ -2,12 +2,22 @@
 
 from __future__ import annotations
 
+import signal
 import time
 from collections.abc import Callable
 
 import pytest
 
 from bridge.zenoh_session import open_client, open_router
+
+
+def pytest_configure(config) -> None:
+    """Tests stop their child processes with SIGINT (Ctrl-C). A shell that starts the suite
+    in the background (`pytest &` in a script) hands it SIGINT ignored, which every child
+    would inherit and so never stop: give the suite Python's own handler back, and its
+    children the default one."""
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture
