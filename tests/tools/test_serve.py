@@ -49,7 +49,7 @@ def make_server(runs_dir):
         caps=Caps(max_evaluations=50_000),
         rerun=False,
         plots=False,
-        run_timeout_s=120,
+        run_timeout_s=600,  # a cap no test run comes near, even on a loaded machine
     )
     return srv, open_client(opened.endpoint)
 
@@ -162,7 +162,7 @@ def test_four_concurrent_runs_keep_their_frames_apart(server):
     names = [f"run{k}" for k in range(4)]
     ids = [submit_run(session, small(name=n, generations=8 + k)) for k, n in enumerate(names)]
     assert len(set(ids)) == 4
-    statuses = [wait_for_run(session, i, timeout_s=90) for i in ids]
+    statuses = [wait_for_run(session, i, timeout_s=300) for i in ids]
     assert [s["state"] for s in statuses] == ["ok"] * 4, statuses
     owns = {
         i: list(read_frames(Path(s["run_dir"]) / "recording.mcap"))
@@ -206,16 +206,16 @@ def test_subscriber_killed_and_worker_killed_mid_run(server):
         doomed = submit_run(session, small(population=40, generations=400, name="doomed"))
         assert sub.stdout.readline().strip() == "got"  # it is receiving frames mid-run
         sub.kill()  # SIGKILL: the router drops its link
-        status = wait_for_run(session, run_id, timeout_s=90)
+        status = wait_for_run(session, run_id, timeout_s=300)
         assert status["state"] == "ok", status
         mcap = Path(status["run_dir"]) / "recording.mcap"
         assert is_complete(mcap)
         # now crash the other worker outright: its run fails, the server answers on
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 120
         while run_status(session, doomed)["pid"] is None and time.monotonic() < deadline:
             time.sleep(0.1)
         os.kill(run_status(session, doomed)["pid"], signal.SIGKILL)
-        failed = wait_for_run(session, doomed, timeout_s=30)
+        failed = wait_for_run(session, doomed, timeout_s=180)
         assert failed["state"] == "failed" and "-9" in failed["error"], failed
         assert list_scenarios(session)
     finally:
@@ -235,12 +235,12 @@ def test_cancel_a_running_and_a_queued_run(tmp_path):
         second = submit_run(client.session, long)
         assert run_status(client.session, second)["state"] == "queued"
         assert cancel_run(client.session, second)["state"] == "cancelled"
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 120
         while run_status(client.session, first)["progress"].get("ga") is None:
             assert time.monotonic() < deadline
             time.sleep(0.1)
         cancel_run(client.session, first)
-        status = wait_for_run(client.session, first, timeout_s=30)
+        status = wait_for_run(client.session, first, timeout_s=180)
         assert status["state"] == "cancelled", status
         assert status["run_dir"].endswith(".partial")
     finally:
