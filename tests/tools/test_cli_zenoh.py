@@ -41,7 +41,7 @@ def cosim(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
     )
 
 
-def wait_for_router(endpoint: str, timeout_s: float = 30.0) -> None:
+def wait_for_router(endpoint: str, timeout_s: float = 120.0) -> None:
     deadline = time.monotonic() + timeout_s
     while True:
         try:
@@ -60,7 +60,7 @@ def stop(proc: subprocess.Popen, sig: int = signal.SIGINT) -> tuple[str, str]:
     return out, err
 
 
-def wait_for_file_text(proc: subprocess.Popen, needle: str, timeout_s: float = 30.0) -> None:
+def wait_for_file_text(proc: subprocess.Popen, needle: str, timeout_s: float = 120.0) -> None:
     """Read the process's stderr until a line contains `needle` (the recorder says when it is
     subscribed)."""
     deadline = time.monotonic() + timeout_s

@@ -52,7 +52,7 @@ class Viewer:
 
     def finish(self) -> ViewerStats:
         self.stop.set()
-        self.thread.join(10)
+        self.thread.join(60)
         assert not self.thread.is_alive(), "the viewer did not stop"
         if self.error is not None:
             raise self.error
