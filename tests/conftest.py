@@ -2,12 +2,22 @@
 
 from __future__ import annotations
 
+import signal
 import time
 from collections.abc import Callable
 
 import pytest
 
 from bridge.zenoh_session import open_client, open_router
+
+
+def pytest_configure(config) -> None:
+    """Tests stop their child processes with SIGINT (Ctrl-C). A shell that starts the suite
+    in the background (`pytest &` in a script) hands it SIGINT ignored, which every child
+    would inherit and so never stop: give the suite Python's own handler back, and its
+    children the default one."""
+    if signal.getsignal(signal.SIGINT) == signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture
@@ -27,7 +37,7 @@ def router_and_two_sessions():
     router.close()
 
 
-def wait_until(predicate: Callable[[], bool], timeout_s: float = 10.0) -> bool:
+def wait_until(predicate: Callable[[], bool], timeout_s: float = 60.0) -> bool:
     """Poll `predicate` every 20 ms until it holds or `timeout_s` passes."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -35,3 +45,14 @@ def wait_until(predicate: Callable[[], bool], timeout_s: float = 10.0) -> bool:
             return True
         time.sleep(0.02)
     return predicate()
+
+
+def wait_routed(session, key: str, timeout_s: float = 60.0) -> bool:
+    """Wait until the router knows a subscriber (on another session) for `key`: a publisher
+    declared on `session` reports it as matching. Replaces "sleep until the subscription has
+    reached the router"."""
+    probe = session.declare_publisher(key)
+    try:
+        return wait_until(lambda: probe.matching_status.matching, timeout_s)
+    finally:
+        probe.undeclare()

@@ -1044,13 +1044,18 @@ def _verify(mcap_path: Path, run_dir: Path | None) -> int:
             if os.environ.get("COSIM_DEBUG"):
                 raise
             raise _fail(f"the re-run failed: {type(exc).__name__}: {exc}") from None
-        # a bag recorded over Zenoh keeps each topic's order, not the order across topics
+        recorded = list(read_frames(mcap_path))
+        again = list(read_frames(redo.run_dir / "recording.mcap"))
+        # a bag recorded over Zenoh keeps each topic's order, not the order across topics,
+        # and may hold frames others published under the run's keys: the run's topics count
         per_topic = meta.get("source") == "zenoh"
-        diff = frames_equal(
-            read_frames(mcap_path),
-            read_frames(redo.run_dir / "recording.mcap"),
-            per_topic=per_topic,
-        )
+        if per_topic:
+            ours = {f.topic for f in again}
+            foreign = sorted({f.topic for f in recorded} - ours)
+            if foreign:
+                out.print(f"note: not the run's, not compared: {', '.join(foreign)}")
+                recorded = [f for f in recorded if f.topic in ours]
+        diff = frames_equal(recorded, again, per_topic=per_topic)
         result_file = run_dir / "result.json" if run_dir is not None else None
         if diff is None and result_file is not None and result_file.is_file():
             old = json.loads(result_file.read_text())
