@@ -98,6 +98,9 @@ def _worker(
         interrupt.request()
 
     signal.signal(signal.SIGTERM, on_term)
+    # progress events still queued when the run ends may be dropped: the process must never
+    # wait at exit for the parent to read them (a cancelled worker hung there)
+    events.cancel_join_thread()
     from bridge.zenoh_cosim import lockstep_for, obs_key
     from bridge.zenoh_session import open_client
     from bridge.zenoh_sink import ZenohSink
