@@ -13,7 +13,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Callable
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -181,3 +181,12 @@ def run_optimiser(
         on_generation=on_generation,
     )
     return result, stage
+
+
+def solve_exact_of(config: Any) -> GAResult:
+    """The exact set of a scenario's problem (its kind's `problem`), e.g. in a child process
+    that imports only this module and the kind, not the whole runner."""
+    from sim.core import registry
+
+    problem = registry.kind_class(config.kind)(config).problem
+    return solve_exact(problem, limit=config.ga.exact_limit)

@@ -21,7 +21,7 @@ import numpy as np
 from bridge.mcap_sink import McapSink
 from bridge.rerun_sink import RerunSink
 from bridge.sink import FanOut, Sink
-from optim.exact import choose_optimiser, solve_exact, subset_count
+from optim.exact import choose_optimiser, solve_exact, solve_exact_of, subset_count
 from optim.ga import GenerationReport, evaluate_seeds, run_ga
 from optim.quality import front_quality, normalised_hv, normaliser
 from optim.refine import refine_stages
@@ -180,9 +180,7 @@ def _objectives(problem: Problem, F: np.ndarray) -> dict[str, float]:
     return {o.name: float(v) for o, v in zip(problem.objectives, F, strict=True)}
 
 
-def _generation_frame(
-    problem: Problem, rep: GenerationReport, quality: Callable[[np.ndarray], float] | None = None
-) -> Frame:
+def _generation_frame(problem: Problem, rep: GenerationReport) -> Frame:
     idx = unique_rows(rep.F[rep.feasible]) if rep.feasible.any() else np.array([], int)
     front = rep.F[rep.feasible][idx]
     best = {}
@@ -204,23 +202,24 @@ def _generation_frame(
         "cv_min": rep.cv_min,
         "hypervolume": hv,
     }
-    if quality is not None:  # the exact front is known: the share of its hypervolume reached
-        data["hv_ratio"] = quality(front)
     return Frame("/optim/generation", "cosim.Generation", rep.generation, data)
 
 
-def _exact(
-    config: ScenarioBase, problem: Problem, progress: Progress, timing: dict[str, float]
-) -> GAResult | None:
-    """The exact set of a k-of-n problem when the scenario asks for it as its optimiser, or
-    as the yardstick of the GA's front (`ga.front_quality`) and it fits `ga.exact_limit`."""
+def _exact_wanted(config: ScenarioBase, problem: Problem) -> str | None:
+    """ "optimiser" when the scenario asks for the exact set instead of the GA, "yardstick"
+    when it measures the GA's front against it (`ga.front_quality`, and it fits), else None."""
+    if choose_optimiser(problem, config.ga.optimiser, config.ga.exact_limit) == "exact":
+        return "optimiser"
     count = subset_count(problem)
-    stage = choose_optimiser(problem, config.ga.optimiser, config.ga.exact_limit)
-    wanted = stage == "exact" or (
-        config.ga.front_quality and count is not None and count <= config.ga.exact_limit
-    )
-    if not wanted:
-        return None
+    if config.ga.front_quality and count is not None and count <= config.ga.exact_limit:
+        return "yardstick"
+    return None
+
+
+def _exact_here(
+    config: ScenarioBase, problem: Problem, progress: Progress, timing: dict[str, float]
+) -> GAResult:
+    """The exact set, enumerated in this process (progress and Ctrl-C per chunk)."""
     t = time.perf_counter()
 
     def on_progress(done: int, total: int) -> None:
@@ -231,6 +230,60 @@ def _exact(
     timing["exact_s"] = time.perf_counter() - t
     timing["exact_evals"] = exact.n_evals
     return exact
+
+
+class _ExactBeside:
+    """The yardstick enumerated in a child process while the GA runs here: on two cores it
+    costs no wall time (it takes about as long as the GA). In a daemonic process (a Dask
+    worker), which may not start children, it is enumerated here after the GA instead."""
+
+    def __init__(self, config: ScenarioBase) -> None:
+        import multiprocessing
+
+        self.config = config
+        self.pool = None
+        self.future = None
+        self.t0 = time.perf_counter()
+        if not multiprocessing.current_process().daemon:
+            from concurrent.futures import ProcessPoolExecutor
+
+            self.pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
+            self.future = self.pool.submit(solve_exact_of, config)
+
+    def result(self, problem: Problem, progress: Progress, timing: dict[str, float]) -> GAResult:
+        if self.future is None:
+            return _exact_here(self.config, problem, progress, timing)
+        try:
+            exact = self.future.result()
+        finally:
+            self.close()
+        timing["exact_s"] = time.perf_counter() - self.t0  # beside the GA: wall time overlaps
+        timing["exact_evals"] = exact.n_evals
+        return exact
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+            self.pool = None
+
+
+def _quality_frames(
+    problem: Problem, exact: GAResult, history: list[dict[str, Any]]
+) -> list[Frame]:
+    """Per generation, the share of the exact front's hypervolume the GA's front reached (a
+    `/optim/quality` frame each, on the generation timeline)."""
+    ideal, span = normaliser(exact.F[exact.feasible], problem.objectives)
+    hv_exact = normalised_hv(exact.F[exact.feasible], problem.objectives, ideal, span)
+
+    def ratio(front: np.ndarray) -> float:
+        return normalised_hv(front, problem.objectives, ideal, span) / hv_exact
+
+    frames = []
+    for h in history:
+        front = np.asarray(h["front"], float).reshape(-1, len(problem.objectives))
+        data = {"generation": h["generation"], "hv_ratio": ratio(front)}
+        frames.append(Frame("/optim/quality", "cosim.Quality", h["generation"], data))
+    return frames
 
 
 def _exact_solutions(problem: Problem, exact: GAResult) -> list[dict[str, Any]]:
@@ -405,17 +458,12 @@ def _execute(
         out.write(frame)
 
     history: list[dict[str, Any]] = []
-    exact = _exact(config, problem, progress, timing) if problem is not None else None
-    quality = None
-    if exact is not None and exact.feasible.any():
-        ideal, span = normaliser(exact.F[exact.feasible], problem.objectives)
-        hv_exact = normalised_hv(exact.F[exact.feasible], problem.objectives, ideal, span)
-
-        def quality(front: np.ndarray) -> float:
-            return normalised_hv(front, problem.objectives, ideal, span) / hv_exact
+    wanted = _exact_wanted(config, problem) if problem is not None else None
+    exact = _exact_here(config, problem, progress, timing) if wanted == "optimiser" else None
+    beside = _ExactBeside(config) if wanted == "yardstick" else None
 
     def on_generation(rep: GenerationReport) -> None:
-        frame = _generation_frame(problem, rep, quality)
+        frame = _generation_frame(problem, rep)
         history.append(frame.data)
         out.write(frame)
         interrupt.check("GA")
@@ -431,13 +479,21 @@ def _execute(
         # nothing to optimise (the kind has no problem): one given solution is simulated
         solutions.append({"objectives": {}, "feasible": True, "stage": "given"})
     else:
-        solutions, refined, feasible_idx, F_keep = _optimise(
-            config, problem, exact, on_generation, out, progress, timing
-        )
-        if exact is not None and solutions and solutions[0]["stage"] == "ga":
+        try:
+            solutions, refined, feasible_idx, F_keep = _optimise(
+                config, problem, exact, on_generation, out, progress, timing
+            )
+            if beside is not None and solutions and solutions[0]["stage"] == "ga":
+                exact = beside.result(problem, progress, timing)
+        finally:
+            if beside is not None:
+                beside.close()
+        if beside is not None and exact is not None:
             # the GA's front against the exact one, and the exact set beside the GA's
-            ga_front = F_keep[feasible_idx]
             if exact.feasible.any():
+                for frame in _quality_frames(problem, exact, history):
+                    out.write(frame)
+                ga_front = F_keep[feasible_idx]
                 fq = front_quality(ga_front, exact.F[exact.feasible], problem.objectives)
                 extra["front_quality"] = fq.as_dict()
             yardstick = _exact_solutions(problem, exact)

@@ -120,6 +120,7 @@ def test_real_run_streamed_and_recorded_equals_its_own_mcap(router, tmp_path):
             "/grasp/state",
             "/log",
             "/optim/generation",
+            "/optim/quality",
             "/optim/solutions",
             "/scene",
             "/views",
