@@ -19,7 +19,6 @@ from typing import Any
 import numpy as np
 
 from bridge.mcap_sink import McapSink
-from bridge.rerun_sink import RerunSink
 from bridge.sink import FanOut, Sink
 from optim.exact import choose_optimiser, solve_exact, solve_exact_of, subset_count
 from optim.ga import GenerationReport, evaluate_seeds, run_ga
@@ -119,19 +118,29 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     scenario_text = dump_scenario(config)
     (work_dir / "scenario.yaml").write_text(scenario_text)
 
+    # the yardstick's child process first: its start-up overlaps the recordings' set-up
+    problem = kind.problem
+    wanted = _exact_wanted(config, problem) if problem is not None else None
+    beside = _ExactBeside(config) if wanted == "yardstick" else None
+
     meta = {"scenario": config.name, "kind": config.kind, "seed": str(config.seed)}
     meta |= {"version": cosim_version(), "run_id": run_id}
     attachments = {"scenario.yaml": scenario_text.encode(), "object.json": facts}
-    sinks: list[Sink] = []
-    if options.mcap:
-        sinks.append(McapSink(work_dir / "recording.mcap", metadata=meta, attachments=attachments))
-    if options.rerun:
-        sinks.append(RerunSink(work_dir / "recording.rrd", recording_id=run_id))
-    sinks.extend(options.extra_sinks)
+    sinks: list[Sink] = list(options.extra_sinks)
     try:
+        if options.mcap:
+            path = work_dir / "recording.mcap"
+            sinks.insert(0, McapSink(path, metadata=meta, attachments=attachments))
+        if options.rerun:
+            from bridge.rerun_sink import RerunSink  # a 0.5 s import: after the child starts
+
+            rrd = RerunSink(work_dir / "recording.rrd", recording_id=run_id)
+            sinks.insert(int(options.mcap), rrd)
         sinks.extend(make(run_id) for make in options.sink_factories)
     except BaseException:
         FanOut(sinks).close()
+        if beside is not None:
+            beside.close()
         raise
     out = FanOut(sinks)
     result: dict[str, Any] = {
@@ -143,7 +152,7 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     }
     try:
         out.announce(meta, attachments)  # live streams carry the scenario too (bags keep it)
-        result |= _execute(config, kind, out, options, work_dir)
+        result |= _execute(config, kind, out, options, work_dir, wanted, beside)
         _progress(options)("record", 0, 1)
         out.close()  # in the try: a Ctrl-C while the recordings close still counts
         interrupt.check("closing the recordings")
@@ -162,6 +171,8 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     finally:
         try:
             out.close()
+            if beside is not None:
+                beside.close()
         finally:
             _write_json(work_dir / "result.json", result)
             if result["status"] == "ok":
@@ -253,11 +264,13 @@ class _ExactBeside:
     def result(self, problem: Problem, progress: Progress, timing: dict[str, float]) -> GAResult:
         if self.future is None:
             return _exact_here(self.config, problem, progress, timing)
+        t = time.perf_counter()
         try:
             exact = self.future.result()
         finally:
             self.close()
         timing["exact_s"] = time.perf_counter() - self.t0  # beside the GA: wall time overlaps
+        timing["exact_wait_s"] = time.perf_counter() - t  # what the run waited for it
         timing["exact_evals"] = exact.n_evals
         return exact
 
@@ -448,7 +461,13 @@ def _single_objective(
 
 
 def _execute(
-    config: ScenarioBase, kind: Kind, out: FanOut, options: RunOptions, work_dir: Path
+    config: ScenarioBase,
+    kind: Kind,
+    out: FanOut,
+    options: RunOptions,
+    work_dir: Path,
+    wanted: str | None,
+    beside: _ExactBeside | None,
 ) -> dict[str, Any]:
     progress = _progress(options)
     timing: dict[str, float] = {}
@@ -458,9 +477,7 @@ def _execute(
         out.write(frame)
 
     history: list[dict[str, Any]] = []
-    wanted = _exact_wanted(config, problem) if problem is not None else None
     exact = _exact_here(config, problem, progress, timing) if wanted == "optimiser" else None
-    beside = _ExactBeside(config) if wanted == "yardstick" else None
 
     def on_generation(rep: GenerationReport) -> None:
         frame = _generation_frame(problem, rep)

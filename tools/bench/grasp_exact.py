@@ -123,13 +123,27 @@ def exact_times(repeat: int = 3) -> dict[str, float]:
     return out
 
 
+# the same GA as a process of its own: interpreter, imports, scenario, problem and GA
+BARE_GA = """
+import sys
+from optim.ga import run_ga
+from sim.core.scenario import load_scenario
+from sim.kinds.grasp.problem import GraspProblem
+cfg = load_scenario(sys.argv[1])
+run_ga(GraspProblem(cfg), population=cfg.ga.population, generations=cfg.ga.generations,
+       seed=cfg.seed)
+"""
+
+
 def whole_run_vs_ga(repeat: int = 3) -> dict[str, float]:
     """`cosim run` of the rectangle in a fresh process against `run_ga` alone on the same
-    problem and budget in this one, alternating, medians of wall and CPU seconds."""
+    problem and budget, in a fresh process (`ratio_process`) and in this one (`ratio`),
+    alternating, medians of wall and CPU seconds."""
     path = ROOT / "scenarios" / "grasp_form_rectangle.yaml"
     cfg = load_scenario(path)
     problem = GraspProblem(cfg)
     runs, gas, run_cpu, ga_cpu = [], [], [], []
+    ga_procs, ga_proc_cpu = [], []
     for _ in range(repeat):
         with tempfile.TemporaryDirectory() as tmp:
             cmd = [sys.executable, "-m", "tools.cli", "run", str(path), "--out", f"{tmp}/r"]
@@ -137,6 +151,10 @@ def whole_run_vs_ga(repeat: int = 3) -> dict[str, float]:
             subprocess.run(cmd, check=True, capture_output=True, cwd=ROOT)
             runs.append(time.perf_counter() - t)
             run_cpu.append(_cpu_children() - c)
+        t, c = time.perf_counter(), _cpu_children()
+        subprocess.run([sys.executable, "-c", BARE_GA, str(path)], check=True, cwd=ROOT)
+        ga_procs.append(time.perf_counter() - t)
+        ga_proc_cpu.append(_cpu_children() - c)
         t, c = time.perf_counter(), time.process_time()
         run_ga(problem, population=cfg.ga.population, generations=cfg.ga.generations, seed=cfg.seed)
         gas.append(time.perf_counter() - t)
@@ -146,6 +164,9 @@ def whole_run_vs_ga(repeat: int = 3) -> dict[str, float]:
         "cosim_run_s": round(med(runs), 2),
         "bare_ga_s": round(med(gas), 2),
         "ratio": round(med(runs) / med(gas), 2),
+        "bare_ga_process_s": round(med(ga_procs), 2),
+        "ratio_process": round(med(runs) / med(ga_procs), 2),
+        "ratio_process_cpu": round(med(run_cpu) / med(ga_proc_cpu), 2),
         "cosim_run_cpu_s": round(med(run_cpu), 2),
         "bare_ga_cpu_s": round(med(ga_cpu), 2),
         "ratio_cpu": round(med(run_cpu) / med(ga_cpu), 2),
