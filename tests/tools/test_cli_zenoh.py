@@ -19,6 +19,7 @@ from rerun.chunk import RrdReader
 from bridge.mcap_read import is_complete, read_frames, read_metadata
 from bridge.zenoh_session import ZenohSessionError, free_port, open_client
 from bridge.zenoh_sink import ZenohSink
+from bridge.zenoh_wire import frame_from_sample
 from sim.core.frames import Frame
 from tests.conftest import wait_routed, wait_until
 from tools import synthetic
@@ -254,3 +255,46 @@ def test_router_restart_while_a_run_publishes(tmp_path):
         for f in read_frames(run_dir / "recording.mcap")
     }
     assert all((f.topic, f.log_time_ns, json.dumps(f.data, sort_keys=True)) in own for f in after)
+
+
+def test_a_sweep_publishes_each_finished_point(server, tmp_path):
+    """`cosim sweep --zenoh`: every point, failed ones too, arrives on
+    cosim/<sweep_id>/sweep/point as the row the table holds."""
+    import pandas as pd
+
+    got: list[tuple[str, Frame]] = []
+    listener = open_client(server)
+    try:
+        sub = listener.session.declare_subscriber(
+            "cosim/*/sweep/point",
+            lambda sample: got.append(f) if (f := frame_from_sample(sample)) else None,
+        )
+        probe = open_client(server)
+        try:
+            assert wait_routed(probe.session, "cosim/probe/sweep/point", 60)
+        finally:
+            probe.close()
+        quick = ["ga.population=8", "ga.generations=3", "refine.solutions=0", "verify.solutions=0"]
+        sets = [arg for item in quick for arg in ("--set", item)]
+        grasp = str(ROOT / "scenarios" / "grasp_form_rectangle.yaml")
+        out = tmp_path / "s"
+        done = cosim(
+            *("sweep", grasp, "--grid", "boundary_points=24,oops,32", *sets),
+            *("--out", str(out), "--no-mcap", "--no-plots", "--zenoh", server),
+            timeout=300,
+        )
+        assert done.returncode == 0, done.stderr
+        assert wait_until(lambda: len(got) == 3, 60), got
+        sub.undeclare()
+    finally:
+        listener.close()
+    table = pd.read_parquet(out / "sweep.parquet")
+    sweep_ids = {run_id for run_id, _ in got}
+    assert len(sweep_ids) == 1 and f"zenoh: points on cosim/{sweep_ids.pop()}/" in done.stderr
+    rows = sorted((frame.data for _, frame in got), key=lambda r: r["point"])
+    assert [r["status"] for r in rows] == list(table["status"]) == ["ok", "invalid", "ok"]
+    assert all(frame.topic == "/sweep/point" for _, frame in got)
+    for row, (_, want) in zip(rows, table.iterrows(), strict=True):
+        assert row["folder"] == want["folder"]
+        if row["status"] == "ok":
+            assert row["best.moment_sum"] == pytest.approx(want["best.moment_sum"])
