@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -160,19 +161,23 @@ def landing_of(stance, side: str, L: float, turn: float, d: float, rise: float):
     return (x + cy * lx - sy * ly, y + sy * lx + cy * ly, z + rise, yaw + turn)
 
 
+@lru_cache(maxsize=8)
+def _sole_grid(l_ab: float, l_af: float, l_fw: float) -> tuple[np.ndarray, np.ndarray]:
+    """7 x 5 points over the sole in its own frame (x forward, y left), flattened."""
+    U, V = np.meshgrid(np.linspace(-l_ab, l_af, 7), np.linspace(-0.5 * l_fw, 0.5 * l_fw, 5))
+    return U.ravel(), V.ravel()
+
+
 def sole_ok(ground: WalkGround, foot, pose, tol: float) -> str:
     """'' when the whole sole at `pose` (x, y, z, yaw) rests on steppable ground, else why."""
     x, y, _, yaw = pose
-    u = np.linspace(-foot.l_ab, foot.l_af, 7)
-    v = np.linspace(-0.5 * foot.l_fw, 0.5 * foot.l_fw, 5)
-    U, V = np.meshgrid(u, v)
+    U, V = _sole_grid(foot.l_ab, foot.l_af, foot.l_fw)
     c, s = math.cos(yaw), math.sin(yaw)
-    pts = np.column_stack([(x + c * U - s * V).ravel(), (y + s * U + c * V).ravel()])
+    pts = np.column_stack([x + c * U - s * V, y + s * U + c * V])
     sx, sy = ground.extent
     if (pts < 0).any() or (pts[:, 0] > sx).any() or (pts[:, 1] > sy).any():
         return "off the terrain"
-    cells = [ground.cell(p) for p in pts]
-    if any(ground.obstacle[c_] for c_ in cells):
+    if ground.obstacle[ground.cells(pts)].any():
         return "on an obstacle"
     h = ground.height(pts)
     A = np.column_stack([pts - pts.mean(axis=0), np.ones(len(pts))])

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from scipy import ndimage
@@ -54,6 +55,14 @@ class WalkGround:
         j = min(max(round(xy[1] / self.resolution), 0), ny - 1)
         return j, i
 
+    def cells(self, pts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Row and column indices (j, i) of the samples nearest to points (n, 2), as `cell`
+        gives them one at a time (halves round to even in both)."""
+        ny, nx = self.shape
+        i = np.clip(np.rint(pts[:, 0] / self.resolution), 0, nx - 1).astype(int)
+        j = np.clip(np.rint(pts[:, 1] / self.resolution), 0, ny - 1).astype(int)
+        return j, i
+
     def blocked(self, xy) -> str:
         """Why the point is on an obstacle ('' if it is not)."""
         j, i = self.cell(xy)
@@ -76,9 +85,13 @@ class WalkGround:
             chans.append(v[..., None] if v.ndim == 2 else v)
         return GridSampler(np.concatenate(chans, axis=-1), self.resolution)
 
+    @cached_property
+    def _heights(self) -> GridSampler:
+        return self.sampler("heights")
+
     def height(self, xy: np.ndarray) -> np.ndarray:
         """Bilinear heights at points (..., 2)."""
-        return self.sampler("heights")(np.asarray(xy, float))[..., 0]
+        return self._heights(np.asarray(xy, float))[..., 0]
 
 
 def heights(config) -> np.ndarray:
