@@ -119,3 +119,12 @@ def test_candidates_keep_a_fingertip_off_sharp_corners_but_not_off_round_ones() 
     assert np.allclose(hi, np.linalg.norm(np.roll(ell, -1, axis=0) - ell, axis=1))
     with pytest.raises(ValueError, match="corner clearance"):
         geometry.sample_boundary(rect, 64, clearance=0.2)
+
+
+def test_contact_polygon_areas_are_per_grasp_in_a_batch() -> None:
+    """A unit square and a right triangle (its fourth contact repeating a corner) in one
+    batch: each row its own shoelace area, nothing mixed across rows."""
+    square = [[1, 1], [2, 1], [2, 2], [1, 2]]
+    triangle = [[0, 0], [2, 0], [0, 2], [0, 2]]
+    P = np.array([square, triangle, square], float)
+    np.testing.assert_allclose(gc.contact_polygon_area(P), [1.0, 2.0, 1.0])

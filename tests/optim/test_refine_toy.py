@@ -3,6 +3,8 @@ exact, the backtracking step when it over-promises, and never a loss to the seed
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -174,3 +176,30 @@ def test_dominates_or_equals() -> None:
     assert not dominates_or_equals(np.array([1.0, 1e6 + 2e-3]), np.array([1.0, 1e6]), objs)
     assert dominates_or_equals(np.array([1.0, 1.1]), np.array([1.0, 1.0]), objs, rtol=0.2)
     assert type(dominates_or_equals(np.ones(2), np.ones(2), objs)) is bool
+
+
+def test_the_lower_bounds_of_variables_and_constraints_hold() -> None:
+    """The bowl's optimum (1, 1) lies below lbw = 2: IPOPT stops at the bound; with
+    w0 + w1 >= 3 (lbg) instead, at (1.5, 1.5)."""
+    nlp = replace(bowl_nlp([3.0, 3.0]), lbw=np.full(2, 2.0))
+    r = refine(nlp, MIN)
+    np.testing.assert_allclose(r.w, [2.0, 2.0], atol=1e-6)
+    bowl = bowl_nlp([3.0, 3.0])
+    nlp = replace(bowl, g=bowl.w[0] + bowl.w[1], lbg=np.array([3.0]), ubg=np.array([np.inf]))
+    r = refine(nlp, MIN)
+    np.testing.assert_allclose(r.w, [1.5, 1.5], atol=1e-6)
+
+
+@pytest.mark.parametrize(("limit", "step"), [(0.2, 0.125), (0.1, 0.0625), (0.05, 0.03125)])
+def test_the_line_search_takes_the_longest_short_step_that_is_feasible(limit, step) -> None:
+    """Feasible only while w0 <= limit: from (0, 0) towards (1, 1), the longest halving step
+    that stays feasible is taken, down to 1/32."""
+    r = refine(bowl_nlp([0.0, 0.0], constraint=lambda W: W[:, 0] - limit), MIN)
+    assert r.step == step and r.feasible and r.improved
+
+
+def test_a_vector_equals_itself_even_without_tolerance() -> None:
+    a = np.array([0.3, 1.7])
+    objs = (Objective("a", "min"), Objective("b", "max"))
+    assert dominates_or_equals(a, a, objs, rtol=0.0)
+    assert not dominates_or_equals(a + np.array([1e-12, 0.0]), a, objs, rtol=0.0)

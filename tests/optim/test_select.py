@@ -113,3 +113,7 @@ def test_hypervolume_of_a_maximised_objective_uses_its_negation() -> None:
 def test_hypervolume_of_nothing_is_zero() -> None:
     assert hypervolume(np.zeros((0, 2)), MIN_MIN, np.array([1.0, 1.0])) == 0.0
     assert isinstance(hypervolume(np.array([[0.0, 0.0]]), MIN_MIN, [1.0, 1.0]), float)
+
+
+def test_spread_of_one_solution_is_that_solution() -> None:
+    assert spread(FRONT[:1], MAX_MIN, 3) == [0]
