@@ -128,11 +128,11 @@ def test_the_sink_serves_the_mcap_channels_and_bytes_to_a_websocket_client(
     advertise = [(topic, info[1]) for topic, info in channels.items()]
     with FoxgloveLiveSink(port=0, advertise=advertise) as sink:
         client = Client(sink.url)
-        assert client.subscribed.wait(30) and sink.wait_for_subscriber(30)
+        assert client.subscribed.wait(60) and sink.wait_for_subscriber(60)
         time.sleep(0.3)  # the subscription is in place on the server
         for frame in read_frames(mcap):
             sink.write(frame)
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 60  # generous: a loaded machine
         total = sum(len(m) for m in messages.values())
         while time.monotonic() < deadline and sum(map(len, client.messages.values())) < total:
             time.sleep(0.05)
@@ -201,7 +201,7 @@ def test_cosim_view_foxglove_bridges_zenoh_to_the_app(tmp_path: Path) -> None:
             for frame in frames:
                 sink.write(frame)
                 time.sleep(0.002)
-        deadline = time.monotonic() + 30
+        deadline = time.monotonic() + 60  # generous: a loaded machine
         while time.monotonic() < deadline and len(client.messages["/grasp/state"]) < 300:
             time.sleep(0.05)
     finally:

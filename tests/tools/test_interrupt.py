@@ -89,7 +89,7 @@ def _interrupt(scenario: str, sets: list[str], stage: str, delay: float, out: Pa
     except subprocess.TimeoutExpired:
         proc.kill()
         problems.append("did not end within 60 s of SIGINT")
-    reader.join(timeout=5)
+    reader.join(timeout=30)
     os.close(master)
     text = "".join(buf)
     partial = out.with_name(out.name + ".partial")

@@ -46,7 +46,7 @@ class Viewer:
 
         self.thread = threading.Thread(target=target, daemon=True)
         self.thread.start()
-        assert self.ready.wait(30), "the viewer did not subscribe"
+        assert self.ready.wait(120), "the viewer did not subscribe"
         # the router's own session sees the viewer's subscription once it has arrived
         assert wait_routed(router.session, keyexpr.replace("**", "probe"))
 

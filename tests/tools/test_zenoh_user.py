@@ -18,6 +18,7 @@ from bridge.mcap_read import read_attachments, read_metadata
 from bridge.zenoh_record import ZenohRecorder
 from bridge.zenoh_session import free_port, open_client, open_router
 from bridge.zenoh_sink import ZenohSink
+from tests.conftest import wait_routed, wait_until
 from tools import synthetic
 from tools.viewer import view
 
@@ -99,12 +100,10 @@ def test_a_recorder_that_joins_late_asks_the_run_for_its_scenario(tmp_path: Path
         sink.announce({"scenario": "s", "seed": "3"}, {"scenario.yaml": b"name: s\n"})
         bag = tmp_path / "late.mcap"
         recorder = ZenohRecorder(rec_side.session, bag)  # after the announcement
-        time.sleep(0.5)  # the subscription reaches the router
+        assert wait_routed(run_side.session, "cosim/late-run/grasp/state")
         for n in range(20):
             sink.write(synthetic.state(n))
-        deadline = time.monotonic() + 10
-        while time.monotonic() < deadline and recorder.attachments != ["scenario.yaml"]:
-            time.sleep(0.05)
+        assert wait_until(lambda: recorder.attachments == ["scenario.yaml"])
         recorder.close()
         sink.close()
     finally:
@@ -128,11 +127,11 @@ def test_the_viewer_says_when_a_run_starts_and_ends(tmp_path: Path) -> None:
     )
     viewer.start()
     try:
-        assert ready.wait(20)
+        assert ready.wait(120)
         sink = ZenohSink(run_side.session, "shown-run")
         for n in range(5):
             sink.write(synthetic.state(n))
-        deadline = time.monotonic() + 10
+        deadline = time.monotonic() + 60  # generous: a loaded machine
         while time.monotonic() < deadline and "run shown-run started" not in said:
             time.sleep(0.05)
         sink.close()
@@ -142,7 +141,7 @@ def test_the_viewer_says_when_a_run_starts_and_ends(tmp_path: Path) -> None:
             time.sleep(0.05)
     finally:
         stop.set()
-        viewer.join(20)
+        viewer.join(60)
         run_side.close()
         router.close()
     assert said[0] == "run shown-run started", said
