@@ -25,6 +25,7 @@ from bridge.foxglove_live import FoxgloveLiveSink
 from bridge.mcap_read import read_frames
 from bridge.zenoh_session import free_port, open_client, open_router
 from bridge.zenoh_sink import ZenohSink
+from tests.conftest import wait_routed
 from tools import synthetic
 from tools.runner import RunOptions, run_scenario
 
@@ -195,7 +196,7 @@ def test_cosim_view_foxglove_bridges_zenoh_to_the_app(tmp_path: Path) -> None:
             assert line or proc.poll() is None, proc.stderr.read()
         assert f"Foxglove at ws://127.0.0.1:{port}" in line, line
         client = Client(f"ws://127.0.0.1:{port}")
-        time.sleep(1.0)  # the viewer's Zenoh subscription reaches the router
+        assert wait_routed(publisher.session, "cosim/fox-run/grasp/state")  # the viewer's
         frames = [synthetic.state(n) for n in range(400)]
         with ZenohSink(publisher.session, "fox-run") as sink:
             for frame in frames:
