@@ -196,7 +196,8 @@ def test_cosim_view_foxglove_bridges_zenoh_to_the_app(tmp_path: Path) -> None:
             assert line or proc.poll() is None, proc.stderr.read()
         assert f"Foxglove at ws://127.0.0.1:{port}" in line, line
         client = Client(f"ws://127.0.0.1:{port}")
-        assert wait_routed(publisher.session, "cosim/fox-run/grasp/state")  # the viewer's
+        # the viewer's Zenoh subscription has reached the router
+        assert wait_routed(publisher.session, "cosim/fox-run/grasp/state")
         frames = [synthetic.state(n) for n in range(400)]
         with ZenohSink(publisher.session, "fox-run") as sink:
             for frame in frames:
