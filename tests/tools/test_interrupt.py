@@ -161,3 +161,18 @@ def test_ctrl_c_interrupts_a_swarm_run_at_any_stage(tmp_path: Path) -> None:
         ("record", 0.0),
     ]
     _campaign(tmp_path, "scenarios/push_to_goal.yaml", [], plan)
+
+
+@pytest.mark.slow
+def test_ctrl_c_interrupts_a_rover_run_at_any_stage(tmp_path: Path) -> None:
+    """The rover's stages: its GA, the path refinement, the lecture's single-objective GAs,
+    the Exudyn drive on the terrain mesh, the pictures."""
+    plan = [("ga", 0.3), ("refine", 1.0), ("single", 1.0), ("drive", 1.5), ("plots", 0.5)]
+    _campaign(tmp_path, "scenarios/rover_hills.yaml", [], plan)
+
+
+@pytest.mark.slow
+def test_ctrl_c_interrupts_a_biped_run_at_any_stage(tmp_path: Path) -> None:
+    """The biped's stages: the GA over P, IPOPT, the walk in Exudyn, the pictures."""
+    plan = [("ga", 0.3), ("refine", 1.0), ("walk", 1.0), ("walk", 3.0), ("plots", 0.5)]
+    _campaign(tmp_path, "scenarios/biped_flat.yaml", [], plan)
