@@ -146,3 +146,28 @@ def test_truncated_file_is_recovered_by_linear_scan(tmp_path):
     assert recovered == frames[: len(recovered)]
     assert read_attachment(cut, "scenario.yaml") == YAML
     assert read_metadata(cut) == META
+
+
+def test_attachments_and_metadata_added_after_the_start(tmp_path):
+    """A recorder learns the scenario late (`attach`, `add_metadata`): the official reader
+    sees them with their media types; the last metadata record of a name wins; a closed
+    sink refuses both."""
+    path = tmp_path / "late.mcap"
+    sink = McapSink(path, metadata=META)
+    sink.write(synthetic.state(0))
+    sink.attach("scenario.yaml", YAML)
+    sink.attach("object.json", b"{}")
+    sink.add_metadata("cosim", {"scenario": "late", "seed": 3})
+    sink.close()
+    with open(path, "rb") as f:
+        found = {a.name: (a.media_type, bytes(a.data)) for a in make_reader(f).iter_attachments()}
+    assert found == {
+        "scenario.yaml": ("application/yaml", YAML),
+        "object.json": ("application/json", b"{}"),
+    }
+    assert read_attachment(path, "scenario.yaml") == YAML
+    assert read_metadata(path) == {"scenario": "late", "seed": "3"}
+    with pytest.raises(ValueError, match="closed"):
+        sink.attach("x.txt", b"x")
+    with pytest.raises(ValueError, match="closed"):
+        sink.add_metadata("cosim", {})

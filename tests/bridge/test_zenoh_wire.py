@@ -189,3 +189,58 @@ def test_samples_that_are_not_frames_give_none(samples) -> None:
     ctl = put("cosim/ctl/run", codec.encode(frame), good_attachment)
     assert zenoh_wire.frame_from_sample(ctl) is None
     assert zenoh_wire.frame_from_sample(delete(key)) is None
+
+
+# ------------------------------------------------------------------------------- run facts
+
+
+def test_facts_keys_round_trip_and_other_keys_are_not_facts() -> None:
+    assert zenoh_wire.facts_key("run-1", "scenario.yaml") == "cosim/@run/run-1/scenario.yaml"
+    assert zenoh_wire.facts_key("run-1") == "cosim/@run/run-1/**"
+    assert zenoh_wire.split_facts_key("cosim/@run/run-1/scenario.yaml") == (
+        "run-1",
+        "scenario.yaml",
+    )
+    assert zenoh_wire.split_facts_key("cosim/@run/run-1/a/b") == ("run-1", "a/b")
+    for key in ("cosim/run-1/grasp/state", "cosim/@run/run-1", "cosim/@run//x", "cosim/@run/"):
+        assert zenoh_wire.split_facts_key(key) is None, key
+    with pytest.raises(ValueError):
+        zenoh_wire.facts_key("bad/id", "scenario.yaml")
+
+
+def test_watch_runs_sees_runs_start_and_end_and_runs_already_live(router) -> None:
+    session = router.session
+    before = session.liveliness().declare_token(zenoh_wire.live_key("early-run"))
+    started: list[str] = []
+    ended: list[str] = []
+    watcher = zenoh_wire.watch_runs(session, started.append, ended.append)
+    try:
+        assert wait_until(lambda: started == ["early-run"])  # live before the watch began
+        token = session.liveliness().declare_token(zenoh_wire.live_key("late-run"))
+        assert wait_until(lambda: started == ["early-run", "late-run"])
+        assert ended == []
+        token.undeclare()
+        assert wait_until(lambda: ended == ["late-run"])
+        before.undeclare()
+        assert wait_until(lambda: ended == ["late-run", "early-run"])
+    finally:
+        watcher.undeclare()
+
+
+def test_a_failing_callback_does_not_stop_the_watch(router) -> None:
+    session = router.session
+    seen: list[str] = []
+
+    def flaky(run_id: str) -> None:
+        seen.append(run_id)
+        raise RuntimeError("a viewer's bug")
+
+    watcher = zenoh_wire.watch_runs(session, flaky, seen.append)
+    try:
+        tokens = [session.liveliness().declare_token(zenoh_wire.live_key(f"r{i}")) for i in (1, 2)]
+        assert wait_until(lambda: sorted(seen) == ["r1", "r2"])
+        for t in tokens:
+            t.undeclare()
+        assert wait_until(lambda: len(seen) == 4)
+    finally:
+        watcher.undeclare()

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from pymoo.core.population import Population
 
-from optim.ga import GenerationReport, _Adapter, _final, run_ga
+from optim.ga import GenerationReport, _Adapter, _final, evaluate_seeds, run_ga
 from sim.core.problem import Evaluation, Objective, Problem
 
 WEIGHTS = np.array([0.5, 3.0, 1.0, 4.0, 2.0, 0.25, 5.0, 1.5])  # top three: 6, 3, 1
@@ -298,3 +298,30 @@ def test_final_order_of_a_maximised_objective_is_largest_first() -> None:
     np.testing.assert_allclose(res.F[:, 0], [7.0, 4.0, 1.0])
     assert res.X[:, 0].tolist() == [1, 2, 0]
     assert res.feasible.all()
+
+
+# ------------------------------------------------------------------------------- warm starts
+
+
+def test_seeds_are_clipped_evaluated_once_and_ordered_like_a_final_population() -> None:
+    """`evaluate_seeds` (a kind's warm start): inside the bounds, feasible first, then best
+    first; zero generations, one evaluation per seed."""
+    seeds = np.array([[1.0, 0.0], [0.0, -0.25], [3.0, -0.25], [0.8, -0.25]])
+    res = evaluate_seeds(Bowl(), seeds)
+    # (3, -0.25) is clipped to (2, -0.25); (0, -0.25) breaks x0 >= 0.75
+    np.testing.assert_allclose(res.X, [[0.8, -0.25], [1.0, 0.0], [2.0, -0.25], [0.0, -0.25]])
+    assert res.feasible.tolist() == [True, True, True, False]
+    np.testing.assert_allclose(res.F[:, 0], [0.09, 0.3125, 2.25, 0.25])
+    np.testing.assert_allclose(res.G[:, 0], [-0.05, -0.25, -1.25, 0.75])
+    assert res.n_evals == 4 and res.generations == 0
+
+
+def test_one_seed_and_a_maximised_objective_without_constraints() -> None:
+    problem = PickK()
+    one = evaluate_seeds(problem, np.eye(8)[6])  # a 1-D decision: item 6 alone
+    assert one.X.shape == (1, 8) and one.F[0, 0] == 5.0 and one.G.shape == (1, 0)
+    sets = np.zeros((3, 8))
+    sets[0, [0, 1]] = sets[1, [6, 3]] = sets[2, [1, 2]] = 1
+    res = evaluate_seeds(problem, sets)
+    np.testing.assert_allclose(res.F[:, 0], [9.0, 4.0, 3.5])  # largest first
+    assert res.feasible.all() and problem.rows_seen == 4

@@ -9,7 +9,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from optim.refine import Refined, dominates_or_equals, refine
+from optim.refine import Refined, dominates_or_equals, refine, refine_stages
 from sim.core.problem import NLP, Evaluation, Objective
 
 MIN = (Objective("d2", "min"),)
@@ -203,3 +203,50 @@ def test_a_vector_equals_itself_even_without_tolerance() -> None:
     objs = (Objective("a", "min"), Objective("b", "max"))
     assert dominates_or_equals(a, a, objs, rtol=0.0)
     assert not dominates_or_equals(a + np.array([1e-12, 0.0]), a, objs, rtol=0.0)
+
+
+def test_stages_start_where_the_stage_before_stopped() -> None:
+    """Truth = model + 10 max(0, w0 - 0.3). Stage 1 from (0, 0) takes step 0.25 to (0.25,
+    0.25), truth 1.125; stage 2 from there wins only at step 1/16, (0.296875, 0.296875),
+    truth 0.98877; then `then` says no more. Iterations add up, each stage is reported."""
+    extra = lambda W: 10 * np.maximum(0.0, W[:, 0] - 0.3)  # noqa: E731
+    asked: list[tuple[list[float], bool]] = []
+
+    def then(w: np.ndarray, feasible: bool):
+        asked.append(([float(x) for x in w], feasible))
+        return replace(bowl_nlp(w, exact_extra=extra), then=then) if len(asked) == 1 else None
+
+    r = refine_stages(replace(bowl_nlp([0.0, 0.0], exact_extra=extra), then=then), MIN)
+    assert asked[0][1] and asked[1][1]
+    np.testing.assert_allclose(asked[0][0], [0.25, 0.25], atol=1e-6)
+    np.testing.assert_allclose(asked[1][0], [0.296875, 0.296875], atol=1e-6)
+    np.testing.assert_allclose(r.w, [0.296875, 0.296875], atol=1e-6)
+    assert r.F[0] == pytest.approx(2 * 0.703125**2, abs=1e-5)
+    assert r.improved and r.step == 0.0625
+    assert [s["step"] for s in r.stages] == [0.25, 0.0625]
+    assert r.iterations == sum(s["iterations"] for s in r.stages) > 0
+    assert all(s["status"] == "Solve_Succeeded" for s in r.stages)
+
+
+def test_one_stage_is_refine_itself() -> None:
+    nlp = bowl_nlp([0.0, 0.0])
+    staged, single = refine_stages(nlp, MIN), refine(nlp, MIN)
+    assert staged.stages == () and staged.step == single.step == 1.0
+    np.testing.assert_allclose(staged.w, single.w)
+    assert staged.iterations == single.iterations
+
+
+def test_a_stage_after_one_that_improved_nothing_keeps_the_improvement_flag() -> None:
+    """Stage 1 reaches the optimum (improved); stage 2 from the optimum cannot improve: the
+    whole is still improved."""
+    stage2 = {}
+
+    def then(w: np.ndarray, feasible: bool):
+        if stage2:
+            return None
+        stage2["nlp"] = bowl_nlp(w)
+        return replace(stage2["nlp"], then=then)
+
+    r = refine_stages(replace(bowl_nlp([0.0, 0.0]), then=then), MIN)
+    assert r.improved and len(r.stages) == 2
+    np.testing.assert_allclose(r.w, [1.0, 1.0], atol=1e-6)
