@@ -21,8 +21,8 @@ def test_every_mutated_module_and_its_tests_exist() -> None:
         for test in tests:
             path, _, name = test.partition("::")
             assert (ROOT / path).is_file(), test
-            if name:
-                assert f"def {name}(" in (ROOT / path).read_text(), test
+            if name:  # a test function, or one case of it (`name[param]`)
+                assert f"def {name.partition('[')[0]}(" in (ROOT / path).read_text(), test
 
 
 def test_copied_folders_exist() -> None:
