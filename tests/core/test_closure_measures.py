@@ -167,3 +167,27 @@ def test_positive_null_vector() -> None:
     big = np.array([[1.0, -1e-6]])  # balanced only by lam_2 = 1e6 lam_1: capped at 1000
     capped = gc.positive_null_vector(big)
     assert capped is not None and capped.max() == 1e3
+
+
+def test_closure_margin_agrees_with_the_lp_on_random_wrench_sets() -> None:
+    """Generic wrench sets (not the unit vectors above): the margin is negative exactly when
+    the LP finds lam >= 1 with W lam = 0 (a positive span of R^3)."""
+    rng = np.random.default_rng(7)
+    W = rng.normal(size=(300, 5, 3))
+    margin = gc.closure_margin(W)
+    lp = np.array([gc.positive_null_vector(w.T) is not None for w in W])
+    assert 30 < lp.sum() < 270  # both verdicts occur
+    np.testing.assert_array_equal(margin < 0, lp)
+
+
+def test_closure_margin_of_a_regular_tetrahedron() -> None:
+    """Four wrenches at the corners of a regular tetrahedron: in closure, with the same margin,
+    -sqrt(2/3), in any orientation and at any length (candidates and wrenches are scaled to
+    unit length before they are compared)."""
+    corners = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]]) / np.sqrt(3)
+    c, s = np.cos(0.7), np.sin(0.7)
+    about_z = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+    about_x = np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+    turned = corners @ (about_z @ about_x).T
+    W = np.stack([corners, turned, 2.0 * turned])
+    np.testing.assert_allclose(gc.closure_margin(W, tol=0.0), -np.sqrt(2 / 3), rtol=1e-9)

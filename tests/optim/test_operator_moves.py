@@ -346,3 +346,13 @@ def test_operator_defaults() -> None:
     assert (rm.lo, rm.hi) == (2, 5)
     rs = RangeOnesSampling(2, 5)
     assert (rs.lo, rs.hi) == (2, 5)
+
+
+def test_a_single_finger_moves_once_even_when_moves_may_repeat() -> None:
+    """`again` repeats moves up to k per row (here k = 1): one step of one place, never two,
+    however many fingers the population holds in all."""
+    X = single_one(500, 30, 7)
+    op = KOnesMutation(local=1.0, reach=1, again=1.0)
+    M = op._do(_P(30), X, random_state=np.random.default_rng(5))
+    assert (M.sum(axis=1) == 1).all()
+    assert set(np.argmax(M, axis=1).tolist()) == {6, 8}

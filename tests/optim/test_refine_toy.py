@@ -250,3 +250,13 @@ def test_a_stage_after_one_that_improved_nothing_keeps_the_improvement_flag() ->
     r = refine_stages(replace(bowl_nlp([0.0, 0.0]), then=then), MIN)
     assert r.improved and len(r.stages) == 2
     np.testing.assert_allclose(r.w, [1.0, 1.0], atol=1e-6)
+
+
+def test_a_kinds_own_ipopt_options_are_used() -> None:
+    """`nlp.info["ipopt"]` overrides the defaults: with max_iter 0 IPOPT stops at the seed
+    (and says so); the seed comes back unimproved."""
+    nlp = replace(bowl_nlp([0.0, 0.0]), info={"ipopt": {"max_iter": 0}})
+    r = refine(nlp, MIN, max_iter=200)
+    assert r.iterations == 0 and r.status == "Maximum_Iterations_Exceeded"
+    assert not r.improved
+    np.testing.assert_array_equal(r.w, [0.0, 0.0])
