@@ -17,7 +17,6 @@ from pymoo.algorithms.moo.nsga2 import NSGA2
 from pymoo.algorithms.moo.nsga3 import NSGA3
 from pymoo.algorithms.soo.nonconvex.ga import GA
 from pymoo.core.problem import Problem as PymooProblem
-from pymoo.operators.selection.tournament import TournamentSelection
 from pymoo.util.ref_dirs import get_reference_directions
 
 from optim.archive import ParetoArchive
@@ -93,17 +92,6 @@ class GenerationReport:
     cv_min: float
 
 
-def _cv_then_coin(pop, P: np.ndarray, random_state=None, **kwargs) -> np.ndarray:
-    """NSGA-III's binary tournament: the smaller constraint violation wins, else a coin from
-    the run's seeded generator. (pymoo 0.6.2's own `comp_by_cv_then_random` breaks equal
-    violations with an unseeded generator, so the same seed gave different runs.)"""
-    cv = np.asarray(pop.get("CV"), float).reshape(len(pop), -1)[:, 0]
-    a, b = P[:, 0], P[:, 1]
-    coin = np.where(random_state.random(len(P)) < 0.5, a, b)
-    decided = ((cv[a] > 0) | (cv[b] > 0)) & (cv[a] != cv[b])
-    return np.where(decided, np.where(cv[a] < cv[b], a, b), coin)[:, None].astype(int)
-
-
 def reference_directions(n_obj: int, population: int) -> np.ndarray:
     """NSGA-III's Das-Dennis directions: the finest simplex lattice with no more points than
     the population (at least the n_obj corners)."""
@@ -144,13 +132,7 @@ def run_ga(
     n_obj = len(problem.objectives)
     if n_obj >= 3:  # NSGA-II's crowding thins out a front in three or more objectives
         ref_dirs = reference_directions(n_obj, population)
-        algorithm = NSGA3(
-            ref_dirs,
-            pop_size=population,
-            eliminate_duplicates=True,
-            selection=TournamentSelection(func_comp=_cv_then_coin),
-            **ops,
-        )
+        algorithm = NSGA3(ref_dirs, pop_size=population, eliminate_duplicates=True, **ops)
     elif n_obj == 2:
         algorithm = NSGA2(pop_size=population, eliminate_duplicates=True, **ops)
     else:

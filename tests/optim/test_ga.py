@@ -5,7 +5,6 @@ generation reports and the evaluation count."""
 from __future__ import annotations
 
 import itertools
-from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
@@ -377,23 +376,3 @@ def test_three_objectives_give_the_whole_front() -> None:
     res = run_ga(ThreeWay(), population=8, generations=5, seed=0)
     assert sorted(int(np.argmax(x)) for x in res.X) == [0, 1, 2, 3]
     assert res.feasible.all()
-
-
-def test_three_objectives_with_constraints_repeat_exactly_with_the_seed() -> None:
-    """NSGA-III's tournament between two infeasible solutions of equal violation draws from
-    the seeded generator (pymoo's own draws from an unseeded one): same seed, same run."""
-    from sim.core.scenario import load_scenario
-    from sim.kinds.grasp.problem import GraspProblem
-
-    config = load_scenario(Path(__file__).parents[2] / "scenarios/grasp_force_triangle.yaml")
-    problem = GraspProblem(config)
-
-    def fronts() -> np.ndarray:
-        seen: list[np.ndarray] = []
-        run_ga(
-            problem, population=40, generations=15, seed=3, on_generation=lambda r: seen.append(r.F)
-        )
-        return np.concatenate(seen)
-
-    runs = [fronts(), fronts()]
-    np.testing.assert_array_equal(runs[0], runs[1])
