@@ -1,5 +1,4 @@
-"""Run pymoo's GA (one objective), NSGA-II (two) or NSGA-III (three or more, with Das-Dennis
-reference directions) on a `sim.problem.Problem`.
+"""Run pymoo's NSGA-II (several objectives) or GA (one) on a `sim.problem.Problem`.
 
 The loop is stepped by hand so each generation can be reported (frames, progress bars) and
 interrupted. Maximised objectives are negated for pymoo and reported back in natural sense.
@@ -7,17 +6,14 @@ interrupted. Maximised objectives are negated for pymoo and reported back in nat
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from pymoo.algorithms.moo.nsga2 import NSGA2
-from pymoo.algorithms.moo.nsga3 import NSGA3
 from pymoo.algorithms.soo.nonconvex.ga import GA
 from pymoo.core.problem import Problem as PymooProblem
-from pymoo.util.ref_dirs import get_reference_directions
 
 from optim.archive import ParetoArchive
 from optim.operators import (
@@ -92,15 +88,6 @@ class GenerationReport:
     cv_min: float
 
 
-def reference_directions(n_obj: int, population: int) -> np.ndarray:
-    """NSGA-III's Das-Dennis directions: the finest simplex lattice with no more points than
-    the population (at least the n_obj corners)."""
-    parts = 1
-    while math.comb(parts + n_obj, n_obj - 1) <= population:
-        parts += 1
-    return get_reference_directions("das-dennis", n_obj, n_partitions=parts)
-
-
 def run_ga(
     problem: Problem,
     *,
@@ -129,11 +116,7 @@ def run_ga(
             "crossover": RangeOnesCrossover(lo, hi),
             "mutation": RangeOnesMutation(lo, hi),
         }
-    n_obj = len(problem.objectives)
-    if n_obj >= 3:  # NSGA-II's crowding thins out a front in three or more objectives
-        ref_dirs = reference_directions(n_obj, population)
-        algorithm = NSGA3(ref_dirs, pop_size=population, eliminate_duplicates=True, **ops)
-    elif n_obj == 2:
+    if len(problem.objectives) > 1:
         algorithm = NSGA2(pop_size=population, eliminate_duplicates=True, **ops)
     else:
         algorithm = GA(pop_size=population, eliminate_duplicates=True, **ops)

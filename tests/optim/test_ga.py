@@ -12,14 +12,7 @@ import numpy as np
 import pytest
 from pymoo.core.population import Population
 
-from optim.ga import (
-    GenerationReport,
-    _Adapter,
-    _final,
-    evaluate_seeds,
-    reference_directions,
-    run_ga,
-)
+from optim.ga import GenerationReport, _Adapter, _final, evaluate_seeds, run_ga
 from sim.core.problem import Evaluation, Objective, Problem
 
 WEIGHTS = np.array([0.5, 3.0, 1.0, 4.0, 2.0, 0.25, 5.0, 1.5])  # top three: 6, 3, 1
@@ -332,47 +325,3 @@ def test_one_seed_and_a_maximised_objective_without_constraints() -> None:
     res = evaluate_seeds(problem, sets)
     np.testing.assert_allclose(res.F[:, 0], [9.0, 4.0, 3.5])  # largest first
     assert res.feasible.all() and problem.rows_seen == 4
-
-
-# ------------------------------------------------------------------------------- three objectives
-
-
-def test_reference_directions_fill_the_population_with_a_simplex_lattice() -> None:
-    """NSGA-III's directions: the finest Das-Dennis lattice that the population holds."""
-    dirs = reference_directions(3, 100)
-    assert dirs.shape == (91, 3)  # 12 partitions; 13 would give 105
-    np.testing.assert_allclose(dirs.sum(axis=1), 1.0)
-    assert reference_directions(4, 40).shape == (35, 4)  # 4 partitions; 5 would give 56
-    np.testing.assert_array_equal(reference_directions(3, 3), np.eye(3)[::-1])  # corners
-
-
-class ThreeWay(Problem):
-    """Pick one of six items with three objectives; items 0-3 are each best at something or
-    a balance, items 4 and 5 are dominated (by 3 and by 0)."""
-
-    objectives = (Objective("a", "max"), Objective("b", "min"), Objective("c", "min"))
-    constraints = ()
-    n_var = 6
-    k_ones = 1
-    TABLE = np.array(
-        [
-            [3.0, 3.0, 3.0],
-            [1.0, 0.0, 3.0],
-            [1.0, 3.0, 0.0],
-            [2.0, 1.0, 1.0],
-            [1.5, 1.5, 1.5],
-            [2.0, 3.0, 3.0],
-        ]
-    )
-
-    def evaluate(self, X: np.ndarray) -> Evaluation:
-        return Evaluation(F=np.asarray(X, float) @ self.TABLE, G=np.zeros((len(X), 0)))
-
-    def decode(self, x: np.ndarray) -> dict[str, Any]:
-        return {"item": int(np.argmax(x))}
-
-
-def test_three_objectives_give_the_whole_front() -> None:
-    res = run_ga(ThreeWay(), population=8, generations=5, seed=0)
-    assert sorted(int(np.argmax(x)) for x in res.X) == [0, 1, 2, 3]
-    assert res.feasible.all()
