@@ -41,6 +41,14 @@ class FanOut:
             if announce is not None:
                 announce(metadata, attachments)
 
+    def end(self) -> None:
+        """No more frames will come: sinks that finish in the background (the Rerun process)
+        start finishing now, while the run does other work; `close()` waits for them."""
+        for sink in self.sinks:
+            end = getattr(sink, "end", None)
+            if end is not None:
+                end()
+
     def close(self) -> None:
         if self._closed:
             return

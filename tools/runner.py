@@ -19,8 +19,9 @@ from typing import Any
 import numpy as np
 
 from bridge.mcap_sink import McapSink
+from bridge.rerun_process import RerunProcessSink
 from bridge.sink import FanOut, Sink
-from optim.exact import choose_optimiser, solve_exact, solve_exact_of, subset_count
+from optim.exact import choose_optimiser, solve_exact, subset_count
 from optim.ga import GenerationReport, evaluate_seeds, run_ga
 from optim.quality import front_quality, normalised_hv, normaliser
 from optim.refine import refine_stages
@@ -33,6 +34,7 @@ from sim.core.frames import Frame
 from sim.core.kind import Kind
 from sim.core.problem import Problem
 from sim.core.scenario import Override, dump_scenario, load_scenario, parse_scenario
+from tools.yardstick import ExactBeside
 
 Progress = Callable[[str, int, int], None]
 
@@ -121,7 +123,7 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     # the yardstick's child process first: its start-up overlaps the recordings' set-up
     problem = kind.problem
     wanted = _exact_wanted(config, problem) if problem is not None else None
-    beside = _ExactBeside(config) if wanted == "yardstick" else None
+    beside = ExactBeside(config) if wanted == "yardstick" else None
 
     meta = {"scenario": config.name, "kind": config.kind, "seed": str(config.seed)}
     meta |= {"version": cosim_version(), "run_id": run_id}
@@ -132,9 +134,8 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
             path = work_dir / "recording.mcap"
             sinks.insert(0, McapSink(path, metadata=meta, attachments=attachments))
         if options.rerun:
-            from bridge.rerun_sink import RerunSink  # a 0.5 s import: after the child starts
-
-            rrd = RerunSink(work_dir / "recording.rrd", recording_id=run_id)
+            # Rerun (its import, its encoding) in a process of its own, on another core
+            rrd = RerunProcessSink(work_dir / "recording.rrd", recording_id=run_id)
             sinks.insert(int(options.mcap), rrd)
         sinks.extend(make(run_id) for make in options.sink_factories)
     except BaseException:
@@ -152,7 +153,15 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     }
     try:
         out.announce(meta, attachments)  # live streams carry the scenario too (bags keep it)
-        result |= _execute(config, kind, out, options, work_dir, wanted, beside)
+        data, history = _execute(config, kind, out, options, wanted, beside)
+        result |= data
+        out.end()  # every frame is written: the Rerun process finishes beside the pictures
+        if options.plots:
+            from tools import plots
+
+            t = time.perf_counter()
+            plots.write_all(work_dir, kind, data["solutions"], history, _progress(options))
+            data["timing"]["plots_s"] = time.perf_counter() - t
         _progress(options)("record", 0, 1)
         out.close()  # in the try: a Ctrl-C while the recordings close still counts
         interrupt.check("closing the recordings")
@@ -241,43 +250,6 @@ def _exact_here(
     timing["exact_s"] = time.perf_counter() - t
     timing["exact_evals"] = exact.n_evals
     return exact
-
-
-class _ExactBeside:
-    """The yardstick enumerated in a child process while the GA runs here: on two cores it
-    costs no wall time (it takes about as long as the GA). In a daemonic process (a Dask
-    worker), which may not start children, it is enumerated here after the GA instead."""
-
-    def __init__(self, config: ScenarioBase) -> None:
-        import multiprocessing
-
-        self.config = config
-        self.pool = None
-        self.future = None
-        self.t0 = time.perf_counter()
-        if not multiprocessing.current_process().daemon:
-            from concurrent.futures import ProcessPoolExecutor
-
-            self.pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"))
-            self.future = self.pool.submit(solve_exact_of, config)
-
-    def result(self, problem: Problem, progress: Progress, timing: dict[str, float]) -> GAResult:
-        if self.future is None:
-            return _exact_here(self.config, problem, progress, timing)
-        t = time.perf_counter()
-        try:
-            exact = self.future.result()
-        finally:
-            self.close()
-        timing["exact_s"] = time.perf_counter() - self.t0  # beside the GA: wall time overlaps
-        timing["exact_wait_s"] = time.perf_counter() - t  # what the run waited for it
-        timing["exact_evals"] = exact.n_evals
-        return exact
-
-    def close(self) -> None:
-        if self.pool is not None:
-            self.pool.shutdown(wait=True, cancel_futures=True)
-            self.pool = None
 
 
 def _quality_frames(
@@ -465,10 +437,11 @@ def _execute(
     kind: Kind,
     out: FanOut,
     options: RunOptions,
-    work_dir: Path,
     wanted: str | None,
-    beside: _ExactBeside | None,
-) -> dict[str, Any]:
+    beside: ExactBeside | None,
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """Everything that writes frames: the optimisation, the yardstick, the simulations.
+    Gives result.json's entries and the per-generation history (for the pictures)."""
     progress = _progress(options)
     timing: dict[str, float] = {}
     problem = kind.problem
@@ -501,7 +474,7 @@ def _execute(
                 config, problem, exact, on_generation, out, progress, timing
             )
             if beside is not None and solutions and solutions[0]["stage"] == "ga":
-                exact = beside.result(problem, progress, timing)
+                exact = beside.result(timing)
         finally:
             if beside is not None:
                 beside.close()
@@ -546,12 +519,4 @@ def _execute(
     solutions.extend(singles + yardstick)
     for s in solutions:
         s.setdefault("verification", None)
-
-    if options.plots:
-        from tools import plots
-
-        t = time.perf_counter()
-        plots.write_all(work_dir, kind, solutions, history, progress)
-        timing["plots_s"] = time.perf_counter() - t
-
-    return kind.describe() | extra | {"solutions": solutions, "timing": timing}
+    return kind.describe() | extra | {"solutions": solutions, "timing": timing}, history

@@ -1,6 +1,7 @@
 """Benchmark of issue 12: exact enumeration time, GA-vs-exact hypervolume, whole run vs GA.
 
     python -m tools.bench.grasp_exact            # prints one JSON line
+    python -m tools.bench.grasp_exact --seeds 10 # the HV ratios at seeds 1..10 (6 minutes)
 
 Figures: seconds to enumerate every subset of n = 64 candidates for four frictionless fingers
 (C(64, 4) = 635,376) and three with friction (C(64, 3) = 41,664); the GA front's hypervolume
@@ -191,7 +192,37 @@ def quality(config: GraspConfig, seed: int | None = None) -> dict[str, float]:
     return {"ratio": round(q.ratio, 5), "exact_s": round(t_exact, 3), "ga_s": round(t_ga, 3)}
 
 
+def over_seeds(seeds: int) -> dict[str, object]:
+    """Every case and mode at seeds 1..`seeds` instead of the scenario's: how often the GA
+    front falls under 0.99 of the exact hypervolume, the worst and the mean."""
+    ratios: dict[str, list[float]] = {}
+    for name, cfg in cases():
+        for mode, c in (("relaxed", with_overrides(cfg, relaxed(cfg))), ("default", cfg)):
+            problem = GraspProblem(c)
+            exact = solve_exact(problem)
+            front = exact.F[exact.feasible]
+            row = []
+            budget = {"population": c.ga.population, "generations": c.ga.generations}
+            for seed in range(1, seeds + 1):
+                ga = run_ga(problem, seed=seed, **budget)
+                q = front_quality(ga.F[ga.feasible], front, problem.objectives)
+                row.append(round(q.ratio, 5))
+            ratios[f"{name}/{mode}"] = row
+    every = [r for row in ratios.values() for r in row]
+    return {
+        "bench": "grasp_exact_seeds",
+        "runs": len(every),
+        "below_0.99": sum(r < 0.99 for r in every),
+        "hv_ratio_min": min(every),
+        "hv_ratio_mean": round(statistics.mean(every), 5),
+        "hv_ratio_min_per_case": {k: min(v) for k, v in ratios.items()},
+    }
+
+
 def main() -> None:
+    if "--seeds" in sys.argv:
+        print(json.dumps(over_seeds(int(sys.argv[sys.argv.index("--seeds") + 1]))))
+        return
     figures: dict[str, object] = {"bench": "grasp_exact", "load_avg_1min": os.getloadavg()[0]}
     figures |= exact_times()
     ratios: dict[str, dict[str, float]] = {}

@@ -1,0 +1,21 @@
+"""Lower a helper process's priority, so the run it helps keeps its core.
+
+Helpers such as the Rerun writer run in sessions of their own so that a Ctrl-C at the terminal
+reaches only the run. On Linux with autogroup scheduling every session is a group that gets an
+equal share of the CPUs whatever its processes' nice values; the group's own nice value
+(/proc/self/autogroup) is what counts, so both are set. Measured on 2 cores: the rectangle's GA
+beside the Rerun writer and the yardstick took 1.85 s with the writer at the same priority,
+1.5 s lowered (1.4 s alone).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+
+
+def lower_priority(nice: int = 10) -> None:
+    with contextlib.suppress(OSError, AttributeError):
+        os.nice(nice)
+    with contextlib.suppress(OSError), open("/proc/self/autogroup", "w") as group:
+        group.write(str(nice))

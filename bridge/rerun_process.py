@@ -1,0 +1,135 @@
+"""A run's .rrd written by a process of its own: `RerunSink` on the other side of a pipe.
+
+Rerun's import (about 0.5 s) and its encoding of every frame then cost the run no time on a
+second core, and the recording is finished even if the run's process dies: the child closes
+the .rrd when its input ends, whatever ended it. The child runs in its own session, so a
+Ctrl-C at the terminal reaches only the run, which closes this sink like any other.
+
+    python -m bridge.rerun_process OUT.rrd RECORDING_ID   # reads pickled frame batches
+"""
+
+from __future__ import annotations
+
+import pickle
+import queue
+import subprocess
+import sys
+import tempfile
+import threading
+from pathlib import Path
+from types import TracebackType
+from typing import BinaryIO, Self
+
+from bridge.background import lower_priority
+from sim.core.frames import Frame
+
+BATCH = 64  # frames per pickle: one write per batch, not per frame
+
+
+class RerunProcessSink:
+    """Sends frames in batches to `python -m bridge.rerun_process`; `close()` waits for the
+    .rrd to be complete and raises with the child's last words if it failed."""
+
+    def __init__(self, path: str | Path, *, recording_id: str) -> None:
+        self.path = Path(path)
+        self._log = tempfile.TemporaryFile()  # noqa: SIM115 (closed by close())
+        cmd = [sys.executable, "-m", "bridge.rerun_process", str(self.path), recording_id]
+        self._proc = subprocess.Popen(
+            cmd,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.DEVNULL,
+            stderr=self._log,
+            start_new_session=True,
+        )
+        self._batch: list[Frame] = []
+        self._broken = False
+        self._closed = False
+
+    def write(self, frame: Frame) -> None:
+        self._batch.append(frame)
+        if len(self._batch) >= BATCH:
+            self._send()
+
+    def _send(self) -> None:
+        batch, self._batch = self._batch, []
+        if self._broken or not batch:
+            return
+        assert self._proc.stdin is not None
+        try:
+            pickle.dump(batch, self._proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+        except (BrokenPipeError, OSError):
+            self._broken = True  # the child is gone: close() says why
+
+    def end(self) -> None:
+        """No more frames: the child finishes the .rrd while the run goes on (`close()`
+        waits for it)."""
+        if self._proc.stdin is None or self._proc.stdin.closed:
+            return
+        self._send()
+        try:
+            self._proc.stdin.close()
+        except (BrokenPipeError, OSError):
+            self._broken = True
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.end()
+            try:
+                code = self._proc.wait()
+            except KeyboardInterrupt:  # a second Ctrl-C: still let the child finish the file
+                self._proc.wait(timeout=10)
+                raise
+            if code != 0 or self._broken:
+                self._log.seek(0)
+                lines = self._log.read().decode(errors="replace").strip().splitlines()
+                why = lines[-1] if lines else f"exit status {code}"
+                raise RuntimeError(f"the Rerun recording {self.path} failed: {why}")
+        finally:
+            self._log.close()
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+def _read_all(source: BinaryIO, batches: queue.SimpleQueue) -> None:
+    """Unpickle batches as they come, then None: the run never waits on a full pipe while
+    this process imports Rerun or encodes."""
+    try:
+        while True:
+            batches.put(pickle.load(source))
+    except EOFError:
+        pass  # the run closed the pipe, or died: finish the file either way
+    finally:
+        batches.put(None)
+
+
+def serve(source: BinaryIO, path: str, recording_id: str) -> None:
+    """Writes every frame batch from `source` into `path` until it ends (cleanly or not)."""
+    # frames may hold numpy values, so unpickling imports numpy: import it here first, as an
+    # import of numpy by two threads at once fails (the reader's and Rerun's below)
+    import numpy  # noqa: F401
+
+    batches: queue.SimpleQueue = queue.SimpleQueue()
+    threading.Thread(target=_read_all, args=(source, batches), daemon=True).start()
+    from bridge.rerun_sink import RerunSink  # 0.5 s, while the reader takes the first frames
+
+    with RerunSink(path, recording_id=recording_id) as sink:
+        while (batch := batches.get()) is not None:
+            for frame in batch:
+                sink.write(frame)
+
+
+if __name__ == "__main__":
+    lower_priority()  # the run's own process comes first
+    serve(sys.stdin.buffer, sys.argv[1], sys.argv[2])
