@@ -1,4 +1,5 @@
-"""Lower a helper process's priority, so the run it helps keeps its core.
+"""Helper processes of a run: started so they import what the run imports, and kept from
+taking the run's core.
 
 Helpers such as the Rerun writer run in sessions of their own so that a Ctrl-C at the terminal
 reaches only the run. On Linux with autogroup scheduling every session is a group that gets an
@@ -12,6 +13,15 @@ from __future__ import annotations
 
 import contextlib
 import os
+import sys
+
+
+def python(module: str, *args: str) -> tuple[list[str], dict[str, str]]:
+    """The command and environment that run `python -m module args` with this process's
+    interpreter and import path (as a multiprocessing child gets it), wherever it was started
+    from and whatever it added to sys.path."""
+    path = os.pathsep.join(p or os.getcwd() for p in sys.path)
+    return [sys.executable, "-m", module, *args], dict(os.environ, PYTHONPATH=path)
 
 
 def lower_priority(nice: int = 10) -> None:

@@ -20,7 +20,7 @@ from pathlib import Path
 from types import TracebackType
 from typing import BinaryIO, Self
 
-from bridge.background import lower_priority
+from bridge.background import lower_priority, python
 from sim.core.frames import Frame
 
 BATCH = 64  # frames per pickle: one write per batch, not per frame
@@ -33,9 +33,10 @@ class RerunProcessSink:
     def __init__(self, path: str | Path, *, recording_id: str) -> None:
         self.path = Path(path)
         self._log = tempfile.TemporaryFile()  # noqa: SIM115 (closed by close())
-        cmd = [sys.executable, "-m", "bridge.rerun_process", str(self.path), recording_id]
+        cmd, env = python("bridge.rerun_process", str(self.path), recording_id)
         self._proc = subprocess.Popen(
             cmd,
+            env=env,
             stdin=subprocess.PIPE,
             stdout=subprocess.DEVNULL,
             stderr=self._log,

@@ -18,6 +18,7 @@ import sys
 import tempfile
 import time
 
+from bridge.background import python
 from optim.result import GAResult
 from sim.core.config import ScenarioBase
 from sim.core.scenario import dump_scenario
@@ -30,8 +31,10 @@ class ExactBeside:
         self.t0 = time.perf_counter()
         self._out = tempfile.TemporaryFile()  # noqa: SIM115 (closed by close())
         self._err = tempfile.TemporaryFile()  # noqa: SIM115 (closed by close())
+        cmd, env = python("tools.yardstick")
         self._proc: subprocess.Popen[bytes] | None = subprocess.Popen(
-            [sys.executable, "-m", "tools.yardstick"],
+            cmd,
+            env=env,
             stdin=subprocess.PIPE,
             stdout=self._out,
             stderr=self._err,

@@ -11,6 +11,7 @@ from pathlib import Path
 import pytest
 from rerun.chunk import RrdReader
 
+from bridge.background import python
 from bridge.rerun_process import RerunProcessSink
 from bridge.rerun_sink import RerunSink
 from tests.conftest import wait_until
@@ -41,6 +42,21 @@ def test_the_process_writes_the_recording_the_sink_would(tmp_path: Path) -> None
     assert recording.recording_id == "run-1"
 
 
+def test_a_helper_imports_what_the_run_can_import(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # a folder only this process put on sys.path, and a folder that is not the project's
+    extra = tmp_path / "extra"
+    extra.mkdir()
+    (extra / "only_here.py").write_text("import bridge.rerun_process\nprint('found')\n")
+    monkeypatch.syspath_prepend(str(extra))
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("PYTHONPATH", raising=False)
+    cmd, env = python("only_here")
+    done = subprocess.run(cmd, env=env, capture_output=True, text=True)
+    assert done.returncode == 0 and done.stdout == "found\n", done.stderr
+
+
 def test_end_lets_the_child_finish_and_close_waits_for_it(tmp_path: Path) -> None:
     sink = RerunProcessSink(tmp_path / "r.rrd", recording_id="r")
     for frame in synthetic.run(10, 3):
@@ -64,6 +80,7 @@ def test_a_failing_child_is_reported_at_close(tmp_path: Path) -> None:
 
 DIES = """
 import os, sys
+from bridge.background import python
 from bridge.rerun_process import RerunProcessSink
 from tools import synthetic
 sink = RerunProcessSink(sys.argv[1], recording_id="dead")
