@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
+from typing import BinaryIO
 
 
 def python(module: str, *args: str) -> tuple[list[str], dict[str, str]]:
@@ -29,3 +30,11 @@ def lower_priority(nice: int = 10) -> None:
         os.nice(nice)
     with contextlib.suppress(OSError), open("/proc/self/autogroup", "w") as group:
         group.write(str(nice))
+
+
+def last_words(stderr: BinaryIO, code: int) -> str:
+    """What a failed helper said last (the exception line of its traceback), from the file its
+    stderr went to; its exit status when it said nothing."""
+    stderr.seek(0)
+    lines = stderr.read().decode(errors="replace").strip().splitlines()
+    return lines[-1] if lines else f"exit status {code}"

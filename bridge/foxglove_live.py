@@ -25,12 +25,12 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Iterable
-from types import TracebackType
-from typing import Any, Self
+from typing import Any
 
 import foxglove
 
 from bridge import codec, schemas
+from bridge.sink import ClosesOnExit
 from sim.core.frames import Frame
 
 DEFAULT_PORT = 8765
@@ -75,7 +75,7 @@ class _Subscriptions:
             return self._changed.wait_for(lambda: self.topics.get(topic, 0) > 0, timeout_s)
 
 
-class FoxgloveLiveSink:
+class FoxgloveLiveSink(ClosesOnExit):
     """Serves every frame written to it on `ws://host:port` for the Foxglove app."""
 
     def __init__(
@@ -166,14 +166,3 @@ class FoxgloveLiveSink:
         for channel, _ in self._channels.values():
             channel.close()
         self.server.stop()
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from types import TracebackType
-from typing import IO, Self
+from typing import IO
 
 from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
 from bridge import codec, schemas
+from bridge.sink import ClosesOnExit
 from sim.core.frames import Frame
 
 METADATA_NAME = "cosim"
@@ -26,7 +26,7 @@ def media_type_of(name: str) -> str:
     return _MEDIA_TYPES.get(Path(name).suffix.lower(), "application/octet-stream")
 
 
-class McapSink:
+class McapSink(ClosesOnExit):
     """Writes frames as JSON messages to a chunked, indexed, ZSTD-compressed MCAP file.
 
     Crash safety: the mcap Writer only writes a chunk when it exceeds `chunk_size` (default
@@ -130,14 +130,3 @@ class McapSink:
             self._writer.finish()
         finally:
             self._file.close()
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()

@@ -17,16 +17,16 @@ import sys
 import tempfile
 import threading
 from pathlib import Path
-from types import TracebackType
-from typing import BinaryIO, Self
+from typing import BinaryIO
 
-from bridge.background import lower_priority, python
+from bridge.background import last_words, lower_priority, python
+from bridge.sink import ClosesOnExit
 from sim.core.frames import Frame
 
 BATCH = 64  # frames per pickle: one write per batch, not per frame
 
 
-class RerunProcessSink:
+class RerunProcessSink(ClosesOnExit):
     """Sends frames in batches to `python -m bridge.rerun_process`; `close()` waits for the
     .rrd to be complete and raises with the child's last words if it failed."""
 
@@ -84,23 +84,10 @@ class RerunProcessSink:
                 self._proc.wait(timeout=10)
                 raise
             if code != 0 or self._broken:
-                self._log.seek(0)
-                lines = self._log.read().decode(errors="replace").strip().splitlines()
-                why = lines[-1] if lines else f"exit status {code}"
+                why = last_words(self._log, code)
                 raise RuntimeError(f"the Rerun recording {self.path} failed: {why}")
         finally:
             self._log.close()
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
 
 def _read_all(source: BinaryIO, batches: queue.SimpleQueue) -> None:

@@ -7,8 +7,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
-from types import TracebackType
-from typing import Any, Self
+from typing import Any
 
 import numpy as np
 import rerun as rr
@@ -18,6 +17,7 @@ from bridge import rerun_map as rmap
 from bridge import rerun_plots as rplots
 from bridge.rerun_optim import Y_UP as _Y_UP
 from bridge.rerun_optim import OptimCharts
+from bridge.sink import ClosesOnExit
 from sim.core.frames import Frame, Timeline
 
 _LOG_LEVELS = {0: "TRACE", 1: "DEBUG", 2: "INFO", 3: "WARN", 4: "ERROR", 5: "CRITICAL"}
@@ -158,7 +158,7 @@ def _fields(kind: str, prims: list[dict[str, Any]], dims: int) -> dict[str, Any]
     }
 
 
-class RerunSink:
+class RerunSink(ClosesOnExit):
     """Maps frames to Rerun archetypes, by schema, into one recording saved to `path`.
 
     Scalars (objective bests, generic state leaves), state changes and scene geometry are
@@ -666,17 +666,6 @@ class RerunSink:
             self.rec.flush()
         finally:
             self.rec.disconnect()
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()
 
 
 def _contents(lines: list[rplots.Line]) -> tuple[str, list[str]]:

@@ -18,7 +18,25 @@ class Sink(Protocol):
     def close(self) -> None: ...
 
 
-class FanOut:
+class ClosesOnExit:
+    """`with sink:` closes it at the end of the block, whatever ended it."""
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self) -> Self:
+        return self
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.close()
+
+
+class FanOut(ClosesOnExit):
     """Writes every frame to each of several sinks, so one run records to MCAP, Rerun and Zenoh.
 
     `close()` closes every sink even when some raise (a broken viewer must not leave the MCAP
@@ -63,14 +81,3 @@ class FanOut:
             raise errors[0]
         if errors:
             raise ExceptionGroup("several sinks failed to close", errors)
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()

@@ -22,18 +22,17 @@ import contextlib
 import json
 import threading
 from pathlib import Path
-from types import TracebackType
-from typing import Self
 
 import zenoh
 
 from bridge import zenoh_wire
 from bridge.mcap_sink import METADATA_NAME, McapSink
+from bridge.sink import ClosesOnExit
 
 DEFAULT_KEYEXPR = f"{zenoh_wire.PREFIX}/**"
 
 
-class ZenohRecorder:
+class ZenohRecorder(ClosesOnExit):
     """Subscribes to `keyexpr` on `session` and records cosim frames to `path`."""
 
     def __init__(self, session: zenoh.Session, path: str | Path, keyexpr: str = DEFAULT_KEYEXPR):
@@ -155,14 +154,3 @@ class ZenohRecorder:
             if self._sink is None:
                 self._sink = self._open_sink(self.run_id or "")
             self._sink.close()
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()

@@ -22,12 +22,11 @@ import contextlib
 import json
 import sys
 from collections.abc import Callable
-from types import TracebackType
-from typing import Self
 
 import zenoh
 
 from bridge import codec, zenoh_wire
+from bridge.sink import ClosesOnExit
 from bridge.zenoh_session import zenoh_reason
 from sim.core.frames import Frame
 
@@ -36,7 +35,7 @@ def _stderr(message: str) -> None:
     print(message, file=sys.stderr)
 
 
-class ZenohSink:
+class ZenohSink(ClosesOnExit):
     """Publishes `codec.encode(frame)` to `cosim/<run_id>/<topic>` with the frame attachment.
 
     `session` is borrowed unless `owns_session` (then `close()` closes it too).
@@ -148,14 +147,3 @@ class ZenohSink:
         finally:
             if self._owns_session and not self.session.is_closed():
                 self.session.close()
-
-    def __enter__(self) -> Self:
-        return self
-
-    def __exit__(
-        self,
-        exc_type: type[BaseException] | None,
-        exc: BaseException | None,
-        tb: TracebackType | None,
-    ) -> None:
-        self.close()

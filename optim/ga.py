@@ -25,6 +25,7 @@ from optim.operators import (
     RangeOnesCrossover,
     RangeOnesMutation,
     RangeOnesSampling,
+    random_k_ones,
 )
 from optim.result import GAResult
 from sim.core.problem import Problem
@@ -35,11 +36,15 @@ from sim.core.problem import Problem
 # low-angle end of the front only in small ones). Measured on 16 random polygons, 8 seeds:
 # without the second move the worst HV ratio was 0.91 (three fingers) and 0.97 (four).
 K_ONES_MUTATION = {"local": 0.7, "again": 0.3}
-# With several objectives, 1 offspring in 10 is a move of an archive member (optim.local). On
-# the 11 grasp problems of tools.bench.grasp_exact, each with the lecture's constraints and
-# cosim's, 10 seeds each (220 runs): runs under 0.99 of the exact hypervolume 8 -> 0, the worst
-# 0.9126 -> 0.9925, the mean 0.9973 -> 0.9991.
+# With several objectives on k ones, the first generation is INITIAL_WIDTH x the population of
+# distinct random placements (a front's piece three coordinated moves from the rest is then
+# sampled at the start; 9 x the population more evaluations, 4.5 % at 100 x 200), and then 1
+# offspring in 10 is a move of an archive member (optim.local). On the 11 grasp problems of
+# tools.bench.grasp_exact, each with the lecture's constraints and cosim's, seeds 1 to 10
+# (220 runs): runs under 0.99 of the exact hypervolume 8 -> 4 (local search) -> 1 (and the wide
+# start), the worst 0.9126 -> 0.9126 -> 0.9866, the mean 0.9973 -> 0.9974 -> 0.9988.
 LOCAL_SHARE = 0.1
+INITIAL_WIDTH = 10
 
 
 class _Adapter(PymooProblem):
@@ -137,7 +142,9 @@ def run_ga(
         if infills is None:  # pymoo's algorithms always give infills; kept for its contract
             algorithm.advance()
         else:
-            if neighbours is not None:
+            if neighbours is not None and generation == 0 and INITIAL_WIDTH > 1:
+                infills = _wide_start(problem, population, algorithm.random_state)
+            elif neighbours is not None:
                 infills = _with_neighbours(infills, neighbours, local, adapter.archive, generation)
             algorithm.evaluator.eval(adapter, infills, algorithm=algorithm)
             algorithm.advance(infills=infills)
@@ -145,6 +152,15 @@ def run_ga(
         if on_generation is not None:
             on_generation(_report(algorithm, adapter, generation))
     return _final(algorithm, adapter, generation)
+
+
+def _wide_start(problem: Problem, population: int, rng: np.random.Generator) -> Population:
+    """INITIAL_WIDTH x `population` distinct random placements as the first generation
+    (NSGA-II keeps them all, ranked, until the next survival picks `population`)."""
+    assert problem.k_ones
+    X = random_k_ones(INITIAL_WIDTH * population, problem.n_var, problem.k_ones, rng)
+    _, first = np.unique(X, axis=0, return_index=True)
+    return Population.new("X", X[np.sort(first)])
 
 
 def _with_neighbours(

@@ -18,7 +18,7 @@ import sys
 import tempfile
 import time
 
-from bridge.background import python
+from bridge.background import last_words, python
 from optim.result import GAResult
 from sim.core.config import ScenarioBase
 from sim.core.scenario import dump_scenario
@@ -51,9 +51,7 @@ class ExactBeside:
         try:
             code = self._proc.wait()
             if code != 0:
-                self._err.seek(0)
-                lines = self._err.read().decode(errors="replace").strip().splitlines()
-                why = lines[-1] if lines else f"exit status {code}"
+                why = last_words(self._err, code)
                 raise RuntimeError(f"the exact enumeration beside the GA failed: {why}")
             self._out.seek(0)
             exact: GAResult = pickle.load(self._out)

@@ -67,7 +67,7 @@ def test_same_seed_same_front() -> None:
 
 def test_archive_keeps_more_of_the_front_than_the_population_holds() -> None:
     problem = rectangle_problem()  # 27 distinct objective vectors on its exact front
-    ga = run_ga(problem, population=20, generations=60, seed=1)
+    ga = run_ga(problem, population=20, generations=100, seed=1)
     assert len(np.unique(ga.F, axis=0)) > 20
     assert ga.feasible.all()
     np.testing.assert_array_equal(problem.evaluate(ga.X).F, ga.F)

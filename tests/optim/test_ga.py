@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from pymoo.core.population import Population
 
-from optim.ga import GenerationReport, _Adapter, _final, evaluate_seeds, run_ga
+from optim.ga import INITIAL_WIDTH, GenerationReport, _Adapter, _final, evaluate_seeds, run_ga
 from sim.core.problem import Evaluation, Objective, Problem
 
 WEIGHTS = np.array([0.5, 3.0, 1.0, 4.0, 2.0, 0.25, 5.0, 1.5])  # top three: 6, 3, 1
@@ -193,8 +193,10 @@ def test_every_generation_is_reported_in_natural_units() -> None:
     res = run_ga(problem, population=16, generations=7, seed=6, on_generation=reports.append)
     assert [r.generation for r in reports] == list(range(1, 8))
     evals = [r.n_evals for r in reports]
-    # (duplicates are dropped before evaluation, so a generation may cost fewer than 16)
-    assert 0 < evals[0] <= 16 and all(b > a for a, b in itertools.pairwise(evals))
+    # (duplicates are dropped before evaluation, so a generation may cost fewer than 16; the
+    # first of a k-of-n problem with several objectives samples INITIAL_WIDTH times as many)
+    assert 16 < evals[0] <= INITIAL_WIDTH * 16
+    assert all(0 < b - a <= 16 for a, b in itertools.pairwise(evals))
     assert res.n_evals == evals[-1] == problem.rows_seen
     for r in reports:
         np.testing.assert_allclose(r.F, problem.evaluate(r.X).F)

@@ -20,9 +20,11 @@ SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
     "name", ["grasp_form_rectangle", "grasp_form_star", "grasp_force_triangle"]
 )
 def test_refined_dominates_or_equals_seed(name: str) -> None:
-    cfg = load_scenario(SCENARIOS / f"{name}.yaml", ["ga.generations=40"])
+    # a short GA leaves room to improve (after 40 generations the force-closure front has
+    # none left for IPOPT among these four)
+    cfg = load_scenario(SCENARIOS / f"{name}.yaml", ["ga.generations=15"])
     problem = GraspProblem(cfg)
-    ga = run_ga(problem, population=60, generations=40, seed=cfg.seed)
+    ga = run_ga(problem, population=60, generations=15, seed=cfg.seed)
     assert ga.feasible.any()
     F = ga.F[ga.feasible]
     X = ga.X[ga.feasible]
