@@ -42,7 +42,7 @@ K_ONES_MUTATION = {"local": 0.7, "again": 0.3}
 # offspring in 10 is a move of an archive member (optim.local). On the 11 grasp problems of
 # tools.bench.grasp_exact, each with the lecture's constraints and cosim's, seeds 1 to 10
 # (220 runs): runs under 0.99 of the exact hypervolume 8 -> 4 (local search) -> 1 (and the wide
-# start), the worst 0.9126 -> 0.9126 -> 0.9866, the mean 0.9973 -> 0.9974 -> 0.9988.
+# start), the worst 0.9126 -> 0.9126 -> 0.9870, the mean 0.9973 -> 0.9974 -> 0.9990.
 LOCAL_SHARE = 0.1
 INITIAL_WIDTH = 10
 
@@ -144,6 +144,7 @@ def run_ga(
         else:
             if neighbours is not None and generation == 0 and INITIAL_WIDTH > 1:
                 infills = _wide_start(problem, population, algorithm.random_state)
+                neighbours.saw(infills.get("X"))
             elif neighbours is not None:
                 infills = _with_neighbours(infills, neighbours, local, adapter.archive, generation)
             algorithm.evaluator.eval(adapter, infills, algorithm=algorithm)

@@ -39,7 +39,8 @@ def one_place_moves(rows: np.ndarray) -> np.ndarray:
 def box_moves(row: np.ndarray, max_moves: int = 1000) -> np.ndarray:
     """Every bit string whose ones are the row's, each moved by -1, 0 or +1 place (not all
     0), the ones still distinct: the moves that shift several fingers at once, where each
-    finger alone would break a constraint. None when there would be more than `max_moves`."""
+    finger alone would break a constraint. None (an empty array) when there would be more
+    than `max_moves`."""
     row = np.asarray(row, dtype=bool)
     n = len(row)
     on = np.flatnonzero(row)
