@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import contextlib
 import os
+import subprocess
 import sys
-from typing import BinaryIO
+import tempfile
+from typing import IO, BinaryIO
 
 
 def python(module: str, *args: str) -> tuple[list[str], dict[str, str]]:
@@ -23,6 +25,20 @@ def python(module: str, *args: str) -> tuple[list[str], dict[str, str]]:
     from and whatever it added to sys.path."""
     path = os.pathsep.join(p or os.getcwd() for p in sys.path)
     return [sys.executable, "-m", module, *args], dict(os.environ, PYTHONPATH=path)
+
+
+def start(
+    module: str, *args: str, stdout: int | IO[bytes] = subprocess.DEVNULL
+) -> tuple[subprocess.Popen[bytes], IO[bytes]]:
+    """`python -m module args` as a helper: its stdin a pipe, in a session of its own (a
+    Ctrl-C at the terminal reaches only the run, which stops it), its stderr kept in a
+    temporary file for `last_words`. The caller closes that file."""
+    stderr = tempfile.TemporaryFile()  # noqa: SIM115 (the caller closes it)
+    cmd, env = python(module, *args)
+    proc = subprocess.Popen(
+        cmd, env=env, stdin=subprocess.PIPE, stdout=stdout, stderr=stderr, start_new_session=True
+    )
+    return proc, stderr
 
 
 def lower_priority(nice: int = 10) -> None:

@@ -12,14 +12,12 @@ from __future__ import annotations
 
 import pickle
 import queue
-import subprocess
 import sys
-import tempfile
 import threading
 from pathlib import Path
 from typing import BinaryIO
 
-from bridge.background import last_words, lower_priority, python
+from bridge.background import last_words, lower_priority, start
 from bridge.sink import ClosesOnExit
 from sim.core.frames import Frame
 
@@ -32,16 +30,7 @@ class RerunProcessSink(ClosesOnExit):
 
     def __init__(self, path: str | Path, *, recording_id: str) -> None:
         self.path = Path(path)
-        self._log = tempfile.TemporaryFile()  # noqa: SIM115 (closed by close())
-        cmd, env = python("bridge.rerun_process", str(self.path), recording_id)
-        self._proc = subprocess.Popen(
-            cmd,
-            env=env,
-            stdin=subprocess.PIPE,
-            stdout=subprocess.DEVNULL,
-            stderr=self._log,
-            start_new_session=True,
-        )
+        self._proc, self._log = start("bridge.rerun_process", str(self.path), recording_id)
         self._batch: list[Frame] = []
         self._broken = False
         self._closed = False

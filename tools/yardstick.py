@@ -18,7 +18,7 @@ import sys
 import tempfile
 import time
 
-from bridge.background import last_words, python
+from bridge.background import last_words, start
 from optim.result import GAResult
 from sim.core.config import ScenarioBase
 from sim.core.scenario import dump_scenario
@@ -30,18 +30,10 @@ class ExactBeside:
     def __init__(self, config: ScenarioBase) -> None:
         self.t0 = time.perf_counter()
         self._out = tempfile.TemporaryFile()  # noqa: SIM115 (closed by close())
-        self._err = tempfile.TemporaryFile()  # noqa: SIM115 (closed by close())
-        cmd, env = python("tools.yardstick")
-        self._proc: subprocess.Popen[bytes] | None = subprocess.Popen(
-            cmd,
-            env=env,
-            stdin=subprocess.PIPE,
-            stdout=self._out,
-            stderr=self._err,
-            start_new_session=True,
-        )
-        assert self._proc.stdin is not None
-        with self._proc.stdin as stdin:
+        proc, self._err = start("tools.yardstick", stdout=self._out)
+        self._proc: subprocess.Popen[bytes] | None = proc
+        assert proc.stdin is not None
+        with proc.stdin as stdin:
             stdin.write(dump_scenario(config).encode())
 
     def result(self, timing: dict[str, float]) -> GAResult:

@@ -91,6 +91,14 @@ def cases(polygon_seed: int = 12) -> list[tuple[str, GraspConfig]]:
     return out
 
 
+def variants() -> list[tuple[str, GraspConfig]]:
+    """Each case twice, "<name>/relaxed" (the lecture's constraints) and "<name>/default"."""
+    out = []
+    for name, cfg in cases():
+        out += [(f"{name}/relaxed", with_overrides(cfg, relaxed(cfg))), (f"{name}/default", cfg)]
+    return out
+
+
 def with_overrides(config: GraspConfig, overrides: list[str]) -> GraspConfig:
     data = config.model_dump(mode="json", exclude_none=True)
     for item in overrides:
@@ -196,18 +204,17 @@ def over_seeds(seeds: int) -> dict[str, object]:
     """Every case and mode at seeds 1..`seeds` instead of the scenario's: how often the GA
     front falls under 0.99 of the exact hypervolume, the worst and the mean."""
     ratios: dict[str, list[float]] = {}
-    for name, cfg in cases():
-        for mode, c in (("relaxed", with_overrides(cfg, relaxed(cfg))), ("default", cfg)):
-            problem = GraspProblem(c)
-            exact = solve_exact(problem)
-            front = exact.F[exact.feasible]
-            row = []
-            budget = {"population": c.ga.population, "generations": c.ga.generations}
-            for seed in range(1, seeds + 1):
-                ga = run_ga(problem, seed=seed, **budget)
-                q = front_quality(ga.F[ga.feasible], front, problem.objectives)
-                row.append(round(q.ratio, 5))
-            ratios[f"{name}/{mode}"] = row
+    for key, c in variants():
+        problem = GraspProblem(c)
+        exact = solve_exact(problem)
+        front = exact.F[exact.feasible]
+        row = []
+        budget = {"population": c.ga.population, "generations": c.ga.generations}
+        for seed in range(1, seeds + 1):
+            ga = run_ga(problem, seed=seed, **budget)
+            q = front_quality(ga.F[ga.feasible], front, problem.objectives)
+            row.append(round(q.ratio, 5))
+        ratios[key] = row
     every = [r for row in ratios.values() for r in row]
     return {
         "bench": "grasp_exact_seeds",
@@ -225,10 +232,7 @@ def main() -> None:
         return
     figures: dict[str, object] = {"bench": "grasp_exact", "load_avg_1min": os.getloadavg()[0]}
     figures |= exact_times()
-    ratios: dict[str, dict[str, float]] = {}
-    for name, cfg in cases():
-        for mode, c in (("relaxed", with_overrides(cfg, relaxed(cfg))), ("default", cfg)):
-            ratios[f"{name}/{mode}"] = quality(c)
+    ratios = {key: quality(c) for key, c in variants()}
     figures["hv_ratio"] = {k: v["ratio"] for k, v in ratios.items()}
     figures["hv_ratio_min"] = min(v["ratio"] for v in ratios.values())
     figures["target_hv_ratio"] = 0.99
