@@ -16,6 +16,9 @@ an unchanged module reuses them.
 
 Prints one line per module, `killed/total` and the score, then the surviving mutant names;
 exits 1 when a module scores below `--min-score` (default 0.8), 2 on bad arguments.
+Survivors that no test can kill (the mutant behaves as the original) are listed with the reason
+in `[tool.cosim.mutation-equivalent]` (mutant name = "why"); they are printed as equivalent and
+left out of the score (killed / (total - equivalent)).
 """
 
 from __future__ import annotations
@@ -80,7 +83,18 @@ def results(where: Path, module: str) -> dict[str, int | None]:
     return json.loads(meta.read_text())["exit_code_by_key"]
 
 
-def run_module(module: str, tests: list[str], base: dict, jobs: int, show: bool) -> float:
+def equivalents_table(pyproject: dict) -> dict[str, str]:
+    return pyproject["tool"]["cosim"].get("mutation-equivalent", {})
+
+
+def run_module(
+    module: str,
+    tests: list[str],
+    base: dict,
+    jobs: int,
+    show: bool,
+    equivalent: dict[str, str] | None = None,
+) -> float:
     where = prepare(module, tests, base)
     env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
     cmd = [sys.executable, "-m", "mutmut", "run", "--max-children", str(jobs)]
@@ -89,11 +103,20 @@ def run_module(module: str, tests: list[str], base: dict, jobs: int, show: bool)
     if done.returncode != 0 or not codes:
         sys.stderr.write(done.stdout[-4000:] + done.stderr[-4000:])
         raise SystemExit(f"error: mutmut failed on {module} (exit {done.returncode})")
+    equivalent = equivalent or {}
     killed = [k for k, c in codes.items() if c in KILLED]
-    survived = sorted(k for k, c in codes.items() if c in SURVIVED)
+    same = sorted(k for k, c in codes.items() if c in SURVIVED and k in equivalent)
+    survived = sorted(k for k, c in codes.items() if c in SURVIVED and k not in equivalent)
     other = sorted(f"{k} (exit {c})" for k, c in codes.items() if c not in KILLED | SURVIVED)
-    score = len(killed) / len(codes)
-    print(f"{module}: {len(killed)}/{len(codes)} killed ({100 * score:.1f} %)", flush=True)
+    counted = len(codes) - len(same)
+    score = len(killed) / counted if counted else 1.0
+    print(
+        f"{module}: {len(killed)}/{counted} killed ({100 * score:.1f} %)"
+        + (f", {len(same)} equivalent left out" if same else ""),
+        flush=True,
+    )
+    for name in same:
+        print(f"  equivalent: {name}: {equivalent[name]}")
     for name in survived:
         print(f"  survived: {name}")
         if show:
@@ -136,7 +159,9 @@ def main(argv: list[str] | None = None) -> int:
     base = {k: v for k, v in pyproject["tool"]["mutmut"].items() if k != "only_mutate"}
     low = []
     for module in args.modules or list(table):
-        score = run_module(module, table[module], base, args.jobs, args.survivors)
+        score = run_module(
+            module, table[module], base, args.jobs, args.survivors, equivalents_table(pyproject)
+        )
         if score < args.min_score:
             low.append(module)
     if low:
