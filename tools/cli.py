@@ -241,6 +241,19 @@ def _summary(outcome) -> None:
         highlight=False,
     )
     out.print(f"run folder: {outcome.run_dir}", highlight=False)
+    _print_verdict(outcome.result)
+
+
+def _print_verdict(result: dict) -> None:
+    """The verdict last, in colour: green passed, red failed, yellow when nothing was checked."""
+    from sim.core.verdict import verdict_lines
+
+    verdict = result.get("verdict")
+    if verdict is None:
+        return
+    style = {True: "bold green", False: "bold red", None: "bold yellow"}[verdict["passed"]]
+    for line in verdict_lines(verdict):
+        out.print(line, style=style, highlight=False, markup=False, soft_wrap=True)
 
 
 @app.command()
@@ -282,6 +295,13 @@ def run(
         ),
     ] = None,
     zenoh_config: ZenohConfigOption = None,
+    strict: Annotated[
+        bool,
+        typer.Option(
+            "--strict",
+            help="exit 1 when the verdict fails (physics did not confirm a simulated solution)",
+        ),
+    ] = False,
 ) -> None:
     """Optimise, refine, simulate the chosen solution(s) and record them."""
     from tools.runner import RunOptions, load_config, run_id_for
@@ -329,6 +349,8 @@ def run(
         if live is not None:
             live.close()
     _summary(outcome)
+    if strict and outcome.result.get("verdict", {}).get("passed") is False:
+        raise typer.Exit(1)
 
 
 @contextmanager

@@ -34,6 +34,7 @@ from sim.core.frames import Frame
 from sim.core.kind import Kind
 from sim.core.problem import Problem
 from sim.core.scenario import Override, dump_scenario, load_scenario, parse_scenario
+from sim.core.verdict import verdict_of
 from tools.yardstick import ExactBeside
 
 Progress = Callable[[str, int, int], None]
@@ -154,6 +155,7 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     try:
         out.announce(meta, attachments)  # live streams carry the scenario too (bags keep it)
         data, history = _execute(config, kind, out, options, wanted, beside)
+        result["verdict"] = verdict_of(data["solutions"])
         result |= data
         out.end()  # every frame is written: the Rerun process finishes beside the pictures
         if options.plots:

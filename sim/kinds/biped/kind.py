@@ -211,6 +211,8 @@ class BipedKind(Kind):
         level = "warning" if s["fell"] else "info"
         frames.append(Frame("/log", "foxglove.Log", ns, fg.log(ns, text, level=level)))
         summary = s | {"passed": not s["fell"]}
+        if s["fell"]:
+            summary["reason"] = f"the biped fell at {s['fall_time']:.2f} s ({s['steps']} steps)"
         return Simulated(frames=frames, summary=summary, duration=duration)
 
     def describe(self) -> dict[str, Any]:

@@ -241,7 +241,8 @@ class WalkKind(Kind):
                 fg.log(ns, text, level="warning" if s["fell"] else "info"),
             )
         )
-        return Simulated(frames=frames, summary=s | {"passed": not s["fell"]}, duration=duration)
+        tol = c.footsteps.goal_tol
+        return Simulated(frames=frames, summary=s | _walk_verdict(s, tol), duration=duration)
 
     def describe(self) -> dict[str, Any]:
         seg = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
@@ -306,3 +307,15 @@ class WalkKind(Kind):
             )
             rows.append(["to the goal", f"{walked['final_distance_to_goal']:.2f} m"])
         return [Table(title=f"{result['scenario']} (seed {result['seed']})", rows=rows)]
+
+
+def _walk_verdict(s: dict[str, Any], tol: float) -> dict[str, Any]:
+    """The walk passes when it did not fall and its centre of mass ended within the goal
+    tolerance (`footsteps.goal_tol`); otherwise `reason` says which, in numbers."""
+    why = []
+    if s["fell"]:
+        why.append(f"the biped fell at {s['fall_time']:.2f} s")
+    if s["final_distance_to_goal"] > tol:
+        away = s["final_distance_to_goal"]
+        why.append(f"it ended {away:.2f} m from the goal (tolerance {tol:g} m)")
+    return {"passed": not why, **({"reason": " and ".join(why)} if why else {})}

@@ -136,6 +136,13 @@ class GraspKind(Kind):
             "disp_tol": self.settings.disp_tol,
             "rot_tol": self.settings.rot_tol,
         }
+        if not res.passed:
+            summary["reason"] = (
+                f"the grasp does not hold: the object moved {1e3 * res.max_displacement:.2f} mm "
+                f"(tolerance {1e3 * self.settings.disp_tol:.2f} mm) and turned "
+                f"{np.degrees(res.max_rotation):.2f} deg (tolerance "
+                f"{np.degrees(self.settings.rot_tol):.2f} deg) under the disturbances"
+            )
         duration = float(res.t[-1] - res.t[0]) if len(res.t) else 0.0
         verdict = "holds" if res.passed else "does NOT hold"
         msg = (

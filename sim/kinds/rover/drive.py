@@ -276,6 +276,11 @@ class _Meter:
         return {
             "reached": self.arrived is not None,
             "passed": self.arrived is not None,  # the runner's verdict of a verification
+            **(
+                {}
+                if self.arrived is not None
+                else {"reason": f"the rover did not reach the goal ({ended}, {final:.2f} m short)"}
+            ),
             "ended": ended,
             "time": float(self.arrived if self.arrived is not None else t_end),
             "final_distance": final,

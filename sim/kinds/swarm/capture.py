@@ -65,3 +65,8 @@ class Capture:
 
     def summary(self, m: Mission, t_end: float) -> dict[str, Any]:
         return {}
+
+    def failure(self, m: Mission, t_end: float) -> str | None:
+        if m.capture_time is not None:
+            return None
+        return f"the object was not captured within {t_end:.1f} s (phase {m.phase})"

@@ -314,8 +314,13 @@ class Mission:
         }
         if len(self.obstacle_radii):
             out["min_obstacle_gap"] = float(self.min_obstacle_gap)
+        why = [] if ok else ["the Exudyn solver failed"]
         for stage in self.stages:
             out |= stage.summary(self, t_end)
+            why += [w] if (w := stage.failure(self, t_end)) else []
+        out["passed"] = not why
+        if why:
+            out["reason"] = "; ".join(why)
         return out
 
 
@@ -342,6 +347,10 @@ class Stage(Protocol):
 
     def summary(self, m: Mission, t_end: float) -> dict[str, Any]:
         """The stage's figures for the mission summary."""
+        ...
+
+    def failure(self, m: Mission, t_end: float) -> str | None:
+        """Why the stage failed its goal, in words and numbers; None when it met it."""
         ...
 
 

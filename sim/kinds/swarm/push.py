@@ -293,3 +293,15 @@ class Push:
             "active_sets": self.active_log,
             "distance_to_goal": self.distance_log + ([[t_end, float(dist)]] if last else []),
         }
+
+    def failure(self, m: Mission, t_end: float) -> str | None:
+        if self.state.end_time is not None:
+            return None
+        if self.state.start_time is None:
+            return "the push never started"
+        last = m.records[-1] if m.records else None
+        dist = last["distance_to_goal"] if last else math.inf
+        return (
+            f"the object was not pushed to the goal: {dist:.2f} m from it after {t_end:.1f} s "
+            f"(tolerance {m.cfg.goal.tolerance:g} m)"
+        )
