@@ -92,7 +92,7 @@ def validate(files: Annotated[list[Path], typer.Argument(help="scenario files")]
     for f in files:
         try:
             cfg = load_scenario(f)
-            out.print(f"{f}: ok ({cfg.kind})", highlight=False)
+            out.print(f"{f}: ok ({cfg.kind})", highlight=False, markup=False, soft_wrap=True)
         except ScenarioError as exc:
             bad = True
             for issue in exc.issues:

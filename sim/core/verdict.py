@@ -7,6 +7,7 @@ sweeps read one shape whatever the kind; the kind supplies only its own words, a
 
 from __future__ import annotations
 
+import textwrap
 from typing import Any
 
 NOT_CHECKED = "no solution was simulated, so physics confirmed nothing"
@@ -32,14 +33,16 @@ def verdict_of(solutions: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def verdict_lines(verdict: dict[str, Any]) -> list[str]:
-    """The verdict as the summary prints it last: a headline, then one line per failure."""
+def verdict_lines(verdict: dict[str, Any], width: int = 80) -> list[str]:
+    """The verdict as the summary prints it last: a headline, then each failure (`#index:
+    reason`), wrapped to `width` columns with its continuation lines indented."""
     if verdict["passed"] is None:
         return [f"verdict: not checked ({NOT_CHECKED})"]
     n = verdict["checked"]
     if verdict["passed"]:
         return [f"verdict: passed (physics confirmed {n} of {n} simulated solutions)"]
     bad = len(verdict["failed"])
-    return [f"verdict: FAILED ({bad} of {n} simulated solutions)"] + [
-        f"  {why}" for why in verdict["why"]
-    ]
+    lines = [f"verdict: FAILED ({bad} of {n} simulated solutions)"]
+    for why in verdict["why"]:
+        lines += textwrap.wrap(why, width, initial_indent="  ", subsequent_indent="    ")
+    return lines

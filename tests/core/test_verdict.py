@@ -40,3 +40,11 @@ def test_nothing_simulated_is_not_a_pass() -> None:
         v = verdict_of(sols)
         assert v["passed"] is None and v["checked"] == 0 and v["why"] == [NOT_CHECKED]
         assert verdict_lines(v)[0].startswith("verdict: not checked")
+
+
+def test_long_reasons_are_wrapped_and_indented_under_their_index() -> None:
+    v = verdict_of([_sol({"passed": False, "reason": "word " * 40})])
+    head, *rest = verdict_lines(v, width=40)
+    assert head == "verdict: FAILED (1 of 1 simulated solutions)"
+    assert rest[0].startswith("  #0: word") and len(rest) > 2
+    assert all(len(line) <= 40 and line.startswith("    ") for line in rest[1:])

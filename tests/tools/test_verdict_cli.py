@@ -55,8 +55,10 @@ def test_a_failed_check_is_the_verdict_and_strict_exits_1(tmp_path: Path) -> Non
         assert v["passed"] is False and "does not hold" in v["reason"]
     lines = done.stdout.rstrip().splitlines()
     n = len(verified)
-    assert lines[-1 - n] == f"verdict: FAILED ({n} of {n} simulated solutions)"
-    assert [line.split(":")[0] for line in lines[-n:]] == [f"  #{i}" for i in verified]
+    head = lines.index(f"verdict: FAILED ({n} of {n} simulated solutions)")
+    named = [line.split(":")[0] for line in lines[head + 1 :] if line.startswith("  #")]
+    assert named == [f"  #{i}" for i in verified]
+    assert all(line.startswith("  ") and len(line) <= 80 for line in lines[head + 1 :])
     # without --strict the same run is an ordinary exit 0: the verdict is in the file
     again, same = _run(tmp_path / "again", *IMPOSSIBLE)
     assert again.returncode == 0 and same["verdict"] == verdict

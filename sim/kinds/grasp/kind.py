@@ -270,7 +270,7 @@ class GraspKind(Kind):
                 )
             )
         tables.append(
-            Table(title="verdict", rows=_verdict(sols, shown, refined, objectives, self.config))
+            Table(title="outcome", rows=_verdict(sols, shown, refined, objectives, self.config))
         )
         return tables
 
