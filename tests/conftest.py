@@ -5,10 +5,50 @@ from __future__ import annotations
 import signal
 import time
 from collections.abc import Callable
+from pathlib import Path
 
 import pytest
 
 from bridge.zenoh_session import open_client, open_router
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = sorted((ROOT / "scenarios").glob("*.yaml"))
+#: the budget of the shared per-scenario runs; each kind's own smoke settings come after
+TINY = ["ga.population=16", "ga.generations=6", "refine.solutions=1", "verify.solutions=1"]
+
+
+def every_scenario() -> list:
+    """`scenarios/*.yaml` as parameters, each in an xdist group of its own name, so the tests
+    that read one scenario's shared run (`tiny_run`) are given to the same worker."""
+    return [pytest.param(p, id=p.stem, marks=pytest.mark.xdist_group(p.stem)) for p in SCENARIOS]
+
+
+def tiny_overrides(path: Path) -> list[str]:
+    """A tiny budget, then the kind's own quick settings (its KindSpec's smoke overrides)."""
+    from sim.core import registry
+    from sim.core.scenario import load_scenario
+
+    return TINY + list(registry.spec(load_scenario(path).kind).smoke)
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tmp_path_factory):
+    """`tiny_run(path)`: one complete run of a scenario (MCAP, .rrd, pictures) at the tiny
+    budget, made the first time a test asks and shared by every test that only reads it
+    (the run contract, replay --verify, the Rerun blueprint). Tests that change a run folder
+    copy it first."""
+    from tools.runner import RunOptions, run_scenario
+
+    runs: dict[Path, object] = {}
+
+    def get(path: Path):
+        path = Path(path)
+        if path not in runs:
+            out = tmp_path_factory.mktemp(path.stem) / "run"
+            runs[path] = run_scenario(path, RunOptions(out=out, overrides=tiny_overrides(path)))
+        return runs[path]
+
+    return get
 
 
 def pytest_configure(config) -> None:

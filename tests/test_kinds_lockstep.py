@@ -17,7 +17,7 @@ from tests.conftest import router_and_two_sessions
 from tools.kind_check import example_text
 from tools.runner import RunOptions, run_config
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("test_kinds_lockstep")]  # fixtures once
 TIMEOUT = "controller.timeout_s=60"  # no live answer is that late, even on a loaded machine
 
 

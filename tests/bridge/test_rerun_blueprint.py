@@ -21,12 +21,10 @@ from sim.core.frames import Frame
 from sim.core.kind import Axis, Plot, Series, State, Views
 from sim.core.problem import Objective
 from sim.core.scenario import load_scenario
+from tests.conftest import every_scenario
 from tools import synthetic
-from tools.runner import RunOptions, run_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENARIOS = sorted((ROOT / "scenarios").glob("*.yaml"))
-TINY = ["ga.population=16", "ga.generations=6", "refine.solutions=2", "verify.solutions=2"]
 MAX_SERIES = 12
 
 #: what an entity must carry for a view of each class to show it
@@ -210,9 +208,12 @@ def first_static(path: Path, entity: str, component: str):
     return None
 
 
-@pytest.mark.parametrize("scenario", SCENARIOS, ids=[p.stem for p in SCENARIOS])
-def test_every_scenario_blueprint_shows_data_in_readable_views(scenario: Path, tmp_path: Path):
-    out = run_scenario(scenario, RunOptions(out=tmp_path / "run", overrides=TINY))
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario", every_scenario())
+def test_every_scenario_blueprint_shows_data_in_readable_views(
+    scenario: Path, tmp_path: Path, tiny_run
+):
+    out = tiny_run(scenario)  # the shared run of tests/tools/test_run.py's contract test
     rrd = out.run_dir / "recording.rrd"
     views, data = check_blueprint(rrd)
     # `cosim replay` builds the same blueprint from the MCAP alone

@@ -27,6 +27,7 @@ def entity_rows(path: Path) -> dict[str, int]:
     return rows
 
 
+@pytest.mark.slow
 def test_the_process_writes_the_recording_the_sink_would(tmp_path: Path) -> None:
     frames = list(synthetic.run(60, 6))
     with RerunProcessSink(tmp_path / "child.rrd", recording_id="run-1") as sink:
@@ -57,6 +58,7 @@ def test_a_helper_imports_what_the_run_can_import(
     assert done.returncode == 0 and done.stdout == "found\n", done.stderr
 
 
+@pytest.mark.slow
 def test_end_lets_the_child_finish_and_close_waits_for_it(tmp_path: Path) -> None:
     sink = RerunProcessSink(tmp_path / "r.rrd", recording_id="r")
     for frame in synthetic.run(10, 3):
@@ -69,6 +71,7 @@ def test_end_lets_the_child_finish_and_close_waits_for_it(tmp_path: Path) -> Non
     assert entity_rows(tmp_path / "r.rrd")
 
 
+@pytest.mark.slow
 def test_a_failing_child_is_reported_at_close(tmp_path: Path) -> None:
     target = tmp_path / "no" / "such" / "folder" / "r.rrd"
     sink = RerunProcessSink(target, recording_id="r")
@@ -92,6 +95,7 @@ os._exit(9)  # no close(), no clean-up: as if killed
 """
 
 
+@pytest.mark.slow
 def test_the_recording_is_complete_when_the_run_dies(tmp_path: Path) -> None:
     rrd = tmp_path / "dead.rrd"
     proc = subprocess.run(

@@ -92,6 +92,7 @@ def test_synthetic_stream_recorded_exactly_and_liveliness(router, tmp_path):
     assert recorder.skipped == 0 and recorder.errors == []
 
 
+@pytest.mark.slow
 def test_real_run_streamed_and_recorded_equals_its_own_mcap(router, tmp_path):
     from tools.runner import RunOptions, run_scenario
 

@@ -183,6 +183,7 @@ def test_oversized_and_missing_files(tmp_path: Path) -> None:
         load_scenario(tmp_path / "nope.yaml")
 
 
+@pytest.mark.slow
 def test_cli_validate_exit_code_and_no_traceback(tmp_path: Path) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text(GOOD.replace("population: 20", "population: many"))

@@ -76,6 +76,7 @@ def _dotted(path: tuple[Any, ...]) -> str:
     return text
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", KINDS)
 def test_every_float_field_refuses_inf_and_nan_where_it_is_written(kind: str) -> None:
     text, where = example_text(registry.spec(kind))

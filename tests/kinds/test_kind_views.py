@@ -26,6 +26,7 @@ def kind_of(path: Path):
     return registry.kind_class(config.kind)(config)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
 def test_views_fit_the_schema_and_name_the_kinds_own_leaves(path: Path):
     kind = kind_of(path)

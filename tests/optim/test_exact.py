@@ -87,6 +87,7 @@ def test_table_problem_matches_brute_force(chunk: int) -> None:
     np.testing.assert_allclose(got.F, problem.evaluate(got.X).F)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("text", [RECTANGLE, PENTAGON], ids=["form", "force"])
 def test_grasp_front_matches_brute_force(text: str) -> None:
     problem = GraspProblem(parse_scenario(text, "t.yaml"))

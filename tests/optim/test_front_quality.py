@@ -47,6 +47,7 @@ def rectangle_problem() -> GraspProblem:
     return GraspProblem(parse_scenario(text, "t.yaml"))
 
 
+@pytest.mark.slow
 def test_ga_front_reaches_the_exact_front() -> None:
     problem = rectangle_problem()
     exact = solve_exact(problem)
@@ -56,6 +57,7 @@ def test_ga_front_reaches_the_exact_front() -> None:
         assert ratio >= 0.99, f"seed {seed}: {ratio:.4f}"
 
 
+@pytest.mark.slow
 def test_same_seed_same_front() -> None:
     problem = rectangle_problem()
     a = run_ga(problem, population=40, generations=30, seed=5)
@@ -65,6 +67,7 @@ def test_same_seed_same_front() -> None:
     assert not (a.X.shape == c.X.shape and np.array_equal(a.X, c.X))
 
 
+@pytest.mark.slow
 def test_archive_keeps_more_of_the_front_than_the_population_holds() -> None:
     problem = rectangle_problem()  # 27 distinct objective vectors on its exact front
     ga = run_ga(problem, population=20, generations=100, seed=1)

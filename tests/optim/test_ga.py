@@ -107,6 +107,7 @@ def test_single_objective_max_finds_the_heaviest_three() -> None:
     assert res.generations == 30
 
 
+@pytest.mark.slow
 def test_single_objective_min_finds_the_lightest_three() -> None:
     res = run_ga(PickK(first="min"), population=20, generations=30, seed=1)
     assert res.F[0, 0] == pytest.approx(0.25 + 0.5 + 1.0)
@@ -136,6 +137,7 @@ def test_the_range_operators_keep_every_individual_in_range() -> None:
     assert res.G[:, 0].max() == 0.0 and res.feasible.all()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("two", [False, True])
 def test_no_individual_is_evaluated_twice_in_one_generation(two: bool) -> None:
     """Duplicates are eliminated before evaluation: 40 random triples out of 56 would repeat."""

@@ -116,6 +116,7 @@ def moves_tried(monkeypatch: pytest.MonkeyPatch, share: float) -> float:
     return np.mean([m.tobytes() in evaluated for m in moves])
 
 
+@pytest.mark.slow
 def test_the_archives_neighbours_are_all_tried(monkeypatch: pytest.MonkeyPatch) -> None:
     with_search = moves_tried(monkeypatch, 0.1)
     without = moves_tried(monkeypatch, 0.0)

@@ -16,6 +16,7 @@ from sim.kinds.grasp.problem import GraspProblem
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name", ["grasp_form_rectangle", "grasp_form_star", "grasp_force_triangle"]
 )

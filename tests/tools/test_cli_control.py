@@ -47,6 +47,7 @@ def server(tmp_path: Path):
     srv.close()
 
 
+@pytest.mark.slow
 def test_submit_wait_status_and_cancel_from_the_command_line(server, tmp_path: Path) -> None:
     endpoint, session, runs = server
     done = cosim("submit", str(scenario(tmp_path, 5)), "--connect", endpoint, "--wait")
@@ -76,6 +77,7 @@ def test_submit_wait_status_and_cancel_from_the_command_line(server, tmp_path: P
         assert json.loads((partial / "result.json").read_text())["status"] == "interrupted"
 
 
+@pytest.mark.slow
 def test_control_errors_are_one_line_and_exit_2(server, tmp_path: Path) -> None:
     endpoint, _, _ = server
     unknown = cosim("status", "no-such-run", "--connect", endpoint)

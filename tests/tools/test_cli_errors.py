@@ -14,6 +14,8 @@ from typer.testing import CliRunner
 
 from tools.cli import app
 
+pytestmark = pytest.mark.xdist_group("test_cli_errors")  # one worker: module fixtures once
+
 ROOT = Path(__file__).resolve().parents[2]
 RECT = str(ROOT / "scenarios" / "grasp_form_rectangle.yaml")
 
@@ -169,6 +171,7 @@ def test_bad_options_are_usage_errors(args: list[str]) -> None:
     assert "Usage: " in result.stderr and "Error" in result.stderr, result.stderr
 
 
+@pytest.mark.slow
 def test_a_real_process_shows_no_traceback(tmp_path: Path) -> None:
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"junk")

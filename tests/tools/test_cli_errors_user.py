@@ -16,6 +16,8 @@ from rerun.chunk import RrdReader
 from bridge.zenoh_session import free_port
 from tools.runner import RunOptions, run_scenario
 
+pytestmark = pytest.mark.xdist_group("test_cli_errors_user")  # one worker: module fixtures once
+
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ["ga.population=12", "ga.generations=4", "refine.solutions=1", "verify.solutions=1"]
 
@@ -48,11 +50,13 @@ def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_a_file_that_is_not_an_mcap_is_refused(run_dir: Path) -> None:
     for command in ("inspect", "replay"):
         refused(cosim(command, str(run_dir / "result.json")), "not an MCAP file")
 
 
+@pytest.mark.slow
 def test_a_truncated_recording_replays_what_it_holds_with_a_warning(
     run_dir: Path, tmp_path: Path
 ) -> None:
@@ -73,6 +77,7 @@ def test_a_truncated_recording_replays_what_it_holds_with_a_warning(
     refused(cosim("replay", str(empty)), "holds no complete frame")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("status", ["interrupted", "failed"])
 def test_verify_refuses_runs_that_did_not_complete(
     run_dir: Path, tmp_path: Path, status: str
@@ -85,6 +90,7 @@ def test_verify_refuses_runs_that_did_not_complete(
     refused(cosim("replay", str(copy / "recording.mcap"), "--verify"), status)
 
 
+@pytest.mark.slow
 def test_verify_refuses_a_truncated_recording_and_shows_progress_on_a_good_one(
     run_dir: Path, tmp_path: Path
 ) -> None:
@@ -100,12 +106,14 @@ def test_verify_refuses_a_truncated_recording_and_shows_progress_on_a_good_one(
         assert stage in ok.stderr, ok.stderr
 
 
+@pytest.mark.slow
 def test_errors_name_the_option_the_user_typed() -> None:
     proc = cosim("run", "scenarios/grasp_form_rectangle.yaml", "--seed", "-3")
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     assert proc.stderr.startswith("--seed -3: seed: Input should be greater than or equal to 0")
 
 
+@pytest.mark.slow
 def test_a_non_finite_tolerance_stops_the_run_before_it_starts(tmp_path: Path) -> None:
     text = (ROOT / "scenarios/grasp_form_rectangle.yaml").read_text()
     bad = tmp_path / "bad.yaml"
@@ -125,6 +133,7 @@ def test_list_of_a_folder_that_does_not_exist(tmp_path: Path) -> None:
     refused(cosim("list", str(tmp_path / "nope")), f"folder {tmp_path / 'nope'} does not exist")
 
 
+@pytest.mark.slow
 def test_connection_errors_carry_no_rust_source_paths(tmp_path: Path) -> None:
     endpoint = f"tcp/127.0.0.1:{free_port()}"  # nothing listens there
     line = refused(

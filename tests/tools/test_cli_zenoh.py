@@ -179,6 +179,7 @@ def test_recording_a_run_over_zenoh_equals_its_own_mcap_and_replay_too(server, t
     assert per_topic(read_frames(bag2)) == own
 
 
+@pytest.mark.slow
 def test_run_with_embedded_router_prints_its_endpoint(tmp_path):
     args = ["scenarios/grasp_form_rectangle.yaml", "--out", str(tmp_path / "r"), "--no-rerun"]
     done = cosim("run", *args, "--zenoh", "embedded", *[f"--set={s}" for s in SMALL])
@@ -187,6 +188,7 @@ def test_run_with_embedded_router_prints_its_endpoint(tmp_path):
     assert json.loads((tmp_path / "r" / "result.json").read_text())["status"] == "ok"
 
 
+@pytest.mark.slow
 def test_zenoh_commands_without_a_router_fail_clearly(tmp_path):
     nobody = f"tcp/127.0.0.1:{free_port()}"
     args = ["scenarios/grasp_form_rectangle.yaml", "--out", str(tmp_path / "r"), "--zenoh"]
@@ -257,6 +259,7 @@ def test_router_restart_while_a_run_publishes(tmp_path):
     assert all((f.topic, f.log_time_ns, json.dumps(f.data, sort_keys=True)) in own for f in after)
 
 
+@pytest.mark.slow
 def test_a_sweep_publishes_each_finished_point(server, tmp_path):
     """`cosim sweep --zenoh`: every point, failed ones too, arrives on
     cosim/<sweep_id>/sweep/point as the row the table holds."""

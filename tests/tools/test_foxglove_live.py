@@ -18,6 +18,7 @@ import time
 from collections import defaultdict
 from pathlib import Path
 
+import pytest
 import websockets
 from mcap.reader import make_reader
 
@@ -117,6 +118,7 @@ def assert_same_channels(client: Client, mcap_channels: dict) -> None:
             assert served[topic] == expected, topic
 
 
+@pytest.mark.slow
 def test_the_sink_serves_the_mcap_channels_and_bytes_to_a_websocket_client(
     tmp_path: Path,
 ) -> None:
@@ -143,6 +145,7 @@ def test_the_sink_serves_the_mcap_channels_and_bytes_to_a_websocket_client(
     assert dict(client.messages) == dict(messages)  # every message, in order, same bytes
 
 
+@pytest.mark.slow
 def test_cosim_run_foxglove_waits_for_the_app_and_serves_the_run(tmp_path: Path) -> None:
     port = free_port()
     run_dir = tmp_path / "run"
@@ -175,6 +178,7 @@ def test_cosim_run_foxglove_waits_for_the_app_and_serves_the_run(tmp_path: Path)
         assert got == messages[topic][-len(got) :], topic
 
 
+@pytest.mark.slow
 def test_cosim_view_foxglove_bridges_zenoh_to_the_app(tmp_path: Path) -> None:
     router = open_router()
     publisher = open_client(router.endpoint)

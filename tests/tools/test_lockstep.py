@@ -16,6 +16,8 @@ from sim.kinds.swarm.kind import SwarmCaptureKind
 from tests.conftest import router_and_two_sessions
 from tools.runner import RunOptions, run_config
 
+pytestmark = pytest.mark.xdist_group("test_lockstep")  # one worker: module fixtures once
+
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "scenarios/swarm_capture.yaml"
 TINY = ["ga.population=16", "ga.generations=6", "sim.duration=6"]
@@ -48,6 +50,7 @@ def comparable(result: dict) -> str:
     return json.dumps({k: v for k, v in result.items() if k != "timing"}, sort_keys=True)
 
 
+@pytest.mark.slow
 def test_external_controller_gives_the_same_result_as_the_built_in_one(net, tmp_path):
     sim, agents = net
     config = load_scenario(SCENARIO, TINY)
@@ -94,6 +97,7 @@ def test_agent_that_stops_answering_aborts_with_a_clear_message(net, tmp_path):
     assert "ModelError" not in result["error"] and "Traceback" not in result["error"]
 
 
+@pytest.mark.slow
 def test_hold_keeps_the_last_wheel_speeds_and_finishes(net, tmp_path):
     sim, agents = net
     config = load_scenario(SCENARIO, TINY)
@@ -115,6 +119,7 @@ def test_hold_keeps_the_last_wheel_speeds_and_finishes(net, tmp_path):
     assert sim["lockstep"] == {"held_steps": 3, "first_held_step": 21}
 
 
+@pytest.mark.slow
 def test_cli_refuses_a_lockstep_scenario_without_zenoh(tmp_path):
     done = subprocess.run(
         [

@@ -53,6 +53,7 @@ def _run(tmp_path: Path, scenario: str, sets: list[str]):
     return run_scenario(ROOT / "scenarios" / scenario, options)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["grasp_form_star.yaml", "grasp_force_triangle.yaml"])
 def test_grasp_panels_are_named_by_table_row_in_degrees_and_nothing_is_cut(
     tmp_path: Path, scenario: str
@@ -78,6 +79,7 @@ def test_grasp_panels_are_named_by_table_row_in_degrees_and_nothing_is_cut(
     plt.close(fig)
 
 
+@pytest.mark.slow
 def test_convergence_names_objectives_and_units_and_has_no_empty_panel(tmp_path: Path) -> None:
     from bridge.mcap_read import read_frames
 
@@ -106,6 +108,7 @@ def test_convergence_names_objectives_and_units_and_has_no_empty_panel(tmp_path:
         plt.close(fig)
 
 
+@pytest.mark.slow
 def test_arena_and_push_name_robots_mark_starts_capture_and_phases(tmp_path: Path) -> None:
     from sim.kinds.swarm.figures import ObstacleDrawing, arena_figure, push_progress_figure
     from sim.kinds.swarm.kind import _motion

@@ -19,6 +19,8 @@ from bridge.zenoh_record import ZenohRecorder
 from bridge.zenoh_session import open_client
 from tests.conftest import wait_until
 
+pytestmark = pytest.mark.xdist_group("test_plugin_kind")  # one worker: module fixtures once
+
 ROOT = Path(__file__).resolve().parents[2]
 TOY = ROOT / "tests" / "fixtures" / "toy_kind"
 # a real install, offline: the build backend is the setuptools of this environment
@@ -58,6 +60,7 @@ def test_no_file_of_cosim_names_the_toy_kind():
             assert "toy" not in path.read_text(encoding="utf-8"), path
 
 
+@pytest.mark.slow
 def test_the_installed_kind_is_listed_and_keeps_the_contract(site, tmp_path):
     listed = cosim(site, "kinds", cwd=ROOT)
     assert listed.returncode == 0 and "toy" in listed.stdout and "plug-in" in listed.stdout
@@ -66,6 +69,7 @@ def test_the_installed_kind_is_listed_and_keeps_the_contract(site, tmp_path):
     assert "kind 'toy' keeps the contract" in checked.stdout
 
 
+@pytest.mark.slow
 def test_the_installed_kind_runs_end_to_end_and_replays_identically(site, router, tmp_path):
     scenario = tmp_path / "toy.yaml"
     scenario.write_text((site / "toy_kind" / "example.yaml").read_text())

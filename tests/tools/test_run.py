@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -12,18 +13,14 @@ import time
 from pathlib import Path
 
 import pytest
-import yaml
 from mcap.reader import make_reader
 from rerun.chunk import RrdReader
 
 from bridge.mcap_read import inspect, read_attachment, read_frames
-from sim.core import registry
-from tests.conftest import wait_until
+from tests.conftest import TINY, every_scenario, wait_until
 from tools.runner import RunOptions, run_scenario
 
 ROOT = Path(__file__).resolve().parents[2]
-SCENARIOS = sorted((ROOT / "scenarios").glob("*.yaml"))
-TINY = ["ga.population=16", "ga.generations=6", "refine.solutions=1", "verify.solutions=1"]
 
 
 def _no_nan(value) -> None:
@@ -48,13 +45,12 @@ def cli(*args: str, **kw) -> subprocess.CompletedProcess:
     )
 
 
-@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
-def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> None:
-    kind = yaml.safe_load(path.read_text())["kind"]
-    quick = TINY + list(registry.spec(kind).smoke)  # and the kind's own quick settings
-    out = run_scenario(path, RunOptions(out=tmp_path / "run", overrides=quick))
+@pytest.mark.slow
+@pytest.mark.parametrize("path", every_scenario())
+def test_every_scenario_runs_with_a_tiny_budget(path: Path, tiny_run) -> None:
+    out = tiny_run(path)
     run = out.run_dir
-    assert run.is_dir() and not (tmp_path / "run.partial").exists()
+    assert run.is_dir() and not run.with_name(run.name + ".partial").exists()
     result = json.loads((run / "result.json").read_text())
     assert result["status"] == "ok"
     assert set(result) >= {"scenario", "kind", "seed", "version", "status", "solutions", "timing"}
@@ -112,12 +108,10 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tmp_path: Path) -> N
     assert any(p.startswith("/optim") for p in paths)
 
 
-def test_grasp_result_contract(tmp_path: Path) -> None:
-    out = run_scenario(
-        ROOT / "scenarios/grasp_form_rectangle.yaml",
-        RunOptions(out=tmp_path / "run", overrides=TINY),
-    )
-    r = out.result
+@pytest.mark.slow
+@pytest.mark.xdist_group("grasp_form_rectangle")
+def test_grasp_result_contract(tiny_run) -> None:
+    r = tiny_run(ROOT / "scenarios/grasp_form_rectangle.yaml").result
     assert len(r["object"]["vertices"]) == 4 and len(r["object"]["centroid"]) == 2
     for s in r["solutions"]:
         assert set(s["objectives"]) == {"moment_sum", "angle_sum"}
@@ -129,6 +123,7 @@ def test_grasp_result_contract(tmp_path: Path) -> None:
     assert refined[0]["verification"]["max_displacement"] >= 0
 
 
+@pytest.mark.slow
 def test_same_seed_same_result(tmp_path: Path) -> None:
     a = run_scenario(
         ROOT / "scenarios/grasp_force_triangle.yaml",
@@ -149,12 +144,11 @@ def test_same_seed_same_result(tmp_path: Path) -> None:
     assert c.result["solutions"] != ra["solutions"]
 
 
-def test_replay_verify_and_replay_to_rerun(tmp_path: Path) -> None:
-    run = tmp_path / "run"
-    args = [f"--set={s}" for s in TINY]
-    proc = cli("run", "scenarios/grasp_form_rectangle.yaml", "--out", str(run), *args)
-    assert proc.returncode == 0, proc.stderr
-    assert "run folder" in proc.stdout
+@pytest.mark.slow
+@pytest.mark.xdist_group("grasp_form_rectangle")
+def test_replay_verify_and_replay_to_rerun(tmp_path: Path, tiny_run) -> None:
+    run = tmp_path / "run"  # a copy of the shared run: this test tampers with it
+    shutil.copytree(tiny_run(ROOT / "scenarios/grasp_form_rectangle.yaml").run_dir, run)
     ok = cli("replay", str(run), "--verify")
     assert ok.returncode == 0, ok.stderr
     assert "identical" in ok.stdout

@@ -26,6 +26,8 @@ from bridge.zenoh_session import open_client, open_router
 from tests.conftest import wait_routed, wait_until
 from tools.serve import Caps, Server
 
+pytestmark = pytest.mark.xdist_group("test_serve")  # one worker: module fixtures once
+
 ROOT = Path(__file__).resolve().parents[2]
 RECT = (ROOT / "scenarios/grasp_form_rectangle.yaml").read_text()
 

@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from rich.console import Console
 
 from tools.cli import _render
@@ -18,6 +19,7 @@ from tools.runner import RunOptions, run_scenario
 ROOT = Path(__file__).resolve().parents[2]
 
 
+@pytest.mark.slow
 def test_the_grasp_summary_says_what_it_lists_and_fits_80_columns(tmp_path: Path) -> None:
     args = ["ga.population=30", "ga.generations=10", "refine.solutions=3", "verify.solutions=3"]
     env = dict(os.environ, COLUMNS="80")
@@ -51,8 +53,17 @@ def test_the_grasp_summary_says_what_it_lists_and_fits_80_columns(tmp_path: Path
         cells = [c.strip() for c in row.strip("│").split("│")]
         assert len(cells) == 7 and all(cells[:4]), row  # #, three objectives
         assert cells[4] in ("holds", "FAILS"), row
+    # the verdict comes last; a failed one without --strict still exits 0 (checked above)
+    fails = sum(row.split("│")[5].strip() == "FAILS" for row in rows)
+    verdict = text.split("run folder:")[1].splitlines()
+    head = next(line for line in verdict if line.startswith("verdict: "))
+    if fails:
+        assert head == f"verdict: FAILED ({fails} of 3 simulated solutions)", text
+    else:
+        assert head == "verdict: passed (physics confirmed 3 of 3 simulated solutions)", text
 
 
+@pytest.mark.slow
 def test_the_swarm_summary_fits_80_columns(tmp_path: Path) -> None:
     sets = ["ga.population=12", "ga.generations=4", "sim.duration=3"]
     run = run_scenario(

@@ -40,6 +40,7 @@ def _plan(tmp: Path, points, **kw):
     return sw.plan_sweep(GRASP, points, overrides=QUICK, out=tmp, mcap=False, plots=False, **kw)
 
 
+@pytest.mark.slow
 def test_a_failing_point_is_a_row_and_a_resumed_sweep_skips_the_done_ones(tmp_path):
     points = sw.grid_points([sw.parse_grid("boundary_points=24,oops,32")])
     plan = _plan(tmp_path / "s", points)
@@ -92,6 +93,7 @@ def test_dask_gives_the_local_table(tmp_path):
     assert {r["worker"] for r in remote}.isdisjoint({r["worker"] for r in local})
 
 
+@pytest.mark.slow
 def test_the_cli_sweeps_and_reports_bad_arguments(tmp_path):
     base = [sys.executable, "-m", "tools.cli", "sweep", str(GRASP)]
     quick = [a for q in QUICK for a in ("--set", q)] + ["--no-mcap", "--no-plots"]

@@ -59,6 +59,4 @@ def test_a_failed_check_is_the_verdict_and_strict_exits_1(tmp_path: Path) -> Non
     named = [line.split(":")[0] for line in lines[head + 1 :] if line.startswith("  #")]
     assert named == [f"  #{i}" for i in verified]
     assert all(line.startswith("  ") and len(line) <= 80 for line in lines[head + 1 :])
-    # without --strict the same run is an ordinary exit 0: the verdict is in the file
-    again, same = _run(tmp_path / "again", *IMPOSSIBLE)
-    assert again.returncode == 0 and same["verdict"] == verdict
+    # without --strict a failed verdict exits 0: test_summary.py's run (two grasps fail)

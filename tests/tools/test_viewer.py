@@ -7,6 +7,7 @@ import time
 from collections import Counter
 from pathlib import Path
 
+import pytest
 from rerun.chunk import RrdReader
 
 from bridge.zenoh_session import open_client
@@ -71,6 +72,7 @@ def rrd_summary(path: Path) -> tuple[str, set[str], set[str]]:
     )
 
 
+@pytest.mark.slow
 def test_live_run_viewed_and_saved_per_run(router, tmp_path: Path) -> None:
     save = tmp_path / "live.rrd"
     viewer = Viewer(router, save)

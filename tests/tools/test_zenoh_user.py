@@ -13,6 +13,8 @@ import threading
 import time
 from pathlib import Path
 
+import pytest
+
 from bridge import zenoh_wire
 from bridge.mcap_read import read_attachments, read_metadata
 from bridge.zenoh_record import ZenohRecorder
@@ -51,6 +53,7 @@ def read_until(proc: subprocess.Popen, needle: str, seen: list[str], timeout_s: 
     raise AssertionError(f"no {needle!r} in {''.join(seen)}")
 
 
+@pytest.mark.slow
 def test_a_run_waits_for_its_recorder_and_the_bag_verifies(tmp_path: Path) -> None:
     port = free_port()
     run_dir, bag = tmp_path / "run", tmp_path / "bag.mcap"

@@ -12,6 +12,8 @@ from sim.kinds.biped import dynamics as dy
 from sim.kinds.biped import spatial as sp
 from sim.kinds.biped.model import build_model
 
+pytestmark = pytest.mark.xdist_group("test_biped_dynamics")  # one worker: module fixtures once
+
 
 @pytest.fixture(scope="module")
 def model():

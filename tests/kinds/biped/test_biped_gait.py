@@ -17,6 +17,8 @@ from sim.kinds.biped.refine import smooth_work
 from sim.kinds.biped.zmp import zmp
 from tools.biped_optimise import optimise_step
 
+pytestmark = pytest.mark.xdist_group("test_biped_gait")  # one worker: module fixtures once
+
 TINY = ["seed=2", "ga.population=24", "ga.generations=15", "refine.max_iter=60"]
 
 
@@ -36,6 +38,7 @@ def solved(config, problem):
     return optimise_step(config, problem=problem)
 
 
+@pytest.mark.slow
 def test_optimised_step_is_feasible_and_better_than_its_ga_seed(solved) -> None:
     assert solved.feasible
     assert solved.decoded["violated"] == []
@@ -45,6 +48,7 @@ def test_optimised_step_is_feasible_and_better_than_its_ga_seed(solved) -> None:
     assert 1.0 < solved.work < 50.0  # J per step of a 25 kg robot
 
 
+@pytest.mark.slow
 def test_step_is_periodic_and_mirror_symmetric(problem, solved) -> None:
     """theta_right(t) = theta_left(t - t_c): the end of a step is the start of the next with
     the legs swapped, in angle and in rate."""
@@ -148,6 +152,7 @@ def test_warm_start_skips_the_ga_and_does_not_lose(config, problem, solved) -> N
     assert warm.feasible and warm.work <= solved.work + 1e-9
 
 
+@pytest.mark.slow
 def test_a_foot_too_small_for_the_zmp_is_an_infeasible_result_with_its_reason() -> None:
     cfg = parse_scenario(
         "name: t\nkind: biped\nrobot:\n  foot: {l_af: 0.01, l_ab: 0.01, l_fw: 0.01}\n"
@@ -160,12 +165,14 @@ def test_a_foot_too_small_for_the_zmp_is_an_infeasible_result_with_its_reason() 
     assert res.decoded["constraints"]["zmp"] > 0
 
 
+@pytest.mark.slow
 def test_same_seed_same_step(config, problem, solved) -> None:
     again = optimise_step(config, problem=BipedProblem(config))
     np.testing.assert_array_equal(again.P, solved.P)
     assert again.work == solved.work
 
 
+@pytest.mark.slow
 def test_a_slope_the_zmp_cannot_satisfy_is_an_infeasible_result_with_its_reason() -> None:
     cfg = parse_scenario(
         "name: t\nkind: biped\nterrain: {type: slope, angle: 0.45, mu: 2.0}\n",

@@ -28,6 +28,7 @@ def test_the_shipped_dataset_covers_the_terrain_conditions():
     assert np.all(data.Y[:, -1] > 0)  # W
 
 
+@pytest.mark.slow
 def test_models_learn_the_dataset_and_report_held_out_error():
     data = learned.read_dataset()
     svr = learned.held_out_errors(data, "svr")
@@ -40,6 +41,7 @@ def test_models_learn_the_dataset_and_report_held_out_error():
     assert np.mean(np.abs(fit - data.Y) / data.Y.std(axis=0)) < 0.6  # it learned something
 
 
+@pytest.mark.slow
 def test_a_saved_model_loads_back_and_other_files_are_refused(tmp_path):
     model = learned.shipped("svr")
     model.save(tmp_path / "m.skops")

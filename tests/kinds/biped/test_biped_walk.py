@@ -15,6 +15,8 @@ from sim.kinds.biped.figures import gait_data, gait_figure
 from sim.kinds.biped.problem import BipedProblem
 from tools.biped_optimise import optimise_step
 
+pytestmark = pytest.mark.xdist_group("test_biped_walk")  # one worker: module fixtures once
+
 TINY = ["seed=2", "ga.population=24", "ga.generations=15", "refine.max_iter=60"]
 
 
@@ -34,6 +36,7 @@ def walked(config, gait_P):
     return walk(config, gait_P)
 
 
+@pytest.mark.slow
 def test_walk_does_not_fall_and_goes_where_planned(walked) -> None:
     s = walked.summary
     assert s["solver_ok"] and not s["fell"]
@@ -42,6 +45,7 @@ def test_walk_does_not_fall_and_goes_where_planned(walked) -> None:
     assert s["pelvis_error_max"] < 0.1
 
 
+@pytest.mark.slow
 def test_walk_physics_is_real(walked, config) -> None:
     s = walked.summary
     # the ground carries the robot: vertical contact impulse = weight x time + momentum change
@@ -84,6 +88,7 @@ def test_records_are_plain_json_with_what_drawing_needs(walked) -> None:
     assert set(rec["base"]) >= {"position", "quaternion"}
 
 
+@pytest.mark.slow
 def test_the_controller_drives_the_walk(config, gait_P) -> None:
     """A controller that holds the first pose instead of the plan goes nowhere: the walk
     really uses what the controller returns, once per control step, with plain-JSON obs."""
@@ -121,6 +126,7 @@ def test_stairs_ground_has_treads_and_risers() -> None:
     assert len(g.triangles) > 10
 
 
+@pytest.mark.slow
 def test_gait_png_is_written(tmp_path, config, gait_P) -> None:
     out = gait_figure(tmp_path / "gait.png", gait_data(BipedProblem(config), gait_P))
     assert out.read_bytes()[:4] == b"\x89PNG"

@@ -54,6 +54,7 @@ def test_the_wave_crosses_the_ditch_where_it_is_narrow_and_feet_avoid_it():
     assert np.linalg.norm(end - np.asarray(cfg.goal)) < 0.35
 
 
+@pytest.mark.slow
 def test_the_footstep_recurrence_is_the_walks_plan():
     from sim.kinds.biped.exudyn_model import make_walk_plan
     from sim.kinds.biped.walk_kind import WalkKind

@@ -66,6 +66,7 @@ def test_active_set_ga_finds_the_best_set():
 # ------------------------------------------------------------------------------- Exudyn
 
 
+@pytest.mark.slow
 def test_push_reaches_the_goal():
     kind, sim = pushed()
     s = sim.summary
@@ -95,6 +96,7 @@ def test_push_switches_active_sets_and_zig_zags():
     assert np.count_nonzero(signs[1:] != signs[:-1]) >= 2
 
 
+@pytest.mark.slow
 def test_push_describe_and_frames():
     kind, sim = pushed()
     d = kind.describe()
@@ -105,6 +107,7 @@ def test_push_describe_and_frames():
     assert "goal" in {e["id"] for e in scene["entities"]}
 
 
+@pytest.mark.slow
 def test_given_places_reposition_and_still_arrive():
     kind, sim = pushed(PUSH, tuple(SIDES_ONLY))
     assert kind.problem is None  # places given: nothing to optimise
@@ -115,12 +118,14 @@ def test_given_places_reposition_and_still_arrive():
     assert max(s["max_penetration"].values()) < 2e-3
 
 
+@pytest.mark.slow
 def test_push_is_deterministic():
     kind, sim = pushed()
     again = PushKind(kind.config).simulate({"robots": kind.describe()["robots"]}, 0, 0.0)
     assert [f.data for f in again.frames] == [f.data for f in sim.frames]
 
 
+@pytest.mark.slow
 def test_capture_then_push():
     _, sim = pushed(BOTH)
     s = sim.summary
@@ -131,6 +136,7 @@ def test_capture_then_push():
     assert max(s["max_penetration"].values()) < 2e-3
 
 
+@pytest.mark.slow
 def test_push_turns_the_object_to_the_goal_heading():
     kind, sim = pushed(PUSH, ("goal.heading=-0.8",))
     summary = sim.summary

@@ -45,6 +45,7 @@ def simulated() -> tuple[SwarmCaptureKind, Simulated]:
 # ------------------------------------------------------------------------------- GA
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_ga_settles_on_four_robots(seed):
     kind, _ = solved((f"seed={seed}",))
@@ -62,6 +63,7 @@ def test_ga_respects_a_range_without_four():
     assert 5 <= solution["robots"]["count"] <= 7
 
 
+@pytest.mark.slow
 def test_objective_prefers_four_over_more():
     """The lecture's f: the best closure with 6 robots scores below the GA's 4."""
     kind, solution = solved()
@@ -96,6 +98,7 @@ def test_range_operators_keep_the_count():
 # ------------------------------------------------------------------------------- Exudyn
 
 
+@pytest.mark.slow
 def test_capture_is_reached():
     _, sim = simulated()
     s = sim.summary
@@ -104,6 +107,7 @@ def test_capture_is_reached():
     assert sim.duration >= s["capture_time"]
 
 
+@pytest.mark.slow
 def test_no_interpenetration_over_the_run():
     _, sim = simulated()
     pen = sim.summary["max_penetration"]
@@ -161,6 +165,7 @@ def test_describe_reports_the_robots():
     assert d["capture_time"] == sim.summary["capture_time"]
 
 
+@pytest.mark.slow
 def test_same_seed_same_run():
     kind, solution = solved()
     a = kind.run_mission(kind._places(solution))
@@ -168,6 +173,7 @@ def test_same_seed_same_run():
     assert a.records == b.records and a.summary == b.summary
 
 
+@pytest.mark.slow
 def test_injected_controller_drives_the_robots():
     kind, solution = solved(("sim.duration=1.0",))
     seen = []
@@ -300,6 +306,7 @@ def test_good_inputs_parse():
         load_scenario(ROOT / "scenarios" / f"{name}.yaml")
 
 
+@pytest.mark.slow
 def test_refinement_improves_and_still_captures():
     from optim.refine import refine
 
@@ -350,6 +357,7 @@ def test_obstacle_on_a_waypoint_loop_visits_its_points():
     assert np.allclose(up, [1.5, 1.3])
 
 
+@pytest.mark.slow
 def test_frames_stream_while_the_simulation_runs(monkeypatch):
     import sim.kinds.swarm.mission as sm
 
