@@ -14,6 +14,7 @@ import pickle
 import queue
 import sys
 import threading
+import time
 from pathlib import Path
 from typing import BinaryIO
 
@@ -22,6 +23,8 @@ from bridge.sink import ClosesOnExit
 from sim.core.frames import Frame
 
 BATCH = 64  # frames per pickle: one write per batch, not per frame
+HURRY = "hurry"  # in place of a batch: finish the file soon, drop what is not encoded by then
+HURRY_S = 2.0  # s the child goes on encoding after HURRY before it closes the file
 
 
 class RerunProcessSink(ClosesOnExit):
@@ -61,6 +64,21 @@ class RerunProcessSink(ClosesOnExit):
         except (BrokenPipeError, OSError):
             self._broken = True
 
+    def hurry(self) -> None:
+        """The run was interrupted: the child closes the .rrd with the frames it has encoded
+        and drops the rest (a HURRY message ends the input), instead of encoding a backlog at
+        low priority while the user waits. The MCAP is the record; the .rrd stays a readable
+        view of what was encoded."""
+        if self._proc.stdin is None or self._proc.stdin.closed:
+            return
+        self._batch = []
+        if not self._broken:
+            try:
+                pickle.dump(HURRY, self._proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
+            except (BrokenPipeError, OSError):
+                self._broken = True
+        self.end()
+
     def close(self) -> None:
         if self._closed:
             return
@@ -69,8 +87,9 @@ class RerunProcessSink(ClosesOnExit):
             self.end()
             try:
                 code = self._proc.wait()
-            except KeyboardInterrupt:  # a second Ctrl-C: still let the child finish the file
-                self._proc.wait(timeout=10)
+            except KeyboardInterrupt:  # Ctrl-C while waiting: stop now, leave nothing behind
+                self._proc.kill()
+                self._proc.wait()
                 raise
             if code != 0 or self._broken:
                 why = last_words(self._log, code)
@@ -79,12 +98,13 @@ class RerunProcessSink(ClosesOnExit):
             self._log.close()
 
 
-def _read_all(source: BinaryIO, batches: queue.SimpleQueue) -> None:
+def _read_all(source: BinaryIO, batches: queue.SimpleQueue, hurry: threading.Event) -> None:
     """Unpickle batches as they come, then None: the run never waits on a full pipe while
-    this process imports Rerun or encodes."""
+    this process imports Rerun or encodes. HURRY sets `hurry` at once, ahead of the backlog."""
     try:
-        while True:
-            batches.put(pickle.load(source))
+        while (batch := pickle.load(source)) != HURRY:
+            batches.put(batch)
+        hurry.set()
     except EOFError:
         pass  # the run closed the pipe, or died: finish the file either way
     finally:
@@ -98,13 +118,21 @@ def serve(source: BinaryIO, path: str, recording_id: str) -> None:
     import numpy  # noqa: F401
 
     batches: queue.SimpleQueue = queue.SimpleQueue()
-    threading.Thread(target=_read_all, args=(source, batches), daemon=True).start()
+    hurry = threading.Event()  # the run was interrupted: finish with what is encoded
+    threading.Thread(target=_read_all, args=(source, batches, hurry), daemon=True).start()
     from bridge.rerun_sink import RerunSink  # 0.5 s, while the reader takes the first frames
 
     with RerunSink(path, recording_id=recording_id) as sink:
+        deadline = None  # set when HURRY is seen: encode for HURRY_S more, then close
+        written = 0  # the first batch (the views, the scene's outlines) is always written
         while (batch := batches.get()) is not None:
+            if hurry.is_set() and written:
+                deadline = deadline or time.monotonic() + HURRY_S
+                if time.monotonic() >= deadline:
+                    break
             for frame in batch:
                 sink.write(frame)
+            written += 1
 
 
 if __name__ == "__main__":

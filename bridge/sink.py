@@ -67,6 +67,14 @@ class FanOut(ClosesOnExit):
             if end is not None:
                 end()
 
+    def hurry(self) -> None:
+        """The run was interrupted: sinks that finish in the background (the Rerun process)
+        finish now with what they have, so that the user does not wait for them."""
+        for sink in self.sinks:
+            hurry = getattr(sink, "hurry", None)
+            if hurry is not None:
+                hurry()
+
     def close(self) -> None:
         if self._closed:
             return

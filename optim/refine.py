@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from optim.select import as_min
+from sim.core import interrupt
 from sim.core.problem import NLP, Objective
 
 
@@ -89,12 +90,14 @@ def refine(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Re
         # any feasible point (see below): "no worse" would forbid the feasible optimum when
         # it costs more than the infeasible seed, and leave IPOPT an empty set
         ubg[len(nlp.ubg) :] = np.inf
+    stop = _stop_when_interrupted(nlp.w.numel(), g.numel())
     solver = ca.nlpsol(
         "refine",
         "ipopt",
         {"x": nlp.w, "f": f, "g": g},
         {
             "print_time": False,
+            "iteration_callback": stop,
             "ipopt": {
                 "print_level": 0,
                 "sb": "yes",
@@ -131,3 +134,37 @@ def refine(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Re
                 step=t,
             )
     raise AssertionError("the seed always dominates-or-equals itself")  # pragma: no cover
+
+
+def _stop_when_interrupted(nx: int, ng: int) -> Any:
+    """An IPOPT iteration callback that stops the solve once Ctrl-C was asked for
+    (`sim.core.interrupt`): IPOPT is C++ and runs to its end otherwise (tens of seconds for
+    a rover path or a walk's steps), while the signal handler waits for Python code to run.
+    Calling back into Python each iteration also lets that handler run."""
+    import casadi as ca
+
+    class Stop(ca.Callback):
+        def __init__(self) -> None:
+            ca.Callback.__init__(self)
+            self.construct("stop_when_interrupted", {})
+
+        def get_n_in(self) -> int:
+            return ca.nlpsol_n_out()
+
+        def get_n_out(self) -> int:
+            return 1
+
+        def get_name_in(self, i: int) -> str:
+            return ca.nlpsol_out(i)
+
+        def get_name_out(self, i: int) -> str:
+            return "stop"
+
+        def get_sparsity_in(self, i: int):
+            size = {"f": 1, "x": nx, "lam_x": nx, "g": ng, "lam_g": ng}.get(ca.nlpsol_out(i))
+            return ca.Sparsity(0, 0) if size is None else ca.Sparsity.dense(size)
+
+        def eval(self, arg):
+            return [1 if interrupt.requested() else 0]
+
+    return Stop()

@@ -437,10 +437,18 @@ def _attach_lockstep(config, session, options) -> None:
 
 
 def _run_with_progress(config, options):
+    from sim.core import interrupt
     from tools.runner import run_config
 
     display = _progress_display()
     options.progress = display
+    quiet = interrupt.on_request(
+        lambda: err.print(
+            "stopping at the next safe point and closing the recordings… (Ctrl-C again to abort)",
+            highlight=False,
+            markup=False,
+        )
+    )
     try:
         with display:
             return run_config(config, options)
@@ -451,6 +459,8 @@ def _run_with_progress(config, options):
         if os.environ.get("COSIM_DEBUG"):
             raise
         raise _fail(f"run failed: {type(exc).__name__}: {exc}") from None
+    finally:
+        quiet()
 
 
 @app.command()

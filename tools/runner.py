@@ -171,17 +171,23 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
         result["status"] = "ok"
     except KeyboardInterrupt:
         result["status"] = "interrupted"
+        out.hurry()
         raise
     except BaseException as exc:
         if interrupt.requested():  # whatever broke while stopping, the run was interrupted
             result["status"] = "interrupted"
+            out.hurry()
             raise interrupt.Interrupted() from exc
         result["status"] = "failed"
         result["error"] = f"{type(exc).__name__}: {exc}"
         raise
     finally:
         try:
-            out.close()
+            try:
+                out.close()
+            except Exception:
+                if result["status"] != "interrupted":
+                    raise  # an interrupted run's recordings closed as well as they could
             if beside is not None:
                 beside.close()
         finally:

@@ -22,12 +22,13 @@ from __future__ import annotations
 
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from types import FrameType
 
 _flag = threading.Event()
 _depth = 0  # nesting of deferred() in the main thread
+_notices: list[Callable[[], None]] = []  # told once, when a first Ctrl-C is deferred
 
 
 class Interrupted(KeyboardInterrupt):
@@ -61,8 +62,17 @@ def discard() -> None:
     _flag.clear()
 
 
+def on_request(notice: Callable[[], None]) -> Callable[[], None]:
+    """Call `notice()` when a Ctrl-C is deferred (the first one, inside `deferred()`), so a
+    user hears at once that the run is stopping; returns a function that removes it."""
+    _notices.append(notice)
+    return lambda: _notices.remove(notice) if notice in _notices else None
+
+
 def _handler(signum: int, frame: FrameType | None) -> None:
     request()
+    for notice in list(_notices):
+        notice()
 
 
 @contextmanager

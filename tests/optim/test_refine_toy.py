@@ -260,3 +260,21 @@ def test_a_kinds_own_ipopt_options_are_used() -> None:
     assert r.iterations == 0 and r.status == "Maximum_Iterations_Exceeded"
     assert not r.improved
     np.testing.assert_array_equal(r.w, [0.0, 0.0])
+
+
+def test_a_ctrl_c_stops_ipopt_at_its_next_iteration_and_the_seed_is_kept_or_beaten() -> None:
+    """IPOPT is C++: without the iteration callback a requested stop is seen only when it
+    ends. Requested before the solve, IPOPT stops at once and the refinement still never
+    loses to its seed; not requested, the same NLP solves."""
+    from sim.core import interrupt
+
+    seed = [-4.0, 3.0]
+    with interrupt.deferred():
+        interrupt.request()
+        try:
+            stopped = refine(bowl_nlp(seed), MIN)
+        finally:
+            interrupt.discard()
+    assert stopped.status == "User_Requested_Stop" and stopped.iterations <= 1
+    assert stopped.F[0] <= (seed[0] - 1) ** 2 + (seed[1] - 1) ** 2
+    assert refine(bowl_nlp(seed), MIN).status == "Solve_Succeeded"
