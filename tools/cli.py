@@ -691,6 +691,10 @@ def replay(
     from bridge.replay import replay_to_rerun
 
     target = out_file or path.with_name(path.stem + ".replay.rrd")
+    if not target.parent.is_dir():
+        raise _fail(f"--out {target}: folder {target.parent} does not exist", EXIT_BAD_INPUT)
+    if target.is_dir():
+        raise _fail(f"--out {target} is a folder: give a file name (.rrd)", EXIT_BAD_INPUT)
     n = replay_to_rerun(path, target, recording_id=_run_id_of(path), allow_truncated=not complete)
     out.print(f"replayed {n} frames from {path} into {target}", highlight=False)
 

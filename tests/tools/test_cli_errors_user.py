@@ -57,6 +57,16 @@ def test_a_file_that_is_not_an_mcap_is_refused(run_dir: Path) -> None:
 
 
 @pytest.mark.slow
+def test_a_replay_into_a_missing_folder_or_onto_a_folder_is_a_one_line_error(
+    run_dir: Path, tmp_path: Path
+) -> None:
+    missing = tmp_path / "missing_dir" / "x.rrd"
+    refused(cosim("replay", str(run_dir), "--out", str(missing)), "does not exist")
+    refused(cosim("replay", str(run_dir), "--out", str(tmp_path)), "is a folder")
+    assert not missing.parent.exists()
+
+
+@pytest.mark.slow
 def test_a_truncated_recording_replays_what_it_holds_with_a_warning(
     run_dir: Path, tmp_path: Path
 ) -> None:
