@@ -149,8 +149,27 @@ def _unknown_key(model: type[BaseModel] | None, path: tuple[Any, ...], data: Any
     if model is None or not path or not isinstance(path[-1], str):
         return "unknown key"
     known = _keys_at(model, path[:-1], data)
-    close = difflib.get_close_matches(path[-1], known, n=1, cutoff=0.6)
+    typed = path[-1]
+    close = [
+        k
+        for k in difflib.get_close_matches(typed, known, n=3, cutoff=0.6)
+        if _typo_distance(typed, k) <= min(2, max(1, len(typed) // 3))
+    ]
     return f"unknown key; did you mean {close[0]!r}?" if close else "unknown key"
+
+
+def _typo_distance(a: str, b: str) -> int:
+    """Edits from `a` to `b`, a swap of neighbours counting one (optimal string alignment):
+    a guess is offered only for a typo, not for a word that merely shares letters ('colour'
+    is 3 edits from 'closure', though difflib finds them 77 % alike)."""
+    d = [[i + j if i * j == 0 else 0 for j in range(len(b) + 1)] for i in range(len(a) + 1)]
+    for i in range(1, len(a) + 1):
+        for j in range(1, len(b) + 1):
+            cost = a[i - 1] != b[j - 1]
+            d[i][j] = min(d[i - 1][j] + 1, d[i][j - 1] + 1, d[i - 1][j - 1] + cost)
+            if i > 1 and j > 1 and a[i - 1] == b[j - 2] and a[i - 2] == b[j - 1]:
+                d[i][j] = min(d[i][j], d[i - 2][j - 2] + 1)
+    return d[len(a)][len(b)]
 
 
 def _issues_from_validation(

@@ -160,6 +160,20 @@ def test_a_key_like_nothing_gets_no_guess() -> None:
     with pytest.raises(ScenarioError) as err:
         parse_scenario(GRASP + "zzz: 1\n", "s.yaml")
     assert [i.message for i in err.value.issues] == ["unknown key"]
+    # a word that shares letters with a key is no typo of it (3 edits from 'closure')
+    with pytest.raises(ScenarioError) as err:
+        parse_scenario(GRASP + "colour: red\n", "s.yaml")
+    assert [i.message for i in err.value.issues] == ["unknown key"]
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "edits"),
+    [("sed", "seed", 1), ("widht", "width", 1), ("colour", "closure", 3), ("", "ab", 2)],
+)
+def test_typo_distance_counts_a_swap_as_one_edit(a: str, b: str, edits: int) -> None:
+    from sim.core.scenario import _typo_distance
+
+    assert _typo_distance(a, b) == edits == _typo_distance(b, a)
 
 
 @pytest.mark.parametrize(
