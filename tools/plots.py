@@ -118,7 +118,11 @@ def convergence_figure(
     )
     for ax, objective in zip(axes[0], objectives, strict=False):
         vals = np.array([h["best"].get(objective.name, np.nan) for h in history], dtype=float)
-        ax.plot(gens, shown(objective, vals))
+        ax.plot(gens, shown(objective, vals), marker="o" if len(gens) < 30 else None, ms=3)
+        if not np.isfinite(vals).any():  # say why the panel is empty instead of bare axes
+            _say(ax, f"no feasible solution\nin {len(gens)} generation(s)")
+        elif len(gens) == 1:
+            _say(ax, "one generation only\n(nothing to converge)", y=0.2)
         text = objective.label or objective.name.replace("_", " ")
         ax.set_title(f"best {text}\n({objective.sense}imised)", fontsize=8.5)
         ax.set_ylabel(axis_label(objective), fontsize=8)
@@ -136,6 +140,10 @@ def convergence_figure(
         ax.grid(alpha=0.3)
     fig.suptitle("GA convergence", fontsize=10)
     return fig
+
+
+def _say(ax: Any, text: str, y: float = 0.5) -> None:
+    ax.text(0.5, y, text, transform=ax.transAxes, ha="center", va="center", fontsize=9, c="0.35")
 
 
 def convergence(path: Path, *args: Any, **kwargs: Any) -> None:

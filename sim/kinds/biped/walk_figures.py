@@ -14,7 +14,11 @@ import numpy as np
 from matplotlib.patches import Polygon
 
 
-def walk_figure(path: Path, kind: Any, walked: list[list[float]]) -> None:
+def walk_figure(
+    path: Path, kind: Any, walked: list[list[float]], verification: dict[str, Any] | None = None
+) -> None:
+    """The plan on the height and arrival-time maps, the centre of mass walked, and the
+    outcome in the title (green: walked to the goal; red: why not, with the fall marked)."""
     g, c = kind.ground, kind.config
     sx, sy = g.extent
     ext = (0, sx, 0, sy)
@@ -60,6 +64,8 @@ def walk_figure(path: Path, kind: Any, walked: list[list[float]]) -> None:
         if walked:
             w = np.asarray(walked)
             ax.plot(w[:, 0], w[:, 1], c="tab:red", lw=1.0, label="CoM walked")
+            if verification and verification.get("fell"):
+                ax.plot(*w[-1, :2], "X", c="red", mec="k", ms=11, label="fell here")
         ax.plot(*c.start, "o", c="white", mec="k", label="start")
         ax.plot(*c.goal, "*", c="red", ms=12, label="goal")
         ax.set_xlim(0, sx)
@@ -70,6 +76,10 @@ def walk_figure(path: Path, kind: Any, walked: list[list[float]]) -> None:
         ax.legend(fontsize=7, loc="upper right")
     n = len(kind.footsteps.steps)
     fig.suptitle(f"{c.name}: wavefront path and {n} footsteps (obstacles shaded)")
+    if verification is not None:
+        ok = bool(verification.get("passed"))
+        words = "walked to the goal" if ok else "FAILED: " + verification.get("reason", "")
+        fig.text(0.5, 0.905, f"Exudyn walk {words}", ha="center", c="tab:green" if ok else "red")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)

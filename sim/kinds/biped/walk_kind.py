@@ -276,7 +276,8 @@ class WalkKind(Kind):
     def figures(self, run_dir: Path, solutions, history) -> None:
         from sim.kinds.biped.walk_figures import walk_figure
 
-        walk_figure(run_dir / "walk.png", self, getattr(self, "walked", []))
+        walked = next((s["verification"] for s in solutions if s.get("verification")), None)
+        walk_figure(run_dir / "walk.png", self, getattr(self, "walked", []), walked)
 
     def summary(self, result: dict[str, Any]) -> list[Table]:
         sols = [s for s in result["solutions"] if "steps" in s]
