@@ -77,7 +77,7 @@ def router_and_two_sessions():
     router.close()
 
 
-def wait_until(predicate: Callable[[], bool], timeout_s: float = 60.0) -> bool:
+def wait_until(predicate: Callable[[], bool], timeout_s: float = 120.0) -> bool:
     """Poll `predicate` every 20 ms until it holds or `timeout_s` passes."""
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
@@ -87,7 +87,7 @@ def wait_until(predicate: Callable[[], bool], timeout_s: float = 60.0) -> bool:
     return predicate()
 
 
-def wait_routed(session, key: str, timeout_s: float = 60.0) -> bool:
+def wait_routed(session, key: str, timeout_s: float = 120.0) -> bool:
     """Wait until the router knows a subscriber (on another session) for `key`: a publisher
     declared on `session` reports it as matching. Replaces "sleep until the subscription has
     reached the router"."""

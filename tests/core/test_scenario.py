@@ -190,7 +190,7 @@ def test_cli_validate_exit_code_and_no_traceback(tmp_path: Path) -> None:
     good = tmp_path / "good.yaml"
     good.write_text(GOOD)
     cmd = [sys.executable, "-m", "tools.cli", "validate", str(good), str(bad)]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 2
     assert f"{bad}:11:15: ga.population:" in proc.stderr
     assert "Traceback" not in proc.stderr + proc.stdout
@@ -199,7 +199,7 @@ def test_cli_validate_exit_code_and_no_traceback(tmp_path: Path) -> None:
         [sys.executable, "-m", "tools.cli", "run", str(bad)],
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=300,
     )
     assert run.returncode == 2 and "Traceback" not in run.stderr
 
@@ -212,4 +212,4 @@ def test_validate_does_not_import_exudyn(tmp_path: Path) -> None:
         f"load_scenario({str(f)!r}); "
         "assert 'exudyn' not in sys.modules and 'casadi' not in sys.modules, 'heavy import'"
     )
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=300)

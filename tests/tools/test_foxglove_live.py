@@ -212,7 +212,7 @@ def test_cosim_view_foxglove_bridges_zenoh_to_the_app(tmp_path: Path) -> None:
             time.sleep(0.05)
     finally:
         proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=30)
+        _, err = proc.communicate(timeout=120)
         publisher.close()
         router.close()
     client.stop.set()

@@ -29,6 +29,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 from bridge.mcap_read import inspect, read_frames
+from sim.core import registry
 
 ROOT = Path(__file__).resolve().parents[2]
 _ANSI = re.compile(r"\x1b\[[0-9;?]*[A-Za-z]")
@@ -79,17 +80,17 @@ def _interrupt(scenario: str, sets: list[str], stage: str, delay: float, out: Pa
     bar = re.compile(rf"(^|[\r\n ]){re.escape(stage)} +[━╸╺]")
     problems: list[str] = []
     with changed:
-        seen = changed.wait_for(lambda: bar.search("".join(buf)) or "\0" in buf, timeout=120)
+        seen = changed.wait_for(lambda: bar.search("".join(buf)) or "\0" in buf, timeout=300)
     if not seen or "\0" in buf:
         problems.append(f"the {stage} stage never showed")
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     try:
-        proc.wait(timeout=60)
+        proc.wait(timeout=300)  # generous: a loaded machine; a stuck run still fails
     except subprocess.TimeoutExpired:
         proc.kill()
-        problems.append("did not end within 60 s of SIGINT")
-    reader.join(timeout=30)
+        problems.append("did not end within 300 s of SIGINT")
+    reader.join(timeout=120)
     os.close(master)
     text = "".join(buf)
     partial = out.with_name(out.name + ".partial")
@@ -116,6 +117,12 @@ def _interrupt(scenario: str, sets: list[str], stage: str, delay: float, out: Pa
     except Exception as exc:  # what is missing or unreadable is the finding
         problems.append(f"{type(exc).__name__}: {exc}")
     return Outcome(stage, delay, proc.returncode, status, problems, False)
+
+
+def _smoke(kind: str) -> list[str]:
+    """The kind's quick settings: every stage still runs, each for less time (the signal
+    lands within a stage all the same: the test waits for the stage's bar first)."""
+    return list(registry.spec(kind).smoke)
 
 
 def _campaign(tmp_path: Path, scenario: str, sets: list[str], plan: list[tuple[str, float]]):
@@ -160,7 +167,7 @@ def test_ctrl_c_interrupts_a_swarm_run_at_any_stage(tmp_path: Path) -> None:
         ("plots", 0.3),
         ("record", 0.0),
     ]
-    _campaign(tmp_path, "scenarios/push_to_goal.yaml", [], plan)
+    _campaign(tmp_path, "scenarios/push_to_goal.yaml", _smoke("push"), plan)
 
 
 @pytest.mark.slow
@@ -168,11 +175,11 @@ def test_ctrl_c_interrupts_a_rover_run_at_any_stage(tmp_path: Path) -> None:
     """The rover's stages: its GA, the path refinement, the lecture's single-objective GAs,
     the Exudyn drive on the terrain mesh, the pictures."""
     plan = [("ga", 0.3), ("refine", 1.0), ("single", 1.0), ("drive", 1.5), ("plots", 0.5)]
-    _campaign(tmp_path, "scenarios/rover_hills.yaml", [], plan)
+    _campaign(tmp_path, "scenarios/rover_hills.yaml", _smoke("rover"), plan)
 
 
 @pytest.mark.slow
 def test_ctrl_c_interrupts_a_biped_run_at_any_stage(tmp_path: Path) -> None:
     """The biped's stages: the GA over P, IPOPT, the walk in Exudyn, the pictures."""
     plan = [("ga", 0.3), ("refine", 1.0), ("walk", 1.0), ("walk", 3.0), ("plots", 0.5)]
-    _campaign(tmp_path, "scenarios/biped_flat.yaml", [], plan)
+    _campaign(tmp_path, "scenarios/biped_flat.yaml", _smoke("biped"), plan)

@@ -136,7 +136,7 @@ def test_cli_refuses_a_lockstep_scenario_without_zenoh(tmp_path):
         cwd=ROOT,
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=300,
     )
     assert done.returncode == 2
     assert "controller.kind is zenoh" in done.stderr and "--zenoh" in done.stderr

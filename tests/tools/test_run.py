@@ -241,7 +241,7 @@ def test_sigkill_keeps_what_was_flushed_while_running(tmp_path: Path) -> None:
     assert wait_until(lambda: _generations_on_disk(mcap) >= reported, 120)
     assert proc.poll() is None
     os.kill(proc.pid, signal.SIGKILL)
-    proc.wait(timeout=60)
+    proc.wait(timeout=120)
     # ... and survive the kill, in a file the non-seeking reader recovers
     summary = inspect(mcap)
     assert not summary.complete

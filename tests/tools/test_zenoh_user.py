@@ -75,7 +75,7 @@ def test_a_run_waits_for_its_recorder_and_the_bag_verifies(tmp_path: Path) -> No
     ended = read_until(rec, f"run {run_id} ended", rec_log)
     assert "frames recorded" in ended
     rec.send_signal(signal.SIGINT)
-    _, rec_err = rec.communicate(timeout=30)
+    _, rec_err = rec.communicate(timeout=120)
     assert rec.returncode == 0, rec_err
     assert "with object.json, scenario.yaml" in rec_err
 

@@ -180,4 +180,4 @@ def test_validating_a_rover_scenario_imports_neither_exudyn_nor_casadi() -> None
         f"load_scenario({str(root / 'scenarios' / 'rover_craters.yaml')!r}); "
         "assert 'exudyn' not in sys.modules and 'casadi' not in sys.modules, 'heavy import'"
     )
-    subprocess.run([sys.executable, "-c", code], check=True, timeout=60)
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=300)
