@@ -235,8 +235,10 @@ def _summary(outcome) -> None:
     for table in outcome.kind.summary(outcome.result):
         out.print(_render(table))
     t = outcome.result.get("timing", {})
+    warm = any(s.get("stage") == "warm" for s in outcome.result.get("solutions", []))
     out.print(
-        f"GA {t.get('ga_s', 0):.2f} s ({int(t.get('ga_evals', 0))} evaluations), refine "
+        f"{'warm start' if warm else 'GA'} {t.get('ga_s', 0):.2f} s "
+        f"({int(t.get('ga_evals', 0))} evaluations), refine "
         f"{t.get('refine_s', 0):.2f} s, {outcome.kind.simulate_label} {t.get('verify_s', 0):.2f} s",
         highlight=False,
     )

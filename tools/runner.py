@@ -312,7 +312,9 @@ def _optimise(
         stage = "warm"
         # the seeds as generation 0: the recording and the convergence picture show them
         cv = np.maximum(ga.G, 0).sum(axis=1) if ga.G.size else np.zeros(len(ga.X))
-        on_generation(GenerationReport(0, ga.n_evals, ga.X, ga.F, ga.feasible, float(cv.min())))
+        report = GenerationReport(0, ga.n_evals, ga.X, ga.F, ga.feasible, float(cv.min()))
+        on_generation(report, False)
+        progress("warm start", 1, 1)  # no GA bar that never fills
         timing["ga_s"] = time.perf_counter() - t
         timing["ga_evals"] = ga.n_evals
     elif stage == "exact":
@@ -460,12 +462,13 @@ def _execute(
     history: list[dict[str, Any]] = []
     exact = _exact_here(config, problem, progress, timing) if wanted == "optimiser" else None
 
-    def on_generation(rep: GenerationReport) -> None:
+    def on_generation(rep: GenerationReport, ga: bool = True) -> None:
         frame = _generation_frame(problem, rep)
         history.append(frame.data)
         out.write(frame)
         interrupt.check("GA")
-        progress("ga", rep.generation, config.ga.generations)
+        if ga:  # a warm start's seeds are generation 0 too, but no GA runs
+            progress("ga", rep.generation, config.ga.generations)
 
     solutions: list[dict[str, Any]] = []
     refined: list[dict[str, Any]] = []
