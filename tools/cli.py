@@ -826,16 +826,21 @@ def submit(
     file: Annotated[Path, typer.Argument(help="scenario file")],
     connect: ConnectOption = DEFAULT_ENDPOINT,
     wait: Annotated[bool, typer.Option("--wait", help="follow the run until it ends")] = False,
+    set_: Annotated[
+        list[str] | None, typer.Option("--set", help="override a field: a.b=value")
+    ] = None,
     zenoh_config: ZenohConfigOption = None,
 ) -> None:
     """Start a run on a `cosim serve` server; prints its run id (--wait: follow it to the end)."""
     from bridge.zenoh_ctl import submit_run
+    from sim.core.scenario import dump_scenario
 
-    try:
-        load_scenario(file)  # located errors here, before the server sees it
+    try:  # located errors here, before the server sees it
+        config = load_scenario(file, list(set_ or []))
     except ScenarioError as exc:
         raise _scenario_error(exc) from None
-    text = file.read_text(encoding="utf-8")
+    # with --set the server gets the resolved scenario, overrides applied, as `run` would
+    text = dump_scenario(config) if set_ else file.read_text(encoding="utf-8")
     with _client(connect, zenoh_config) as session:
         with _control():
             run_id = submit_run(session, text)

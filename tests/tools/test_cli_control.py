@@ -50,7 +50,9 @@ def server(tmp_path: Path):
 @pytest.mark.slow
 def test_submit_wait_status_and_cancel_from_the_command_line(server, tmp_path: Path) -> None:
     endpoint, session, runs = server
-    done = cosim("submit", str(scenario(tmp_path, 5)), "--connect", endpoint, "--wait")
+    # --set reaches the server: the file asks for 5000 generations, the run does 5
+    five = ["--set", "ga.generations=5"]
+    done = cosim("submit", str(scenario(tmp_path, 5000)), "--connect", endpoint, "--wait", *five)
     assert done.returncode == 0, done.stderr
     run_id = done.stdout.splitlines()[0].strip()
     assert run_id.startswith("grasp_form_rectangle-")
