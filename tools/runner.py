@@ -156,6 +156,11 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
         out.announce(meta, attachments)  # live streams carry the scenario too (bags keep it)
         data, history = _execute(config, kind, out, options, wanted, beside)
         result["verdict"] = verdict_of(data["solutions"])
+        if problem is not None:  # what the numbers in `objectives` are, in SI units
+            result["objectives"] = [
+                {"name": o.name, "sense": o.sense, "unit": o.unit, "label": o.label or o.name}
+                for o in problem.objectives
+            ]
         result |= data
         out.end()  # every frame is written: the Rerun process finishes beside the pictures
         if options.plots:

@@ -55,6 +55,17 @@ def test_every_scenario_runs_with_a_tiny_budget(path: Path, tiny_run) -> None:
     assert result["status"] == "ok"
     assert set(result) >= {"scenario", "kind", "seed", "version", "status", "solutions", "timing"}
     _no_nan(result)
+    # the verdict: every simulated solution's check, named by index; each kind simulates one
+    simulated = [i for i, s in enumerate(result["solutions"]) if s["verification"]]
+    failed = [i for i in simulated if not result["solutions"][i]["verification"]["passed"]]
+    assert simulated and result["verdict"]["checked"] == len(simulated)
+    assert result["verdict"]["failed"] == failed and result["verdict"]["passed"] is (not failed)
+    for i in failed:  # a failure says why, in the kind's words
+        assert result["solutions"][i]["verification"]["reason"]
+    # the objectives' names, senses and units, as the solutions hold them
+    named = [o["name"] for o in result.get("objectives", [])]
+    assert all(set(s["objectives"]) <= set(named) for s in result["solutions"] if s["objectives"])
+    assert all(o["sense"] in ("min", "max") for o in result.get("objectives", []))
     stages = {s["stage"] for s in result["solutions"]}
     assert result["solutions"] and stages <= {"ga", "warm", "refined", "given", "single", "exact"}
     # every solution once; a refined one points at its GA seed
