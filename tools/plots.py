@@ -44,7 +44,12 @@ def pareto_figure(
         pairs = [(names.index(axes_names[0]), names.index(axes_names[1]))]
     else:
         pairs = list(itertools.combinations(range(len(names)), 2))
-    fig, axes = plt.subplots(1, len(pairs), figsize=(5.5 * len(pairs), 4.5), squeeze=False)
+    cols = min(3, len(pairs))  # at most three a row: six pairs of four objectives in 3 x 2
+    rows = -(-len(pairs) // cols)
+    fig, grid = plt.subplots(rows, cols, figsize=(5.5 * cols, 4.5 * rows), squeeze=False)
+    for ax in grid.ravel()[len(pairs) :]:
+        ax.set_visible(False)
+    axes = [grid.ravel()[: len(pairs)]]
 
     def xy(rows: list[dict[str, Any]], i: int, j: int) -> tuple[np.ndarray, np.ndarray]:
         x = shown(objectives[i], np.array([r["objectives"][names[i]] for r in rows]))
@@ -74,8 +79,8 @@ def pareto_figure(
             bad = np.array([v is False for v in verdict])
             rest = ~(ok | bad)
             for mask, style in (
-                (ok, dict(facecolors="none", edgecolors="green", label="verified: holds")),
-                (bad, dict(marker="x", c="black", label="verified: fails")),
+                (ok, dict(facecolors="none", edgecolors="green", label="physics check passed")),
+                (bad, dict(marker="x", c="red", label="physics check FAILED")),
                 (rest, dict(facecolors="none", edgecolors="0.3", label="simulated")),
             ):
                 if mask.any():

@@ -25,6 +25,13 @@ from sim.kinds.rover.objectives import UNITS, PathEvaluator, PathMetrics
 from sim.kinds.rover.terrain import Terrain, build_terrain
 
 CONSTRAINTS = ("arrival", "clearance", "slope")
+#: what f1..f4 are, for axes and tables: f1 and f2 are ratios integrated along the path (so m)
+LABELS = {
+    "f1": "f1 wheel-speed ratio × path",
+    "f2": "f2 traction/normal × path",
+    "f3": "f3 motor energy",
+    "f4": "f4 path length",
+}
 WEIGHT_NAMES = ("w1", "w2", "w3", "w4")
 
 
@@ -53,7 +60,7 @@ class RoverProblem(Problem):
         if unknown:
             raise ValueError(f"unknown objectives {sorted(unknown)}")
         self.columns = [OBJECTIVE_NAMES.index(n) for n in self.names]
-        self.objectives = tuple(Objective(n, "min", UNITS[n]) for n in self.names)
+        self.objectives = tuple(Objective(n, "min", UNITS[n], LABELS[n]) for n in self.names)
         self.xl = np.asarray(config.weights.lower, float)
         self.xu = np.asarray(config.weights.upper, float)
 
