@@ -247,10 +247,16 @@ class RoverKind(Kind):
         for s in solutions:
             if s["stage"] == "single":
                 paths[f"least {s['optimised']} (GA alone)"] = np.asarray(s["path"], float)
-        for i, s in enumerate(x for x in solutions if x["stage"] == "refined"):
-            paths[f"refined {i}"] = np.asarray(s["path"], float)
-        for i, track in enumerate(self.driven):
-            paths[f"driven {i}"] = track
+        # named by their index in result.json, as the summary and Rerun name them
+        for i, s in enumerate(solutions):
+            if s["stage"] == "refined":
+                paths[f"refined #{i}"] = np.asarray(s["path"], float)
+        simulated = sorted(
+            (i for i, s in enumerate(solutions) if s.get("verification")),
+            key=lambda i: solutions[i]["verification"].get("t_start", 0.0),
+        )
+        for i, track in zip(simulated, self.driven, strict=False):  # in the order driven
+            paths[f"driven #{i}"] = track
         t = self.problem.terrain
         terrain_png(
             run_dir / "terrain.png",
