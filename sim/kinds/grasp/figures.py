@@ -104,7 +104,10 @@ def grasps_figure(
             ax.plot(*np.column_stack([cg, where]), ls=":", lw=1.0, c="tab:purple")
             ax.plot(*where, "x", c="tab:purple", ms=7)
         verdict, colour = _verdict(sol)
-        ax.set_title(f"#{solutions.index(sol)} {sol['stage']}: {verdict}", fontsize=9, color=colour)
+        stage = sol["stage"]
+        if stage == "refined" and not sol.get("improved", True):  # as the summary says it
+            stage = f"GA #{sol['seed_solution']} kept"
+        ax.set_title(f"#{solutions.index(sol)} {stage}: {verdict}", fontsize=9, color=colour)
         ax.set_xlabel("\n".join(_objective_lines(sol, objectives)), fontsize=7.5)
         ax.set_aspect("equal")
         ax.set_xlim(lo[0], hi[0])
