@@ -321,10 +321,11 @@ def _listed(shown: list[dict[str, Any]], sols: list[dict[str, Any]]) -> str:
     """What the first table lists, out of how many solutions result.json holds."""
     refined = sum(s["stage"] == "refined" for s in shown)
     checked = sum(bool(s.get("verification")) for s in shown)
+    found = [s for s in sols if s["stage"] != "exact"]  # the exact front is the yardstick
     if not shown:
-        return f"the first {min(8, len(sols))} of {len(sols)} GA solutions"
+        return f"the first {min(8, len(found))} of {len(found)} GA solutions"
     what = "refined and checked" if refined and checked else ("refined" if refined else "checked")
-    return f"{len(shown)} of {len(sols)} solutions, {what}"
+    return f"{len(shown)} of {len(found)} solutions, {what}"
 
 
 def _verdict(
