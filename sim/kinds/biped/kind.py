@@ -285,12 +285,11 @@ class BipedKind(Kind):
         if walked:
             rows.append(
                 [
-                    "walk",
-                    Cell(f"fell at {walked['fall_time']:.2f} s", True)
-                    if walked["fell"]
-                    else f"{walked['steps']} steps, {walked['distance']:.3f} m",
+                    "fell",
+                    Cell(f"YES, at {walked['fall_time']:.2f} s", True) if walked["fell"] else "no",
                 ]
             )
+            rows.append(["walk", f"{walked['steps']} steps, {walked['distance']:.3f} m"])
             if walked.get("cop_vs_zmp_in_foot_mean") is not None:
                 rows.append(
                     ["CoP vs planned ZMP", f"{1e3 * walked['cop_vs_zmp_in_foot_mean']:.1f} mm mean"]
@@ -298,7 +297,9 @@ class BipedKind(Kind):
             err, plan = walked["torque_rms_error"], walked["torque_rms_plan"]
             rows.append(["torques vs plan", f"{err:.2f} N m RMS (plan {plan:.2f})"])
             done, planned = walked["work_per_step"], walked["planned_work_per_step"]
-            rows.append(["work walked", f"{done:.3g} J per step (planned {planned:.3g})"])
+            rows.append(
+                ["work walked", f"{done:.4g} J per step (plan at the control rate {planned:.4g})"]
+            )
         caption = "P: " + ", ".join(PARAM_NAMES)
         return [
             Table(title=f"{result['scenario']} (seed {result['seed']})", rows=rows, caption=caption)
