@@ -299,7 +299,9 @@ class RoverKind(Kind):
                     ],
                     rows=rows,
                     caption="lecture's trend (w1 largest, then w4; w2, w3 smallest): "
-                    + ("holds" if verdict["holds"] else "does not hold"),
+                    + ("holds" if verdict["holds"] else "does not hold")
+                    + " at this GA seed; one seed says little (the weights are not normalised"
+                    " by the forces' sizes, and other GA seeds differ): not a physics check",
                 )
             )
         driven = [(i, s) for i, s in enumerate(result["solutions"]) if s.get("verification")]
