@@ -203,6 +203,11 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     return RunOutcome(run_dir=final_dir, result=result, kind=kind)
 
 
+def _ga_seed(config: ScenarioBase) -> int:
+    """`ga.seed` when given, else the scenario seed (which also makes terrains, objects)."""
+    return config.seed if config.ga.seed is None else config.ga.seed
+
+
 def _write_json(path: Path, data: dict[str, Any]) -> None:
     tmp = path.with_suffix(".tmp")
     tmp.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n")
@@ -331,7 +336,7 @@ def _optimise(
             problem,
             population=config.ga.population,
             generations=config.ga.generations,
-            seed=config.seed,
+            seed=_ga_seed(config),
             on_generation=on_generation,
         )
         timing["ga_s"] = time.perf_counter() - t
@@ -426,7 +431,7 @@ def _single_objective(
             SingleObjective(problem, n),
             population=config.ga.population,
             generations=config.ga.generations,
-            seed=config.seed,
+            seed=_ga_seed(config),
             on_generation=lambda rep: interrupt.check("single-objective GA"),
         )
         x = ga.X[0]

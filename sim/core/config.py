@@ -61,6 +61,13 @@ class GAConfig(BaseModel):
         description="also optimise each objective alone (one GA each, same budget): the "
         "lecture's table beside the front; results as solutions of stage 'single'",
     )
+    seed: int | None = Field(
+        default=None,
+        ge=0,
+        le=2**32 - 1,
+        description="the GA's own seed (default: the scenario's): search one terrain, object "
+        "or world, made from the scenario seed, with several GA seeds",
+    )
 
     @model_validator(mode="after")
     def _budget(self) -> GAConfig:
