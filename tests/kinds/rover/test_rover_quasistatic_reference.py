@@ -25,7 +25,6 @@ import numpy as np
 import pytest
 
 from sim.kinds.rover.quasistatic import (
-    G,
     QuasiStatic,
     RoverStatics,
     _friction_limited,
@@ -273,7 +272,7 @@ def test_wheel_speeds_follow_the_slope_at_each_wheel(flat) -> None:
     on the crest none (the central difference there is 0)."""
     res, n, a = 0.25, 41, 0.3
     xs = np.arange(n) * res
-    Xg, Yg = np.meshgrid(xs, xs)
+    Xg, _ = np.meshgrid(xs, xs)
     z = a * np.abs(Xg - 5.0)
     t = derive(z, res, np.zeros((0, 3)), np.zeros(0), 1.0)
     m = QuasiStatic(t, RoverStatics.from_config(flat))
