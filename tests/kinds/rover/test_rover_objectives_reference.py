@@ -143,14 +143,12 @@ def test_a_circle_on_level_ground_against_the_closed_form(flat, sign: float) -> 
     kappa = sign * (2 * math.pi / n) / chord
     assert seg.kappa[0] == pytest.approx(np.full(n, kappa), rel=1e-9)
     assert float(np.sum(seg.kappa[0] * seg.L[0])) == pytest.approx(sign * 2 * math.pi)
-    F = _one(ev, path)
-    L = n * chord
-    assert L == pytest.approx(2 * math.pi * R, rel=1e-3)
+    got = _one(ev, path)
+    length = n * chord
+    assert length == pytest.approx(2 * math.pi * R, rel=1e-3)
     b = 0.8 * W / 6 * abs(kappa) * 1.0 / 0.1 / 0.96
-    assert F == pytest.approx(
-        [L, L * SCRUB * abs(kappa), C_P * L * ((0.01 * W) ** 2 / 6 + 6 * (0.4 * b) ** 2), L],
-        rel=1e-9,
-    )
+    f3 = C_P * length * ((0.01 * W) ** 2 / 6 + 6 * (0.4 * b) ** 2)
+    assert got == pytest.approx([length, length * SCRUB * abs(kappa), f3, length], rel=1e-9)
 
 
 def test_a_half_circle_arc_going_west_and_tight(flat) -> None:
@@ -201,8 +199,8 @@ def test_a_repeated_point_on_a_straight_path_changes_nothing(flat) -> None:
     ev = _flat(flat)
     path = np.column_stack([np.linspace(2.0, 8.0, 13), np.full(13, 3.0)])
     twice = np.insert(path, 5, path[5], axis=0)
-    F = _one(ev, twice)
-    assert F == pytest.approx([6.0, 0.0, C_P * 6.0 * (0.01 * W) ** 2 / 6, 6.0], abs=1e-12)
+    got = _one(ev, twice)
+    assert got == pytest.approx([6.0, 0.0, C_P * 6.0 * (0.01 * W) ** 2 / 6, 6.0], abs=1e-12)
 
 
 # -- a straight climb, term by term -------------------------------------------------------
@@ -287,7 +285,8 @@ def test_west_bound_on_the_mirrored_terrain_scores_as_east_bound(flat) -> None:
     ma = a.evaluate(east[None], np.array([len(east)]))
     mb = b.evaluate(west[None], np.array([len(west)]))
     assert ma.F[0, 1] > 0.5 * ma.F[0, 3] and ma.F[0, 0] > 1.001 * ma.F[0, 3]  # it turns, climbs
-    assert mb.F == pytest.approx(ma.F, rel=1e-9)
+    got, want = mb.F, ma.F
+    assert got == pytest.approx(want, rel=1e-9)
     assert mb.max_tilt == pytest.approx(ma.max_tilt, rel=1e-9)
     sa = a.segments(east[None], np.array([len(east)]), 0.25)
     sb = b.segments(west[None], np.array([len(west)]), 0.25)
