@@ -73,6 +73,7 @@ class PathEvaluator:
         their midpoints, h = turn_length / (2 piece) (clamped to the path): a corner costs the
         same turn however finely the path is cut."""
         P, S, _ = paths.shape
+        paths, n_points = _without_repeats(paths, n_points)
         d = np.diff(paths, axis=1)
         lxy = np.sqrt(d[..., 0] ** 2 + d[..., 1] ** 2)
         valid = (np.arange(S - 1)[None] < (n_points - 1)[:, None]) & (lxy > 1e-9)
@@ -139,6 +140,17 @@ class PathEvaluator:
             "tilt": st.tilt,
             "per_segment": self._objectives(st, seg.L[0][v]),
         }
+
+
+def _without_repeats(paths: np.ndarray, n_points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Padded paths with each point that repeats the one before it moved behind the valid
+    ones: a zero-length segment would otherwise hide a turn across it from the curvature."""
+    lxy = np.linalg.norm(np.diff(paths, axis=1), axis=-1)
+    S = paths.shape[1]
+    keep = np.arange(S)[None] < n_points[:, None]
+    keep[:, 1:] &= lxy > 1e-9
+    order = np.argsort(~keep, axis=1, kind="stable")
+    return np.take_along_axis(paths, order[..., None], 1), keep.sum(axis=1)
 
 
 def resample(path: np.ndarray, spacing: float) -> np.ndarray:

@@ -194,6 +194,20 @@ def test_a_gentle_corner_scores_its_scrub_at_the_piece_length_asked(flat) -> Non
     assert _one(ev, path)[1] == pytest.approx(0.4 * 0.4 * 2 * 0.8 / 0.96)
 
 
+def test_a_repeated_point_at_a_corner_keeps_its_turn(flat) -> None:
+    """A corner whose vertex is repeated (a zero-length segment) turns as the plain corner:
+    the heading change is taken across the empty segment."""
+    ev = _flat(flat)
+    leg1 = np.column_stack([2.0 + 0.25 * np.arange(13), np.full(13, 4.0)])
+    path = np.vstack([leg1, leg1[-1] + 0.25 * np.arange(1, 13)[:, None] * [0.0, 1.0]])
+    got = _one(ev, np.insert(path, 12, path[12], axis=0))
+    assert got[1] == pytest.approx(4 * 0.25 * 2 / 3)  # four saturated segments at pi/2 / m
+    assert got == pytest.approx(_one(ev, path), rel=1e-12)
+    padded = np.vstack([path[:1], path[:1], path, np.full((3, 2), 9.0)])
+    m = ev.evaluate(padded[None], np.array([len(path) + 2]))
+    assert m.F[0] == pytest.approx(got, rel=1e-12)
+
+
 def test_a_repeated_point_on_a_straight_path_changes_nothing(flat) -> None:
     """A zero-length segment is no segment: f1..f4 of the straight path."""
     ev = _flat(flat)
