@@ -151,11 +151,13 @@ def test_side_slope_hand_worked(flat) -> None:
     assert st.omega[0] == pytest.approx(np.ones(6))  # no slope along the heading
 
 
-def test_one_raised_hub_loads_its_spring_by_the_fit_residual(flat) -> None:
+@pytest.mark.parametrize("d", [0.004, -0.1125])
+def test_one_raised_hub_loads_its_spring_by_the_fit_residual(flat, d: float) -> None:
     """A flat plateau of height d under the front-left wheel: the hub plane is the least
     squares fit, the wheel's spring takes k d (1 - H_00), H the fit's hat matrix
-    (H_ij = 1/6 + x_i x_j / 1.0 + y_i y_j / 0.96), and the plane's tilt moves the rest."""
-    res, n, d = 0.05, 201, 0.004
+    (H_ij = 1/6 + x_i x_j / 1.0 + y_i y_j / 0.96), and the plane's tilt moves the rest. A pit
+    leaving that wheel 0.55 N still counts it on the ground."""
+    res, n = 0.05, 201
     xs = np.arange(n) * res
     z = np.full((n, n), 0.1)
     i, j = round(5.5 / res), round(5.4 / res)  # the front-left contact heading east
@@ -174,6 +176,7 @@ def test_one_raised_hub_loads_its_spring_by_the_fit_residual(flat) -> None:
         math.atan(c2)
     )
     assert st.hub_z[0] == pytest.approx(0.25 + d * np.eye(6)[0])
+    assert not st.lifted.any() and st.N[0].min() > 0.5
 
 
 def test_a_lifted_wheel_leaves_five_that_balance_the_load(flat) -> None:
@@ -231,6 +234,22 @@ def test_turning_on_level_ground_hand_worked(flat, kappa: float) -> None:
     assert st.drive[0] == pytest.approx(-b * Y + 0.01 * W / 6)
 
 
+def test_many_turns_at_once_each_hand_worked(flat) -> None:
+    """Several poses in one call, turning both ways at twice the cruise speed (scrub slip
+    kappa v x / zone with v = 2 m/s): each row its own closed form."""
+    from tests.kinds.rover.rover_cases import FLAT, rover
+
+    fast = rover(FLAT, **{"rover.speed": "2", "rover.max_wheel_speed": "20"})
+    m = _plane(fast, 0.0, 0.0)
+    kappa = np.array([0.05, -0.02, 0.0, 0.08])
+    e = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.6, -0.8]])
+    st = m.stance(np.full((4, 2), 5.0), e, kappa)
+    b = 0.8 * W / 6 * kappa * 2.0 * 1.0 / 0.1 / 0.96
+    traction = st.T
+    assert traction == pytest.approx(-b[:, None] * Y[None], abs=1e-9)
+    assert st.omega == pytest.approx(1 - kappa[:, None] * Y[None])
+
+
 def test_turning_hard_saturates_the_scrub(flat) -> None:
     """|kappa v x| beyond the zone: each end wheel scrubs at full friction, M = mu W/6 sum |x|."""
     m = _plane(flat, 0.0, 0.0)
@@ -264,6 +283,13 @@ def test_turning_with_a_wheel_lifted_recentres_the_side_tractions(flat) -> None:
     dT -= dT.sum() / 5
     assert st.T[0, on] == pytest.approx(gx / 5 + dT, rel=1e-9)
     assert np.all(np.abs(st.T[0]) <= 0.8 * N + 1e-12)
+    # with a second pose, on the plain climb, in the same call: each row recentred alone
+    both = m.stance(np.array([[5.0, 5.0], [7.0, 7.0]]), np.vstack([e, e]), np.full(2, 0.05))
+    assert both.T[0] == pytest.approx(st.T[0])
+    N1 = _plane_loads(0.1, 0.0)
+    assert both.N[1] == pytest.approx(N1, rel=1e-9)
+    b1 = 0.8 * float(np.sum(N1 * X * slip)) / 0.96
+    assert both.T[1] == pytest.approx(W * 0.1 / math.sqrt(1.01) / 6 - b1 * Y, rel=1e-9)
 
 
 def test_wheel_speeds_follow_the_slope_at_each_wheel(flat) -> None:
@@ -290,9 +316,11 @@ def test_wheel_ratio_hand_worked() -> None:
             [1.0, 1.0, 1.0, 2.0, 1.0, 1.0],
             [2.0, 1.0, 2.0, 3.0, -2.0, 1.0],
             [1.0, 1.0, 1.0, 1.0, 1.0, 1.0],
+            [1.0, 1.0, 1.0, 1.0, 1.0, 2.0],
         ]
     )
-    assert wheel_ratio(w) == pytest.approx([math.sqrt(2.5), math.sqrt(2.5), math.sqrt(5.0), 1.0])
+    expect = [math.sqrt(2.5), math.sqrt(2.5), math.sqrt(5.0), 1.0, math.sqrt(2.5)]
+    assert wheel_ratio(w) == pytest.approx(expect)
     assert wheel_ratio(np.array([1.0, 1.0, 0.0, 1.0, 0.0, 1.0])) == pytest.approx(
         1.0 / math.sqrt(2e-18 / 2.0)
     )
@@ -315,6 +343,20 @@ def test_friction_limit_hands_the_excess_to_wheels_with_grip() -> None:
     assert T[0] == pytest.approx([5.0, 2, 2, 2, 2, 0])
     T = _friction_limited(np.array([[3.0, 1, 1, 1, 1, 0]]), cap2, on2)
     assert T[0] == pytest.approx([3.0, 1, 1, 1, 1, 0])
+    one_free = np.array([[5.0, 5, 5, 5, 5, 100]])
+    T = _friction_limited(np.array([[10.0, 10, 10, 10, 10, 1]]), one_free, on)
+    assert T[0] == pytest.approx([5.0, 5, 5, 5, 5, 26])
+
+
+def test_friction_limit_runs_two_passes_then_clips_rows_apart() -> None:
+    """Hand-worked: a wheel filled to just over its cap by the second pass is clipped there
+    (two passes only, so 0.025 N goes missing), either sign; rows are settled separately."""
+    cap = np.array([[5.0, 5.0, 2.1, 100.0, 100.0, 100.0], [100.0] * 6])
+    T0 = np.array([[10.0, 4.5, 1.0, 1.0, 1.0, 1.0], [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]])
+    want = np.array([[5.0, 5.0, 2.1, 2.125, 2.125, 2.125], [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]])
+    on = np.ones((2, 6))
+    assert _friction_limited(T0, cap, on) == pytest.approx(want)
+    assert _friction_limited(-T0, cap, on) == pytest.approx(-want)
 
 
 def _random_stances(flat, amplitude: float):
