@@ -163,23 +163,41 @@ def test_a_half_circle_arc_going_west_and_tight(flat) -> None:
         assert F[1] == pytest.approx(n * chord * 0.4 * 2 * 0.8 / 0.96)
 
 
-@pytest.mark.parametrize(("turn", "spacing"), [(math.pi / 2, 0.25), (-math.pi / 2, 0.1)])
+@pytest.mark.parametrize(
+    ("turn", "spacing"), [(math.pi / 2, 0.25), (-math.pi / 2, 0.1), (math.pi / 3, 0.5)]
+)
 def test_a_corner_turns_over_turn_length_however_finely_cut(flat, turn, spacing) -> None:
     """East then turning by `turn` at (5, 4): the 2h segments around the corner carry
-    kappa = turn / (2 h spacing) = turn / turn_length, the others none."""
+    kappa = turn / (2 h spacing) (h = 1 at 0.5 m pieces), the others none; the corner path
+    second in a padded batch after a straight one."""
     ev = _flat(flat)
     k = round(3.0 / spacing)
     leg1 = np.column_stack([2.0 + spacing * np.arange(k + 1), np.full(k + 1, 4.0)])
     d = np.array([math.cos(turn), math.sin(turn)])
     leg2 = leg1[-1] + spacing * np.arange(1, k + 1)[:, None] * d
     path = np.vstack([leg1, leg2])
-    seg = ev.segments(path[None], np.array([len(path)]), spacing)
-    h = round(1.0 / (2 * spacing))
+    batch = np.stack([np.vstack([leg1, np.full((k, 2), 7.0)]), path])
+    seg = ev.segments(batch, np.array([k + 1, len(path)]), spacing)
+    h = max(1, round(1.0 / (2 * spacing)))
     expect = np.zeros(2 * k)
     expect[k - h : k + h] = turn / (2 * h * spacing)
-    assert seg.kappa[0] == pytest.approx(expect, abs=1e-9)
-    assert seg.mid[0, 0] == pytest.approx(path[0] + [spacing / 2, 0.0])
-    assert seg.e[0, -1] == pytest.approx(d)
+    assert seg.kappa[1] == pytest.approx(expect, abs=1e-9)
+    assert seg.kappa[0] == pytest.approx(np.zeros(2 * k), abs=1e-12)
+    assert seg.mid[1, 0] == pytest.approx(path[0] + [spacing / 2, 0.0])
+    assert seg.e[1, -1] == pytest.approx(d)
+
+
+def test_a_turn_at_either_end_is_taken_over_the_segments_there(flat) -> None:
+    """Eight segments east then one north (0.25 m each, h = 2): the last three see the turn
+    over arcs of 1, 0.75, 0.5 m; driven backwards (south first, then west) the first three."""
+    ev = _flat(flat)
+    east = np.column_stack([2.0 + 0.25 * np.arange(9), np.full(9, 4.0)])
+    path = np.vstack([east, east[-1] + [0.0, 0.25]])
+    q = math.pi / 2
+    seg = ev.segments(path[None], np.array([10]), 0.25)
+    assert seg.kappa[0] == pytest.approx([0.0] * 6 + [q, q / 0.75, q / 0.5], abs=1e-9)
+    seg = ev.segments(path[::-1][None], np.array([10]), 0.25)
+    assert seg.kappa[0] == pytest.approx([-q / 0.5, -q / 0.75, -q] + [0.0] * 6, abs=1e-9)
 
 
 def test_a_gentle_corner_scores_its_scrub_at_the_piece_length_asked(flat) -> None:
@@ -215,6 +233,30 @@ def test_a_repeated_point_on_a_straight_path_changes_nothing(flat) -> None:
     twice = np.insert(path, 5, path[5], axis=0)
     got = _one(ev, twice)
     assert got == pytest.approx([6.0, 0.0, C_P * 6.0 * (0.01 * W) ** 2 / 6, 6.0], abs=1e-12)
+
+
+def test_each_segment_is_the_stance_at_its_midpoint(flat) -> None:
+    """Random heights: segment l's contributions are the model's stance at the midpoint
+    (p_l + p_l+1) / 2, heading along p_l+1 - p_l, at the segment's curvature, over L_l."""
+    z = _rough(51)
+    ev = _evaluator(flat, z, 0.2)
+    assert ev.terrain.heights is z
+    path = _wiggle(52)[::-1]  # west-bound
+    prof = ev.profile(path)
+    seg = ev.segments(path[None], np.array([len(path)]), 0.25)
+    d = np.diff(path, axis=0)
+    e = d / np.linalg.norm(d, axis=1)[:, None]
+    st = ev.model.stance(0.5 * (path[1:] + path[:-1]), e, seg.kappa[0])
+    length = prof["L"]
+    assert length == pytest.approx(np.hypot(np.linalg.norm(d, axis=1), np.diff(prof["z"])))
+    assert prof["N"] == pytest.approx(st.N) and prof["T"] == pytest.approx(st.T)
+    floor = 1e-3 * W
+    per = prof["per_segment"]
+    ratio = np.max(np.abs(st.T) / np.maximum(st.N, floor), axis=1)
+    assert per[:, 1] == pytest.approx(length * ratio)
+    assert per[:, 2] == pytest.approx(C_P * length * np.sum((st.T + 0.01 * st.N) ** 2, axis=1))
+    m = ev.evaluate(path[None], np.array([len(path)]))
+    assert m.max_tilt[0] == pytest.approx(st.tilt.max())
 
 
 # -- a straight climb, term by term -------------------------------------------------------
