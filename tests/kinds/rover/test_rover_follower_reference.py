@@ -217,6 +217,27 @@ def test_the_target_is_interpolated_along_a_bent_path(flat) -> None:
     assert f.s == pytest.approx([0.0, 1.0, 2.0, 3.0])
 
 
+def test_the_last_segment_is_interpolated_too(flat) -> None:
+    """1.2 m on from (1, 0) is (1, 1.2), short of the end (1, 2): from (1.2, 0) facing north
+    alpha = atan2(1.2, -0.2) - pi / 2."""
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [1.0, 2.0]])
+    f = PathFollower(path, flat)
+    out = f(0, 0.0, _obs(1.2, 0.0, math.pi / 2))["wheels"]
+    alpha = math.atan2(1.2, -0.2) - math.pi / 2
+    assert f.idx == 1 and out == pytest.approx(_first_step(alpha, 0.025))
+
+
+def test_the_turn_gain_scales_with_the_cruise_speed(flat) -> None:
+    """At 2 m/s cruise the proportional yaw gain is 2 x 2 / 1.2."""
+    cfg = rover(FLAT, **{"rover.speed": "2", "rover.max_wheel_speed": "20"})
+    f = PathFollower(LINE, cfg)
+    out = f(0, 0.0, _obs(0.0, -0.5, 0.0))["wheels"]
+    alpha = math.atan2(0.5, 1.2)
+    assert out == pytest.approx(
+        _wheels(0.025 + 1.5 * 0.025 * DT, 4.0 / 1.2 * alpha + 0.5 * alpha * DT)
+    )
+
+
 def test_the_goal_is_the_target_over_the_last_stretch(flat) -> None:
     """Less than a lookahead from the end: the target is the end point itself."""
     f = PathFollower(LINE, flat)
