@@ -112,9 +112,9 @@ class PathEvaluator:
         pts_valid = np.arange(S)[None] < n_points[:, None]
         gap = np.where(pts_valid, self.clear(paths)[..., 0] - self.reach, np.inf).min(axis=1)
         lxy = np.linalg.norm(np.diff(paths, axis=1), axis=-1)
-        return PathMetrics(
-            F=F, max_tilt=tilt, min_gap=gap, length_xy=np.where(seg.valid, lxy, 0.0).sum(axis=1)
-        )
+        # over the points as given (seg holds the path without its repeats)
+        length = np.where(pts_valid[:, 1:], lxy, 0.0).sum(axis=1)
+        return PathMetrics(F=F, max_tilt=tilt, min_gap=gap, length_xy=length)
 
     def _objectives(self, st: Stance, L: np.ndarray) -> np.ndarray:
         """Per-segment contributions (M, 4) to f1..f4."""

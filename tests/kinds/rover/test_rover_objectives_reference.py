@@ -218,12 +218,15 @@ def test_a_repeated_point_at_a_corner_keeps_its_turn(flat) -> None:
     ev = _flat(flat)
     leg1 = np.column_stack([2.0 + 0.25 * np.arange(13), np.full(13, 4.0)])
     path = np.vstack([leg1, leg1[-1] + 0.25 * np.arange(1, 13)[:, None] * [0.0, 1.0]])
-    got = _one(ev, np.insert(path, 12, path[12], axis=0))
+    doubled = np.insert(path, 12, path[12], axis=0)
+    m = ev.evaluate(doubled[None], np.array([len(doubled)]))
+    got = m.F[0]
     assert got[1] == pytest.approx(4 * 0.25 * 2 / 3)  # four saturated segments at pi/2 / m
     assert got == pytest.approx(_one(ev, path), rel=1e-12)
+    assert m.length_xy[0] == pytest.approx(6.0)
     padded = np.vstack([path[:1], path[:1], path, np.full((3, 2), 9.0)])
     m = ev.evaluate(padded[None], np.array([len(path) + 2]))
-    assert m.F[0] == pytest.approx(got, rel=1e-12)
+    assert m.F[0] == pytest.approx(got, rel=1e-12) and m.length_xy[0] == pytest.approx(6.0)
 
 
 def test_a_repeated_point_on_a_straight_path_changes_nothing(flat) -> None:
