@@ -242,3 +242,33 @@ def test_quat_between_is_the_shortest_rotation() -> None:
     # just short of opposite is still the ordinary branch
     a, b = np.array([1.0, 0, 0]), np.array([-1.0, 1e-5, 0])
     np.testing.assert_allclose(tf.quat_rotate(tf.quat_between(a, b), a), b / np.linalg.norm(b))
+
+
+def test_quat_from_matrix_is_accurate_when_components_are_tiny_or_zero() -> None:
+    """Every mix of zero, tiny, small and large components (both signs, any trace): the
+    quaternion comes back to rounding, so no branch divides by a tiny component."""
+    rng = np.random.default_rng(12)
+    levels = (0.0, 1e-9, 1e-5, 0.3, 1.0)
+    for pattern in np.ndindex(5, 5, 5, 5):
+        q = np.array([levels[k] for k in pattern]) * rng.choice([-1.0, 1.0], 4)
+        if not q.any():
+            continue
+        q /= np.linalg.norm(q)
+        q *= 1.0 if q[3] >= 0 else -1.0
+        vec = np.linalg.norm(q[:3])
+        axis = q[:3] / vec if vec > 0 else np.array([0.0, 0.0, 1.0])
+        R = _rodrigues(axis, 2.0 * math.atan2(vec, q[3]))
+        if q[3] > 0:
+            np.testing.assert_allclose(tf.quat_from_matrix(R), q, atol=1e-12, err_msg=str(q))
+        else:  # a half turn: q and -q are both w >= 0
+            _same_rotation(tf.quat_from_matrix(R), q)
+
+
+def test_quat_from_matrix_normalises_a_rounded_matrix() -> None:
+    """A rotation matrix rounded to 6 decimals (as read from a file) still gives a unit
+    quaternion, the nearest one to its rotation."""
+    for axis, angle in _random_rotations(13, 20):
+        R = np.round(_rodrigues(axis, angle), 6)
+        q = tf.quat_from_matrix(R)
+        assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-14)
+        assert abs(abs(float(np.dot(q, _quat(axis, angle)))) - 1.0) < 1e-10
