@@ -512,7 +512,9 @@ def test_newton_euler_equals_exudyn_kinematic_tree(model) -> None:
     joints moving and accelerating, gravity along z and tilted."""
     rng = np.random.default_rng(24)
     signs = np.array([link.sign for link in model.links[1:]])
-    for gravity in ((0.0, 0.0, -9.81), (1.3, -0.8, -9.5)):
+    for gravity in (None, (1.3, -0.8, -9.5)):  # None: rnea's default, 9.81 downwards
+        extra = {} if gravity is None else {"gravity": gravity}
+        gravity = (0.0, 0.0, -9.81) if gravity is None else gravity
         mbs, solver = _exudyn_tree(model, gravity)
         for _ in range(4):
             q, qd, qdd = rng.uniform(-0.6, 0.6, 14), rng.uniform(-2, 2, 14), rng.normal(size=14) * 3
@@ -528,7 +530,7 @@ def test_newton_euler_equals_exudyn_kinematic_tree(model) -> None:
             r0, w0, alpha0, axes = _base_motion(u, ud, udd)
             dyn = dy.rnea(
                 sp.NP, model, _mat(r0), tuple(w0), tuple(base_dd[:3]), tuple(alpha0),
-                list(q), list(qd), list(qdd), gravity=gravity,
+                list(q), list(qd), list(qdd), **extra,
             )  # fmt: skip
             tau = np.array([float(t) for t in dyn.tau])
             np.testing.assert_allclose(signs * tau, Q[6:], atol=1e-9)
