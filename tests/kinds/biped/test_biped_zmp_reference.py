@@ -183,3 +183,31 @@ def test_zmp_in_casadi_gives_the_numbers() -> None:
     margin = min(0.12 - x, x + 0.06, 0.05 - y, y + 0.05)
     want = [x, y, margin, 25 * (1.0 + G), 25 * 0.5]
     np.testing.assert_allclose(got, want, atol=1e-12)
+
+
+def test_margins_off_the_midline_of_an_asymmetric_polygon() -> None:
+    """The hexagon of two feet at a point off both axes: each edge's distance by hand (the
+    inner diagonal edges are 0.16 by 0.2), the margin their least."""
+    left = _rect(-0.06, 0.12, 0.05, 0.15)
+    right = _rect(0.10, 0.28, -0.15, -0.05)
+    support = Support.from_points(np.zeros(3), np.eye(3), np.vstack([left, right]))
+    d = math.hypot(0.16, 0.2)
+    x, y = 0.05, 0.04
+    # inner diagonal through (-0.06, 0.05) and (0.10, -0.15); outer through (0.28, -0.05)
+    inner = (0.2 * (x + 0.06) + 0.16 * (y - 0.05)) / d
+    outer = -(0.2 * (x - 0.28) + 0.16 * (y + 0.05)) / d
+    want = sorted([x + 0.06, 0.15 - y, 0.28 - x, y + 0.15, inner, outer])
+    np.testing.assert_allclose(sorted(smooth_margins(support, (x, y))), want, atol=1e-12)
+    f0 = (0.0, 0.0, 150.0)
+    z = zmp(sp.NP, support, sp.ZERO, f0, sp.cross((x, y, 0.7), f0))
+    assert float(z.margin) == pytest.approx(min(want))
+
+
+def test_support_from_integer_points_is_float() -> None:
+    """Integer grid points, origin and rotation give the same float polygon as floats."""
+    pts = np.array([[0, 0, 0], [2, 0, 0], [2, 1, 0], [0, 1, 0], [1, 0, 0]])
+    support = Support.from_points(np.array([1, 0, 0]), np.eye(3, dtype=int), pts)
+    for arr in (support.origin, support.rotation, support.outline, support.A, support.b):
+        assert arr.dtype == np.float64
+    got = {(float(a), float(b)) for a, b in support.outline}
+    assert got == {(-1.0, 0.0), (1.0, 0.0), (1.0, 1.0), (-1.0, 1.0)}
