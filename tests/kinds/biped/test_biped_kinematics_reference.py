@@ -37,8 +37,9 @@ def config():
     return parse_scenario("name: t\nkind: biped\n")
 
 
-@pytest.fixture(scope="module")
+@pytest.fixture
 def model(config):
+    """Built anew for each test, so that mutation testing sees every test reach build_model."""
     return build_model(config)
 
 
