@@ -94,6 +94,9 @@ def test_tree_layout_hand_worked(model) -> None:
     assert offsets[13] == pytest.approx((0, 0, WAIST))
     for i in (0, 2, 3, 6, 8, 9, 12, 14):
         assert offsets[i] == (0.0, 0.0, 0.0), i
+    legs = ("hip_yaw", "hip_roll", "thigh", "shank", "ankle_pitch", "foot")
+    names = ["pelvis", *(f"l_{n}" for n in legs), *(f"r_{n}" for n in legs), "torso_pitch"]
+    assert [link.name for link in model.links] == [*names, "torso"]  # the records' keys
     assert model.links[0].name == "pelvis" and model.links[TORSO_LINK].name == "torso"
     assert model.links[LEFT_FOOT_LINK].name == "l_foot"
     assert model.links[RIGHT_FOOT_LINK].name == "r_foot"
