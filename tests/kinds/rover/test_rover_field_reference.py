@@ -258,10 +258,14 @@ def test_rock_on_the_way_stops_the_path_at_the_last_point_clear_of_it(
 
 
 def test_start_inside_a_rock_is_a_hit_with_the_start_alone() -> None:
-    """A path that starts touching a rock keeps just its start."""
+    """A path whose start is in a rock keeps just its start, even when its first (long) step
+    would leave the rock behind."""
     ro = _field(rocks=[(2.5, 4.0, 0.4)]).rollout(np.array([[1.0, 1.0, 1.0, 1.0]]))
     assert ro.status[0] == HIT_ROCK and ro.n_points[0] == 1
     assert ro.path(0).tolist() == [[2.0, 4.0]]
+    ro = _field(rocks=[(1.8, 4.0, 0.3)], step=1.0).rollout(np.array([[1.0, 0.0, 0.0, 0.0]]))
+    assert ro.status[0] == HIT_ROCK and ro.n_points[0] == 1
+    assert np.all(ro.paths[0] == [2.0, 4.0])
 
 
 @pytest.mark.parametrize(
