@@ -83,6 +83,13 @@ def test_sampler_reproduces_nodes_and_clamps_outside_points() -> None:
     assert corners == pytest.approx(np.array(expect), abs=1e-5)
 
 
+def test_sampler_of_integer_maps_interpolates_in_floats() -> None:
+    """An integer stack is looked up as floats: halfway between 0 and 1 is 0.5."""
+    stack = np.zeros((NY, NX, 1), np.int64)
+    stack[:, 1] = 1
+    assert GridSampler(stack, RES)(np.array([[0.5 * RES, RES]]))[0, 0] == pytest.approx(0.5)
+
+
 def test_sampler_leaves_its_input_points_alone() -> None:
     """The lookup clamps copies: the caller's points (outside ones too) are unchanged."""
     pts = np.array([[-1.0, 0.5], [99.0, 99.0], [1.0, 1.0]])
@@ -231,6 +238,14 @@ def test_height_colours_run_through_the_stops_linearly() -> None:
     assert rgb == pytest.approx(np.array(expect), abs=1e-12)
 
 
+def test_height_colours_spread_a_small_span_over_all_stops() -> None:
+    """A 3 mm span still runs from the first stop to the last."""
+    cols = height_colours(np.array([1.0, 1.0015, 1.003]))
+    rgb = np.array([[c["r"], c["g"], c["b"]] for c in cols])
+    s = np.array(STOPS)
+    assert rgb == pytest.approx(np.array([s[0], (s[1] + s[2]) / 2, s[3]]), abs=1e-9)
+
+
 def test_height_colours_of_flat_ground_are_the_lowest_stop() -> None:
     """A flat map (no spread) is all the first stop, no division by zero."""
     rgb = np.array([(c["r"], c["g"], c["b"]) for c in height_colours(np.full(5, 3.0))])
@@ -328,8 +343,12 @@ def test_damaged_file_is_a_field_error_naming_the_file(tmp_path: Path) -> None:
     field, msg = _message(info)
     assert field == "f" and msg.startswith("cannot read h.npy: ")
     with pytest.raises(FieldValueError) as info:
-        _read(tmp_path, "gone.npy")  # the default field
+        read_heightmap(HeightmapFile(file="gone.npy"), tmp_path)  # the default field
     assert _message(info)[0] == "terrain.heightmap.file"
+    np.save(tmp_path / "o.npy", np.full((8, 8), None, dtype=object))  # pickled: refused
+    with pytest.raises(FieldValueError) as info:
+        _read(tmp_path, "o.npy", field="f")
+    assert _message(info)[1].startswith("cannot read o.npy: ")
 
 
 def test_heightmap_file_fields_are_bounded() -> None:

@@ -287,3 +287,24 @@ def test_rocks_that_cannot_be_placed_are_left_out() -> None:
     text = text.replace("start:", "rocks: {random: {count: 5, radius: [0.3, 0.4]}}\nstart:")
     t = build_terrain(rover(text))
     assert len(t.rocks) == 0
+
+
+def test_random_hills_spread_over_the_whole_map_and_ranges() -> None:
+    """60 seeds of one hill on a coarse 24 x 8 map: fitted centres reach every edge of the
+    map and radii and heights both ends of their ranges (uniform draws over all of them)."""
+    fits = []
+    for seed in range(60):
+        text = _text(
+            ", hills: {count: 1, size: [0.4, 1.0], radius: [2.0, 3.5]}", "[24.0, 8.0]", 1.0
+        )
+        t = build_terrain(rover(text.replace("seed: 3", f"seed: {seed}")))
+        Xg, Yg = np.meshgrid(t.xs, t.ys)
+        A = np.column_stack([(Xg**2 + Yg**2).ravel(), Xg.ravel(), Yg.ravel(), np.ones(Xg.size)])
+        coef, *_ = np.linalg.lstsq(A, np.log(t.heights.ravel()), rcond=None)
+        radius = math.sqrt(-1 / coef[0])
+        cx, cy = coef[1] * radius**2 / 2, coef[2] * radius**2 / 2
+        fits.append((cx, cy, radius, math.exp(coef[3] + (cx**2 + cy**2) / radius**2)))
+    cx, cy, radius, size = np.array(fits).T
+    assert cx.min() < 1.0 and cx.max() > 22.5 and cy.min() < 0.5 and cy.max() > 7.5
+    assert cx.min() >= 0 and cx.max() <= 24 and cy.min() >= 0 and cy.max() <= 8
+    assert radius.min() < 2.1 and radius.max() > 3.4 and size.min() < 0.45 and size.max() > 0.95
