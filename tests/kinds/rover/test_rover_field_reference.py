@@ -306,6 +306,28 @@ def test_wall_stall_follows_the_window_rule() -> None:
             assert advance[-1] < need and np.all(advance[:-1] >= need), (win, p)
 
 
+@pytest.mark.parametrize("win", [6, 24])
+def test_rocking_in_front_of_a_rock_stalls_at_the_first_full_window(win: int) -> None:
+    """w = (1, 3, 0, 0), rock 2 m ahead: pushed back to x = 1.75, pulled to 2.0, back... the
+    first window's net advance is nil, so the stall comes after exactly `win` steps."""
+    f = _field(rocks=[(4.0, 4.0, 0.5)], stall_window=win)
+    ro = f.rollout(np.array([[1.0, 3.0, 0.0, 0.0]]))
+    assert ro.status[0] == STALLED and ro.n_points[0] == win + 1
+    rocking = np.where(np.arange(win + 1) % 2 == 0, 2.0, 1.75)
+    assert ro.path(0) == pytest.approx(np.column_stack([rocking, np.full(win + 1, 4.0)]))
+
+
+def test_attraction_balanced_by_repulsion_is_a_stall() -> None:
+    """eta 2, Q* 2: at gap 1 (x = 3) the repulsion is exactly 1 and cancels the unit pull;
+    with F = 0 the path stalls there even when the window (2) would see progress."""
+    f = _field(rocks=[(5.0, 4.0, 0.5)], eta=2.0, q_star=2.0, stall_window=2)
+    D = 5.0 - 3.0 - 0.5 - REACH
+    assert 2.0 * (1 / D - 1 / 2.0) / D**2 == 1.0
+    ro = f.rollout(np.array([[1.0, 1.0, 0.0, 0.0]]))
+    assert ro.status[0] == STALLED and ro.n_points[0] <= 6
+    assert ro.path(0)[:5] == pytest.approx(_segment((2.0, 4.0), (3.0, 4.0)), abs=1e-12)
+
+
 def test_no_force_is_a_stall_at_once() -> None:
     """All weights zero: no direction to follow, stalled at the first step."""
     ro = _field().rollout(np.zeros((1, 4)))
