@@ -5,10 +5,12 @@ and every feature of `build_terrain` (hills, craters, ramps, rock caps, noise, r
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from sim.core.scenario import load_scenario
 from sim.kinds.rover.terrain import ROCK_KEEP_OUT, build_terrain, derive
 from tests.kinds.rover.rover_cases import rover
 
@@ -134,6 +136,7 @@ def test_clearance_without_rocks_or_with_a_far_rock_is_capped() -> None:
     t = derive(np.zeros((NY, NX)), RES, NO_ROCKS, np.zeros(0), FOOT)
     assert np.all(t.clearance == big) and np.all(t.clearance_grad == 0.0)
     assert t.rock_clearance(np.zeros((3, 2))).tolist() == [math.inf] * 3
+    assert t.rock_clearance(np.zeros((4, 5, 2))).shape == (4, 5)
     far = derive(np.zeros((NY, NX)), RES, np.array([[1e4, 3.0, 1.0]]), np.ones(1), FOOT)
     assert np.all(far.clearance == big)
     assert far.clearance_grad[..., 0] == pytest.approx(np.full((NY, NX), -1.0), abs=1e-6)
@@ -174,7 +177,8 @@ def test_placed_hill_crater_and_rock_have_their_closed_forms() -> None:
     """A hill s exp(-(d/R)^2), a crater with its rim, a rock's spherical cap, added up."""
     body = (
         ", features: [{type: hill, center: [3.0, 5.0], radius: 2.0, size: 0.8},"
-        " {type: crater, center: [8.5, 3.0], radius: 1.5, size: 0.4, rim: 0.5}]"
+        " {type: crater, center: [8.5, 3.0], radius: 1.5, size: 0.4, rim: 0.5},"
+        " {type: hill, center: [9.0, 7.0], radius: 1.0, size: 0.3}]"
     )
     cfg = rover(
         _text(body).replace(
@@ -185,6 +189,7 @@ def test_placed_hill_crater_and_rock_have_their_closed_forms() -> None:
     t = build_terrain(cfg)
     Xg, Yg = np.meshgrid(np.arange(49) * 0.25, np.arange(33) * 0.25)
     hill = 0.8 * np.exp(-((Xg - 3) ** 2 + (Yg - 5) ** 2) / 4.0)
+    hill += 0.3 * np.exp(-((Xg - 9) ** 2 + (Yg - 7) ** 2) / 1.0)
     s = np.hypot(Xg - 8.5, Yg - 3.0) / 1.5
     crater = 0.4 * (0.5 * np.exp(-(((s - 1) / 0.3) ** 2)) - np.clip(1 - s**2, 0, None) ** 2)
     cap = 0.4 * np.sqrt(np.clip(1 - ((Xg - 6) ** 2 + (Yg - 6.5) ** 2) / 0.25, 0, None))
@@ -308,3 +313,22 @@ def test_random_hills_spread_over_the_whole_map_and_ranges() -> None:
     assert cx.min() < 1.0 and cx.max() > 22.5 and cy.min() < 0.5 and cy.max() > 7.5
     assert cx.min() >= 0 and cx.max() <= 24 and cy.min() >= 0 and cy.max() <= 8
     assert radius.min() < 2.1 and radius.max() > 3.4 and size.min() < 0.45 and size.max() > 0.95
+
+
+def test_heightmap_file_is_the_base_the_features_are_added_to(tmp_path: Path) -> None:
+    """Heights from a .npy file (scaled) plus a placed hill; the file's array is not changed
+    by building, so a second build gives the same terrain."""
+    base = np.random.default_rng(13).normal(0, 0.1, (30, 40))
+    np.save(tmp_path / "h.npy", base)
+    (tmp_path / "s.yaml").write_text(
+        "name: t\nkind: rover\nseed: 3\nterrain: {heightmap: {file: h.npy, height_scale: 2.0},"
+        " resolution: 0.25, features: [{type: hill, center: [5.0, 3.5], radius: 1.5, size: 0.5}]}"
+        "\nstart: [2.0, 3.5]\ngoal: [8.0, 3.5]\n"
+    )
+    cfg = load_scenario(tmp_path / "s.yaml")
+    Xg, Yg = np.meshgrid(np.arange(40) * 0.25, np.arange(30) * 0.25)
+    want = 2.0 * base + 0.5 * np.exp(-((Xg - 5) ** 2 + (Yg - 3.5) ** 2) / 1.5**2)
+    first = build_terrain(cfg)
+    assert first.heights == pytest.approx(want, abs=1e-12)
+    assert cfg.heightmap == pytest.approx(2.0 * base, abs=1e-12)
+    assert np.array_equal(build_terrain(cfg).heights, first.heights)
