@@ -112,7 +112,7 @@ def test_clearance_is_the_distance_to_the_nearest_rock_edge() -> None:
     unit vector from the nearest rock's centre, zero at a centre; the cap heights kept."""
     rocks = np.array([[2.1, 2.0, 0.5], [8.0, 6.05, 0.8], [5.0, 4.0, 0.3]])  # last on a node? no
     rocks[2, :2] = (4.8, 3.9)  # exactly on node (16, 13)
-    t = derive(np.zeros((NY, NX)), RES, rocks, np.array([0.3, 0.48, 0.18]), FOOT)
+    t = derive(np.zeros((NY, NX)), RES, rocks, [0, 1, 2], FOOT)  # caps as given, as floats
     d = np.stack([np.hypot(X - cx, Y - cy) - r for cx, cy, r in rocks])
     nearest = d.argmin(axis=0)
     assert t.clearance == pytest.approx(d.min(axis=0), abs=1e-12)
@@ -122,7 +122,8 @@ def test_clearance_is_the_distance_to_the_nearest_rock_edge() -> None:
     unit = np.where(n[..., None] > 0, v / np.where(n > 0, n, 1.0)[..., None], 0.0)
     assert t.clearance_grad == pytest.approx(unit, abs=1e-12)
     assert np.array_equal(t.clearance_grad[13, 16], [0.0, 0.0]) and t.clearance[13, 16] == -0.3
-    assert t.rock_height.dtype == float and list(t.rock_height) == [0.3, 0.48, 0.18]
+    assert t.rock_height.dtype == float and list(t.rock_height) == [0.0, 1.0, 2.0]
+    assert t.clearance_grad.shape == (NY, NX, 2) and t.clearance_grad.dtype == float
     assert np.array_equal(t.rocks, rocks) and t.footprint == FOOT and t.resolution == RES
     pts = np.random.default_rng(0).uniform(0, 9, (4, 5, 2))
     exact = np.stack([np.linalg.norm(pts - rk[:2], axis=-1) - rk[2] for rk in rocks]).min(0)
@@ -135,6 +136,7 @@ def test_clearance_without_rocks_or_with_a_far_rock_is_capped() -> None:
     big = 10 * math.hypot(NX * RES, NY * RES)
     t = derive(np.zeros((NY, NX)), RES, NO_ROCKS, np.zeros(0), FOOT)
     assert np.all(t.clearance == big) and np.all(t.clearance_grad == 0.0)
+    assert t.clearance_grad.shape == (NY, NX, 2)
     assert t.rock_clearance(np.zeros((3, 2))).tolist() == [math.inf] * 3
     assert t.rock_clearance(np.zeros((4, 5, 2))).shape == (4, 5)
     far = derive(np.zeros((NY, NX)), RES, np.array([[1e4, 3.0, 1.0]]), np.ones(1), FOOT)
@@ -183,7 +185,7 @@ def test_placed_hill_crater_and_rock_have_their_closed_forms() -> None:
     cfg = rover(
         _text(body).replace(
             "start:",
-            "rocks: {fixed: [{center: [6.0, 6.5], radius: 0.5}], height_ratio: 0.8}\nstart:",
+            "rocks: {fixed: [{center: [6.0, 6.5], radius: 0.7}], height_ratio: 0.8}\nstart:",
         )
     )
     t = build_terrain(cfg)
@@ -192,9 +194,9 @@ def test_placed_hill_crater_and_rock_have_their_closed_forms() -> None:
     hill += 0.3 * np.exp(-((Xg - 9) ** 2 + (Yg - 7) ** 2) / 1.0)
     s = np.hypot(Xg - 8.5, Yg - 3.0) / 1.5
     crater = 0.4 * (0.5 * np.exp(-(((s - 1) / 0.3) ** 2)) - np.clip(1 - s**2, 0, None) ** 2)
-    cap = 0.4 * np.sqrt(np.clip(1 - ((Xg - 6) ** 2 + (Yg - 6.5) ** 2) / 0.25, 0, None))
+    cap = 0.56 * np.sqrt(np.clip(1 - ((Xg - 6) ** 2 + (Yg - 6.5) ** 2) / 0.49, 0, None))
     assert t.heights == pytest.approx(hill + crater + cap, abs=1e-12)
-    assert t.rocks.tolist() == [[6.0, 6.5, 0.5]] and t.rock_height == pytest.approx([0.4])
+    assert t.rocks.tolist() == [[6.0, 6.5, 0.7]] and t.rock_height == pytest.approx([0.56])
 
 
 @pytest.mark.parametrize(
@@ -332,3 +334,56 @@ def test_heightmap_file_is_the_base_the_features_are_added_to(tmp_path: Path) ->
     assert first.heights == pytest.approx(want, abs=1e-12)
     assert cfg.heightmap == pytest.approx(2.0 * base, abs=1e-12)
     assert np.array_equal(build_terrain(cfg).heights, first.heights)
+
+
+def _smooth_nearest(z: np.ndarray, sigma: float) -> np.ndarray:
+    """The Gaussian filter with the edge values repeated outward (scipy's mode "nearest"),
+    written out: pad by the kernel's half width, convolve rows, then columns."""
+    w = _kernel(sigma)
+    r = len(w) // 2
+    p = np.pad(z, r, mode="edge")
+    rows = sum(w[k] * p[:, k : k + p.shape[1] - 2 * r] for k in range(len(w)))
+    return sum(w[k] * rows[k : k + rows.shape[0] - 2 * r] for k in range(len(w)))
+
+
+def test_smoothed_maps_of_random_heights_match_the_filter_up_to_the_edges() -> None:
+    """Random heights: grad_fp, slope and roughness at every node (edges included) from a
+    hand-written filter that repeats the edge heights outward."""
+    z = np.random.default_rng(14).normal(0, 0.2, (NY, NX))
+    t = derive(z, RES, NO_ROCKS, np.zeros(0), FOOT)
+    smooth = _smooth_nearest(z, 2.0)
+    gy, gx = np.gradient(smooth, RES)
+    assert t.grad_fp[..., 0] == pytest.approx(gx, abs=1e-9)
+    assert t.grad_fp[..., 1] == pytest.approx(gy, abs=1e-9)
+    assert t.slope == pytest.approx(np.arctan(np.hypot(gx, gy)), abs=1e-9)
+    rough = np.sqrt(_smooth_nearest((z - smooth) ** 2, 2.0))
+    assert t.roughness == pytest.approx(rough, abs=1e-9)
+
+
+def test_ramp_and_roughness_add_onto_the_features() -> None:
+    """A hill, then a ramp, then noise of rms 0.03: heights less hill and ramp are the noise."""
+    body = (
+        ", features: [{type: hill, center: [4.0, 4.0], radius: 2.0, size: 0.5}],"
+        " ramps: [{start: [6.0, 2.0], end: [11.0, 2.0], width: 2.0, height: 0.4}],"
+        " roughness: {amplitude: 0.03, wavelength: 0.5}"
+    )
+    t = build_terrain(rover(_text(body)))
+    Xg, Yg = np.meshgrid(t.xs, t.ys)
+    hill = 0.5 * np.exp(-((Xg - 4) ** 2 + (Yg - 4) ** 2) / 4.0)
+    across = _smoothstep((1.0 - np.abs(Yg - 2.0)) / 0.5 + 0.5)
+    ramp = 0.4 * _smoothstep((Xg - 6.0) / 5.0) * across * (Xg >= 6.0)
+    noise = t.heights - hill - ramp
+    assert noise.std() == pytest.approx(0.03, rel=1e-9) and abs(noise.mean()) < 0.01
+
+
+def test_without_random_relief_the_rocks_are_the_generators_first_draws() -> None:
+    """No hills, craters or noise (amplitude 0): nothing draws before the rocks, so they
+    are those of the scenario's Generator fresh from its seed."""
+    from sim.kinds.rover.terrain import _rocks
+
+    text = _text(", roughness: {amplitude: 0.0}").replace(
+        "start:", "rocks: {random: {count: 4, radius: [0.3, 0.5]}}\nstart:"
+    )
+    cfg = rover(text)
+    fresh = _rocks(cfg, np.random.default_rng(cfg.seed))
+    assert len(fresh) == 4 and np.array_equal(build_terrain(cfg).rocks, fresh)
