@@ -139,6 +139,25 @@ def test_mesh_height_is_the_plane_of_the_triangle_holding_the_point() -> None:
         assert n[k] == pytest.approx(up, abs=1e-10)
 
 
+def test_mesh_height_just_off_the_grid_extends_the_edge_triangles() -> None:
+    """Random heights, points 5 cm beyond each edge: the plane of the edge triangle next to
+    them, extended (no wrap-around to the far side of the grid)."""
+    t = _random_terrain(15)
+    m = mesh(t)
+    rng = np.random.default_rng(16)
+    ex, ey = m.xs[-1], m.ys[-1]
+    y = rng.uniform(0.1, ey - 0.1, 10)
+    x = rng.uniform(0.1, ex - 0.1, 10)
+    off = [(-0.05, yy, 1e-9, yy) for yy in y] + [(xx, -0.05, xx, 1e-9) for xx in x]
+    off += [(ex + 0.05, yy, ex - 1e-9, yy) for yy in y] + [
+        (xx, ey + 0.05, xx, ey - 1e-9) for xx in x
+    ]
+    for px, py, qx, qy in off:
+        a, b, c = _plane_through(_containing_triangle(m, np.array([qx, qy])))
+        h, _ = m.height(np.array([[px, py]]))
+        assert h[0] == pytest.approx(a * px + b * py + c, abs=1e-9), (px, py)
+
+
 def test_mesh_height_is_continuous_across_each_cells_diagonal() -> None:
     """Both sides of every cell's a-c diagonal meet on it; each side follows its own triangle."""
     t = _random_terrain(7)
