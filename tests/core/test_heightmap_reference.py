@@ -39,12 +39,13 @@ def _plane_through(tri: np.ndarray) -> np.ndarray:
 
 def _containing_triangle(m, p: np.ndarray) -> np.ndarray:
     """The three vertices (3, 3) of the mesh triangle holding p (barycentric test)."""
-    for tri in m.points[m.triangles]:
-        a, b, c = tri[:, :2]
-        lam = np.linalg.solve(np.column_stack([b - a, c - a]), p - a)
-        if lam.min() >= -1e-12 and lam.sum() <= 1 + 1e-12:
-            return tri
-    raise AssertionError(f"no triangle holds {p}")
+    tri = m.points[m.triangles]
+    a = tri[:, 0, :2]
+    edges = np.stack([tri[:, 1, :2] - a, tri[:, 2, :2] - a], axis=-1)  # (T, 2, 2)
+    lam = np.linalg.solve(edges, (p - a)[..., None])[..., 0]
+    holds = (lam.min(axis=1) >= -1e-12) & (lam.sum(axis=1) <= 1 + 1e-12)
+    assert holds.any(), f"no triangle holds {p}"
+    return tri[np.argmax(holds)]
 
 
 # -- GridSampler ---------------------------------------------------------------------------
