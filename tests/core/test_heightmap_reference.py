@@ -126,8 +126,9 @@ def test_mesh_height_reproduces_random_vertices_exactly() -> None:
 
 
 def test_mesh_height_is_the_plane_of_the_triangle_holding_the_point() -> None:
-    """Random points on random heights: height and normal of the plane through the three
-    vertices of the triangle they lie in (found by barycentric coordinates, solved by hand)."""
+    """Random heights: height and normal are the plane through the holding triangle's vertices."""
+    # Random points on random heights: height and normal of the plane through the three
+    # vertices of the triangle they lie in (found by barycentric coordinates, solved by hand).
     t = _random_terrain(5)
     m = mesh(t)
     rng = np.random.default_rng(6)
@@ -141,8 +142,9 @@ def test_mesh_height_is_the_plane_of_the_triangle_holding_the_point() -> None:
 
 
 def test_mesh_height_just_off_the_grid_extends_the_edge_triangles() -> None:
-    """Random heights, points 5 cm beyond each edge: the plane of the edge triangle next to
-    them, extended (no wrap-around to the far side of the grid)."""
+    """Points 5 cm off each edge follow the next edge triangle's plane (no wrap-around)."""
+    # Random heights, points 5 cm beyond each edge: the plane of the edge triangle next to
+    # them, extended (no wrap-around to the far side of the grid).
     t = _random_terrain(15)
     m = mesh(t)
     rng = np.random.default_rng(16)
@@ -193,8 +195,9 @@ def test_mesh_height_is_continuous_across_each_cells_diagonal() -> None:
 
 
 def test_mesh_of_a_tilted_plane_is_exact_with_a_stride() -> None:
-    """z = a x + b y + c, sampled every 3rd node (the last cell narrower): exact height and
-    normal everywhere, and the vertices are every 3rd node plus the last."""
+    """A tilted plane meshed every 3rd node (last cell narrower) is exact everywhere."""
+    # z = a x + b y + c, sampled every 3rd node (the last cell narrower): exact height and
+    # normal everywhere, and the vertices are every 3rd node plus the last.
     ny, nx, res = 11, 17, 0.3
     a, b, c = 0.7, -0.25, 2.0
     X, Y = np.meshgrid(np.arange(nx) * res, np.arange(ny) * res)

@@ -102,8 +102,9 @@ def slope_force(g: np.ndarray, e: np.ndarray) -> np.ndarray:
     "goal", [(10.0, 4.0), (1.0, 4.0), (6.0, 7.5), (6.0, 0.5), (1.0, 7.0)], ids=list("EWNSD")
 )
 def test_attraction_is_unit_towards_the_goal_or_zeta_d(goal) -> None:
-    """Conic: zeta times the unit vector to the goal (east, west, north, south, diagonal);
-    parabolic: zeta times the vector; nothing (no NaN) at the goal itself."""
+    """Attraction is zeta times the unit vector (conic) or the vector (parabolic)."""
+    # Conic: zeta times the unit vector to the goal (east, west, north, south, diagonal);
+    # parabolic: zeta times the vector; nothing (no NaN) at the goal itself.
     q = np.array([[6.0, 4.0], [3.3, 2.1], [goal[0], goal[1]]])
     e = np.tile([1.0, 0.0], (3, 1))
     d = np.asarray(goal) - q
@@ -116,9 +117,10 @@ def test_attraction_is_unit_towards_the_goal_or_zeta_d(goal) -> None:
 
 
 def test_repulsion_of_a_rock_ahead_follows_the_law_and_points_away() -> None:
-    """Rock r = 0.5 at (6, 4), points due west of it on grid nodes: |F_rep| = eta (1/D - 1/Q*)
-    / D^2 with D = 6 - x - r - reach, pointing west; none from D = Q* on; D clamped at
-    MIN_GAP on and inside the rock."""
+    """A rock ahead repels by eta (1/D - 1/Q*) / D^2, away from it, none beyond Q*."""
+    # Rock r = 0.5 at (6, 4), points due west of it on grid nodes: |F_rep| = eta (1/D - 1/Q*)
+    # / D^2 with D = 6 - x - r - reach, pointing west; none from D = Q* on; D clamped at
+    # MIN_GAP on and inside the rock.
     f = _field(rocks=[(6.0, 4.0, 0.5)], eta=1.5, q_star=3.0)
     q = _segment((1.0, 4.0), (5.75, 4.0))
     x = q[:, 0]
@@ -150,8 +152,9 @@ def test_repulsion_of_a_rock_ahead_follows_the_law_and_points_away() -> None:
     ids=["E-tie", "E-left", "E-right", "W-left", "W-right", "N-left", "S-left"],
 )
 def test_tangential_force_goes_round_the_rock_on_the_goals_side(rock, q, goal, away, turn) -> None:
-    """F_rep points from the rock to q; F_tan is as large, perpendicular, to the goal's side;
-    the rollout's first step with only w3 goes exactly that way."""
+    """F_tan is F_rep turned 90 degrees to the goal's side; the rollout steps that way."""
+    # F_rep points from the rock to q; F_tan is as large, perpendicular, to the goal's side;
+    # the rollout's first step with only w3 goes exactly that way.
     f = _field(rocks=[(*rock, 0.5)], start=q, goal=goal)
     qq = np.array([q])
     _, rep, tan, _ = f.forces(qq, _unit(np.array([goal]) - qq))
@@ -174,9 +177,10 @@ def _plane_field(a: float, b: float, goal=(10.0, 9.0)) -> PotentialField:
 
 @pytest.mark.parametrize(("a", "b"), [(0.5, 0.0), (0.0, -0.4), (0.3, 0.45), (-0.6, 0.2)])
 def test_slope_force_is_gravity_along_the_tilted_chassis(a: float, b: float) -> None:
-    """Tilted plane z = a x + b y, headings all round: F_grad = gravity's share along the
-    chassis' forward and lateral axes (3D by hand); downhill; east on z = 0.5 x is
-    -sin(atan 0.5) = -1/sqrt(5) whichever way the rover heads."""
+    """On a tilted plane F_grad is gravity along the chassis' tilted axes, downhill."""
+    # Tilted plane z = a x + b y, headings all round: F_grad = gravity's share along the
+    # chassis' forward and lateral axes (3D by hand); downhill; east on z = 0.5 x is
+    # -sin(atan 0.5) = -1/sqrt(5) whichever way the rover heads.
     f = _plane_field(a, b)
     angles = np.linspace(0, 2 * np.pi, 16, endpoint=False) + 0.1
     e = np.column_stack([np.cos(angles), np.sin(angles)])
@@ -191,8 +195,9 @@ def test_slope_force_is_gravity_along_the_tilted_chassis(a: float, b: float) -> 
 
 
 def test_forces_between_nodes_match_the_reference_on_hilly_ground() -> None:
-    """Random heights, two rocks, random points and headings: all four forces as the
-    docstring's formulas over scipy-interpolated maps."""
+    """All four forces at random points match the docstring's formulas."""
+    # Random heights, two rocks, random points and headings: all four forces as the
+    # docstring's formulas over scipy-interpolated maps.
     rng = np.random.default_rng(9)
     z = np.cumsum(np.cumsum(rng.normal(0, 0.02, (33, 49)), axis=0), axis=1)
     f = _field(rocks=[(6.0, 4.3, 0.6), (9.2, 2.0, 0.4)], z=z, goal=(10.5, 6.5), eta=2.0)
@@ -242,8 +247,9 @@ def test_flat_ground_paths_are_straight_steps_snapping_onto_the_goal(start, goal
 def test_rock_on_the_way_stops_the_path_at_the_last_point_clear_of_it(
     start, goal, rock, last
 ) -> None:
-    """Only attraction, rock r 0.5 dead ahead, reach 0.5: the gap of the points on the line
-    is 5 - x (east); the last point kept touches (gap 0), the next (gap -0.25) is dropped."""
+    """A rock ahead ends the path at its last point clear of the rock, flagged."""
+    # Only attraction, rock r 0.5 dead ahead, reach 0.5: the gap of the points on the line
+    # is 5 - x (east); the last point kept touches (gap 0), the next (gap -0.25) is dropped.
     f = _field(rocks=[(*rock, 0.5)], start=start, goal=goal, size=(12.0, 12.0))
     ro = f.rollout(np.array([[1.0, 0.0, 0.0, 0.0], [1.0, 0.0, 0.0, 0.0]]))
     want = _segment(start, last)
@@ -258,8 +264,9 @@ def test_rock_on_the_way_stops_the_path_at_the_last_point_clear_of_it(
 
 
 def test_start_inside_a_rock_is_a_hit_with_the_start_alone() -> None:
-    """A path whose start is in a rock keeps just its start, even when its first (long) step
-    would leave the rock behind."""
+    """A start inside a rock is a hit keeping just the start."""
+    # A path whose start is in a rock keeps just its start, even when its first (long) step
+    # would leave the rock behind.
     ro = _field(rocks=[(2.5, 4.0, 0.4)]).rollout(np.array([[1.0, 1.0, 1.0, 1.0]]))
     assert ro.status[0] == HIT_ROCK and ro.n_points[0] == 1
     assert ro.path(0).tolist() == [[2.0, 4.0]]
@@ -279,8 +286,9 @@ def test_start_inside_a_rock_is_a_hit_with_the_start_alone() -> None:
     ids=["east", "west", "north", "south"],
 )
 def test_path_to_a_goal_off_the_map_leaves_the_terrain_at_its_edge(start, goal, last) -> None:
-    """Goal beyond the 12 x 8 map: the last point kept is the edge less the reach (on it is
-    still inside), the next one is dropped and the path flagged."""
+    """A goal off the map: the path ends at the edge less the reach, flagged."""
+    # Goal beyond the 12 x 8 map: the last point kept is the edge less the reach (on it is
+    # still inside), the next one is dropped and the path flagged.
     f = _field(start=start, goal=goal)
     ro = f.rollout(np.array([[1.0, 1.0, 1.0, 1.0]]))
     want = _segment(start, last)
@@ -291,8 +299,9 @@ def test_path_to_a_goal_off_the_map_leaves_the_terrain_at_its_edge(start, goal, 
 
 
 def test_wall_stall_follows_the_window_rule() -> None:
-    """A wall across the way: stalled once the net advance over `stall_window` steps falls
-    below stall_progress * window * step, and not a step earlier."""
+    """A wall of rocks stalls exactly when the window's net advance falls short."""
+    # A wall across the way: stalled once the net advance over `stall_window` steps falls
+    # below stall_progress * window * step, and not a step earlier.
     wall = [(6.5, y, 0.45) for y in np.arange(0.2, 8.0, 0.8)]
     for win, share in ((24, 0.25), (10, 0.5), (6, 0.1)):
         f = _field(rocks=wall, stall_window=win, stall_progress=share)
@@ -308,8 +317,9 @@ def test_wall_stall_follows_the_window_rule() -> None:
 
 @pytest.mark.parametrize("win", [6, 24])
 def test_rocking_in_front_of_a_rock_stalls_at_the_first_full_window(win: int) -> None:
-    """w = (1, 3, 0, 0), rock 2 m ahead: pushed back to x = 1.75, pulled to 2.0, back... the
-    first window's net advance is nil, so the stall comes after exactly `win` steps."""
+    """Rocking in front of a rock stalls after exactly one window."""
+    # w = (1, 3, 0, 0), rock 2 m ahead: pushed back to x = 1.75, pulled to 2.0, back... the
+    # first window's net advance is nil, so the stall comes after exactly `win` steps.
     f = _field(rocks=[(4.0, 4.0, 0.5)], stall_window=win)
     ro = f.rollout(np.array([[1.0, 3.0, 0.0, 0.0]]))
     assert ro.status[0] == STALLED and ro.n_points[0] == win + 1
@@ -318,8 +328,9 @@ def test_rocking_in_front_of_a_rock_stalls_at_the_first_full_window(win: int) ->
 
 
 def test_attraction_balanced_by_repulsion_is_a_stall() -> None:
-    """eta 2, Q* 2: at gap 1 (x = 3) the repulsion is exactly 1 and cancels the unit pull;
-    with F = 0 the path stalls there even when the window (2) would see progress."""
+    """An exact balance of pull and push (F = 0) is a stall."""
+    # eta 2, Q* 2: at gap 1 (x = 3) the repulsion is exactly 1 and cancels the unit pull;
+    # with F = 0 the path stalls there even when the window (2) would see progress.
     f = _field(rocks=[(5.0, 4.0, 0.5)], eta=2.0, q_star=2.0, stall_window=2)
     D = 5.0 - 3.0 - 0.5 - REACH
     assert 2.0 * (1 / D - 1 / 2.0) / D**2 == 1.0
@@ -335,8 +346,9 @@ def test_no_force_is_a_stall_at_once() -> None:
 
 
 def test_step_budget_is_max_length_times_the_distance() -> None:
-    """ceil(max_length * |goal - start| / step) + 1 steps; a detour longer than that runs
-    out: every step taken, the rest of the row repeats the last point."""
+    """The step budget is ceil(max_length d / step) + 1; a longer detour runs out."""
+    # ceil(max_length * |goal - start| / step) + 1 steps; a detour longer than that runs
+    # out: every step taken, the rest of the row repeats the last point.
     f = _field(rocks=[(6.0, 4.1, 0.5)], max_length=1.05)
     assert f.max_steps == math.ceil(1.05 * 8.0 / 0.25) + 1 == 35
     assert _field(start=(1.0, 1.0), goal=(4.0, 5.0), max_length=2.0).max_steps == 41
@@ -367,9 +379,10 @@ def _hilly_field(start, goal, **planner) -> PotentialField:
     ids=["SW", "SE-parabolic", "NW"],
 )
 def test_turning_paths_on_hilly_ground_step_along_the_reference_field(start, goal, planner):
-    """Random weights, sloped and bumpy ground, three rocks: each step is `step` along the
-    reference F at the point for the heading of the step before (the first towards the
-    goal), until the snap onto the goal; hits and edge crossings are genuine."""
+    """Turning paths on hilly ground follow the reference field step by step."""
+    # Random weights, sloped and bumpy ground, three rocks: each step is `step` along the
+    # reference F at the point for the heading of the step before (the first towards the
+    # goal), until the snap onto the goal; hits and edge crossings are genuine.
     f = _hilly_field(start, goal, **planner)
     ref = Reference(f)
     W = np.random.default_rng(8).uniform(0.0, 5.0, (10, 4))

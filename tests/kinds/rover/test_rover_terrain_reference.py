@@ -52,8 +52,9 @@ def _smoothstep(s):
 # -- derived maps --------------------------------------------------------------------------
 @pytest.mark.parametrize(("a", "b"), [(0.4, -0.15), (-0.2, 0.55), (0.0, 0.3)])
 def test_tilted_plane_gradients_are_a_and_b(a: float, b: float) -> None:
-    """z = a x + b y + c: grad (a, b) at every node, grad_fp (a, b) away from the edges, the
-    slope atan |(a, b)| and no roughness (a != b so swapped axes show)."""
+    """z = a x + b y + c: grad and grad_fp are (a, b), slope atan|(a, b)|, roughness 0."""
+    # z = a x + b y + c: grad (a, b) at every node, grad_fp (a, b) away from the edges, the
+    # slope atan |(a, b)| and no roughness (a != b so swapped axes show).
     t = derive(a * X + b * Y - 1.5, RES, NO_ROCKS, np.zeros(0), FOOT)
     assert t.grad[..., 0] == pytest.approx(np.full((NY, NX), a), abs=1e-12)
     assert t.grad[..., 1] == pytest.approx(np.full((NY, NX), b), abs=1e-12)
@@ -65,8 +66,9 @@ def test_tilted_plane_gradients_are_a_and_b(a: float, b: float) -> None:
 
 
 def test_quadratic_surface_gradients_follow_the_point() -> None:
-    """z = p x^2 + q y^2 + r x y: central differences and the smoothed map both give
-    (2 p x + r y, 2 q y + r x) inside (smoothing a quadratic only adds a constant)."""
+    """z = p x^2 + q y^2 + r x y: grad and grad_fp are (2px + ry, 2qy + rx) inside."""
+    # z = p x^2 + q y^2 + r x y: central differences and the smoothed map both give
+    # (2 p x + r y, 2 q y + r x) inside (smoothing a quadratic only adds a constant).
     p, q, r = 0.05, -0.08, 0.03
     t = derive(p * X**2 + q * Y**2 + r * X * Y, RES, NO_ROCKS, np.zeros(0), FOOT)
     gx, gy = 2 * p * X + r * Y, 2 * q * Y + r * X
@@ -80,8 +82,9 @@ def test_quadratic_surface_gradients_follow_the_point() -> None:
 
 @pytest.mark.parametrize(("footprint", "sigma"), [(FOOT, 2.0), (0.6, 1.0), (0.1, 0.5)])
 def test_ripples_are_smoothed_over_the_footprint(footprint: float, sigma: float) -> None:
-    """z = A sin(k x): the smoothed gradient keeps the filter's gain of it, sigma =
-    max(0.5, footprint / 2 / res) cells; roughness^2 = A^2 (1-g)^2 (1 - g2 cos 2kx) / 2."""
+    """z = A sin(kx): grad_fp keeps the filter's gain, roughness its closed form."""
+    # z = A sin(k x): the smoothed gradient keeps the filter's gain of it, sigma =
+    # max(0.5, footprint / 2 / res) cells; roughness^2 = A^2 (1-g)^2 (1 - g2 cos 2kx) / 2.
     A, k = 0.2, 2 * math.pi / (12 * RES)  # 12 cells a wavelength
     t = derive(A * np.sin(k * X), RES, NO_ROCKS, np.zeros(0), footprint)
     g, g2 = _gain(k, sigma, RES), _gain(2 * k, sigma, RES)
@@ -108,8 +111,9 @@ def test_ripples_along_y_are_smoothed_along_y() -> None:
 
 
 def test_clearance_is_the_distance_to_the_nearest_rock_edge() -> None:
-    """Three hand-placed rocks: clearance = min |p - c| - r at every node, its gradient the
-    unit vector from the nearest rock's centre, zero at a centre; the cap heights kept."""
+    """Hand-placed rocks: clearance min |p - c| - r, its gradient the unit vector away."""
+    # Three hand-placed rocks: clearance = min |p - c| - r at every node, its gradient the
+    # unit vector from the nearest rock's centre, zero at a centre; the cap heights kept.
     rocks = np.array([[2.1, 2.0, 0.5], [8.0, 6.05, 0.8], [5.0, 4.0, 0.3]])  # last on a node? no
     rocks[2, :2] = (4.8, 3.9)  # exactly on node (16, 13)
     t = derive(np.zeros((NY, NX)), RES, rocks, [0, 1, 2], FOOT)  # caps as given, as floats
@@ -131,8 +135,9 @@ def test_clearance_is_the_distance_to_the_nearest_rock_edge() -> None:
 
 
 def test_clearance_without_rocks_or_with_a_far_rock_is_capped() -> None:
-    """No rocks: clearance 10x the grid's diagonal everywhere, no direction; a rock far off
-    the map is capped at the same; `rock_clearance` is inf without rocks."""
+    """No rock or a far one: clearance capped at 10x the grid's diagonal."""
+    # No rocks: clearance 10x the grid's diagonal everywhere, no direction; a rock far off
+    # the map is capped at the same; `rock_clearance` is inf without rocks.
     big = 10 * math.hypot(NX * RES, NY * RES)
     t = derive(np.zeros((NY, NX)), RES, NO_ROCKS, np.zeros(0), FOOT)
     assert np.all(t.clearance == big) and np.all(t.clearance_grad == 0.0)
@@ -223,8 +228,9 @@ def test_ramp_rises_smoothly_along_and_fades_across(start, end, width, height) -
 
 
 def test_random_hills_are_gaussians_of_the_given_ranges() -> None:
-    """One random hill per seed on a 24 x 8 map: log z is exactly a round paraboloid whose
-    centre lies on the map and whose radius and height lie in their ranges."""
+    """A random hill is exactly a Gaussian with centre on the map, sizes in range."""
+    # One random hill per seed on a 24 x 8 map: log z is exactly a round paraboloid whose
+    # centre lies on the map and whose radius and height lie in their ranges.
     for seed in range(10):
         text = _text(", hills: {count: 1, size: [0.4, 1.0], radius: [2.0, 3.5]}", "[24.0, 8.0]")
         t = build_terrain(rover(text.replace("seed: 3", f"seed: {seed}")))
@@ -251,8 +257,9 @@ def test_random_craters_have_their_depth_and_a_quarter_rim() -> None:
 
 @pytest.mark.parametrize(("wavelength", "sigma"), [(1.0, 2.0), (2.0, 4.0), (0.1, 0.5)])
 def test_roughness_noise_has_the_rms_and_the_correlation_length(wavelength, sigma) -> None:
-    """White noise smoothed over sigma = max(0.5, wavelength / 2 / res) cells, scaled to the
-    amplitude rms: its mean square step between neighbours is 2 (1 - rho(1)) of the variance."""
+    """Roughness noise has the amplitude as rms and the wavelength's correlation."""
+    # White noise smoothed over sigma = max(0.5, wavelength / 2 / res) cells, scaled to the
+    # amplitude rms: its mean square step between neighbours is 2 (1 - rho(1)) of the variance.
     text = _text(f", roughness: {{amplitude: 0.05, wavelength: {wavelength}}}", "[30.0, 20.0]")
     t = build_terrain(rover(text))
     z = t.heights
@@ -264,9 +271,10 @@ def test_roughness_noise_has_the_rms_and_the_correlation_length(wavelength, sigm
 
 
 def test_random_rocks_keep_clear_of_start_and_goal_and_inside_the_map() -> None:
-    """Fixed rocks first, then `count` drawn: radii in range, inside the 12 x 8 map by their
-    radius, each at least reach + clearance + ROCK_KEEP_OUT from start and goal (and some
-    come close to that line: the keep-out is not stricter than that)."""
+    """Random rocks: in range, on the map, just clear of start and goal."""
+    # Fixed rocks first, then `count` drawn: radii in range, inside the 12 x 8 map by their
+    # radius, each at least reach + clearance + ROCK_KEEP_OUT from start and goal (and some
+    # come close to that line: the keep-out is not stricter than that).
     text = _text("").replace(
         "start:",
         "rocks: {fixed: [{center: [6.0, 1.0], radius: 0.4}],"
@@ -297,8 +305,9 @@ def test_rocks_that_cannot_be_placed_are_left_out() -> None:
 
 
 def test_random_hills_spread_over_the_whole_map_and_ranges() -> None:
-    """60 seeds of one hill on a coarse 24 x 8 map: fitted centres reach every edge of the
-    map and radii and heights both ends of their ranges (uniform draws over all of them)."""
+    """Random hill centres, radii and heights spread over their whole ranges."""
+    # 60 seeds of one hill on a coarse 24 x 8 map: fitted centres reach every edge of the
+    # map and radii and heights both ends of their ranges (uniform draws over all of them).
     fits = []
     for seed in range(60):
         text = _text(
@@ -318,8 +327,9 @@ def test_random_hills_spread_over_the_whole_map_and_ranges() -> None:
 
 
 def test_heightmap_file_is_the_base_the_features_are_added_to(tmp_path: Path) -> None:
-    """Heights from a .npy file (scaled) plus a placed hill; the file's array is not changed
-    by building, so a second build gives the same terrain."""
+    """A heightmap file is the base features add to, unchanged by building."""
+    # Heights from a .npy file (scaled) plus a placed hill; the file's array is not changed
+    # by building, so a second build gives the same terrain.
     base = np.random.default_rng(13).normal(0, 0.1, (30, 40))
     np.save(tmp_path / "h.npy", base)
     (tmp_path / "s.yaml").write_text(
@@ -347,8 +357,9 @@ def _smooth_nearest(z: np.ndarray, sigma: float) -> np.ndarray:
 
 
 def test_smoothed_maps_of_random_heights_match_the_filter_up_to_the_edges() -> None:
-    """Random heights: grad_fp, slope and roughness at every node (edges included) from a
-    hand-written filter that repeats the edge heights outward."""
+    """Random heights: grad_fp, slope, roughness at every node from a hand-written filter."""
+    # Random heights: grad_fp, slope and roughness at every node (edges included) from a
+    # hand-written filter that repeats the edge heights outward.
     z = np.random.default_rng(14).normal(0, 0.2, (NY, NX))
     t = derive(z, RES, NO_ROCKS, np.zeros(0), FOOT)
     smooth = _smooth_nearest(z, 2.0)
@@ -377,8 +388,9 @@ def test_ramp_and_roughness_add_onto_the_features() -> None:
 
 
 def test_without_random_relief_the_rocks_are_the_generators_first_draws() -> None:
-    """No hills, craters or noise (amplitude 0): nothing draws before the rocks, so they
-    are those of the scenario's Generator fresh from its seed."""
+    """Without random relief the rocks are the seeded Generator's first draws."""
+    # No hills, craters or noise (amplitude 0): nothing draws before the rocks, so they
+    # are those of the scenario's Generator fresh from its seed.
     from sim.kinds.rover.terrain import _rocks
 
     text = _text(", roughness: {amplitude: 0.0}").replace(
