@@ -494,3 +494,59 @@ def test_stair_gaps_look_past_the_tread_edge() -> None:
         assert out["gaps"][2 * k] == pytest.approx(pt[2] - gait.terrain_height(NP, s, pt[0]))
         want = pt[2] - gait.terrain_height(NP, s, pt[0] + ahead)
         assert out["gaps"][2 * k + 1] == pytest.approx(want)
+
+
+@pytest.mark.parametrize("case", ["slope_up_turn_left", "stairs_up_turn_right", "flat_turn_left"])
+def test_ground_force_is_the_mass_times_the_centre_of_mass_acceleration(setups, case) -> None:
+    """Newton for the whole robot: the normal and tangential ground force (RNEA) equal
+    M (a_com + g) resolved on the stance sole's plane, a_com from differences of the COM."""
+    cfg, s = setups[case]
+    P = np.array(_random_P(s, cfg, 23))
+    h = 1e-3
+    ts = np.array([0.02, 0.13, 0.29, 0.33, 0.47, 0.585])
+    ts = ts[np.all([np.abs(ts - k) > 2 * h for k in gait.knots(s, P[0])], axis=0)]
+    mid, lo, hi = (gait.evaluate_at(s, P, ts + dt) for dt in (0.0, -h, h))
+    F = s.model.mass * ((hi["com"] - 2 * mid["com"] + lo["com"]) / h**2 + [0, 0, 9.81])
+    n = s.stance.rotation[:, 2]
+    Pl = [np.float64(v) for v in P]
+    for t, f in zip(ts, F, strict=True):
+        seg = _seg_of(s, Pl, t)
+        ta, tb = gait.segment_span(s, P[0], seg)
+        out = gait.sample(NP, s, Pl, seg, np.float64((t - ta) / (tb - ta)))
+        assert float(out["fn"]) == pytest.approx(f @ n, abs=0.05)
+        assert float(out["ft"]) == pytest.approx(np.linalg.norm(f - (f @ n) * n), abs=0.05)
+        assert float(out["t"]) == pytest.approx(t)
+
+
+@pytest.mark.parametrize("case", ["slope_down_turn_right", "stairs_down_turn_left"])
+def test_the_joint_angles_put_the_feet_where_the_gait_says(setups, case) -> None:
+    """Forward kinematics of the IK's angles: the stance ankle ankle_height along the slope's
+    normal above the origin, the swing ankle above its sole; reach = hip-ankle distance."""
+    from sim.kinds.biped import dynamics as dy
+
+    cfg, s = setups[case]
+    P = _random_P(s, cfg, 24)
+    m = s.model
+    up = np.array([-math.sin(s.slope), 0.0, math.cos(s.slope)])
+    for t in (0.01, 0.2, 0.3, 0.41, 0.59):
+        seg = _seg_of(s, P, t)
+        q, reach = gait.joint_angles(NP, s, P, seg, t)
+        pel = _pel(s, P, t)
+        kin = dy.forward_kinematics(NP, m, pel.p, pel.R, q)
+        np.testing.assert_allclose(_vec(kin.p[6]), m.ankle_height * up, atol=1e-9)
+        sole, rot = _foot(s, P, t)
+        np.testing.assert_allclose(_vec(kin.p[12]), sole + m.ankle_height * rot[:, 2], atol=1e-9)
+        hip_l = _vec(pel.p) + _rz(float(pel.yaw)) @ np.asarray(m.links[1].offset, float)
+        hip_r = _vec(pel.p) + _rz(float(pel.yaw)) @ np.asarray(m.links[7].offset, float)
+        assert float(reach[0]) == pytest.approx(np.linalg.norm(hip_l - _vec(kin.p[6])))
+        assert float(reach[1]) == pytest.approx(np.linalg.norm(hip_r - _vec(kin.p[12])))
+        assert q[12] == s.lean and q[13] == 0.0
+
+
+def test_the_torso_lean_is_the_waist_pitch() -> None:
+    """gait.torso_lean is the waist pitch angle all through the step."""
+    cfg = _config(torso_lean=0.12)
+    s = gait.make_setup(cfg)
+    ev = gait.evaluate_at(s, np.array(_random_P(s, cfg, 25)), np.array([0.0, 0.2, 0.5]))
+    np.testing.assert_allclose(ev["q"][:, 12], 0.12)
+    np.testing.assert_allclose(ev["q"][:, 13], 0.0)
