@@ -550,3 +550,51 @@ def test_the_torso_lean_is_the_waist_pitch() -> None:
     ev = gait.evaluate_at(s, np.array(_random_P(s, cfg, 25)), np.array([0.0, 0.2, 0.5]))
     np.testing.assert_allclose(ev["q"][:, 12], 0.12)
     np.testing.assert_allclose(ev["q"][:, 13], 0.0)
+
+
+def _energy(s, P, seg: int, t: float, h: float = 1e-5) -> float:
+    """Kinetic + potential energy of the robot at t, link by link from forward kinematics
+    (link velocities by central differences of their COM positions and rotations)."""
+    from sim.kinds.biped import dynamics as dy
+
+    m = s.model
+
+    def frames(tt):
+        q, _ = gait.joint_angles(NP, s, P, seg, tt)
+        pel = gait.pelvis(NP, s, P, seg, tt)
+        kin = dy.forward_kinematics(NP, m, pel.p, pel.R, q)
+        R = [np.asarray(r, float) for r in kin.R]
+        c = [
+            _vec(p) + Ri @ np.asarray(link.com, float)
+            for p, Ri, link in zip(kin.p, R, m.links, strict=True)
+        ]
+        return R, c
+
+    (R0, c0), (Rm, cm), (Rp, cp) = frames(t), frames(t - h), frames(t + h)
+    energy = 0.0
+    for k, link in enumerate(m.links):
+        v = (cp[k] - cm[k]) / (2 * h)
+        W = (Rp[k] - Rm[k]) / (2 * h) @ R0[k].T  # skew(omega)
+        w_body = R0[k].T @ np.array([W[2, 1], W[0, 2], W[1, 0]])
+        energy += 0.5 * link.mass * v @ v + 0.5 * np.dot(link.inertia, w_body**2)
+        energy += link.mass * 9.81 * c0[k][2]
+    return energy
+
+
+@pytest.mark.parametrize("case", ["slope_up_turn_left", "stairs_down_turn_left"])
+def test_joint_power_is_the_rate_of_the_robots_energy(setups, case) -> None:
+    """The ground does no work on feet at rest, so sum tau qd = d/dt (kinetic + potential
+    energy) in every phase: the contact correction of the torques and its split between the
+    feet in double support add up to the ground's whole reaction."""
+    cfg, s = setups[case]
+    P = [np.float64(v) for v in _random_P(s, cfg, 26)]
+    h = 1e-3
+    k = gait.knots(s, P[0])
+    for seg, u in ((0, 0.35), (0, 0.7), (1, 0.4), (2, 0.6), (3, 0.3), (3, 0.8)):
+        ta, tb = k[seg], k[seg + 1]
+        out = gait.sample(NP, s, P, seg, np.float64(u))
+        t = float(out["t"])
+        power = float(np.dot(np.asarray(out["tau"], float), np.asarray(out["qd"], float)))
+        rate = (_energy(s, P, seg, t + h) - _energy(s, P, seg, t - h)) / (2 * h)
+        assert ta < t - h and t + h < tb
+        assert power == pytest.approx(rate, abs=0.02 + 1e-3 * abs(rate)), (seg, u)
