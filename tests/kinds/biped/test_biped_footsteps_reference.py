@@ -278,7 +278,11 @@ def test_arrival_time_on_flat_ground_is_the_distance_to_the_goal_disk() -> None:
     X, Y = np.meshgrid(np.arange(61) * 0.02, np.arange(41) * 0.02)
     want = np.hypot(X - 0.2, Y - 0.2) - 0.05
     free = ~g.obstacle & (want > 0.1) & (Y < 0.5)
-    np.testing.assert_allclose(np.ma.filled(T, np.nan)[free], want[free], atol=0.02)
+    np.testing.assert_allclose(np.ma.filled(T, np.nan)[free], want[free], atol=0.005)
+    # a source disk never smaller than 1.5 cells
+    tiny = SimpleNamespace(goal=(0.2, 0.2), speed=SpeedConfig(goal_radius=0.01))
+    T_tiny = fs.arrival_time(g, tiny, speed=np.ones(g.shape))
+    np.testing.assert_allclose(np.ma.filled(T_tiny, np.nan)[free], want[free] + 0.02, atol=0.005)
     assert np.ma.getmaskarray(T)[32, 12]
     # half the speed: twice the time
     slow = fs.arrival_time(g, cfg, speed=np.full(g.shape, 0.5))

@@ -75,6 +75,7 @@ def test_dataset_rows_take_each_points_terrain_and_best_feasible_step(tmp_path) 
         [_sol(6.0, p0=0.25)],
     )  # fmt: skip
     _point(sweep / "c", {"type": "flat"}, {"turn": 0.2, "step_length": 0.16}, [_sol(4.0, p0=0.35)])
+    _point(sweep / "g", {"type": "slope"}, {"turn": 0.0, "step_length": 0.3}, [_sol(2.0)])
     _point(sweep / "d", {"type": "flat"}, {"turn": 0.0, "step_length": 0.16}, [_sol(1.0, False)])
     _point(sweep / "e.partial", {"type": "flat"}, {"turn": 0.0, "step_length": 0.1}, [_sol(1.0)])
     _point(sweep / "f", {"type": "flat"}, {"turn": 0.0, "step_length": 0.1}, None)
@@ -82,11 +83,16 @@ def test_dataset_rows_take_each_points_terrain_and_best_feasible_step(tmp_path) 
     rows, left_out = learned.dataset_rows([sweep])
     feats = [tuple(r[k] for k in learned.FEATURES) for r in rows]
     # sorted by the features: slope first
-    assert feats == [(-0.1, 0.0, 0.0, 0.15), (0.0, 0.0, 0.2, 0.16), (0.0, 0.04, 0.0, 0.2)]
-    stairs = rows[2]
+    assert feats == [
+        (-0.1, 0.0, 0.0, 0.15),
+        (0.0, 0.0, 0.0, 0.3),  # a slope without its angle: level
+        (0.0, 0.0, 0.2, 0.16),
+        (0.0, 0.04, 0.0, 0.2),
+    ]
+    stairs = rows[3]
     assert stairs["dsp"] == 0.4 and stairs["work"] == 7.0 and stairs["stage"] == "ga"
     assert [stairs[n] for n in PARAM_NAMES[1:]] == [float(k) for k in range(1, 9)]
-    assert rows[0]["dsp"] == 0.25 and rows[1]["work"] == 4.0
+    assert rows[0]["dsp"] == 0.25 and rows[1]["work"] == 2.0 and rows[2]["work"] == 4.0
     assert sorted(left_out) == [
         f"{sweep / 'd'}: no feasible step",
         f"{sweep / 'e.partial'}: not completed",
@@ -214,6 +220,19 @@ def test_held_out_error_by_hand_on_a_constant_and_a_linear_target() -> None:
         "mae_over_std": 0.0,
     }
     assert errs["hip_x0"]["mae"] > 0 and errs["hip_x0"]["mae_over_std"] > 0
+
+
+def test_held_out_folds_are_shuffled_by_the_seed(synthetic) -> None:
+    """The same seed, the same folds and errors; another seed, other folds."""
+    small = learned.Dataset(synthetic.X[:30], synthetic.Y[:30], "s")
+    a = learned.held_out_errors(small, "svr", folds=3, seed=1)
+    assert a == learned.held_out_errors(small, "svr", folds=3, seed=1)
+    b = learned.held_out_errors(small, "svr", folds=3, seed=2)
+    assert a["work"]["mae"] != b["work"]["mae"]
+    # sorted rows in unshuffled folds would extrapolate (large errors); shuffled they do not
+    order = np.argsort(small.X[:, 3])
+    c = learned.held_out_errors(learned.Dataset(small.X[order], small.Y[order], "s"), "svr", 3, 1)
+    assert c["work"]["mae"] < 2 * a["work"]["mae"]
 
 
 def test_features_and_targets_are_standardised(synthetic) -> None:
