@@ -318,6 +318,10 @@ def test_descend_goes_west_down_the_arrival_time_to_the_goal() -> None:
     assert len(outside) > 20 and np.all(np.diff(along) < 0)
     short = fs._resample(np.array([[0.0, 0.0], [0.1, 0.0]]), 0.04)
     np.testing.assert_allclose(short, [[0, 0], [0.05, 0], [0.1, 0]])
+    # shorter than the spacing: its two ends
+    np.testing.assert_allclose(
+        fs._resample(np.array([[0, 0], [0.0, 0.03]]), 0.04), [[0, 0], [0, 0.03]]
+    )
 
 
 def test_descend_and_the_planner_say_why_they_fail() -> None:
@@ -394,3 +398,56 @@ def test_footsteps_step_over_a_crack_west_bound_and_never_into_it() -> None:
     crossing = [s for s in plan.steps if (s.stance[0] - 1.47) * (s.landing[0] - 1.47) < 0]
     assert len(crossing) == 1 and crossing[0].length > 0.2
     assert plan.rejected > 0
+
+
+def _flat_cfg(start, goal, footsteps: str):
+    return parse_scenario(
+        "name: t\nkind: biped_walk\nterrain: {size: [3.0, 2.0]}\n"
+        f"start: [{start[0]}, {start[1]}]\ngoal: [{goal[0]}, {goal[1]}]\nfootsteps: {footsteps}\n"
+    )
+
+
+@pytest.mark.parametrize(
+    ("footsteps", "lengths"),
+    [
+        # the last step shortened towards the goal, but by at most max_change
+        ("{goal_tol: 0.05}", [0.16, 0.16, 0.16, 0.16, 0.10]),
+        # the nominal length is the longest one
+        ("{goal_tol: 0.05, step_length: 0.2, max_step: 0.2}", [0.2, 0.2, 0.2, 0.14]),
+        # without max_change the shortest reaching step
+        ("{goal_tol: 0.05, max_change: 0.2}", [0.16, 0.16, 0.16, 0.16, 0.08]),
+    ],
+)
+def test_a_straight_walk_east_counted_by_hand(footsteps, lengths) -> None:
+    """Start (0.5, 1), goal (1.2, 1): feet alternate 2d apart, each landing one step ahead,
+    the walk stops at the first centre within goal_tol; nothing refused on flat ground."""
+    cfg = _flat_cfg((0.5, 1.0), (1.2, 1.0), footsteps)
+    g = walk_terrain.build(cfg)
+    path = np.column_stack([np.linspace(0.5, 1.2, 36), np.full(36, 1.0)])
+    plan = fs.plan_footsteps(g, cfg, path)
+    assert [s.length for s in plan.steps] == pytest.approx(lengths)
+    assert plan.start_pose == pytest.approx((0.5, 1.0 + D, 0.0, 0.0))
+    assert plan.rear == pytest.approx((0.5 - cfg.footsteps.step_length, 1.0 - D, 0.0, 0.0))
+    x = 0.5 + np.cumsum(lengths)
+    for k, s in enumerate(plan.steps):
+        y = 1.0 - D if k % 2 == 0 else 1.0 + D
+        assert s.landing == pytest.approx((x[k], y, 0.0, 0.0))
+        assert s.turn == 0.0 and s.rise == 0.0 and s.terrain == "flat"
+    assert plan.rejected == 0 and plan.notes == []
+    assert abs(x[-1] - 1.2) <= 0.05 < abs(x[-2] - 1.2)
+
+
+@pytest.mark.parametrize(("lookahead", "turn"), [(0.35, -0.2), (1.0, 0.0)])
+def test_the_first_step_aims_at_the_path_point_a_lookahead_ahead(lookahead, turn) -> None:
+    """A four-point bent path: the start heading points at its last point (fewer than six);
+    the first step turns towards the point `lookahead` along the path (clipped to max_turn),
+    the last point when the path is shorter."""
+    path = np.array([(0.5, 1.0), (0.7, 1.0), (0.75, 1.3), (0.8, 1.6)])
+    g = walk_terrain.build(_flat_cfg(path[0], path[-1], "{}"))
+    heading = math.atan2(0.6, 0.3)
+    cfg2 = _flat_cfg(path[0], path[-1], f"{{lookahead: {lookahead}, goal_tol: 0.62}}")
+    first = fs.plan_footsteps(g, cfg2, path).steps[0]
+    assert first.stance[3] == pytest.approx(heading)
+    assert first.turn == pytest.approx(turn)
+    if turn:  # towards (0.75, 1.3), 0.231 rad to the right, clipped
+        assert math.atan2(0.3, 0.25) - heading < -0.2
