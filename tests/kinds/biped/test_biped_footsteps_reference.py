@@ -84,11 +84,18 @@ def _wrap(a: float) -> float:
 
 
 @pytest.fixture(scope="module", params=list(PATHS))
-def planned(request):
+def bumpy(request):
     path = PATHS[request.param]()
     cfg = parse_scenario(_bumpy_yaml(path[0], path[-1], seed=7))
     ground = walk_terrain.build(cfg)
     assert np.ptp(ground.heights) > 0.03  # hills and hollows, not a plane
+    return cfg, ground, path
+
+
+@pytest.fixture
+def planned(bumpy):
+    """Planned in each test, so each test is seen to run the planner."""
+    cfg, ground, path = bumpy
     return cfg, ground, path, fs.plan_footsteps(ground, cfg, path)
 
 
@@ -451,3 +458,15 @@ def test_the_first_step_aims_at_the_path_point_a_lookahead_ahead(lookahead, turn
     assert first.turn == pytest.approx(turn)
     if turn:  # towards (0.75, 1.3), 0.231 rad to the right, clipped
         assert math.atan2(0.3, 0.25) - heading < -0.2
+
+
+def test_the_sole_grid_spans_the_sole() -> None:
+    """7 x 5 points from heel to toe and side to side, in the sole's own frame."""
+    U, V = fs._sole_grid(0.05, 0.1, 0.08)
+    assert U.shape == V.shape == (35,)
+    np.testing.assert_allclose(sorted(set(np.round(U, 12))), np.linspace(-0.05, 0.1, 7), atol=1e-12)
+    np.testing.assert_allclose(
+        sorted(set(np.round(V, 12))), np.linspace(-0.04, 0.04, 5), atol=1e-12
+    )
+    np.testing.assert_allclose(U[:7], np.linspace(-0.05, 0.1, 7))
+    np.testing.assert_allclose(V[:7], -0.04)

@@ -43,12 +43,14 @@ CASES = {
 
 
 @pytest.fixture(scope="module")
-def setups():
-    out = {}
-    for k, (terrain, turn) in CASES.items():
-        cfg = _config(terrain, turn)
-        out[k] = (cfg, gait.make_setup(cfg))
-    return out
+def configs():
+    return {k: _config(terrain, turn) for k, (terrain, turn) in CASES.items()}
+
+
+@pytest.fixture
+def setups(configs):
+    """Built in each test (1 ms each), so each test is seen to run make_setup."""
+    return {k: (cfg, gait.make_setup(cfg)) for k, cfg in configs.items()}
 
 
 def _random_P(setup, cfg, seed: int) -> list[float]:
