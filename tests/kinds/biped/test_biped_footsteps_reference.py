@@ -470,3 +470,86 @@ def test_the_sole_grid_spans_the_sole() -> None:
     )
     np.testing.assert_allclose(U[:7], np.linspace(-0.05, 0.1, 7))
     np.testing.assert_allclose(V[:7], -0.04)
+
+
+def _plain_cfg(start, goal, **footsteps):
+    """What plan_footsteps reads of a walk config, unvalidated (hand-built grids)."""
+    from sim.kinds.biped.config import Robot
+    from sim.kinds.biped.walk_config import FootstepConfig
+
+    return SimpleNamespace(
+        footsteps=FootstepConfig(**footsteps),
+        robot=Robot(),
+        gait=SimpleNamespace(foot_spacing=None),
+        start=start,
+        goal=goal,
+    )
+
+
+def test_on_a_slope_every_step_rises_by_the_plane_and_never_turns() -> None:
+    """A plane rising 10 % westwards (and 2 % northwards), a path west that bends: every step
+    is a slope step, its rise the plane's height difference, no turn (the gait turns on flat
+    ground only), its slope descriptor atan(rise / L)."""
+    ny, nx = 101, 151
+    X, Y = np.meshgrid(np.arange(nx) * 0.02, np.arange(ny) * 0.02)
+    g = _ground(0.1 * (3.0 - X) + 0.02 * Y, max_depth=1.0)  # no part is "deep"
+    s = np.linspace(0.0, 1.2, 61)
+    path = np.column_stack([2.5 - s, 0.8 + 0.3 * np.clip(s - 0.6, 0, None)])
+    cfg = _plain_cfg(tuple(path[0]), tuple(path[-1]))
+    plan = fs.plan_footsteps(g, cfg, path)
+    assert plan.path is path and len(plan.steps) > 4
+    for st in plan.steps:
+        (x0, y0, _, _), (x1, y1, z1, _) = st.stance, st.landing
+        assert st.terrain == "slope" and st.turn == 0.0
+        assert z1 == pytest.approx(0.1 * (3.0 - x1) + 0.02 * y1, abs=1e-9)
+        assert st.rise == pytest.approx(0.1 * (x0 - x1) + 0.02 * (y1 - y0), abs=1e-9)
+        assert st.descriptors == pytest.approx((math.atan2(st.rise, st.length), 0, 0, st.length))
+
+
+def test_a_start_at_the_goal_plans_no_step() -> None:
+    """Already within goal_tol: no step, the start pose is the first stance."""
+    g = _ground(np.zeros((60, 60)))
+    path = np.array([[0.5, 0.5], [0.6, 0.5]])
+    plan = fs.plan_footsteps(g, _plain_cfg((0.5, 0.5), (0.6, 0.5)), path)
+    assert plan.steps == [] and plan.start_pose == pytest.approx((0.5, 0.5 + D, 0.0, 0.0))
+
+
+def test_refused_footholds_are_counted_and_located(monkeypatch) -> None:
+    """plan.rejected counts every refused candidate; a walk with no foothold names the stance
+    it is stuck at."""
+    refusals = []
+    sole_ok = fs.sole_ok
+
+    def counting(*args):
+        why = sole_ok(*args)
+        refusals.extend([why] if why else [])
+        return why
+
+    monkeypatch.setattr(fs, "sole_ok", counting)
+    z = np.zeros((60, 120))
+    z[:, 57] = -0.3  # a crack one cell wide across the way: stepped over
+    g = _ground(z)
+    path = np.column_stack([np.linspace(0.5, 1.8, 66), np.full(66, 0.6)])
+    plan = fs.plan_footsteps(g, _plain_cfg((0.5, 0.6), (1.8, 0.6), max_step=0.3), path)
+    assert len(refusals) > 0 and plan.rejected == len(refusals)
+    z[:, 50:70] = -0.3  # 40 cm: too wide
+    with pytest.raises(fs.PlanningError) as err:
+        fs.plan_footsteps(_ground(z), _plain_cfg((0.5, 0.6), (1.8, 0.6), max_step=0.3), path)
+    msg = str(err.value)
+    x, y = (float(v) for v in msg.split("within reach of (")[1].split(")")[0].split(", "))
+    assert 0.8 < x < 1.0  # stuck before the trench at 1.0 m
+    assert y == pytest.approx(0.6 + D) or y == pytest.approx(0.6 - D)
+    assert "(lengths 0.08..0.30 m; " in msg
+
+
+def test_the_walk_stops_at_a_centre_exactly_goal_tol_away() -> None:
+    """Arrived means within goal_tol, the bound included."""
+    cfg = _flat_cfg((0.5, 1.0), (1.2, 1.0), "{goal_tol: 0.05}")
+    g = walk_terrain.build(cfg)
+    path = np.column_stack([np.linspace(0.5, 1.2, 36), np.full(36, 1.0)])
+    plan = fs.plan_footsteps(g, cfg, path)
+    x, y, _, yaw = plan.steps[2].landing  # a right foot: the centre is d to its left
+    centre = np.array([x, y]) + (-D) * np.array([math.sin(yaw), -math.cos(yaw)])
+    tol = float(np.linalg.norm(centre - np.asarray(cfg.goal, float)))
+    exact = cfg.model_copy(update={"footsteps": cfg.footsteps.model_copy(update={"goal_tol": tol})})
+    assert len(fs.plan_footsteps(g, exact, path).steps) == 3
