@@ -74,7 +74,10 @@ def test_dataset_rows_take_each_points_terrain_and_best_feasible_step(tmp_path) 
         sweep / "b", {"type": "slope", "angle": -0.1}, {"turn": 0.0, "step_length": 0.15},
         [_sol(6.0, p0=0.25)],
     )  # fmt: skip
-    _point(sweep / "c", {"type": "flat"}, {"turn": 0.2, "step_length": 0.16}, [_sol(4.0, p0=0.35)])
+    _point(  # an angle on flat ground is no slope
+        sweep / "c", {"type": "flat", "angle": 0.3}, {"turn": 0.2, "step_length": 0.16},
+        [_sol(4.0, p0=0.35)],
+    )  # fmt: skip
     _point(sweep / "g", {"type": "slope"}, {"turn": 0.0, "step_length": 0.3}, [_sol(2.0)])
     _point(sweep / "d", {"type": "flat"}, {"turn": 0.0, "step_length": 0.16}, [_sol(1.0, False)])
     _point(sweep / "e.partial", {"type": "flat"}, {"turn": 0.0, "step_length": 0.1}, [_sol(1.0)])
@@ -110,12 +113,13 @@ def test_dataset_file_round_trip_with_six_digits(tmp_path) -> None:
         for _ in range(2)
     ]
     rows[0] |= {"stair_height": 0.0123456789, "work": 12.3456789, "stage": "refined"}
-    rows[1] |= {"slope": -0.1, "stage": "ga"}
+    rows[1] |= {"slope": -0.1}  # the first row's columns make the header
     path = tmp_path / "g.csv"
     learned.write_dataset(path, rows)
     header, first = path.read_text().splitlines()[:2]
     assert header.split(",") == [*learned.FEATURES, *learned.TARGETS, "stage"]
     assert "0.0123457" in first and "12.3457" in first and first.endswith("refined")
+    assert path.read_text().splitlines()[2].endswith(",")  # no stage in the second row
     data = learned.read_dataset(path)
     assert data.X.shape == (2, 4) and data.Y.shape == (2, 10) and len(data) == 2
     np.testing.assert_allclose(data.X[:, 1], [0.0123457, 0.0])
@@ -338,3 +342,12 @@ def test_error_table_rows_by_target(synthetic) -> None:
         assert r["svr_mae_over_std"] == pytest.approx(svr[r["target"]]["mae_over_std"])
         assert r["mlp_mae_over_std"] == pytest.approx(mlp[r["target"]]["mae_over_std"])
     assert math.isfinite(rows[-1]["mlp_mae"])
+
+
+def test_a_solution_with_the_wrong_number_of_parameters_is_refused(tmp_path) -> None:
+    """P_vector must have the 9 parameters: a shorter one is an error, not a short row."""
+    bad = _sol(3.0)
+    bad["P_vector"] = bad["P_vector"][:8]
+    _point(tmp_path / "s" / "a", {"type": "flat"}, {"turn": 0.0, "step_length": 0.16}, [bad])
+    with pytest.raises(ValueError, match="zip"):
+        learned.dataset_rows([tmp_path / "s"])
