@@ -11,11 +11,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+# learned imports these lazily: imported here once, not again by every forked mutant run
+import sklearn.compose
+import sklearn.model_selection
+import sklearn.multioutput
+import sklearn.neural_network
+import sklearn.pipeline
+import sklearn.preprocessing
+import sklearn.svm  # noqa: F401
+import skops.io  # noqa: F401
 import yaml
 
 from sim.core.scenario import load_scenario, parse_scenario
 from sim.kinds.biped import learned
 from sim.kinds.biped.gait import PARAM_NAMES
+from sim.kinds.biped.problem import BipedProblem
 
 
 @pytest.fixture(autouse=True)
@@ -290,8 +301,6 @@ def test_a_stair_configs_warm_start_uses_its_stair_height(tmp_path) -> None:
     Y[:, 0] = 0.3 + 4 * X[:, 1] - 0.5 * X[:, 0]
     model = learned.train(learned.Dataset(X, Y, "stairs"), "svr")
     model.save(tmp_path / "m.skops")
-    from sim.kinds.biped.problem import BipedProblem
-
     for terrain, want in (
         ("{type: stairs, height: 0.05}", 0.3 + 4 * 0.05),
         ("{type: stairs, height: -0.04}", 0.3 - 4 * 0.04),
