@@ -553,3 +553,45 @@ def test_the_walk_stops_at_a_centre_exactly_goal_tol_away() -> None:
     tol = float(np.linalg.norm(centre - np.asarray(cfg.goal, float)))
     exact = cfg.model_copy(update={"footsteps": cfg.footsteps.model_copy(update={"goal_tol": tol})})
     assert len(fs.plan_footsteps(g, exact, path).steps) == 3
+
+
+@pytest.mark.parametrize(
+    ("start", "goal"),
+    [
+        ((0.2, 0.0), (0.02, 0.0)),  # west along the bottom row
+        ((0.0, 0.16), (0.2, 0.16)),  # east along the top row
+        ((0.0, 0.02), (0.0, 0.16)),  # north along the left column
+        ((0.22, 0.14), (0.22, 0.0)),  # south along the right column
+        ((0.2, 0.0), (0.04, 0.16)),  # diagonally north-west to the corner region
+    ],
+)
+def test_descend_walks_the_grid_edges_down_a_hand_made_arrival_time(start, goal) -> None:
+    """T = the distance to the goal (given, no fast marching): the path runs along the grid's
+    edge rows and columns (all 8 moves, none off the grid) to the goal."""
+    g = _ground(np.zeros((9, 12)))
+    X, Y = np.meshgrid(np.arange(12) * 0.02, np.arange(9) * 0.02)
+    T = np.ma.MaskedArray(np.hypot(X - goal[0], Y - goal[1]))
+    path = fs.descend(T, g, start, goal, 0.005)
+    np.testing.assert_allclose(path[0], start)
+    np.testing.assert_allclose(path[-1], goal)
+    u = np.subtract(goal, start) / np.linalg.norm(np.subtract(goal, start))
+    off = (path - start) @ np.array([-u[1], u[0]])
+    assert np.abs(off).max() < (0.021 if 0 not in u else 1e-12)
+
+
+def test_descend_goes_round_an_obstacle_and_locates_a_pit() -> None:
+    """A wall between start and goal: the path down the fast-marching time goes round it (it
+    does not stop early, nor cross it); a pit in T is reported where it is."""
+    z = np.zeros((50, 50))
+    z[20:24, 5:35] = -0.5  # a deep trench 8 cm wide, 60 cm long: an obstacle
+    g = _ground(z)
+    assert g.obstacle[21, 20]
+    start, goal = (0.41, 0.205), (0.4, 0.7)
+    cfg = SimpleNamespace(goal=goal, speed=SpeedConfig())
+    path = fs.descend(fs.arrival_time(g, cfg, speed=np.ones(g.shape)), g, start, goal, 0.08)
+    assert tuple(path[0]) == start
+    across = path[(path[:, 1] > 0.39) & (path[:, 1] < 0.47)]
+    assert len(across) > 0 and np.all(across[:, 0] > 0.68)  # round the wall's east end
+    pit = np.ma.MaskedArray(np.ones((30, 30)))
+    with pytest.raises(fs.PlanningError, match=r"pit at \(0\.20, 0\.30\)"):
+        fs.descend(pit, _ground(np.zeros((30, 30))), (0.2, 0.3), (0.5, 0.5), 0.05)
