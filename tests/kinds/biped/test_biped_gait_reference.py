@@ -600,3 +600,28 @@ def test_joint_power_is_the_rate_of_the_robots_energy(setups, case) -> None:
         rate = (_energy(s, P, seg, t + h) - _energy(s, P, seg, t - h)) / (2 * h)
         assert ta < t - h and t + h < tb
         assert power == pytest.approx(rate, abs=0.02 + 1e-3 * abs(rate)), (seg, u)
+
+
+def test_a_population_is_laid_out_row_by_row() -> None:
+    """evaluate(X)'s rows are the rows' own steps (the SSP gaps too, finite, each the least
+    corner gap of its sample); a degenerate row (no double support) warns of nothing."""
+    import warnings
+
+    cfg = _config(turn=0.0)
+    s = gait.make_setup(cfg)
+    X = np.array([_random_P(s, cfg, k) for k in (30, 31, 32)])
+    ev = gait.evaluate(s, X, (3, 4, 4, 3))
+    assert ev.gap.shape == (3, 8) and np.all(np.isfinite(ev.gap))
+    for i in range(3):
+        one = gait.evaluate(s, X[i], (3, 4, 4, 3))
+        np.testing.assert_allclose(one.gap[0], ev.gap[i])
+        np.testing.assert_allclose(one.q[0], ev.q[i])
+        P = [np.float64(v) for v in X[i]]
+        mid = gait.sample(NP, s, P, 2, np.float64(gait.segment_points(4)[1]))
+        assert ev.gap[i, 5] == pytest.approx(float(mid["gap"]))
+    flat = X[:1].copy()
+    flat[0, 0] = 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        gait.evaluate(s, flat, (3, 4, 4, 3))
+        gait.evaluate_at(s, flat[0], np.array([0.0, 0.3]))
