@@ -625,3 +625,21 @@ def test_a_population_is_laid_out_row_by_row() -> None:
         warnings.simplefilter("error")
         gait.evaluate(s, flat, (3, 4, 4, 3))
         gait.evaluate_at(s, flat[0], np.array([0.0, 0.3]))
+
+
+def test_evaluate_at_clamps_times_and_starts_each_phase_at_its_knot() -> None:
+    """Times outside [0, T] are the step's ends; a knot time belongs to the phase it starts
+    (td1: single support, td2: the second double support)."""
+    cfg = _config("terrain: {type: slope, angle: 0.08}\n")
+    s = gait.make_setup(cfg)
+    x = np.array(_random_P(s, cfg, 33))
+    out = gait.evaluate_at(s, x, np.array([-0.2, s.T + 0.3]))
+    ends = gait.evaluate_at(s, x, np.array([0.0, s.T]))
+    for key in ("q", "qd", "tau", "pelvis", "stance_share"):
+        np.testing.assert_allclose(out[key], ends[key], err_msg=key)
+    _, td1, _, td2, _ = gait.knots(s, x[0])
+    at = gait.evaluate_at(s, x, np.array([td1, td2]))
+    P = [np.float64(v) for v in x]
+    for row, seg in ((0, 1), (1, 3)):
+        ref = gait.sample(NP, s, P, seg, np.float64(0.0))
+        np.testing.assert_allclose(at["tau"][row], np.asarray(ref["tau"], float), atol=1e-9)
