@@ -373,12 +373,20 @@ def test_sole_ok_by_hand() -> None:
     # facing west the toes reach x - 0.12
     assert fs.sole_ok(tilted, foot, (0.1, 0.5, 0.0, math.pi), 0.005) == "off the terrain"
     assert fs.sole_ok(tilted, foot, (0.15, 0.5, 0.0, math.pi), 0.005) == ""
+    # facing north the toes reach y + 0.12, the heel y - 0.06
+    assert fs.sole_ok(tilted, foot, (0.5, 0.9, 0.0, math.pi / 2), 0.005) == "off the terrain"
+    assert fs.sole_ok(tilted, foot, (0.5, 0.07, 0.0, math.pi / 2), 0.005) == ""
+    # touching the terrain's edges is on it
+    assert fs.sole_ok(tilted, foot, (0.06, 0.5, 0.0, 0.0), 0.005) == ""
+    assert fs.sole_ok(tilted, foot, (0.88, 0.5, 0.0, 0.0), 0.005) == ""
+    assert fs.sole_ok(tilted, foot, (0.5, 0.95, 0.0, 0.0), 0.005) == ""
     z = np.zeros((ny, nx))
     z[:, 30] = 0.01  # a 1 cm ridge one cell wide
     ridge = _ground(z)
     assert fs.sole_ok(ridge, foot, (0.6, 0.5, 0.0, 0.0), 0.02) == ""
     why = fs.sole_ok(ridge, foot, (0.6, 0.5, 0.0, 0.0), 0.005)
     assert why.startswith("ground ") and why.endswith("mm off the sole's plane")
+    assert 1 <= int(why.split()[1]) <= 10  # of a 1 cm ridge
     assert fs.sole_ok(ridge, foot, (0.3, 0.5, 0.0, 0.0), 0.005) == ""
     z[20:31, 20:31] = -0.5
     pit = _ground(z)
