@@ -360,3 +360,22 @@ def test_a_solution_with_the_wrong_number_of_parameters_is_refused(tmp_path) -> 
     _point(tmp_path / "s" / "a", {"type": "flat"}, {"turn": 0.0, "step_length": 0.16}, [bad])
     with pytest.raises(ValueError, match="zip"):
         learned.dataset_rows([tmp_path / "s"])
+
+
+def test_held_out_defaults_folds_and_small_spreads() -> None:
+    """Defaults: 5 folds, seed 0; the fold count matters; a target spread under 1 still
+    divides its MAE."""
+    d = _synthetic(24, 11)
+    Y = d.Y.copy()
+    Y[:, 0] *= 0.01  # a spread well under 1
+    d = learned.Dataset(d.X, Y, "s")
+    base = learned.held_out_errors(d, "svr")
+    assert base == learned.held_out_errors(d, "svr", folds=5, seed=0)
+    assert base != learned.held_out_errors(d, "svr", folds=3, seed=0)
+    assert base["dsp"]["mae_over_std"] == pytest.approx(base["dsp"]["mae"] / Y[:, 0].std())
+    assert learned.make_model("mlp").regressor.named_steps["mlp"].random_state == 0
+    small = learned.Dataset(d.X[:12], d.Y[:12], "s")
+    np.testing.assert_array_equal(
+        learned.train(small, "mlp").predict(small.X),
+        learned.train(small, "mlp", seed=0).predict(small.X),
+    )
