@@ -32,8 +32,9 @@ import os
 import shutil
 import socket
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Generator, Iterable
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -306,17 +307,52 @@ OnRow = Callable[[dict[str, Any], int, int], None]
 
 
 def _local(jobs: list[PointJob], workers: int) -> Iterable[dict[str, Any]]:
+    """Rows of the jobs, in-process (`workers <= 1`) or from a pool of spawned processes.
+
+    A process that dies (os._exit, SIGKILL, out of memory) breaks the whole pool: every
+    unfinished point fails with BrokenProcessPool, not just the one that killed it. Those
+    points are run again: the ones that had started (their `.partial` folder exists) or that
+    broke a pool twice each alone in a pool of one (if that breaks, it was this point: a
+    failed row), the others together in a fresh pool."""
     if workers <= 1:
         for job in jobs:
             yield run_point(job)
         return
+    strikes: dict[int, int] = {}
+    todo = list(jobs)
+    while todo:
+        alone = [j for j in todo if strikes.get(j.index, 0) > (0 if _started(j) else 1)]
+        for job in alone:
+            yield from _pool_round([job], 1, alone=True)
+        rest = [j for j in todo if j not in alone]
+        todo = []
+        if rest:
+            todo = yield from _pool_round(rest, workers, alone=False)
+            for job in todo:
+                strikes[job.index] = strikes.get(job.index, 0) + 1
+
+
+def _started(job: PointJob) -> bool:
+    return Path(job.run_dir + ".partial").exists()
+
+
+def _pool_round(
+    jobs: list[PointJob], workers: int, *, alone: bool
+) -> Generator[dict[str, Any], None, list[PointJob]]:
+    """Rows of the jobs from one pool; returns the jobs a broken pool left unfinished (none
+    when `alone`: then a broken pool is that job's failed row)."""
     pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
     futures = {pool.submit(run_point, job): job for job in jobs}
+    broken: list[PointJob] = []
     try:
         for fut in as_completed(futures):
-            yield _collect(fut, futures[fut])
+            if not alone and isinstance(fut.exception(), BrokenProcessPool):
+                broken.append(futures[fut])
+            else:
+                yield _collect(fut, futures[fut])
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+    return sorted(broken, key=lambda j: j.index)
 
 
 def _dask(jobs: list[PointJob], address: str) -> Iterable[dict[str, Any]]:
