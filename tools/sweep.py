@@ -184,7 +184,9 @@ def run_point(job: PointJob) -> dict[str, Any]:
     row |= _best(result, senses)
     row["feasible"] = any(s.get("feasible") for s in sols)
     row["solutions"] = len(sols)
-    verified = [s["verification"].get("passed") for s in sols if s.get("verification")]
+    # the simulations' verdicts (a kind's check without one, e.g. a measurement, gives none)
+    verdicts = [(s.get("verification") or {}).get("passed") for s in sols]
+    verified = [v for v in verdicts if v is not None]
     row["passed"] = (all(v is True for v in verified)) if verified else None
     row["result_hash"] = result_hash(result)
     row |= _timing(t0, c0, result.get("timing", {}))
@@ -280,14 +282,15 @@ def plan_sweep(
     found.write_text(json.dumps(manifest, indent=1, default=str) + "\n")
     width = max(4, len(str(len(points) - 1)))
     jobs, done = [], {}
+    base, scenario_dir = sweep_dir.resolve(), str(scenario.resolve().parent)
     for i, params in enumerate(points):
-        run_dir = (sweep_dir / f"p{i:0{width}d}").resolve()
+        run_dir = base / f"p{i:0{width}d}"
         job = PointJob(
             index=i,
             params=params,
             scenario_text=text,
             scenario_file=str(scenario),
-            scenario_dir=str(scenario.resolve().parent),
+            scenario_dir=scenario_dir,
             overrides=tuple(overrides + overrides_of(params)),
             run_dir=str(run_dir),
             mcap=mcap,
