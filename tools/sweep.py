@@ -148,7 +148,8 @@ def _best(result: dict[str, Any], senses: dict[str, str]) -> dict[str, Any]:
 
 def run_point(job: PointJob) -> dict[str, Any]:
     """Run one point into `job.run_dir` and return its row; never raises for a bad point (the
-    row carries status and error). Safe to call in any process: imports happen here."""
+    row carries status and error). A point run before gives its stored row (run again only
+    if its folder has none). Safe to call in any process: imports happen here."""
     from sim.core.scenario import ScenarioError, parse_scenario
     from tools.runner import RunOptions, run_config
 
@@ -157,6 +158,8 @@ def run_point(job: PointJob) -> dict[str, Any]:
     row |= {"status": "ok", "error": None, "feasible": None, "solutions": None}
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     run_dir = Path(job.run_dir)
+    if (run_dir / ROW_FILE).is_file():  # run already: Dask runs a point again whose worker
+        return json.loads((run_dir / ROW_FILE).read_text())  # died holding its row
     partial = run_dir.with_name(run_dir.name + ".partial")
     try:
         config = parse_scenario(
@@ -166,6 +169,8 @@ def run_point(job: PointJob) -> dict[str, Any]:
         return row | {"status": "invalid", "error": str(exc)} | _timing(t0, c0, {})
     if partial.exists():  # an interrupted or failed try: run it again
         shutil.rmtree(partial)
+    if run_dir.exists():  # completed but its row never written: run again
+        shutil.rmtree(run_dir)
     options = RunOptions(out=run_dir, mcap=job.mcap, rerun=job.rerun, plots=job.plots)
     try:
         outcome = run_config(config, options)

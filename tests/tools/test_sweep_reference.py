@@ -383,3 +383,21 @@ def test_sweep_hash_tells_scenarios_overrides_and_points_apart():
         sw.sweep_hash("a: 1", ["x=1"], [{"p": 1}, {"p": 2}]),
     }
     assert base not in others and len(others) == 4
+
+
+def test_a_point_run_twice_gives_its_stored_row_and_a_rowless_folder_is_run_again(probe, tmp_path):
+    """run_point again (a Dask task recomputed after its worker died): the first row, the
+    folder untouched; a completed folder without its row: run again, not FileExistsError."""
+    plan = _plan(tmp_path / "s", [{"scale": 2}])
+    job = plan.jobs[0]
+    first = sw.run_point(job)
+    result = Path(job.run_dir) / "result.json"
+    mtime = result.stat().st_mtime_ns
+    assert sw.run_point(job) == first
+    assert result.stat().st_mtime_ns == mtime
+    (Path(job.run_dir) / sw.ROW_FILE).unlink()
+    again = sw.run_point(job)
+    assert again["status"] == "ok" and (again["best.up"], again["best.down"]) == (6.0, 1.0)
+    assert again["result_hash"] == first["result_hash"]
+    assert result.stat().st_mtime_ns != mtime
+    assert json.loads((Path(job.run_dir) / sw.ROW_FILE).read_text()) == again
