@@ -50,6 +50,9 @@ TIMING_PREFIX = "time."
 TIMING_COLUMNS = ("worker",)
 #: topic of the finished points over Zenoh: cosim/<sweep_id>/sweep/point
 ZENOH_TOPIC = "/sweep/point"
+#: how local pool workers start: "spawn", a fresh interpreter (no locks or threads of this
+#: process carried over); tests that have everything imported may fork
+POOL_START = "spawn"
 
 
 class SweepError(ValueError):
@@ -58,10 +61,13 @@ class SweepError(ValueError):
 
 # -- the points --------------------------------------------------------------------------
 def _value(text: str, option: str) -> Any:
+    """A --grid value read as YAML, kept as JSON data (a date as its text): rows, the
+    manifest and the table hold it as written."""
     try:
-        return yaml.safe_load(text)
+        value = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise SweepError(f"{option}: {text!r} is not a YAML value ({exc})") from None
+    return json.loads(json.dumps(value, default=str))
 
 
 def parse_grid(text: str) -> tuple[str, list[Any]]:
@@ -349,7 +355,7 @@ def _pool_round(
 ) -> Generator[dict[str, Any], None, list[PointJob]]:
     """Rows of the jobs from one pool; returns the jobs a broken pool left unfinished (none
     when `alone`: then a broken pool is that job's failed row)."""
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context(POOL_START))
     futures = {pool.submit(run_point, job): job for job in jobs}
     broken: list[PointJob] = []
     try:

@@ -7,6 +7,9 @@ from __future__ import annotations
 import hashlib
 import importlib
 import json
+import os
+import socket
+import time
 from concurrent.futures import Future
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
@@ -95,9 +98,9 @@ def test_probe_rows_have_the_hand_worked_best_values_and_match_their_result_json
         digest = hashlib.sha256(json.dumps(kept, sort_keys=True).encode()).hexdigest()[:16]
         assert row["result_hash"] == digest
         for k, v in result["timing"].items():
-            assert row[f"time.{k}"] == pytest.approx(v)
+            assert row[f"time.{k}"] == pytest.approx(v) and type(row[f"time.{k}"]) is float
         assert row["time.wall_s"] >= row["time.ga_s"] > 0 and row["time.cpu_s"] > 0
-        assert json.loads((tmp_path / "s" / row["folder"] / sw.ROW_FILE).read_text()) == row
+        assert json.loads((tmp_path / "s" / row["folder"] / "sweep_row.json").read_text()) == row
     # the table on disk: the same numbers, the parameters as given
     df = pd.read_parquet(tmp_path / "s" / "sweep.parquet")
     assert list(df["scale"]) == [2, 2, 2, 0.5, 0.5, 0.5, 3, 3, 3]
@@ -123,15 +126,16 @@ def test_no_feasible_solution_gives_no_best_and_verdicts_give_passed(probe, tmp_
         {"verify.solutions": 2, "verdict": "pass"},
         {"verify.solutions": 2, "verdict": "fail"},
         {"verify.solutions": 2, "verdict": "none"},
+        {"verify.solutions": 2, "verdict": "first"},
     ]
     rows = sw.run_sweep(_plan(tmp_path / "s", points))
-    assert [r["status"] for r in rows] == ["ok"] * 4
+    assert [r["status"] for r in rows] == ["ok"] * 5
     assert rows[0]["best.up"] is None and rows[0]["best.down"] is None
     assert rows[0]["feasible"] is False and rows[0]["solutions"] == 5
-    assert [r["passed"] for r in rows] == [None, True, False, None]
-    assert [r["best.up"] for r in rows[1:]] == [3.0, 3.0, 3.0]
+    assert [r["passed"] for r in rows] == [None, True, False, None, False]  # one fails: False
+    assert [r["best.up"] for r in rows[1:]] == [3.0, 3.0, 3.0, 3.0]
     df = sw.table(rows)
-    assert df["best.up"].isna().tolist() == [True, False, False, False]
+    assert df["best.up"].isna().tolist() == [True, False, False, False, False]
 
 
 def test_failed_and_invalid_points_are_rows_and_run_again_on_resume(probe, tmp_path):
@@ -195,7 +199,7 @@ def test_a_completed_folder_without_its_row_and_a_stale_partial_run_again(probe,
     assert (tmp_path / "s" / "p0001" / sw.ROW_FILE).is_file()
 
 
-def test_plan_refuses_bad_folders_and_names_its_own(probe, tmp_path):
+def test_plan_refuses_bad_folders_and_names_its_own(probe, tmp_path, monkeypatch):
     """No points, a foreign folder, another sweep, a scenario invalid everywhere: refused."""
     with pytest.raises(sw.SweepError, match="no points"):
         _plan(tmp_path / "none", [])
@@ -218,6 +222,9 @@ def test_plan_refuses_bad_folders_and_names_its_own(probe, tmp_path):
     plan = _plan(tmp_path / "mixed", [{"scale": -1}, {"name": "other"}])
     assert plan.sweep_id.startswith("other-sweep-")
     # no --out: runs/<name>-sweep-<hash>, the same for the same command
+    monkeypatch.chdir(tmp_path)
+    here = sw.plan_sweep(PROBE, [{"scale": 1}])
+    assert here.sweep_dir == Path("runs") / here.sweep_id and (tmp_path / "runs").is_dir()
     a = sw.plan_sweep(PROBE, [{"scale": 1}], runs_dir=tmp_path / "runs")
     b = sw.plan_sweep(PROBE, [{"scale": 1}], runs_dir=tmp_path / "runs")
     c = sw.plan_sweep(PROBE, [{"scale": 1}], overrides=["limit=1"], runs_dir=tmp_path / "runs")
@@ -252,7 +259,9 @@ def test_jobs_carry_the_points_overrides_and_options(probe, tmp_path):
     assert job.scenario_text == PROBE.read_text() and job.scenario_file == str(PROBE)
     assert job.scenario_dir == str(PROBE.parent)
     assert [j.index for j in plan.todo] == [0, 1, 2, 3]
-    wide = sw.plan_sweep(PROBE, [{"scale": 1}] * 10001, out=tmp_path / "w")
+    wide = sw.plan_sweep(PROBE, [{"scale": 1}] * 10001, out=tmp_path / "w" / "deep")
+    assert (wide.jobs[0].mcap, wide.jobs[0].rerun, wide.jobs[0].plots) == (True, False, True)
+    assert wide.sweep_dir == tmp_path / "w" / "deep" and (wide.sweep_dir / "sweep.json").is_file()
     assert Path(wide.jobs[0].run_dir).name == "p00000"
     assert Path(wide.jobs[-1].run_dir).name == "p10000"
     row = sw.run_point(sw.PointJob(**(vars(job) | {"rerun": False})))
@@ -288,6 +297,27 @@ def test_grid_and_range_parsing_against_the_values_written():
     ]
 
 
+def test_bad_arguments_are_named_in_the_message():
+    """The errors say which argument is wrong and what was expected."""
+    cases = [
+        (lambda: sw.parse_grid("a"), "--grid a: expected a.b=v1,v2,..."),
+        (lambda: sw.parse_grid("a= , "), "--grid a= , : no values"),
+        (lambda: sw.parse_range("a=2:1"), "--range a=2:1: expected a.b=lo:hi with lo < hi"),
+        (lambda: sw.grid_points([("a", [1]), ("a", [2])]), "a parameter is given twice"),
+        (lambda: sw.random_points(1, [("a", 0, 1), ("a", 0, 1)], 0), "a parameter is given twice"),
+    ]
+    for call, message in cases:
+        with pytest.raises(sw.SweepError) as info:
+            call()
+        assert str(info.value) == message
+    with pytest.raises(sw.SweepError) as info:
+        sw.parse_grid("a=1,{")
+    assert str(info.value).startswith("--grid a=1,{: '{' is not a YAML value (")
+    assert sw.parse_grid("a=b=c") == ("a", ["b=c"])  # the first '=' ends the name
+    with pytest.raises(sw.SweepError):
+        sw.parse_range("a==0:1")
+
+
 def test_random_points_fill_the_box_reproducibly():
     """n points, uniform in each range (mean and spread), same seed same points."""
     ranges = [("a", 0.0, 1.0), ("b", -4.0, -2.0), ("c", 10.0, 10.5)]
@@ -314,19 +344,22 @@ def test_table_orders_columns_and_turns_mixed_columns_into_text(tmp_path):
         {"point": 1, "folder": "p1", "v": "bad", "status": "invalid", "worker": "h:2"},
         {"point": 0, "folder": "p0", "v": 0.5, "status": "ok", "time.b": 2.0, "best.f": 1.5},
         {"point": 2, "folder": "p2", "v": 2, "status": "ok", "time.a": 1.0, "skipped": True},
+        {"point": 3, "folder": "p3", "v": None, "status": "failed"},
     ]
     df = sw.table(rows)
     kept = ["point", "folder", "v", "status", "best.f"]
     assert list(df.columns) == [*kept, "time.a", "time.b", "worker"]
-    assert list(df["point"]) == [0, 1, 2]
-    assert list(df["v"]) == ["0.5", "bad", "2"]
+    assert list(df["point"]) == [0, 1, 2, 3]
+    assert list(df["v"][:3]) == ["0.5", "bad", "2"] and pd.isna(df["v"][3])  # not "None"
     numbers = sw.table([{"point": 0, "v": 1, "w": True}, {"point": 1, "v": 0.5, "w": None}])
     assert list(numbers["v"]) == [1.0, 0.5] and numbers["w"].iloc[1] is None
     assert list(sw.without_timing(df).columns) == kept
     sw.write_table(tmp_path, rows)
     back = pd.read_parquet(tmp_path / "sweep.parquet")
     pd.testing.assert_frame_equal(back, df)
-    assert list(pd.read_csv(tmp_path / "sweep.csv")["v"]) == ["0.5", "bad", "2"]
+    csv = pd.read_csv(tmp_path / "sweep.csv", keep_default_na=False)
+    assert list(csv.columns) == list(df.columns)
+    assert list(csv["v"]) == ["0.5", "bad", "2", ""]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["sweep.csv", "sweep.parquet"]
     sw.write_table(tmp_path / "nothing", [])  # no rows: nothing written (no folder needed)
 
@@ -383,6 +416,9 @@ def test_sweep_hash_tells_scenarios_overrides_and_points_apart():
         sw.sweep_hash("a: 1", ["x=1"], [{"p": 1}, {"p": 2}]),
     }
     assert base not in others and len(others) == 4
+    assert sw.sweep_hash("", [], [{"a": 1, "b": 2}]) == sw.sweep_hash("", [], [{"b": 2, "a": 1}])
+    dated = sw.parse_grid("d=2024-01-02")[1]  # YAML reads a date: hashed as its text
+    assert sw.sweep_hash("", [], [{"d": dated[0]}]) == sw.sweep_hash("", [], [{"d": "2024-01-02"}])
 
 
 def test_a_point_run_twice_gives_its_stored_row_and_a_rowless_folder_is_run_again(probe, tmp_path):
@@ -401,3 +437,113 @@ def test_a_point_run_twice_gives_its_stored_row_and_a_rowless_folder_is_run_agai
     assert again["result_hash"] == first["result_hash"]
     assert result.stat().st_mtime_ns != mtime
     assert json.loads((Path(job.run_dir) / sw.ROW_FILE).read_text()) == again
+
+
+@pytest.fixture
+def forked(monkeypatch):
+    """Pool workers forked from this process, which has everything imported: a real process
+    pool that starts in a fraction of a second (`cosim sweep` spawns them)."""
+    monkeypatch.setattr(sw, "POOL_START", "fork")
+
+
+def test_a_local_pool_gives_the_in_process_table(probe, forked, tmp_path):
+    """workers=2: points in other processes, the same table as one by one in this one."""
+    points = [{"scale": s} for s in (1, 2, 3, 4)]
+    pool = sw.run_sweep(_plan(tmp_path / "pool", points), workers=2)
+    here = sw.run_sweep(_plan(tmp_path / "here", points), workers=1)
+    assert [r["best.up"] for r in pool] == [3.0, 6.0, 9.0, 12.0]
+    assert [r["best.down"] for r in pool] == [0.5, 1.0, 1.5, 2.0]
+    me = f":{os.getpid()}"
+    assert all(r["worker"].endswith(me) for r in here)
+    assert not any(r["worker"].endswith(me) for r in pool)
+    assert len({r["worker"] for r in pool}) <= 2  # one pool of two, not a process a point
+    pd.testing.assert_frame_equal(
+        sw.without_timing(sw.table(pool)), sw.without_timing(sw.table(here))
+    )
+
+
+def test_a_point_that_kills_its_pool_worker_is_the_only_failed_row(probe, forked, tmp_path):
+    """os._exit in the evaluation (run folder started) or while the kind is made (none yet):
+    those points fail, naming the dead worker; every other point is ok."""
+    points = [{"scale": s} for s in (1, 2, 3, 4, 5, 6)]
+    points[1] = {"scale": 2, "crash": "exit"}
+    points[4] = {"scale": 5, "crash": "exit_early"}
+    rows = sw.run_sweep(_plan(tmp_path / "s", points), workers=2)
+    assert [r["status"] for r in rows] == ["ok", "failed", "ok", "ok", "failed", "ok"]
+    for i in (1, 4):
+        assert rows[i]["error"] == (
+            "worker: BrokenProcessPool: A process in the process pool was terminated "
+            "abruptly while the future was running or pending."
+        )
+        assert set(rows[i]) == {"point", "folder", "scale", "crash", "status", "error"}
+    assert [rows[i]["best.up"] for i in (0, 2, 3, 5)] == [3.0, 9.0, 12.0, 18.0]
+    names = sorted(p.name for p in (tmp_path / "s").iterdir() if p.is_dir())
+    assert names == ["p0000", "p0001.partial", "p0002", "p0003", "p0005"]
+
+
+def test_dask_gives_the_in_process_table(probe, tmp_path):
+    """A Dask cluster (in this process, worker threads): the in-process table, hand values."""
+    from dask.distributed import LocalCluster
+
+    points = [{"scale": 2}, {"scale": 0.5, "limit": 1.5}, {"crash": "raise"}, {"scale": -1}]
+    here = sw.run_sweep(_plan(tmp_path / "here", points))
+    with LocalCluster(
+        n_workers=1, threads_per_worker=2, processes=False, dashboard_address=":0"
+    ) as cluster:
+        seen: list[int] = []
+        rows = sw.run_sweep(
+            _plan(tmp_path / "dask", points),
+            dask=cluster.scheduler_address,
+            on_row=lambda row, done, total: seen.append(row["point"]),
+        )
+    assert sorted(seen) == [0, 1, 2, 3]
+    assert all(r["worker"].endswith(f":{os.getpid()}") for r in rows)  # this cluster's
+    assert [r["status"] for r in rows] == ["ok", "ok", "failed", "invalid"]
+    assert (rows[0]["best.up"], rows[0]["best.down"]) == (6.0, 1.0)
+    assert (rows[1]["best.up"], rows[1]["best.down"]) == (0.5, 0.25)
+    pd.testing.assert_frame_equal(
+        sw.without_timing(sw.table(rows)), sw.without_timing(sw.table(here))
+    )
+
+
+def test_names_others_rely_on():
+    """The row file, the manifest and the Zenoh topic are read by other programs."""
+    assert (sw.ROW_FILE, sw.MANIFEST, sw.ZENOH_TOPIC) == (
+        "sweep_row.json",
+        "sweep.json",
+        "/sweep/point",
+    )
+    assert (sw.TIMING_PREFIX, sw.TIMING_COLUMNS, sw.POOL_START) == ("time.", ("worker",), "spawn")
+
+
+def test_a_ctrl_c_in_a_point_stops_the_sweep_and_the_times_are_its_own(probe, tmp_path):
+    """KeyboardInterrupt in a point is not a failed row: it stops the sweep. A row's
+    wall and CPU times lie within the time its run took, on this host and process."""
+    plan = _plan(tmp_path / "s", [{"crash": "interrupt"}, {"scale": 2}])
+    with pytest.raises(KeyboardInterrupt):
+        sw.run_point(plan.jobs[0])
+    t0, c0 = time.perf_counter(), time.process_time()
+    row = sw.run_point(plan.jobs[1])
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    assert 0 < row["time.wall_s"] <= wall and 0 < row["time.cpu_s"] <= cpu
+    assert row["worker"] == f"{socket.gethostname()}:{os.getpid()}"
+    t0, c0 = time.perf_counter(), time.process_time()
+    bad_job = vars(plan.jobs[1]) | {"overrides": ("scale=-1",), "run_dir": str(tmp_path / "b")}
+    bad = sw.run_point(sw.PointJob(**bad_job))
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    assert bad["status"] == "invalid"
+    assert 0 < bad["time.wall_s"] <= wall and 0 < bad["time.cpu_s"] <= cpu
+
+
+def test_a_grid_value_json_has_not_is_kept_as_its_text(probe, tmp_path):
+    """A YAML date in --grid (description=2024-01-02): its text, in the override, the row,
+    the manifest and the table."""
+    points = sw.grid_points([sw.parse_grid("description=2024-01-02,2024-01-03")])
+    assert points == [{"description": "2024-01-02"}, {"description": "2024-01-03"}]
+    assert sw.overrides_of(points[0]) == ['description="2024-01-02"']
+    rows = sw.run_sweep(_plan(tmp_path / "s", points))
+    manifest = json.loads((tmp_path / "s" / "sweep.json").read_text())
+    assert manifest["points"] == points
+    assert [r["status"] for r in rows] == ["ok", "ok"] and rows[0]["best.up"] == 3.0
+    df = pd.read_parquet(tmp_path / "s" / "sweep.parquet")
+    assert list(df["description"]) == ["2024-01-02", "2024-01-03"]
