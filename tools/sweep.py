@@ -32,7 +32,7 @@ import os
 import shutil
 import socket
 import time
-from collections.abc import Callable, Generator, Iterable
+from collections.abc import Callable, Generator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
@@ -320,7 +320,7 @@ def plan_sweep(
 OnRow = Callable[[dict[str, Any], int, int], None]
 
 
-def _local(jobs: list[PointJob], workers: int) -> Iterable[dict[str, Any]]:
+def _local(jobs: list[PointJob], workers: int) -> Generator[dict[str, Any], None, None]:
     """Rows of the jobs, in-process (`workers <= 1`) or from a pool of spawned processes.
 
     A process that dies (os._exit, SIGKILL, out of memory) breaks the whole pool: every
@@ -369,7 +369,7 @@ def _pool_round(
     return sorted(broken, key=lambda j: j.index)
 
 
-def _dask(jobs: list[PointJob], address: str) -> Iterable[dict[str, Any]]:
+def _dask(jobs: list[PointJob], address: str) -> Generator[dict[str, Any], None, None]:
     from dask.distributed import Client
     from dask.distributed import as_completed as dask_completed
 
@@ -418,6 +418,7 @@ def run_sweep(
             if on_row is not None:
                 on_row(row, len(rows), total)
     finally:
+        stream.close()  # now, not when collected: the pool or Dask cancels what is left
         ordered = [rows[i] for i in sorted(rows)]
         write_table(plan.sweep_dir, ordered)
         if ordered:
