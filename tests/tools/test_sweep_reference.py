@@ -4,6 +4,7 @@ the grid and the ranges given, and resuming. Fast: the probe runs no GA (a warm 
 
 from __future__ import annotations
 
+import datetime
 import hashlib
 import importlib
 import json
@@ -417,8 +418,8 @@ def test_sweep_hash_tells_scenarios_overrides_and_points_apart():
     }
     assert base not in others and len(others) == 4
     assert sw.sweep_hash("", [], [{"a": 1, "b": 2}]) == sw.sweep_hash("", [], [{"b": 2, "a": 1}])
-    dated = sw.parse_grid("d=2024-01-02")[1]  # YAML reads a date: hashed as its text
-    assert sw.sweep_hash("", [], [{"d": dated[0]}]) == sw.sweep_hash("", [], [{"d": "2024-01-02"}])
+    dated = [{"d": datetime.date(2024, 1, 2)}]  # a value JSON has not: hashed as its text
+    assert sw.sweep_hash("", [], dated) == sw.sweep_hash("", [], [{"d": "2024-01-02"}])
 
 
 def test_a_point_run_twice_gives_its_stored_row_and_a_rowless_folder_is_run_again(probe, tmp_path):
