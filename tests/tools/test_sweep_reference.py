@@ -85,6 +85,7 @@ def test_probe_rows_have_the_hand_worked_best_values_and_match_their_result_json
     assert [r["folder"] for r in rows] == [f"p{i:04d}" for i in range(9)]
     for row in rows:
         assert row["status"] == "ok" and row["error"] is None
+        assert not list((tmp_path / "s" / row["folder"]).glob("*.png"))  # plots=False
         key = (float(row["scale"]), float(row["limit"]))
         if key in HAND:
             assert (row["best.up"], row["best.down"]) == pytest.approx(HAND[key], abs=1e-12)
@@ -171,11 +172,13 @@ def test_failed_and_invalid_points_are_rows_and_run_again_on_resume(probe, tmp_p
     published: list[int] = []
     rows2 = sw.run_sweep(
         again,
-        on_row=lambda row, done, total: seen.append((row["point"], "skipped" in row, done, total)),
+        on_row=lambda row, done, total: seen.append(
+            (row["point"], row.get("skipped"), done, total)
+        ),
         publish=lambda row: published.append(row["point"]),
     )
     assert seen[:2] == [(0, True, 2, 4), (3, True, 2, 4)]
-    assert sorted(seen[2:]) == [(1, False, 3, 4), (2, False, 4, 4)]
+    assert sorted(seen[2:]) == [(1, None, 3, 4), (2, None, 4, 4)]
     assert sorted(published) == [1, 2]
     assert (tmp_path / "s" / "p0000" / "result.json").stat().st_mtime_ns == mtime
     assert [r["status"] for r in rows2] == ["ok", "failed", "invalid", "ok"]
@@ -271,6 +274,7 @@ def test_jobs_carry_the_points_overrides_and_options(probe, tmp_path):
     assert "limit" not in row  # the sweep's own --set are not parameters
     assert (tmp_path / "s" / "p0001" / "result.json").is_file()
     assert not (tmp_path / "s" / "p0001" / "recording.mcap").exists()
+    assert list((tmp_path / "s" / "p0001").glob("*.png"))  # plots=True
 
 
 def test_grid_and_range_parsing_against_the_values_written():
@@ -352,6 +356,8 @@ def test_table_orders_columns_and_turns_mixed_columns_into_text(tmp_path):
     assert list(df.columns) == [*kept, "time.a", "time.b", "worker"]
     assert list(df["point"]) == [0, 1, 2, 3]
     assert list(df["v"][:3]) == ["0.5", "bad", "2"] and pd.isna(df["v"][3])  # not "None"
+    two = sw.table([{"point": 0, "v": 0.5}, {"point": 1, "v": "bad"}])  # two kinds: text
+    assert list(two["v"]) == ["0.5", "bad"]
     numbers = sw.table([{"point": 0, "v": 1, "w": True}, {"point": 1, "v": 0.5, "w": None}])
     assert list(numbers["v"]) == [1.0, 0.5] and numbers["w"].iloc[1] is None
     assert list(sw.without_timing(df).columns) == kept
