@@ -32,8 +32,9 @@ import os
 import shutil
 import socket
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Generator
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -49,6 +50,9 @@ TIMING_PREFIX = "time."
 TIMING_COLUMNS = ("worker",)
 #: topic of the finished points over Zenoh: cosim/<sweep_id>/sweep/point
 ZENOH_TOPIC = "/sweep/point"
+#: how local pool workers start: "spawn", a fresh interpreter (no locks or threads of this
+#: process carried over); tests that have everything imported may fork
+POOL_START = "spawn"
 
 
 class SweepError(ValueError):
@@ -57,10 +61,13 @@ class SweepError(ValueError):
 
 # -- the points --------------------------------------------------------------------------
 def _value(text: str, option: str) -> Any:
+    """A --grid value read as YAML, kept as JSON data (a date as its text): rows, the
+    manifest and the table hold it as written."""
     try:
-        return yaml.safe_load(text)
+        value = yaml.safe_load(text)
     except yaml.YAMLError as exc:
         raise SweepError(f"{option}: {text!r} is not a YAML value ({exc})") from None
+    return json.loads(json.dumps(value, default=str))
 
 
 def parse_grid(text: str) -> tuple[str, list[Any]]:
@@ -147,7 +154,8 @@ def _best(result: dict[str, Any], senses: dict[str, str]) -> dict[str, Any]:
 
 def run_point(job: PointJob) -> dict[str, Any]:
     """Run one point into `job.run_dir` and return its row; never raises for a bad point (the
-    row carries status and error). Safe to call in any process: imports happen here."""
+    row carries status and error). A point run before gives its stored row (run again only
+    if its folder has none). Safe to call in any process: imports happen here."""
     from sim.core.scenario import ScenarioError, parse_scenario
     from tools.runner import RunOptions, run_config
 
@@ -156,6 +164,8 @@ def run_point(job: PointJob) -> dict[str, Any]:
     row |= {"status": "ok", "error": None, "feasible": None, "solutions": None}
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     run_dir = Path(job.run_dir)
+    if (run_dir / ROW_FILE).is_file():  # run already: Dask runs a point again whose worker
+        return json.loads((run_dir / ROW_FILE).read_text())  # died holding its row
     partial = run_dir.with_name(run_dir.name + ".partial")
     try:
         config = parse_scenario(
@@ -165,6 +175,8 @@ def run_point(job: PointJob) -> dict[str, Any]:
         return row | {"status": "invalid", "error": str(exc)} | _timing(t0, c0, {})
     if partial.exists():  # an interrupted or failed try: run it again
         shutil.rmtree(partial)
+    if run_dir.exists():  # completed but its row never written: run again
+        shutil.rmtree(run_dir)
     options = RunOptions(out=run_dir, mcap=job.mcap, rerun=job.rerun, plots=job.plots)
     try:
         outcome = run_config(config, options)
@@ -183,7 +195,9 @@ def run_point(job: PointJob) -> dict[str, Any]:
     row |= _best(result, senses)
     row["feasible"] = any(s.get("feasible") for s in sols)
     row["solutions"] = len(sols)
-    verified = [s["verification"].get("passed") for s in sols if s.get("verification")]
+    # the simulations' verdicts (a kind's check without one, e.g. a measurement, gives none)
+    verdicts = [(s.get("verification") or {}).get("passed") for s in sols]
+    verified = [v for v in verdicts if v is not None]
     row["passed"] = (all(v is True for v in verified)) if verified else None
     row["result_hash"] = result_hash(result)
     row |= _timing(t0, c0, result.get("timing", {}))
@@ -279,14 +293,15 @@ def plan_sweep(
     found.write_text(json.dumps(manifest, indent=1, default=str) + "\n")
     width = max(4, len(str(len(points) - 1)))
     jobs, done = [], {}
+    base, scenario_dir = sweep_dir.resolve(), str(scenario.resolve().parent)
     for i, params in enumerate(points):
-        run_dir = (sweep_dir / f"p{i:0{width}d}").resolve()
+        run_dir = base / f"p{i:0{width}d}"
         job = PointJob(
             index=i,
             params=params,
             scenario_text=text,
             scenario_file=str(scenario),
-            scenario_dir=str(scenario.resolve().parent),
+            scenario_dir=scenario_dir,
             overrides=tuple(overrides + overrides_of(params)),
             run_dir=str(run_dir),
             mcap=mcap,
@@ -305,21 +320,56 @@ def plan_sweep(
 OnRow = Callable[[dict[str, Any], int, int], None]
 
 
-def _local(jobs: list[PointJob], workers: int) -> Iterable[dict[str, Any]]:
+def _local(jobs: list[PointJob], workers: int) -> Generator[dict[str, Any], None, None]:
+    """Rows of the jobs, in-process (`workers <= 1`) or from a pool of spawned processes.
+
+    A process that dies (os._exit, SIGKILL, out of memory) breaks the whole pool: every
+    unfinished point fails with BrokenProcessPool, not just the one that killed it. Those
+    points are run again: the ones that had started (their `.partial` folder exists) or that
+    broke a pool twice each alone in a pool of one (if that breaks, it was this point: a
+    failed row), the others together in a fresh pool."""
     if workers <= 1:
         for job in jobs:
             yield run_point(job)
         return
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn"))
+    strikes: dict[int, int] = {}
+    todo = list(jobs)
+    while todo:
+        alone = [j for j in todo if strikes.get(j.index, 0) > (0 if _started(j) else 1)]
+        for job in alone:
+            yield from _pool_round([job], 1, alone=True)
+        rest = [j for j in todo if j not in alone]
+        todo = []
+        if rest:
+            todo = yield from _pool_round(rest, workers, alone=False)
+            for job in todo:
+                strikes[job.index] = strikes.get(job.index, 0) + 1
+
+
+def _started(job: PointJob) -> bool:
+    return Path(job.run_dir + ".partial").exists()
+
+
+def _pool_round(
+    jobs: list[PointJob], workers: int, *, alone: bool
+) -> Generator[dict[str, Any], None, list[PointJob]]:
+    """Rows of the jobs from one pool; returns the jobs a broken pool left unfinished (none
+    when `alone`: then a broken pool is that job's failed row)."""
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=get_context(POOL_START))
     futures = {pool.submit(run_point, job): job for job in jobs}
+    broken: list[PointJob] = []
     try:
         for fut in as_completed(futures):
-            yield _collect(fut, futures[fut])
+            if not alone and isinstance(fut.exception(), BrokenProcessPool):
+                broken.append(futures[fut])
+            else:
+                yield _collect(fut, futures[fut])
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+    return sorted(broken, key=lambda j: j.index)
 
 
-def _dask(jobs: list[PointJob], address: str) -> Iterable[dict[str, Any]]:
+def _dask(jobs: list[PointJob], address: str) -> Generator[dict[str, Any], None, None]:
     from dask.distributed import Client
     from dask.distributed import as_completed as dask_completed
 
@@ -368,6 +418,7 @@ def run_sweep(
             if on_row is not None:
                 on_row(row, len(rows), total)
     finally:
+        stream.close()  # now, not when collected: the pool or Dask cancels what is left
         ordered = [rows[i] for i in sorted(rows)]
         write_table(plan.sweep_dir, ordered)
         if ordered:
