@@ -14,8 +14,17 @@ from sim.core import interrupt
 
 
 def ctrl_c() -> None:
-    """A real SIGINT to this process; Python runs its handler before the next bytecode."""
+    """A real SIGINT to this process; Python runs its handler before raise_signal returns."""
     signal.raise_signal(signal.SIGINT)
+
+
+def first_ctrl_c() -> None:
+    """A SIGINT that must only be recorded (a KeyboardInterrupt escaping would stop pytest
+    itself instead of failing the test)."""
+    try:
+        ctrl_c()
+    except KeyboardInterrupt as exc:
+        raise AssertionError("the first Ctrl-C raised instead of setting the flag") from exc
 
 
 @pytest.fixture(autouse=True)
@@ -38,7 +47,7 @@ def test_first_ctrl_c_sets_the_flag_and_the_second_raises_at_once(own_handler) -
     with pytest.raises(KeyboardInterrupt) as second, interrupt.deferred():
         assert signal.getsignal(signal.SIGINT) is not own_handler
         assert not interrupt.requested()
-        ctrl_c()
+        first_ctrl_c()
         reached_after_first = True
         assert interrupt.requested()
         ctrl_c()
@@ -53,7 +62,7 @@ def test_first_ctrl_c_sets_the_flag_and_the_second_raises_at_once(own_handler) -
 def test_a_pending_request_is_raised_where_the_block_ends(own_handler) -> None:
     """One Ctrl-C that met no safe point is raised as Interrupted when the block ends."""
     with pytest.raises(interrupt.Interrupted) as stopped, interrupt.deferred():
-        ctrl_c()
+        first_ctrl_c()
     assert str(stopped.value) == "interrupted"
     assert isinstance(stopped.value, KeyboardInterrupt)
     assert signal.getsignal(signal.SIGINT) is own_handler
@@ -64,7 +73,7 @@ def test_check_is_the_safe_point_and_names_where(own_handler) -> None:
     """check() passes while nothing was asked, then raises Interrupted naming the place."""
     with interrupt.deferred():
         interrupt.check("GA")  # nothing asked: no exception
-        interrupt.request()
+        first_ctrl_c()
         with pytest.raises(interrupt.Interrupted, match=r"^interrupted \(GA\)$"):
             interrupt.check("GA")
         with pytest.raises(interrupt.Interrupted, match=r"^interrupted$"):
@@ -72,6 +81,13 @@ def test_check_is_the_safe_point_and_names_where(own_handler) -> None:
         interrupt.discard()  # the run completed anyway
         assert not interrupt.requested()
     assert signal.getsignal(signal.SIGINT) is own_handler
+
+
+def test_interrupted_says_where_or_nothing() -> None:
+    """The safe point's exception is a KeyboardInterrupt whose text names the place if given."""
+    assert str(interrupt.Interrupted()) == "interrupted"
+    assert str(interrupt.Interrupted("pictures")) == "interrupted (pictures)"
+    assert isinstance(interrupt.Interrupted(), KeyboardInterrupt)
 
 
 def test_request_outside_deferred_raises_at_once() -> None:
@@ -85,7 +101,10 @@ def test_request_outside_deferred_raises_at_once() -> None:
 def test_request_twice_inside_raises_the_second_time() -> None:
     """request() (what SIGTERM handlers call) follows the same first/second rule as SIGINT."""
     with pytest.raises(KeyboardInterrupt) as info, interrupt.deferred():
-        interrupt.request()
+        try:
+            interrupt.request()
+        except KeyboardInterrupt as exc:
+            raise AssertionError("the first request raised") from exc
         assert interrupt.requested()
         interrupt.request()
     assert type(info.value) is KeyboardInterrupt
@@ -95,7 +114,7 @@ def test_an_exception_leaving_the_block_is_kept_and_the_handler_restored(own_han
     """A failure inside the block propagates as itself (not as Interrupted), handler restored,
     flag cleared."""
     with pytest.raises(ZeroDivisionError), interrupt.deferred():
-        ctrl_c()
+        first_ctrl_c()
         _ = 1 / 0
     assert signal.getsignal(signal.SIGINT) is own_handler
     assert not interrupt.requested()
@@ -126,7 +145,7 @@ def test_nested_blocks_share_the_outermost(own_handler) -> None:
         outer_handler = signal.getsignal(signal.SIGINT)
         with interrupt.deferred():
             assert signal.getsignal(signal.SIGINT) is outer_handler
-            ctrl_c()  # first: only the flag
+            first_ctrl_c()  # first: only the flag
         # the inner block ended without raising and kept the deferral
         assert signal.getsignal(signal.SIGINT) is outer_handler
         assert interrupt.requested()
@@ -143,7 +162,7 @@ def test_second_ctrl_c_in_an_inner_block_raises_at_once(own_handler) -> None:
         with interrupt.deferred():
             pass
         with interrupt.deferred():
-            ctrl_c()
+            first_ctrl_c()
             ctrl_c()
     assert type(info.value) is KeyboardInterrupt
     assert signal.getsignal(signal.SIGINT) is own_handler
@@ -197,6 +216,6 @@ def test_a_worker_block_inside_the_main_block_keeps_the_main_depth(own_handler) 
         thread.start()
         thread.join(60)
         assert not errors and interrupt._depth == 1
-        ctrl_c()  # still deferred: only the flag
+        first_ctrl_c()  # still deferred: only the flag
         assert interrupt.requested()
     assert signal.getsignal(signal.SIGINT) is own_handler
