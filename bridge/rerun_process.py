@@ -10,8 +10,10 @@ Ctrl-C at the terminal reaches only the run, which closes this sink like any oth
 
 from __future__ import annotations
 
+import contextlib
 import pickle
 import queue
+import subprocess
 import sys
 import threading
 from pathlib import Path
@@ -70,7 +72,10 @@ class RerunProcessSink(ClosesOnExit):
             try:
                 code = self._proc.wait()
             except KeyboardInterrupt:  # a second Ctrl-C: still let the child finish the file
-                self._proc.wait(timeout=10)
+                # a child slower than that finishes on its own (it runs in its own session);
+                # the run still ends as interrupted, not with a TimeoutExpired
+                with contextlib.suppress(subprocess.TimeoutExpired):
+                    self._proc.wait(timeout=10)
                 raise
             if code != 0 or self._broken:
                 why = last_words(self._log, code)

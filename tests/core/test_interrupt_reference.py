@@ -170,8 +170,10 @@ def test_second_ctrl_c_in_an_inner_block_raises_at_once(own_handler) -> None:
 
 def test_inner_block_leaves_the_depth_as_it_was() -> None:
     """After nested blocks close, request() raises at once again (depth back to 0)."""
-    with interrupt.deferred(), interrupt.deferred():
-        assert interrupt._depth == 2
+    with interrupt.deferred():
+        with interrupt.deferred():
+            assert interrupt._depth == 2
+        assert interrupt._depth == 1
     assert interrupt._depth == 0
     with pytest.raises(KeyboardInterrupt):
         interrupt.request()

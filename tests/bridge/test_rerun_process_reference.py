@@ -1,0 +1,224 @@
+"""bridge.rerun_process against what was sent: the .rrd read back with `rerun.chunk.RrdReader`
+holds every entity with one row per frame and the values sent (seeded random ones), whether
+the frames came through the child process or straight into `serve`; the input's end finishes
+the file; a child that dies is reported with the last line it wrote to stderr."""
+
+from __future__ import annotations
+
+import io
+import os
+import pickle
+import queue
+import signal
+import threading
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+from rerun.chunk import RrdReader
+
+from bridge import rerun_process
+from bridge.rerun_process import BATCH, RerunProcessSink, serve
+from sim.core.frames import Frame
+from tests.conftest import wait_until
+
+STEP_NS = 10_000_000
+
+
+def probe_frames(n: int, seed: int) -> tuple[list[Frame], np.ndarray, np.ndarray]:
+    """n state frames on /probe (leaves x and y/z) and a log line every 10th: the reference
+    is the values themselves."""
+    rng = np.random.default_rng(seed)
+    x = rng.normal(0.0, 3.0, n)
+    z = rng.integers(-1000, 1000, n)
+    frames: list[Frame] = []
+    for i in range(n):
+        data = {"x": float(x[i]), "y": {"z": int(z[i])}}
+        frames.append(Frame("/probe", "cosim.Probe", i * STEP_NS, data))
+        if i % 10 == 0:
+            frames.append(
+                Frame("/log", "foxglove.Log", i * STEP_NS, {"level": 2, "message": f"{i}"})
+            )
+    return frames, x, z
+
+
+def timed_rows(path: Path) -> dict[str, list]:
+    """entity path -> the (sim_time, value) rows on the sim_time timeline, in time order."""
+    rows: dict[str, list] = {}
+    for chunk in RrdReader(str(path)).stream():
+        if "sim_time" not in chunk.timeline_names:
+            continue
+        batch = chunk.to_record_batch()
+        times = batch.column("sim_time").cast(pa.int64()).to_pylist()  # ns
+        value = [n for n in batch.schema.names if n not in ("rerun.controls.RowId", "sim_time")]
+        values = batch.column(value[0]).to_pylist() if value else [None] * len(times)
+        rows.setdefault(chunk.entity_path, []).extend(zip(times, values, strict=True))
+    return {k: sorted(v, key=lambda r: r[0]) for k, v in rows.items()}
+
+
+def check_recording(path: Path, n: int, x: np.ndarray, z: np.ndarray, rid: str) -> None:
+    rows = timed_rows(path)
+    assert set(rows) == {"/probe/x", "/probe/y/z", "/log"}
+    times = [i * STEP_NS for i in range(n)]
+    assert [t for t, _ in rows["/probe/x"]] == times
+    assert [v[0] for _, v in rows["/probe/x"]] == x.tolist()  # float64 both ways: exact
+    assert [v[0] for _, v in rows["/probe/y/z"]] == [float(v) for v in z]
+    assert [t for t, _ in rows["/log"]] == times[::10]
+    (recording,) = RrdReader(str(path)).recordings()
+    assert recording.recording_id == rid
+
+
+def at_run_priority(sink: RerunProcessSink) -> RerunProcessSink:
+    """Undo the child's lowered priority once it has set it (process and autogroup): the
+    writer is meant to yield to its run, not to the other jobs of a loaded test machine,
+    where a niced child took 40 s instead of 2. Needs the right to raise priority (root);
+    without it the test only waits longer."""
+    pid = sink._proc.pid
+
+    def lowered() -> bool:
+        try:
+            group = Path(f"/proc/{pid}/autogroup").read_text()
+            return "nice 10" in group and os.getpriority(os.PRIO_PROCESS, pid) == 10
+        except (OSError, ProcessLookupError):
+            return True  # no autogroup here, or the child already ended
+
+    assert wait_until(lowered)
+    try:
+        Path(f"/proc/{pid}/autogroup").write_text("0")
+        os.setpriority(os.PRIO_PROCESS, pid, 0)
+    except OSError:
+        pass
+    return sink
+
+
+def pickled(batches: list[list[Frame]]) -> bytes:
+    out = io.BytesIO()
+    for batch in batches:
+        pickle.dump(batch, out, protocol=pickle.HIGHEST_PROTOCOL)
+    return out.getvalue()
+
+
+def test_serve_writes_every_frame_of_every_batch(tmp_path: Path) -> None:
+    """In process: batches of any size (one frame, empty, many) all land in the file."""
+    frames, x, z = probe_frames(97, seed=3)
+    batches = [frames[:1], [], frames[1:50], frames[50:]]
+    serve(io.BytesIO(pickled(batches)), str(tmp_path / "s.rrd"), "serve-1")
+    check_recording(tmp_path / "s.rrd", 97, x, z, "serve-1")
+
+
+# the reader thread ends on the cut with an UnpicklingError (in the child: on its stderr)
+@pytest.mark.filterwarnings("ignore::pytest.PytestUnhandledThreadExceptionWarning")
+def test_serve_finishes_the_file_when_the_input_is_cut_mid_batch(tmp_path: Path) -> None:
+    """A writer that died halfway through a batch: the complete batches are in a readable
+    file, the cut one is not."""
+    frames, x, z = probe_frames(60, seed=4)
+    whole = pickled([frames[:33]])  # probe frames 0..29 and their 3 log lines
+    cut = pickled([frames[33:]])
+    serve(io.BytesIO(whole + cut[: len(cut) // 2]), str(tmp_path / "cut.rrd"), "cut")
+    check_recording(tmp_path / "cut.rrd", 30, x[:30], z[:30], "cut")
+
+
+def test_read_all_hands_on_each_batch_then_the_end() -> None:
+    """The reader puts every unpickled batch in order, then None (also after garbage)."""
+    got: queue.SimpleQueue = queue.SimpleQueue()
+    rerun_process._read_all(io.BytesIO(pickled([[1], [2, 3]])), got)
+    assert [got.get_nowait() for _ in range(3)] == [[1], [2, 3], None]
+    assert got.empty()
+    broken: queue.SimpleQueue = queue.SimpleQueue()
+    with pytest.raises(pickle.UnpicklingError):
+        rerun_process._read_all(io.BytesIO(pickled([[1]]) + b"garbage"), broken)
+    assert [broken.get_nowait() for _ in range(2)] == [[1], None]
+
+
+def test_the_child_writes_every_entity_and_row(tmp_path: Path) -> None:
+    """Through the child process: more frames than two batches, so full batches and the last
+    partial one all arrive; `close()` returns once the file is complete."""
+    frames, x, z = probe_frames(2 * BATCH, seed=5)
+    assert len(frames) > 2 * BATCH and len(frames) % BATCH
+    sink = at_run_priority(RerunProcessSink(tmp_path / "c.rrd", recording_id="child-1"))
+    for i, frame in enumerate(frames, 1):
+        sink.write(frame)
+        assert len(sink._batch) == i % BATCH  # one pipe write per full batch
+    sink.close()
+    assert sink._proc.returncode == 0
+    check_recording(tmp_path / "c.rrd", 2 * BATCH, x, z, "child-1")
+
+
+def test_end_of_input_finishes_the_file_before_close(tmp_path: Path) -> None:
+    """end() sends the partial batch and closes the pipe: the child completes the file and
+    exits on its own; close() afterwards only collects it."""
+    frames, x, z = probe_frames(20, seed=6)
+    sink = at_run_priority(RerunProcessSink(tmp_path / "e.rrd", recording_id="ended"))
+    for frame in frames:
+        sink.write(frame)
+    sink.end()
+    assert sink._batch == [] and sink._proc.stdin.closed
+    assert wait_until(lambda: sink._proc.poll() is not None)
+    assert sink._proc.returncode == 0
+    check_recording(tmp_path / "e.rrd", 20, x, z, "ended")
+    sink.close()
+    sink.end()  # after close: nothing to do
+    assert sink._log.closed
+
+
+def test_a_child_that_fails_is_reported_with_its_last_stderr_line(tmp_path: Path) -> None:
+    """A frame the writer cannot take kills the child; close() raises with the path and the
+    exception line of its traceback (the last thing it wrote to stderr)."""
+    frames, _, _ = probe_frames(5, seed=7)
+    target = tmp_path / "bad.rrd"
+    sink = at_run_priority(RerunProcessSink(target, recording_id="bad"))
+    for frame in frames:
+        sink.write(frame)
+    sink.write(Frame("/log", "foxglove.Log", 0, None))  # type: ignore[arg-type]
+    with pytest.raises(RuntimeError) as info:
+        sink.close()
+    assert str(info.value) == (
+        f"the Rerun recording {target} failed: "
+        "AttributeError: 'NoneType' object has no attribute 'get'"
+    )
+    assert sink._proc.returncode == 1
+    sink.close()  # reported once
+
+
+def test_a_killed_child_is_reported_with_its_exit_status(tmp_path: Path) -> None:
+    """A child killed without a word: the writes that follow find the pipe broken, and close()
+    names the signal's exit status."""
+    frames, _, _ = probe_frames(3 * BATCH, seed=8)
+    sink = RerunProcessSink(tmp_path / "k.rrd", recording_id="killed")
+    sink._proc.kill()
+    sink._proc.wait()
+    for frame in frames:
+        sink.write(frame)  # no exception here: the run goes on
+    assert sink._broken
+    with pytest.raises(RuntimeError, match=r"k\.rrd failed: exit status -9$"):
+        sink.close()
+
+
+@pytest.mark.slow  # waits out close()'s 10 s grace for the child
+def test_a_second_ctrl_c_in_close_ends_interrupted_and_the_child_still_finishes(
+    tmp_path: Path,
+) -> None:
+    """Ctrl-C while close() waits for a child that cannot finish in the grace time (stopped
+    here): KeyboardInterrupt, not TimeoutExpired; the child, let go on, completes the file."""
+    frames, x, z = probe_frames(30, seed=9)
+    sink = at_run_priority(RerunProcessSink(tmp_path / "i.rrd", recording_id="ctrl-c"))
+    for frame in frames:
+        sink.write(frame)
+    os.kill(sink._proc.pid, signal.SIGSTOP)
+    main = threading.main_thread().ident
+
+    def ctrl_c_once_close_waits() -> None:
+        assert wait_until(lambda: sink._proc.stdin.closed)  # end() is done: close() waits
+        signal.pthread_kill(main, signal.SIGINT)
+
+    sender = threading.Thread(target=ctrl_c_once_close_waits, daemon=True)
+    sender.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            sink.close()
+    finally:
+        os.kill(sink._proc.pid, signal.SIGCONT)
+        sender.join(60)
+    assert sink._proc.wait(timeout=60) == 0
+    check_recording(tmp_path / "i.rrd", 30, x, z, "ctrl-c")
