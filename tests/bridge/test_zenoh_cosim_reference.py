@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import os
 import threading
 from collections.abc import Callable
 from types import SimpleNamespace
@@ -55,6 +56,16 @@ def net(shared_router):
     yield sim.session, agents.session
     sim.close()
     agents.close()
+
+
+@pytest.fixture(autouse=True)
+def live_timeout():
+    """Under mutation testing (mutmut sets MUTANT_UNDER_TEST once it has forked for a mutant,
+    after the module was imported) a mutant that loses answers would wait out LIVE in the
+    test it breaks: there it is 10 s, still far beyond a loopback round trip."""
+    global LIVE
+    LIVE = 10.0 if os.environ.get("MUTANT_UNDER_TEST") else 60.0
+    yield
 
 
 _OPEN: list[Any] = []
@@ -680,7 +691,13 @@ def remote_run(net, run: str, actions: list[Any], **kw) -> tuple[RemoteAgent, li
     """A RemoteAgent on `run` whose agent answers step k with actions[k]; the steps' results
     (or the exception of the first that failed)."""
     sim, other = net
-    client = keep(AgentClient(other, run, "rover", lambda step, t, obs: actions[step]))
+    seen: list[tuple] = []
+
+    def policy(step, t, obs):
+        seen.append((step, t, obs))
+        return actions[step]
+
+    client = keep(AgentClient(other, run, "rover", policy))
     remote = keep(RemoteAgent(sim, run, spec(**kw)))
     assert remote.wait_for_agent()
     out: list[Any] = []
@@ -692,6 +709,8 @@ def remote_run(net, run: str, actions: list[Any], **kw) -> tuple[RemoteAgent, li
     finally:
         client.close()
         remote.close()
+    # the agent saw each step's time and observation as the simulation gave them
+    assert seen == [(k, 0.05 * k, {"k": k}) for k in range(len(seen))]
     return remote, out
 
 
@@ -760,6 +779,9 @@ def test_remote_agent_takes_the_specs_default_and_refuses_a_bad_schema(net) -> N
     assert ctl.run_id == "remote-spec"
     assert remote(0, 0.0, {}) == {"wheels": [0, 0]}  # nobody listens: the default, no wait
     remote.close()
+    aborts = keep(RemoteAgent(sim, "remote-abort", spec(on_timeout="abort", timeout_s=0.4)))
+    assert (aborts.lockstep.on_timeout, aborts.lockstep.timeout_s) == ("abort", 0.4)
+    assert aborts.lockstep.default_action is None
     with pytest.raises(SchemaError):
         RemoteAgent(sim, "remote-schema", spec(action_schema={"type": "wheel"}))
 
@@ -781,7 +803,9 @@ def test_lockstep_for_follows_the_scenario(net) -> None:
     sim, _ = net
     assert lockstep_for(SimpleNamespace(lockstep=lambda: None), None, "r") is None
     asks = SimpleNamespace(lockstep=lambda: spec(agent="swarm"))
-    with pytest.raises(ValueError, match=r"the run needs --zenoh ENDPOINT"):
+    with pytest.raises(
+        ValueError, match=r"^the scenario runs in lock step: the run needs --zenoh ENDPOINT$"
+    ):
         lockstep_for(asks, None, "r")
     remote = keep(lockstep_for(asks, sim, "lockstep-for"))
     assert isinstance(remote, RemoteAgent) and remote.agent == "swarm"
