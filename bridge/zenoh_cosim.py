@@ -8,7 +8,8 @@ Protocol (JSON payloads, keys under the run):
 An action is used only for the step it names, so a late answer to step k cannot be mistaken
 for step k+1. Missing answers after `timeout_s` follow `on_timeout`: `hold` reuses the agent's
 last action (or `default_action` before it has sent one; with neither, it aborts), `abort`
-raises `LockStepTimeout` naming the agent and step.
+raises `LockStepTimeout` naming the agent and step. Step 0 starts a new simulation (a run
+verifies several with one controller): the actions to hold and the held steps start afresh.
 
 `LockStepController` is a plain callable `controller(step, t, obs) -> {agent: action}`, so a
 simulation (which must not import `bridge`) takes it injected like any other controller.
@@ -80,7 +81,7 @@ class LockStepController:
         self.on_timeout = on_timeout
         self.default_action = default_action
         self.warn = warn
-        self.timeouts: list[tuple[int, str]] = []  # (step, agent) covered by `hold`
+        self.timeouts: list[tuple[int, str]] = []  # (step, agent) held in this simulation
         self._last: dict[str, Any] = {}
         self._answers: dict[str, Any] = {}
         self._step: int | None = None
@@ -117,6 +118,9 @@ class LockStepController:
         return False
 
     def __call__(self, step: int, t: float, obs: dict[str, Any]) -> dict[str, Any]:
+        if step == 0:  # a new simulation: nothing held, nothing to hold from the one before
+            self._last = {}
+            self.timeouts = []
         with self._cond:
             self._step = step
             self._answers = {}

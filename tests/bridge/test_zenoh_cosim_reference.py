@@ -763,6 +763,46 @@ def test_remote_agent_reports_held_steps(net) -> None:
     remote.close()
 
 
+def test_each_simulation_of_a_run_holds_and_reports_on_its_own(net) -> None:
+    """One controller verifies several simulations, each from step 0: what was held in the
+    first is not reported for the second, and the second's first silent step holds the
+    default action, not the first simulation's last one."""
+    sim, other = net
+    run = "two-simulations"
+    silent = {(1, 2), (1, 3), (2, 0)}  # (simulation, step) left unanswered
+    simulation = [1]
+    client = keep(
+        AgentClient(
+            other,
+            run,
+            "rover",
+            lambda step, t, obs: (
+                None if (simulation[0], step) in silent else {"wheels": [simulation[0], step]}
+            ),
+        )
+    )
+    still = {"wheels": [0, 0]}
+    remote = keep(RemoteAgent(sim, run, spec(on_timeout="hold", default_action=still)))
+    assert remote.wait_for_agent()
+
+    def simulate(steps: int) -> list:
+        out = []
+        for k in range(steps):
+            remote.lockstep.timeout_s = SILENT if (simulation[0], k) in silent else LIVE
+            out.append(remote(k, 0.1 * k, {}))
+        return out
+
+    assert simulate(4) == [{"wheels": [1, 0]}, {"wheels": [1, 1]}, *[{"wheels": [1, 1]}] * 2]
+    assert remote.held == {"held_steps": 2, "first_held_step": 2}
+    simulation[0] = 2
+    assert simulate(3)[:2] == [still, {"wheels": [2, 1]}]
+    assert remote.held == {"held_steps": 1, "first_held_step": 0}
+    simulation[0] = 3
+    assert simulate(2) == [{"wheels": [3, 0]}, {"wheels": [3, 1]}]
+    assert remote.held is None
+    assert client.steps == {run: 2 + 2 + 2}
+
+
 def test_remote_agent_takes_the_specs_default_and_refuses_a_bad_schema(net) -> None:
     """The spec's timeout, policy and default action reach the controller; a schema that is
     not a JSON Schema is refused at once."""
