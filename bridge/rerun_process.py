@@ -11,11 +11,13 @@ Ctrl-C at the terminal reaches only the run, which closes this sink like any oth
 from __future__ import annotations
 
 import contextlib
+import os
 import pickle
 import queue
 import subprocess
 import sys
 import threading
+import traceback
 from pathlib import Path
 from typing import BinaryIO
 
@@ -112,6 +114,19 @@ def serve(source: BinaryIO, path: str, recording_id: str) -> None:
                 sink.write(frame)
 
 
-if __name__ == "__main__":
+def main(argv: list[str]) -> None:
+    """Serve stdin; a failure is reported on stderr and ends the process at once with status
+    1. Not by unwinding: the reader thread is still blocked in stdin's read, holding its lock,
+    and an interpreter that shuts down around it aborts (SIGABRT) with "Fatal Python error:
+    ... could not acquire lock for <stdin>" as its last words instead of the exception's."""
     lower_priority()  # the run's own process comes first
-    serve(sys.stdin.buffer, sys.argv[1], sys.argv[2])
+    try:
+        serve(sys.stdin.buffer, argv[1], argv[2])
+    except BaseException:
+        traceback.print_exc()
+        sys.stderr.flush()
+        os._exit(1)
+
+
+if __name__ == "__main__":
+    main(sys.argv)

@@ -163,14 +163,19 @@ def test_end_of_input_finishes_the_file_before_close(tmp_path: Path) -> None:
 
 
 def test_a_child_that_fails_is_reported_with_its_last_stderr_line(tmp_path: Path) -> None:
-    """A frame the writer cannot take kills the child; close() raises with the path and the
-    exception line of its traceback (the last thing it wrote to stderr)."""
+    """A frame the writer cannot take ends the child with status 1; close() raises with the
+    path and the exception line of its traceback (the last thing it wrote to stderr)."""
     frames, _, _ = probe_frames(5, seed=7)
     target = tmp_path / "bad.rrd"
     sink = at_run_priority(RerunProcessSink(target, recording_id="bad"))
     for frame in frames:
         sink.write(frame)
     sink.write(Frame("/log", "foxglove.Log", 0, None))  # type: ignore[arg-type]
+    sink._send()
+    sink._proc.stdin.flush()
+    # the child fails while its input is still open (as mid-run): it must still end with the
+    # exception as its last words, not abort at shutdown over its reader thread
+    assert wait_until(lambda: sink._proc.poll() is not None)
     with pytest.raises(RuntimeError) as info:
         sink.close()
     assert str(info.value) == (
@@ -222,3 +227,20 @@ def test_a_second_ctrl_c_in_close_ends_interrupted_and_the_child_still_finishes(
         sender.join(60)
     assert sink._proc.wait(timeout=60) == 0
     check_recording(tmp_path / "i.rrd", 30, x, z, "ctrl-c")
+
+
+def test_a_child_that_stops_reading_early_is_no_complete_recording(tmp_path: Path) -> None:
+    """Input it cannot unpickle ends the child's reading: it closes the file and exits 0, but
+    the frames sent after that never arrive, so close() reports the broken pipe with the
+    child's last stderr line instead of taking the file for complete."""
+    frames, _, _ = probe_frames(3 * BATCH, seed=10)
+    sink = at_run_priority(RerunProcessSink(tmp_path / "g.rrd", recording_id="garbled"))
+    sink._proc.stdin.write(b"\xff is no pickle opcode")
+    sink._proc.stdin.flush()
+    assert wait_until(lambda: sink._proc.poll() is not None)
+    assert sink._proc.returncode == 0
+    for frame in frames:
+        sink.write(frame)
+    assert sink._broken
+    with pytest.raises(RuntimeError, match=r"g\.rrd failed: _pickle\.UnpicklingError: "):
+        sink.close()
