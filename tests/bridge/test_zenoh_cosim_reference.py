@@ -624,15 +624,15 @@ def test_an_answer_that_cannot_be_sent_is_not_counted(net, shared_router) -> Non
     client = keep(AgentClient(own.session, "unsent", "a", lambda step, t, obs: 1.0))
     ctl = keep(controller(sim, "unsent", ["a"], timeout_s=LIVE, on_timeout="abort"))
     assert ctl.wait_for_agents(LIVE)
-    assert ctl(0, 0.0, {}) == {"a": 1.0}
+    assert drive(ctl, range(2)) == [{"a": 1.0}] * 2
     publisher = client._publishers["unsent"]
     publisher.undeclare()  # the next put() fails
     ctl.timeout_s = SILENT
     with pytest.raises(LockStepTimeout):
-        ctl(1, 0.0, {})
+        ctl(2, 0.0, {})
     assert wait_until(lambda: len(client.errors) == 1)
     assert client.errors[0].startswith("unsent: ")
-    assert client.steps == {"unsent": 1}
+    assert client.steps == {"unsent": 2}
     client.close()
     ctl.close()
     own.close()
@@ -641,9 +641,9 @@ def test_an_answer_that_cannot_be_sent_is_not_counted(net, shared_router) -> Non
 def test_agent_client_needs_exactly_one_of_policy_and_make_policy(net) -> None:
     """Neither, or both: refused before anything is declared."""
     _, other = net
-    with pytest.raises(ValueError, match="either policy or make_policy"):
+    with pytest.raises(ValueError, match=r"^give either policy or make_policy$"):
         AgentClient(other, "x", "a")
-    with pytest.raises(ValueError, match="either policy or make_policy"):
+    with pytest.raises(ValueError, match=r"^give either policy or make_policy$"):
         AgentClient(other, "x", "a", lambda *a: 0, make_policy=lambda: lambda *a: 0)
     with pytest.raises(ValueError, match="cannot be a Zenoh key chunk"):
         AgentClient(other, "x", "a/b", lambda *a: 0)
