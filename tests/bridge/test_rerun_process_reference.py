@@ -119,6 +119,22 @@ def test_serve_finishes_the_file_when_the_input_is_cut_mid_batch(tmp_path: Path)
     check_recording(tmp_path / "cut.rrd", 30, x[:30], z[:30], "cut")
 
 
+def test_a_failing_writer_leaves_only_a_daemon_reader(tmp_path: Path) -> None:
+    """serve() failing while its input is still open leaves its reader thread blocked on the
+    input: it must be a daemon, or it would keep the process from ending."""
+    read_end, write_end = os.pipe()
+    with os.fdopen(read_end, "rb") as source, os.fdopen(write_end, "wb") as feed:
+        pickle.dump([Frame("/log", "foxglove.Log", 0, None)], feed)  # type: ignore[arg-type]
+        feed.flush()
+        before = set(threading.enumerate())
+        with pytest.raises(AttributeError, match="'NoneType' object has no attribute 'get'"):
+            serve(source, str(tmp_path / "f.rrd"), "failing")
+        readers = [t for t in threading.enumerate() if t not in before and t.is_alive()]
+        assert readers and all(t.daemon for t in readers)
+    # the input's end (closing `feed`) lets the reader finish
+    assert wait_until(lambda: not any(t.is_alive() for t in readers))
+
+
 def test_read_all_hands_on_each_batch_then_the_end() -> None:
     """The reader puts every unpickled batch in order, then None (also after garbage)."""
     got: queue.SimpleQueue = queue.SimpleQueue()
