@@ -452,7 +452,7 @@ def test_construction_refuses_bad_settings(net) -> None:
     sim, _ = net
     with pytest.raises(ValueError, match=r"on_timeout must be 'hold' or 'abort', got 'wait'"):
         controller(sim, "bad", ["a"], on_timeout="wait")
-    with pytest.raises(ValueError, match="at least one agent"):
+    with pytest.raises(ValueError, match=r"^lock-step needs at least one agent$"):
         controller(sim, "bad", [])
     with pytest.raises(ValueError, match="cannot be a Zenoh key chunk"):
         controller(sim, "bad", ["a/b"])
@@ -464,6 +464,8 @@ def test_close_stops_listening_and_twice_is_once(net) -> None:
     """After close() the controller neither listens for answers nor counts as a subscriber."""
     sim, other = net
     ctl = keep(controller(sim, "closing", ["a"]))
+    # the defaults: a second to answer, then hold, nothing to hold before a first answer
+    assert (ctl.timeout_s, ctl.on_timeout, ctl.default_action) == (1.0, "hold", None)
     agent = keep(Agent(other, "closing", "a"))
     connected(ctl, agent)
     ctl.close()
