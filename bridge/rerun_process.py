@@ -114,8 +114,8 @@ def serve(source: BinaryIO, path: str, recording_id: str) -> None:
                 sink.write(frame)
 
 
-# runs only in the child, where mutmut's record of which test reaches what cannot see it (the
-# child tests above cover it: last words, exit status, lowered priority)
+# runs only in the child, where mutmut's record of which test reaches what cannot see it; the
+# child tests of tests/bridge/test_rerun_process_reference.py cover it (last words, status 1)
 def main(argv: list[str]) -> None:  # pragma: no mutate block
     """Serve stdin; a failure is reported on stderr and ends the process at once with status
     1. Not by unwinding: the reader thread is still blocked in stdin's read, holding its lock,
