@@ -249,3 +249,20 @@ def test_a_second_ctrl_c_in_close_ends_interrupted_and_the_child_still_finishes(
     assert still_stopped
     assert sink._proc.wait(timeout=60) == 0
     check_recording(tmp_path / "i.rrd", 30, x, z, "ctrl-c")
+
+
+def test_a_child_that_stops_reading_early_is_no_complete_recording(tmp_path: Path) -> None:
+    """Input it cannot unpickle ends the child's reading: it closes the file and exits 0, but
+    the frames sent after that never arrive, so close() reports the broken pipe with the
+    child's last stderr line instead of taking the file for complete."""
+    frames, _, _ = probe_frames(3 * BATCH, seed=10)
+    sink = at_run_priority(RerunProcessSink(tmp_path / "g.rrd", recording_id="garbled"))
+    sink._proc.stdin.write(b"\xff is no pickle opcode")
+    sink._proc.stdin.flush()
+    assert wait_until(lambda: sink._proc.poll() is not None)
+    assert sink._proc.returncode == 0
+    for frame in frames:
+        sink.write(frame)
+    assert sink._broken
+    with pytest.raises(RuntimeError, match=r"g\.rrd failed: _pickle\.UnpicklingError: "):
+        sink.close()
