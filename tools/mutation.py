@@ -71,8 +71,29 @@ def prepare(module: str, tests: list[str], base: dict) -> Path:
     config["only_mutate"] = [module]
     config["pytest_add_cli_args_test_selection"] = list(tests)
     lines = ["[tool.mutmut]"] + [f"{k} = {_toml_value(v)}" for k, v in config.items()]
+    lines += ["", "[tool.pytest.ini_options]"] + [
+        f"{k} = {_toml_value(v)}" for k, v in _pytest_options().items()
+    ]
     (where / "pyproject.toml").write_text("\n".join(lines) + "\n")
     return where
+
+
+def _pytest_options() -> dict:
+    """The project's pytest options without xdist's `-n`/`--dist`: mutmut runs its tests in
+    one process, and without a pytest section of its own the scratch copy (inside the
+    project) would take the project's, workers and all, and mutmut would find no test."""
+    options = dict(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["pytest"])
+    options = options["ini_options"]
+    words = options.get("addopts", "").split()
+    kept, skip = [], False
+    for word in words:
+        if skip:
+            skip = False
+        elif word in ("-n", "--dist", "--numprocesses"):
+            skip = True
+        elif not word.startswith(("-n=", "--dist=", "--numprocesses=")):
+            kept.append(word)
+    return {k: v for k, v in options.items() if k != "addopts"} | {"addopts": " ".join(kept)}
 
 
 def results(where: Path, module: str) -> dict[str, int | None]:

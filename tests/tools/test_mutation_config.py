@@ -49,5 +49,13 @@ def test_scratch_config_narrows_mutmut_to_one_module(tmp_path, monkeypatch) -> N
     assert config["only_mutate"] == ["optim/ga.py"]
     assert config["pytest_add_cli_args_test_selection"] == ["tests/optim/test_ga.py"]
     assert config["process_isolation"] == "forkserver"
+    # a pytest section of its own, without xdist's workers (mutmut runs tests in one process)
+    pytest_options = tomllib.loads((where / "pyproject.toml").read_text())["tool"]["pytest"]
+    addopts = pytest_options["ini_options"]["addopts"].split()
+    assert "-n" not in addopts and "--dist" not in addopts and "--strict-markers" in addopts
+    assert (
+        pytest_options["ini_options"]["markers"]
+        == PYPROJECT["tool"]["pytest"]["ini_options"]["markers"]
+    )
     assert (where / "optim" / "ga.py").read_text() == (ROOT / "optim" / "ga.py").read_text()
     assert (where / "tests" / "optim" / "test_ga.py").is_file()
