@@ -159,6 +159,31 @@ def test_hurry_ends_the_input_at_once_and_sets_the_flag() -> None:
     assert [got.get_nowait() for _ in range(3)] == [[1], [2], None] and got.empty()
 
 
+def test_within_the_grace_time_after_hurry_every_batch_still_lands(tmp_path, monkeypatch) -> None:
+    """HURRY with time to spare: the backlog before it is still encoded, in full."""
+    monkeypatch.setattr(rerun_process, "HURRY_S", 600.0)
+    frames, x, z = probe_frames(40, seed=13)
+    stream = pickled([frames[:11], frames[11:30], frames[30:]]) + pickle.dumps(rerun_process.HURRY)
+    serve(io.BytesIO(stream), str(tmp_path / "g.rrd"), "grace")
+    check_recording(tmp_path / "g.rrd", 40, x, z, "grace")
+
+
+def test_hurry_through_the_child_ends_it_with_a_readable_file(tmp_path: Path) -> None:
+    """The run's side: hurry() sends HURRY and ends the input, the child exits 0 and close()
+    finds a readable file holding at least the first batch; hurry() after that is a no-op."""
+    frames, _, _ = probe_frames(3 * BATCH, seed=14)
+    sink = at_run_priority(RerunProcessSink(tmp_path / "c.rrd", recording_id="hurried"))
+    for frame in frames:
+        sink.write(frame)
+    sink.hurry()
+    assert sink._proc.stdin.closed and sink._batch == []
+    sink.close()
+    assert sink._proc.returncode == 0 and not sink._broken
+    rows = timed_rows(tmp_path / "c.rrd")
+    assert len(rows["/probe/x"]) >= 10  # the first batch at least
+    sink.hurry()  # closed already: nothing to send, nothing raised
+
+
 def test_after_hurry_the_file_is_closed_once_the_grace_time_is_up(tmp_path, monkeypatch) -> None:
     """With no grace time left the writer keeps only the first batch (the views and outlines
     come first) and closes a readable file; without HURRY every batch lands."""
