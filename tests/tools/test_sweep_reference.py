@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import datetime
 import hashlib
-import importlib
 import json
 import os
 import socket
@@ -24,23 +23,13 @@ from sim.kinds.grasp.problem import FORM_OBJECTIVES
 from tests.fixtures.sweep_probe import site
 from tools import sweep as sw
 
-PROBE = site.HERE / "probe.yaml"
+PROBE = site.PROBE
 #: x = 0..4; up = scale x (max), down = scale ((x-1)^2 + 0.5) (min), feasible x <= limit
 HAND = {  # (scale, limit) -> (best.up, best.down); see tests/fixtures/sweep_probe/kind.py
     (2.0, 3.5): (6.0, 1.0),  # feasible x 0..3: up 0,2,4,6; down 3,1,3,9 (x = 4: up 8)
     (0.5, 1.5): (0.5, 0.25),  # feasible x 0, 1: up 0, 0.5; down 0.75, 0.25
     (3.0, 0.0): (0.0, 4.5),  # only x = 0: up 0, down 4.5
 }
-
-
-@pytest.fixture(scope="module")
-def probe(tmp_path_factory):
-    for module in ("tools.runner", "tools.sweep_plot"):  # imported once, outside the tests
-        importlib.import_module(module)
-
-    added = site.enable(tmp_path_factory.mktemp("probe-site"))
-    yield PROBE
-    site.disable(added)
 
 
 def _plan(out: Path, points, overrides=(), **kw):

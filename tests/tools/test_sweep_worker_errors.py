@@ -5,7 +5,6 @@ points; the pool forked, the Dask cluster in this process."""
 
 from __future__ import annotations
 
-import importlib
 import json
 import threading
 from pathlib import Path
@@ -16,16 +15,7 @@ from tests.conftest import wait_until
 from tests.fixtures.sweep_probe import site
 from tools import sweep as sw
 
-PROBE = site.HERE / "probe.yaml"
-
-
-@pytest.fixture(scope="module")
-def probe(tmp_path_factory):
-    for module in ("tools.runner", "tools.sweep_plot"):  # imported once, outside the tests
-        importlib.import_module(module)
-    added = site.enable(tmp_path_factory.mktemp("probe-site"))
-    yield PROBE
-    site.disable(added)
+PROBE = site.PROBE
 
 
 def _plan_with_a_broken_row(out):
