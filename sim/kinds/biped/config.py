@@ -215,11 +215,12 @@ class WalkConfig(VerifyBase):
     contact_stiffness: float = Field(default=2e5, gt=0, le=1e9, description="N/m per sphere")
     contact_damping: float = Field(default=300.0, ge=0, le=1e7, description="N s/m per sphere")
     friction_zone: float = Field(
-        default=0.01,
+        default=0.1,
         gt=0,
         le=1,
         description="m/s, slip speed below which friction is viscous (Exudyn's regularised "
-        "Coulomb; smaller: less creep, but stiffer for the explicit integrator)",
+        "Coulomb; smaller: less creep, but stiffer: at 0.01 the explicit integrator chatters "
+        "at the stance foot, see verification.chatter_share)",
     )
     sphere_radius: float = Field(default=0.01, gt=0, le=0.1, description="m, foot spheres")
     bandwidth: float = Field(

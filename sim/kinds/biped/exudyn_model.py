@@ -32,8 +32,10 @@ from sim.core.exudyn_solve import solve_dynamic
 from sim.kinds.biped import dynamics as dy
 from sim.kinds.biped import gait
 from sim.kinds.biped import spatial as sp
+from sim.kinds.biped import walk_energy as we
 from sim.kinds.biped.config import BipedConfig, SlopeTerrain, StairsTerrain
 from sim.kinds.biped.model import (
+    JOINTS,
     LEFT_FOOT_LINK,
     N_JOINTS,
     RIGHT_FOOT_LINK,
@@ -263,26 +265,35 @@ class Ground:
     def contact(self, c: np.ndarray, r: float) -> tuple[float, np.ndarray]:
         """Penetration of a sphere (centre c, radius r) into the ground and the ground's
         outward normal there (x-z profile: the plane, or the treads and risers)."""
+        pen, normal = self.contacts(np.asarray(c, float)[None, :], r)
+        return float(pen[0]), normal[0]
+
+    def contacts(self, c: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+        """`contact` for many sphere centres (k, 3) at once: penetrations (k,), normals."""
+        c = np.asarray(c, float)
         if self.kind != "stairs":
             n = np.array([-math.sin(self.slope), 0.0, math.cos(self.slope)])
-            return r - float((c[2] - c[0] * math.tan(self.slope)) * n[2]), n
-        k = math.floor((c[0] - self.offset) / self.tread + 0.5)
-        best, normal = -math.inf, np.array([0.0, 0.0, 1.0])
-        for j in (k - 1, k, k + 1):
+            pen = r - (c[:, 2] - c[:, 0] * math.tan(self.slope)) * n[2]
+            return pen, np.broadcast_to(n, c.shape).copy()
+        up = np.array([0.0, 0.0, 1.0])
+        k = np.floor((c[:, 0] - self.offset) / self.tread + 0.5)
+        best = np.full(len(c), -np.inf)
+        normal = np.broadcast_to(up, c.shape).copy()
+        for dj in (-1, 0, 1):  # this tread and its neighbours: top faces and end corners
+            j = k + dj
             x0 = (j - 0.5) * self.tread + self.offset
             x1 = x0 + self.tread
             z = j * self.rise
-            # the tread's top face and the corner points at its ends
-            px = min(max(c[0], x0), x1)
-            d = np.array([c[0] - px, 0.0, c[2] - z])
-            dist = float(np.hypot(d[0], d[2]))
-            if x0 <= c[0] <= x1 and c[2] < z:
-                dist = -(z - c[2])  # inside, below this tread's top
-                d = np.array([0.0, 0.0, 1.0])
+            d = np.column_stack([c[:, 0] - np.clip(c[:, 0], x0, x1), 0 * z, c[:, 2] - z])
+            dist = np.hypot(d[:, 0], d[:, 2])
+            inside = (x0 <= c[:, 0]) & (c[:, 0] <= x1) & (c[:, 2] < z)  # below the top
+            dist = np.where(inside, c[:, 2] - z, dist)
+            length = np.maximum(np.linalg.norm(d, axis=1), 1e-12)[:, None]
+            nrm = np.where((dist > 0)[:, None], d / length, up)
             pen = r - dist
-            if pen > best:
-                best = pen
-                normal = d / max(np.linalg.norm(d), 1e-12) if dist > 0 else np.array([0, 0, 1.0])
+            better = pen > best
+            best = np.where(better, pen, best)
+            normal = np.where(better[:, None], nrm, normal)
         return best, normal
 
     def height_at(self, x: float, y: float) -> float:
@@ -312,8 +323,13 @@ class MeshGround:
         return self.mesh.triangles
 
     def contact(self, c: np.ndarray, r: float) -> tuple[float, np.ndarray]:
-        h, n = self.mesh.height(np.asarray(c, float)[None, :2])
-        return r - float((c[2] - h[0]) * n[0, 2]), n[0]
+        pen, n = self.contacts(np.asarray(c, float)[None, :], r)
+        return float(pen[0]), n[0]
+
+    def contacts(self, c: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+        c = np.asarray(c, float)
+        h, n = self.mesh.height(c[:, :2])
+        return r - (c[:, 2] - h) * n[:, 2], n
 
     def height_at(self, x: float, y: float) -> float:
         return float(self.mesh.height(np.array([[x, y]], float))[0][0])
@@ -404,6 +420,7 @@ class World:
     k_eff: float
     d_eff: float
     radius: float
+    sensors: we.Sensors | None = None
 
 
 def build_world(
@@ -505,6 +522,7 @@ def build_world(
                 frictionMaterialIndex=0,
             )
             spheres[side].append(mk)
+    sensors = we.add_sensors(mbs, node)
     mbs.Assemble()
     k = v.contact_stiffness
     return World(
@@ -520,6 +538,7 @@ def build_world(
         k_eff=0.5 * k,
         d_eff=0.5 * v.contact_damping,
         radius=r,
+        sensors=sensors,
     )
 
 
@@ -687,7 +706,7 @@ def walk(
 
     ss = exu.SimulationSettings()
     ss.solution.file.write = False
-    ss.solution.sensors.writePeriod = 1e9
+    ss.solution.sensors.writePeriod = 0.5 * h  # every step: the work is summed over them
     n_steps = (n_ctrl + 1) * every
     ss.timeIntegration.numberOfSteps = n_steps
     ss.timeIntegration.endTime = n_steps * h
@@ -705,6 +724,7 @@ def walk(
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     flush()
     summary = _summary(model, plan, config, records, raw, ok, state["fell"])
+    summary |= _measured(world, model, config, raw, summary["sim_time"])
     return WalkResult(
         records=records,
         summary=summary,
@@ -725,15 +745,15 @@ def _spheres(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     penalty law: stiffness and damping of sphere and ground in series, as Exudyn does not keep
     contact forces for explicit solvers) and penetrations; left foot first."""
     mbs = world.mbs
-    pts, fz, pen = np.zeros((8, 3)), np.zeros(8), np.zeros(8)
-    for i, mk in enumerate(world.spheres["left"] + world.spheres["right"]):
-        p = np.asarray(mbs.GetMarkerOutput(mk, exu.OutputVariableType.Position), float)
-        vel = np.asarray(mbs.GetMarkerOutput(mk, exu.OutputVariableType.Velocity), float)
-        d, n = world.ground.contact(p, world.radius)
-        pts[i] = p - world.radius * n
-        pen[i] = d
-        if d > 0:  # normal force along n; its vertical part (friction is not seen here)
-            fz[i] = max(0.0, world.k_eff * d - world.d_eff * float(vel @ n)) * n[2]
+    markers = world.spheres["left"] + world.spheres["right"]
+    Position, Velocity = exu.OutputVariableType.Position, exu.OutputVariableType.Velocity
+    c = np.array([mbs.GetMarkerOutput(mk, Position) for mk in markers], float)
+    vel = np.array([mbs.GetMarkerOutput(mk, Velocity) for mk in markers], float)
+    pen, n = world.ground.contacts(c, world.radius)
+    pts = c - world.radius * n
+    vn = np.einsum("ij,ij->i", vel, n)
+    # normal force along n where touching; its vertical part (friction is not seen here)
+    fz = np.where(pen > 0, np.maximum(0.0, world.k_eff * pen - world.d_eff * vn) * n[:, 2], 0.0)
     return pts, fz, pen
 
 
@@ -908,7 +928,7 @@ def _summary(
         "cop_vs_zmp_in_foot_max": float(np.max(foot_err)) if foot_err else None,
         "torque_rms_error": float(np.sqrt(np.mean((tq - tp) ** 2))),
         "torque_rms_plan": float(np.sqrt(np.mean(tp**2))),
-        "work_per_step": work / max(sim_time / config.gait.step_time, 1e-9),
+        "work_per_step_at_control_rate": work / max(sim_time / config.gait.step_time, 1e-9),
         "planned_work_per_step": float(
             np.sum(np.abs(plan.tau * plan.qd))
             * dt
@@ -918,4 +938,80 @@ def _summary(
         "max_penetration": float(np.max(np.array(raw.pen))) if raw.pen else 0.0,
         "vertical_impulse_error": float(momentum_gap),
         "mean_normal_force_per_weight": float(np.mean(fz) / (m * g)) if n else 0.0,
+    }
+
+
+def _sphere_centres(world: World, model: BipedModel, u: np.ndarray) -> np.ndarray:
+    """Centres (n, 8, 3) of the foot spheres at tree coordinates u (n, 20), left foot first:
+    the model's forward kinematics, vectorised over the rows."""
+    kin = dy.forward_kinematics(
+        sp.NP,
+        model,
+        (u[:, 0], u[:, 1], u[:, 2]),
+        _rotation(u[:, 3], u[:, 4], u[:, 5]),
+        [world.signs[j] * u[:, N_BASE + j] for j in range(N_JOINTS)],
+    )
+    local = model.sole_corners() + np.array([0.0, 0.0, world.radius])
+    out = []
+    for link in FEET.values():
+        p = np.stack([np.asarray(c, float) * np.ones(len(u)) for c in kin.p[link]], axis=-1)
+        R = np.array(
+            [
+                [np.asarray(kin.R[link][r][c], float) * np.ones(len(u)) for c in range(3)]
+                for r in range(3)
+            ]
+        )  # (3, 3, n)
+        out.append(p[:, None, :] + np.einsum("rcn,sc->nsr", R, local))
+    return np.concatenate(out, axis=1)
+
+
+def _measured(
+    world: World, model: BipedModel, config: BipedConfig, raw: _Raw, sim_time: float
+) -> dict[str, Any]:
+    """What the walk's every integration step says (`walk_energy`): the work walked, chatter,
+    the energy account and how far loaded feet creep."""
+    v = config.verify
+    if world.sensors is None or not raw.action:
+        return {}
+    trace = we.read_trace(world.mbs, world.sensors, lambda u: _sphere_centres(world, model, u))
+    if len(trace.t) < 3:
+        return {}
+    _, qd, tau = we.joint_torques(
+        trace, raw.action, world.signs, world.stiffness, world.damping, v.control_dt, N_BASE
+    )
+    per_joint = we.joint_work(trace, qd, tau)
+    steps = max(sim_time / config.gait.step_time, 1e-9)
+    shares = we.chatter(qd)
+    worst = int(np.argmax(shares))
+    forces = we.contact_forces(
+        trace,
+        world.ground,
+        world.radius,
+        world.k_eff,
+        world.d_eff,
+        config.terrain.mu,
+        v.friction_zone,
+    )
+    ends = trace.u[[0, -1]]
+    kin = dy.forward_kinematics(
+        sp.NP,
+        model,
+        (ends[:, 0], ends[:, 1], ends[:, 2]),
+        _rotation(ends[:, 3], ends[:, 4], ends[:, 5]),
+        [world.signs[j] * ends[:, N_BASE + j] for j in range(N_JOINTS)],
+    )
+    z = np.asarray(dy.centre_of_mass(model, kin)[2], float)
+    energy = we.energy_account(
+        world.mbs, trace, qd, tau, forces, (float(z[0]), float(z[1])), model.mass, 9.81
+    )
+    return {
+        "work_per_step": float(per_joint.sum()) / steps,
+        "work_per_step_by_joint": {
+            name: float(w) / steps for name, w in zip(JOINTS, per_joint, strict=True)
+        },
+        "integration_steps": len(trace.t) - 1,
+        "chatter_share": float(shares[worst]),
+        "chatter_joint": JOINTS[worst],
+        "energy": energy,
+        "foot_slip_mean": we.foot_slip(trace, forces),
     }

@@ -15,6 +15,7 @@ import numpy as np
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
 from sim.core.kind import Cell, Kind, Plot, Policy, Series, Simulated, State, Table, Views
+from sim.kinds.biped import walk_energy as we
 from sim.kinds.biped.config import BipedConfig
 from sim.kinds.biped.gait import PARAM_NAMES
 from sim.kinds.biped.model import JOINTS
@@ -210,9 +211,11 @@ class BipedKind(Kind):
         text = f"solution {index}: {verdict}, {s['distance']:.3f} m"
         level = "warning" if s["fell"] else "info"
         frames.append(Frame("/log", "foxglove.Log", ns, fg.log(ns, text, level=level)))
-        summary = s | {"passed": not s["fell"]}
-        if s["fell"]:
-            summary["reason"] = f"the biped fell at {s['fall_time']:.2f} s ({s['steps']} steps)"
+        why = (
+            [f"the biped fell at {s['fall_time']:.2f} s ({s['steps']} steps)"] if s["fell"] else []
+        )
+        why += we.doubts(s)
+        summary = s | {"passed": not why, **({"reason": "; ".join(why)} if why else {})}
         return Simulated(frames=frames, summary=summary, duration=duration)
 
     def describe(self) -> dict[str, Any]:
@@ -296,10 +299,7 @@ class BipedKind(Kind):
                 )
             err, plan = walked["torque_rms_error"], walked["torque_rms_plan"]
             rows.append(["torques vs plan", f"{err:.2f} N m RMS (plan {plan:.2f})"])
-            done, planned = walked["work_per_step"], walked["planned_work_per_step"]
-            rows.append(
-                ["work walked", f"{done:.4g} J per step (plan at the control rate {planned:.4g})"]
-            )
+            rows.extend(we.summary_rows(walked))
         caption = "P: " + ", ".join(PARAM_NAMES)
         return [
             Table(title=f"{result['scenario']} (seed {result['seed']})", rows=rows, caption=caption)

@@ -20,6 +20,7 @@ from sim.core.frames import Frame, seconds_to_ns
 from sim.core.heightmap import height_colours, mesh
 from sim.core.kind import Cell, Kind, Simulated, Table, Views
 from sim.kinds.biped import footsteps as fs
+from sim.kinds.biped import walk_energy as we
 from sim.kinds.biped import walk_terrain
 from sim.kinds.biped.kind import BipedKind, walk_views
 from sim.kinds.biped.walk_config import BipedWalkConfig
@@ -307,6 +308,7 @@ class WalkKind(Kind):
                 ]
             )
             rows.append(["to the goal", f"{walked['final_distance_to_goal']:.2f} m"])
+            rows.extend(we.summary_rows(walked))
         return [Table(title=f"{result['scenario']} (seed {result['seed']})", rows=rows)]
 
 
@@ -319,4 +321,5 @@ def _walk_verdict(s: dict[str, Any], tol: float) -> dict[str, Any]:
     if s["final_distance_to_goal"] > tol:
         away = s["final_distance_to_goal"]
         why.append(f"it ended {away:.2f} m from the goal (tolerance {tol:g} m)")
-    return {"passed": not why, **({"reason": " and ".join(why)} if why else {})}
+    why += we.doubts(s)
+    return {"passed": not why, **({"reason": "; ".join(why)} if why else {})}

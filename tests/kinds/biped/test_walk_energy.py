@@ -1,0 +1,130 @@
+"""The walk measured at every integration step (`sim.kinds.biped.walk_energy`): work against
+closed forms (a chattering velocity that a sampler at an even stride misreads), the PD torque
+in force in each step, GeneralContact's law by hand, and real walks: the default settings
+close the energy account and do not chatter; the old friction zone chatters and fails."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.core.scenario import parse_scenario
+from sim.kinds.biped import walk_energy as we
+from sim.kinds.biped.exudyn_model import Ground, walk
+from tools.biped_optimise import optimise_step
+
+pytestmark = pytest.mark.xdist_group("test_walk_energy")  # one worker: module fixtures once
+
+TINY = ["seed=2", "ga.population=24", "ga.generations=15", "refine.max_iter=60"]
+
+
+def _trace(t: np.ndarray, qd: np.ndarray) -> we.Trace:
+    n = len(t)
+    u = np.zeros((n, 6 + qd.shape[1]))
+    ud = np.zeros_like(u)
+    ud[:, 6:] = qd
+    u[:, 6:] = np.concatenate([np.zeros((1, qd.shape[1])), np.cumsum(qd[:-1], 0) * (t[1] - t[0])])
+    zeros = np.zeros((n, 8, 3))
+    return we.Trace(t=t, u=u, ud=ud, sphere_p=zeros, sphere_v=zeros)
+
+
+def test_work_is_summed_over_every_step_not_sampled():
+    """A velocity alternating +a / -b at every step under a constant torque does work
+    |tau| (a + b) / 2 per second; every 50th sample sees only +a."""
+    h, n, a, b, tau = 1e-4, 10_001, 0.85, 0.66, 3.0
+    t = np.arange(n) * h
+    qd = np.where(np.arange(n) % 2 == 0, a, -b)[:, None]
+    work = we.joint_work(_trace(t, qd), qd, np.full((n, 1), tau))
+    expected = tau * (a + b) / 2 * (t[-1] - t[0])
+    assert work[0] == pytest.approx(expected, rel=1e-3)
+    assert we.chatter(qd)[0] > 0.99
+
+
+def test_a_smooth_velocity_does_not_count_as_chatter():
+    t = np.arange(20_000) * 1e-4
+    qd = np.column_stack([np.sin(2 * np.pi * t), 0.3 * np.cos(5 * t) + 0.01 * t])
+    assert we.chatter(qd).max() < 0.01
+
+
+def test_the_torque_in_each_step_is_the_pd_of_its_control_step():
+    """Feed-forward plus stiffness x (target - q) plus damping x (rate - qd), with the
+    action of control step k in force from k * dt on (not from the next sample)."""
+    h, dt = 1e-3, 0.005
+    t = np.arange(12) * h
+    rng = np.random.default_rng(3)
+    qd = rng.normal(size=(12, 2))
+    trace = _trace(t, qd)
+    signs = np.array([1.0, -1.0])
+    trace.u[:, 6:] *= signs
+    trace.ud[:, 6:] *= signs
+    actions = [
+        (np.array([0.1, 0.2]), np.array([0.0, 1.0]), np.array([5.0, -2.0])),
+        (np.array([0.3, -0.1]), np.array([1.0, 0.0]), np.array([-1.0, 4.0])),
+        (np.array([0.0, 0.0]), np.array([0.0, 0.0]), np.array([0.0, 0.0])),
+    ]
+    K, D = np.array([100.0, 50.0]), np.array([2.0, 1.0])
+    q, qd_out, tau = we.joint_torques(trace, actions, signs, K, D, dt, 6)
+    np.testing.assert_allclose(qd_out, qd)
+    for i, ti in enumerate(t):
+        k = min(round(ti * 1e3) // 5, 2)
+        target, rate, ff = actions[k]
+        np.testing.assert_allclose(tau[i], ff + K * (target - q[i]) + D * (rate - qd[i]))
+
+
+def test_contact_forces_follow_generalcontacts_law_by_hand():
+    """A sphere 1 mm into flat ground, sinking at 0.1 m/s: normal k d + c v; sliding at
+    0.5 m/s (above the zone) friction mu N against the slip; at 0.02 m/s (inside a 0.1 m/s
+    zone) a fifth of that."""
+    ground = Ground(np.zeros((3, 3)), np.zeros((1, 3), int), "flat")
+    r, k, c, mu, zone = 0.01, 1e5, 150.0, 0.8, 0.1
+    p = np.zeros((1, 8, 3))
+    p[0, :, 2] = 1.0  # far above the ground
+    p[0, 0] = [0.0, 0.0, r - 1e-3]
+    p[0, 1] = [0.3, 0.0, r - 1e-3]
+    v = np.zeros((1, 8, 3))
+    v[0, 0] = [0.5, 0.0, -0.1]
+    v[0, 1] = [0.0, 0.02, -0.1]
+    trace = we.Trace(
+        t=np.zeros(1), u=np.zeros((1, 20)), ud=np.zeros((1, 20)), sphere_p=p, sphere_v=v
+    )
+    f = we.contact_forces(trace, ground, r, k, c, mu, zone)
+    normal = k * 1e-3 + c * 0.1
+    np.testing.assert_allclose(f[0, 0], [-mu * normal, 0.0, normal])
+    np.testing.assert_allclose(f[0, 1], [0.0, -mu * normal * 0.02 / zone, normal])
+    np.testing.assert_allclose(f[0, 2:], 0.0)
+
+
+@pytest.fixture(scope="module")
+def gait():
+    config = parse_scenario("name: t\nkind: biped\n", overrides=[*TINY, "verify.steps=2"])
+    return config, optimise_step(config).P
+
+
+@pytest.mark.slow
+def test_the_default_walk_closes_its_energy_account_and_does_not_chatter(gait):
+    """Kinetic energy's change (Exudyn's mass matrix) equals the work of motors, gravity and
+    contacts within 5 %, no joint flips at the step rate, and the walk passes."""
+    config, P = gait
+    s = walk(config, P).summary
+    assert not s["fell"]
+    assert s["chatter_share"] < we.CHATTER_SHARE
+    assert s["energy"]["residual_share"] < we.ENERGY_TOLERANCE
+    assert s["energy"]["contact"] < 0  # the ground takes energy out
+    assert we.doubts(s) == []
+    assert s["work_per_step"] == pytest.approx(sum(s["work_per_step_by_joint"].values()))
+    assert s["integration_steps"] == pytest.approx(s["sim_time"] / config.verify.step_size, abs=2)
+
+
+@pytest.mark.slow
+def test_a_stiff_friction_zone_chatters_and_the_check_says_so(gait):
+    """The old 0.01 m/s zone made the stance foot chatter at every Euler step: the walk's
+    own figures say so, and the check fails on them."""
+    _, P = gait
+    stiff = parse_scenario(
+        "name: t\nkind: biped\n", overrides=[*TINY, "verify.steps=2", "verify.friction_zone=0.01"]
+    )
+    s = walk(stiff, P).summary
+    assert s["chatter_share"] > we.CHATTER_SHARE
+    assert s["energy"]["residual_share"] > we.ENERGY_TOLERANCE
+    why = we.doubts(s)
+    assert any("chatters" in w for w in why) and any("energy account" in w for w in why)
