@@ -36,8 +36,8 @@ class Caps:
     max_lockstep_wait_s: float = 60.0  # how long a lock-step run may wait for its agent
     max_flow_depth: int = 32  # nesting of [ and { in the YAML text
 
-    def limit(self, name: str) -> float | None:
-        """The cap of a cost item, None where the server sets none."""
+    def limits(self) -> dict[str, float]:
+        """The caps by cost item name: the only names the server limits."""
         return {
             "evaluations": self.max_evaluations,
             "refinements": self.max_refinements,
@@ -45,7 +45,11 @@ class Caps:
             "sim_steps": self.max_sim_steps,
             "control_steps": self.max_control_steps,
             "lockstep_wait_s": self.max_lockstep_wait_s,
-        }.get(name)
+        }
+
+    def limit(self, name: str) -> float | None:
+        """The cap of a cost item, None where the server sets none."""
+        return self.limits().get(name)
 
 
 def check_request(payload: bytes | None, parameters: str, caps: Caps) -> Any:

@@ -123,6 +123,10 @@ def check(
         Path | None, typer.Option(help="scenario to run (default: the kind's example)")
     ] = None,
     run: Annotated[bool, typer.Option("--run/--no-run", help="also run it, twice")] = True,
+    show_traceback: Annotated[
+        bool, typer.Option("--traceback", help="the whole trace of an exception in the kind")
+    ] = False,
+    strict: Annotated[bool, typer.Option(help="warnings fail the check too")] = False,
 ) -> None:
     """Check a kind against the contract: what a kind author gets wrong, and where."""
     from tools.kind_check import check_kind
@@ -131,12 +135,20 @@ def check(
         raise _fail(f"--scenario {scenario}: no such file", EXIT_BAD_INPUT)
     report = check_kind(kind, scenario, run=run)
     for line in report.passed:
-        out.print(f"ok: {line}", highlight=False)
+        out.print(f"ok: {line}", highlight=False, markup=False, soft_wrap=True)
+    for line in report.warnings:
+        err.print(f"[yellow]warning[/yellow]: {escape(line)}", highlight=False, soft_wrap=True)
     for line in report.problems:
-        err.print(f"[red]FAIL[/red]: {escape(line)}", highlight=False)
-    if not report.ok:
+        err.print(f"[red]FAIL[/red]: {escape(line)}", highlight=False, soft_wrap=True)
+    if show_traceback:
+        for trace in report.traces:
+            err.print(trace, highlight=False, markup=False, soft_wrap=True, end="")
+    if not report.ok or (strict and report.warnings):
         raise typer.Exit(1)
-    out.print(f"kind {kind!r} keeps the contract", highlight=False)
+    warned = f" ({len(report.warnings)} warning{'s' * (len(report.warnings) > 1)})"
+    out.print(
+        f"kind {kind!r} keeps the contract{warned if report.warnings else ''}", highlight=False
+    )
 
 
 class _StageLines:

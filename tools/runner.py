@@ -61,6 +61,7 @@ class RunOptions:
     sink_factories: list[Callable[[str], Sink]] = field(default_factory=list)
     run_id: str | None = None  # default: <name>-<UTC stamp>-s<seed>
     controller: Any = None  # handed to kinds that take one (lock-step co-simulation)
+    kind: Kind | None = None  # the kind instance to run (the checker's, watched); default: new
     progress: Progress | None = None
 
 
@@ -113,7 +114,7 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     final_dir = Path(options.out) if options.out else Path(options.runs_dir) / run_id
     if final_dir.exists():
         raise FileExistsError(f"run folder {final_dir} already exists")
-    kind: Kind = registry.kind_class(config.kind)(config)
+    kind: Kind = options.kind or registry.kind_class(config.kind)(config)
     # the kind's facts (object outline, robot radius, ...) so a recording draws without code
     facts = json.dumps(kind.describe(), indent=1, sort_keys=True).encode()
     work_dir = final_dir.with_name(final_dir.name + ".partial")
