@@ -278,19 +278,40 @@ def _node_issues(file: str, root: yaml.Node | None) -> list[ScenarioIssue]:
     return issues
 
 
-def _apply_override(data: dict, path: list[str], value: Any, label: str) -> None:
+def _apply_override(
+    data: dict, path: list[str], value: Any, label: str, model: type[BaseModel] | None
+) -> tuple[str, ...] | None:
+    """Set `path` to `value`, merged into the objects on the way: an object the file does not
+    write starts from the model's default for it (so `--set ga.seed=3` keeps the kind's
+    `ga.population`), or empty. Returns the path of the first object it made, if any."""
     cur: Any = data
+    made: tuple[str, ...] | None = None
     for i, part in enumerate(path[:-1]):
+        field = model.model_fields.get(part) if model is not None else None
+        models = _models_in(field.annotation) if field is not None else []
+        model = models[0] if len(models) == 1 else None  # the object's model, if one
         nxt = cur.get(part) if isinstance(cur, dict) else None
         if nxt is None:
-            nxt = {}
+            default = field.get_default(call_default_factory=True) if field else None
+            if isinstance(default, BaseModel):
+                nxt, model = default.model_dump(mode="json"), type(default)
+            else:
+                nxt = {}
             cur[part] = nxt
+            made = made or tuple(path[: i + 1])
         elif not isinstance(nxt, dict):
             raise ScenarioError(
                 [ScenarioIssue(label, 0, 0, ".".join(path[: i + 1]), "is not a mapping")]
             )
         cur = nxt
     cur[path[-1]] = value
+    return made
+
+
+def _blamed(field: str, prefix: tuple[str, ...]) -> bool:
+    """Whether an issue at `field` lies in the object an override made at `prefix`."""
+    dotted = ".".join(prefix)
+    return field == dotted or field.startswith((f"{dotted}.", f"{dotted}["))
 
 
 def parse_scenario(
@@ -324,8 +345,13 @@ def parse_scenario(
     node_issues = _node_issues(file, root)
 
     parsed_overrides = _parse_overrides(overrides or [])
+    made: list[tuple[tuple[str, ...], str]] = []  # objects overrides made, and by which
     for path, value, label in parsed_overrides:
-        _apply_override(data, path, value, label)
+        kind_now = data.get("kind")
+        model = registry.config_class(kind_now) if registry.is_kind(kind_now) else None
+        prefix = _apply_override(data, path, value, label, model)
+        if prefix is not None:
+            made.append((prefix, label))
 
     kind = data.get("kind")
     kind_node = _node_at(root, ("kind",)) if "kind" in data else None
@@ -356,6 +382,11 @@ def parse_scenario(
                     or (dotted.startswith(f"{issue.field}."))
                 ):
                     issue = ScenarioIssue(label, 0, 0, issue.field, issue.message)
+            if issue.line:  # in an object the file does not write: the override that made it
+                for prefix, label in made:
+                    if _blamed(issue.field, prefix):
+                        issue = ScenarioIssue(label, 0, 0, issue.field, issue.message)
+                        break
             relabelled.append(issue)
         raise ScenarioError(relabelled) from None
     if node_issues:
