@@ -16,6 +16,7 @@ import math
 import tempfile
 import traceback
 import typing
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
@@ -86,7 +87,9 @@ def check_kind(name: str, scenario: Path | None = None, run: bool = True) -> Che
                 raise _Failed(str(exc)) from None
             return None
         except Exception as exc:
-            report.problems.append(f"{what}: {type(exc).__name__}: {exc}{_where(exc, roots)}")
+            lines = str(exc).strip().splitlines() or [""]
+            text = lines[0] + (" ..." if len(lines) > 1 else "")
+            report.problems.append(f"{what}: {type(exc).__name__}: {text}{_where(exc, roots)}")
             report.traces.append("".join(traceback.format_exception(exc)))
             if fatal:
                 raise _Failed(str(exc)) from None
@@ -459,6 +462,12 @@ def _span(frames: list[Frame], t0: float, duration: float, state_topic: str, whe
                 f"seconds_to_ns(t0 + t); Simulated.duration is in s){late if dt > 0 else ''}"
             )
     stamps = [f.log_time_ns for f in frames if f.topic == state_topic]
+    if len(set(stamps)) < len(stamps):
+        twice = min(ns for ns, n in Counter(stamps).items() if n > 1)
+        raise _Failed(
+            f"{where}: two {state_topic} frames at t0 + {(twice - lo) / 1e9:.6g} s: one state "
+            f"per stamp{late}"
+        )
     if stamps and min(stamps) != lo:
         dt = (min(stamps) - lo) / 1e9
         raise _Failed(

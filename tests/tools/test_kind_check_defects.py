@@ -43,6 +43,7 @@ def test_without_a_defect_the_kind_keeps_the_contract(faulty):
 RUN_DEFECTS = [
     ("twice", "simulation 0: 200 frames were both emitted and returned"),
     ("late", "the first /faulty/state frame is at t0 + 0.001 s, not at t0"),
+    ("late_ends", "two /faulty/state frames at t0 + 0.2 s: one state per stamp"),
     ("no_t0", "frame at t0 -0.3 s lies outside the simulation's span"),
     ("numpy_bool", "summary.passed: numpy.bool is not JSON serializable"),
 ]
