@@ -182,7 +182,12 @@ class Gait(BaseModel):
         "are among them)",
     )
     zmp_margin: float = Field(
-        default=0.005, ge=0, le=0.5, description="m the ZMP keeps inside the support polygon"
+        default=0.015,
+        ge=0,
+        le=0.5,
+        description="m the ZMP keeps inside the support polygon (at 5 mm every optimum sat on "
+        "the foot's inner edge and the walk rolled the foot: 1.18x the planned work walked; "
+        "at 15 mm 1.01x, for 4 % more planned work)",
     )
     clearance: float = Field(
         default=0.02, ge=0, le=0.5, description="m, least lift of the swing foot's sole"
@@ -198,6 +203,15 @@ class Gait(BaseModel):
         "'svr' (trained on the gait dataset shipped with the kind, sim/kinds/biped/data), or "
         "a model file a run saved (gait_model.skops, relative to the scenario)",
     )
+
+
+class Push(BaseModel):
+    """A sideways shove during the walk: does the robot stay up?"""
+
+    model_config = Strict
+    force: float = Field(ge=-2000, le=2000, description="N, to the robot's left (negative: right)")
+    at: float = Field(default=1.0, ge=0, le=100, description="s into the walk")
+    duration: float = Field(default=0.1, gt=0, le=5, description="s the force lasts")
 
 
 class WalkConfig(VerifyBase):
@@ -235,6 +249,9 @@ class WalkConfig(VerifyBase):
     )
     balance_rate_gain: float = Field(
         default=0.1, ge=0, le=10, description="s, the same against their rates"
+    )
+    push: Push | None = Field(
+        default=None, description="a lateral push on the pelvis during the walk (none: no push)"
     )
     fall_height: float = Field(
         default=0.6, gt=0, le=1, description="fallen: pelvis below this share of its planned height"

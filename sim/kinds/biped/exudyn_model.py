@@ -421,6 +421,7 @@ class World:
     d_eff: float
     radius: float
     sensors: we.Sensors | None = None
+    push_load: int | None = None  # a force on the pelvis, set while `verify.push` lasts
 
 
 def build_world(
@@ -523,6 +524,12 @@ def build_world(
             )
             spheres[side].append(mk)
     sensors = we.add_sensors(mbs, node)
+    pelvis_marker = mbs.AddMarker(
+        eii.MarkerKinematicTreeRigid(
+            objectNumber=tree, linkNumber=N_BASE - 1, localPosition=list(model.links[0].com)
+        )
+    )
+    push = mbs.AddLoad(eii.LoadForceVector(markerNumber=pelvis_marker, loadVector=[0.0] * 3))
     mbs.Assemble()
     k = v.contact_stiffness
     return World(
@@ -539,6 +546,7 @@ def build_world(
         d_eff=0.5 * v.contact_damping,
         radius=r,
         sensors=sensors,
+        push_load=push,
     )
 
 
@@ -684,6 +692,11 @@ def walk(
         if k == 0:  # an external agent learns the gait it is to walk
             obs["gait"] = [float(p) for p in np.asarray(P, float)]
         stop = k >= n_ctrl or state["fell"] is not None
+        if v.push is not None and world.push_load is not None:
+            on = v.push.at <= t < v.push.at + v.push.duration
+            f = v.push.force if on else 0.0
+            left = [-math.sin(u[3]) * f, math.cos(u[3]) * f, 0.0]
+            mbs.SetLoadParameter(world.push_load, "loadVector", left)
         action = _hold(raw) if stop else ctrl(k, t, obs)
         target, rates, torques = _apply(world, action)
         raw.t.append(t)
@@ -725,6 +738,7 @@ def walk(
     flush()
     summary = _summary(model, plan, config, records, raw, ok, state["fell"])
     summary |= _measured(world, model, config, raw, summary["sim_time"])
+    summary |= _walked_steps(config, summary)
     return WalkResult(
         records=records,
         summary=summary,
@@ -901,6 +915,13 @@ def _summary(
         for r in records
         if r["cop_in_foot"] is not None
     ]
+    # single support: the swing foot carries less than 2 % of the weight
+    single = [
+        float(np.linalg.norm(np.subtract(r["cop_in_foot"], r["zmp_in_foot"])))
+        for r in records
+        if r["cop_in_foot"] is not None
+        and r["feet"]["right" if r["stance"] == "left" else "left"]["force"][2] < 0.02 * m * g
+    ]
     tq = np.array([r["torque"] for r in records])
     tp = plan.tau[kp]
     q_err = np.abs(np.array([r["q"] for r in records]) - plan.q[kp])
@@ -926,6 +947,8 @@ def _summary(
         "cop_vs_zmp_max": float(np.max(cop_err)) if cop_err else None,
         "cop_vs_zmp_in_foot_mean": float(np.mean(foot_err)) if foot_err else None,
         "cop_vs_zmp_in_foot_max": float(np.max(foot_err)) if foot_err else None,
+        "cop_vs_zmp_single_support_mean": float(np.mean(single)) if single else None,
+        "cop_vs_zmp_single_support_max": float(np.max(single)) if single else None,
         "torque_rms_error": float(np.sqrt(np.mean((tq - tp) ** 2))),
         "torque_rms_plan": float(np.sqrt(np.mean(tp**2))),
         "work_per_step_at_control_rate": work / max(sim_time / config.gait.step_time, 1e-9),
@@ -1002,7 +1025,15 @@ def _measured(
     )
     z = np.asarray(dy.centre_of_mass(model, kin)[2], float)
     energy = we.energy_account(
-        world.mbs, trace, qd, tau, forces, (float(z[0]), float(z[1])), model.mass, 9.81
+        world.mbs,
+        trace,
+        qd,
+        tau,
+        forces,
+        (float(z[0]), float(z[1])),
+        model.mass,
+        9.81,
+        _push_work(config, trace),
     )
     return {
         "work_per_step": float(per_joint.sum()) / steps,
@@ -1015,3 +1046,31 @@ def _measured(
         "energy": energy,
         "foot_slip_mean": we.foot_slip(trace, forces),
     }
+
+
+def _push_work(config: BipedConfig, trace: we.Trace) -> float:
+    """Work of `verify.push` on the pelvis (J): the force set at each control instant times
+    the pelvis' velocity over the steps it is in force."""
+    push, dt = config.verify.push, config.verify.control_dt
+    if push is None:
+        return 0.0
+    t_set = np.floor(trace.t[:-1] / dt + 1e-9) * dt
+    on = (push.at <= t_set) & (t_set < push.at + push.duration)
+    yaw = trace.u[:-1, 3]
+    power = push.force * (-np.sin(yaw) * trace.ud[:-1, 0] + np.cos(yaw) * trace.ud[:-1, 1])
+    return float(np.sum(np.where(on, power, 0.0) * np.diff(trace.t)))
+
+
+def _walked_steps(config: BipedConfig, summary: dict[str, Any]) -> dict[str, Any]:
+    """Steps completed before a fall, and whether the robot survived `verify.push`."""
+    v, T = config.verify, config.gait.step_time
+    done = v.steps if not summary["fell"] else min(v.steps, int(summary["fall_time"] // T))
+    out: dict[str, Any] = {"steps_walked": done}
+    if v.push is not None:
+        fall = summary["fall_time"]
+        pushed = (summary["sim_time"] if fall is None else fall) > v.push.at
+        out["push"] = v.push.model_dump() | {
+            "applied": pushed,
+            "survived": (fall is None) if pushed else None,
+        }
+    return out

@@ -26,6 +26,8 @@ from typing import Any
 
 import numpy as np
 
+from sim.core.kind import Cell
+
 #: share of sign-alternating velocity increments above which a joint chatters (a smooth
 #: signal alternates about a third of the time or less; chatter at the step rate near always)
 CHATTER_SHARE = 0.5
@@ -179,10 +181,11 @@ def energy_account(
     com_z: tuple[float, float],
     mass: float,
     gravity: float,
+    external: float = 0.0,
 ) -> dict[str, float]:
-    """Kinetic energy's change against the work of motors, gravity and contacts over the
-    walk (J); `residual` is what none of them explains, `residual_share` that over the
-    motors' absolute work."""
+    """Kinetic energy's change against the work of motors, gravity, contacts and `external`
+    forces (a push) over the walk (J); `residual` is what none of them explains,
+    `residual_share` that over the motors' absolute work."""
     h = np.diff(trace.t)[:, None]
     motor = float(np.sum(tau[:-1] * qd[:-1] * h))
     motor_abs = float(np.sum(np.abs(tau[:-1] * qd[:-1]) * h))
@@ -190,12 +193,13 @@ def energy_account(
     grav = -mass * gravity * (com_z[1] - com_z[0])
     k0 = kinetic_energy(mbs, trace.u[0], trace.ud[0])
     k1 = kinetic_energy(mbs, trace.u[-1], trace.ud[-1])
-    residual = (k1 - k0) - (motor + grav + contact)
+    residual = (k1 - k0) - (motor + grav + contact + external)
     return {
         "kinetic_change": k1 - k0,
         "motor": motor,
         "motor_abs": motor_abs,
         "gravity": grav,
+        "external": external,
         "contact": contact,
         "residual": residual,
         "residual_share": abs(residual) / max(motor_abs, 1e-9),
@@ -232,7 +236,7 @@ def doubts(summary: dict[str, Any]) -> list[str]:
     return why
 
 
-def summary_rows(walked: dict[str, Any]) -> list[list[str]]:
+def summary_rows(walked: dict[str, Any]) -> list[list[Any]]:
     """The summary's rows on work and energy for a walked solution."""
     rows = []
     done, planned = walked.get("work_per_step"), walked.get("planned_work_per_step")
@@ -243,6 +247,17 @@ def summary_rows(walked: dict[str, Any]) -> list[list[str]]:
                 f"{done:.4g} J per step, {done / planned:.2f}x the plan ({planned:.4g})",
             ]
         )
+    single = walked.get("cop_vs_zmp_single_support_mean")
+    if single is not None:
+        top = walked["cop_vs_zmp_single_support_max"]
+        rows.append(["CoP vs ZMP, 1 foot", f"{1e3 * single:.1f} mm mean, {1e3 * top:.0f} mm max"])
+    push = walked.get("push")
+    if push is not None:
+        what = f"{push['force']:g} N at {push['at']:g} s for {push['duration']:g} s"
+        if push["survived"] is False:
+            rows.append(["push", Cell(f"{what}: FELL", True)])
+        else:
+            rows.append(["push", f"{what}: " + ("survived" if push["survived"] else "not reached")])
     energy = walked.get("energy")
     if energy is not None:
         rows.append(

@@ -128,3 +128,25 @@ def test_a_stiff_friction_zone_chatters_and_the_check_says_so(gait):
     assert s["energy"]["residual_share"] > we.ENERGY_TOLERANCE
     why = we.doubts(s)
     assert any("chatters" in w for w in why) and any("energy account" in w for w in why)
+
+
+@pytest.mark.slow
+def test_a_push_is_survived_or_not_and_said(gait):
+    """A lateral push on the pelvis (verify.push): a small one is survived, a hard one fells
+    the robot after it lands, a late one is never applied; the energy account includes it."""
+    _, P = gait
+    base = [*TINY, "verify.steps=3"]
+
+    def pushed(force: float, at: float) -> dict:
+        sets = [*base, f"verify.push={{force: {force}, at: {at}}}"]
+        return walk(parse_scenario("name: t\nkind: biped\n", overrides=sets), P).summary
+
+    soft, hard, late = pushed(20, 0.6), pushed(400, 0.6), pushed(400, 50.0)
+    assert soft["push"]["applied"] and soft["push"]["survived"] and not soft["fell"]
+    assert soft["energy"]["external"] != 0.0
+    assert soft["energy"]["residual_share"] < we.ENERGY_TOLERANCE
+    assert hard["push"]["applied"] and hard["push"]["survived"] is False
+    assert hard["fell"] and hard["fall_time"] > 0.6 and hard["steps_walked"] < 3
+    assert late["push"] == late["push"] | {"applied": False, "survived": None}
+    assert not late["fell"] and late["steps_walked"] == 3
+    assert late["energy"]["external"] == 0.0
