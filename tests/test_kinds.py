@@ -4,6 +4,8 @@ identically) and refuses bad input with located errors."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from sim.core import registry
@@ -11,6 +13,7 @@ from sim.core.scenario import ScenarioError, parse_scenario
 from tools.kind_check import check_kind, example_text
 
 KINDS = registry.names()
+ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_the_built_in_kinds_are_registered():
@@ -28,9 +31,25 @@ def test_every_kind_has_an_example_scenario_of_its_own(kind):
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", KINDS)
 def test_every_kind_keeps_the_contract(kind):
-    report = check_kind(kind)
+    """`cosim check` on every registered kind, one recorded run each: that a second run of
+    the same scenario gives the same result and frames is tested for every scenario file
+    (each kind's example among them) by test_replay_every_scenario.py, and the checker's
+    own determinism check by tests/tools/test_kind_check*.py."""
+    report = check_kind(kind, twice=False)
     assert report.ok, report.problems
-    assert "a recorded run, twice, and its replay" in report.passed
+    assert "a recorded run" in report.passed
+
+
+def test_every_kinds_example_is_a_scenario_whose_replay_is_verified():
+    """What the contract test above leaves to test_replay_every_scenario.py is there: every
+    built-in kind's example is one of scenarios/*.yaml."""
+    from tests.conftest import SCENARIOS
+
+    files = {p.resolve() for p in SCENARIOS}
+    for kind in KINDS:
+        example = registry.spec(kind).example
+        if example and example.startswith("scenarios/"):
+            assert (ROOT / example).resolve() in files, kind
 
 
 #: (override, the field the located error must name); every kind has these sections

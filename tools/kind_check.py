@@ -66,8 +66,11 @@ def example_text(spec: registry.KindSpec) -> tuple[str, str] | None:
     return (path.read_text(encoding="utf-8"), str(path)) if path.is_file() else None
 
 
-def check_kind(name: str, scenario: Path | None = None, run: bool = True) -> CheckReport:
-    """Check kind `name`; with `run`, also a recorded run, its determinism and its replay.
+def check_kind(
+    name: str, scenario: Path | None = None, run: bool = True, twice: bool = True
+) -> CheckReport:
+    """Check kind `name`; with `run`, also a recorded run, and with `twice` its determinism
+    and its replay (a second run from the scenario the recording carries).
 
     The packaged example is checked even when `scenario` is given (users start from it)."""
     report = CheckReport(name)
@@ -121,7 +124,8 @@ def check_kind(name: str, scenario: Path | None = None, run: bool = True) -> Che
         check("problem", lambda: _problem(kind.problem, config.seed))
         check("views() and static_frames()", lambda: _frames(kind))
         if run:
-            check("a recorded run, twice, and its replay", lambda: _runs(config, spec))
+            what = "a recorded run, twice, and its replay" if twice else "a recorded run"
+            check(what, lambda: _runs(config, spec, twice))
     except _Failed:
         pass
     return report
@@ -476,7 +480,7 @@ def _span(frames: list[Frame], t0: float, duration: float, state_topic: str, whe
         )
 
 
-def _runs(config: ScenarioBase, spec: registry.KindSpec) -> None:
+def _runs(config: ScenarioBase, spec: registry.KindSpec, twice: bool = True) -> None:
     from bridge.mcap_read import read_attachment, read_frames
     from bridge.replay import frames_equal
     from sim.core.scenario import parse_scenario
@@ -486,23 +490,24 @@ def _runs(config: ScenarioBase, spec: registry.KindSpec) -> None:
         kind = registry.load(spec.kind)(config)
         watched = _Watched(kind)
         first = run_config(config, RunOptions(out=Path(tmp) / "a", kind=kind))
-        # as `cosim replay --verify` does: again from the scenario the recording carries
-        text = read_attachment(first.run_dir / "recording.mcap", "scenario.yaml").decode()
-        again = parse_scenario(text, "recording.mcap:scenario.yaml")
-        second = run_config(again, RunOptions(out=Path(tmp) / "b", rerun=False, plots=False))
         frames = list(read_frames(first.run_dir / "recording.mcap"))
         topics = {f.topic for f in frames}
         if watched.calls and kind.state_topic not in topics:
             raise _Failed(f"the run recorded nothing on the state topic {kind.state_topic}")
         for frame in frames:
             _frame_ok(frame, "the recorded run")
-        a = {k: v for k, v in first.result.items() if k != "timing"}
-        b = {k: v for k, v in second.result.items() if k != "timing"}
-        if json.dumps(a, sort_keys=True) != json.dumps(b, sort_keys=True):
-            raise _Failed("two runs with the same scenario and seed gave different result.json")
-        diff = frames_equal(frames, read_frames(second.run_dir / "recording.mcap"))
-        if diff is not None:
-            raise _Failed(f"two runs with the same seed recorded different frames: {diff}")
+        if twice:
+            # as `cosim replay --verify` does: again from the scenario the recording carries
+            text = read_attachment(first.run_dir / "recording.mcap", "scenario.yaml").decode()
+            again = parse_scenario(text, "recording.mcap:scenario.yaml")
+            second = run_config(again, RunOptions(out=Path(tmp) / "b", rerun=False, plots=False))
+            a = {k: v for k, v in first.result.items() if k != "timing"}
+            b = {k: v for k, v in second.result.items() if k != "timing"}
+            if json.dumps(a, sort_keys=True) != json.dumps(b, sort_keys=True):
+                raise _Failed("two runs with the same scenario and seed gave different result.json")
+            diff = frames_equal(frames, read_frames(second.run_dir / "recording.mcap"))
+            if diff is not None:
+                raise _Failed(f"two runs with the same seed recorded different frames: {diff}")
         for table in kind.summary(first.result):
             if not isinstance(table, Table):
                 raise _Failed("summary() must return sim.core.kind.Table objects")

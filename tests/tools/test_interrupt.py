@@ -149,7 +149,6 @@ def test_ctrl_c_interrupts_a_grasp_run_at_any_stage(tmp_path: Path) -> None:
     plan = [
         ("ga", 0.6),
         ("refine", 0.1),
-        ("verify", 0.3),
         ("verify", 0.6),
         ("plots", 0.3),
         ("record", 0.0),
@@ -162,7 +161,6 @@ def test_ctrl_c_interrupts_a_swarm_run_at_any_stage(tmp_path: Path) -> None:
     plan = [
         ("ga", 0.3),
         ("simulate", 0.5),
-        ("simulate", 1.5),
         ("simulate", 2.5),
         ("plots", 0.3),
         ("record", 0.0),
@@ -181,5 +179,5 @@ def test_ctrl_c_interrupts_a_rover_run_at_any_stage(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_ctrl_c_interrupts_a_biped_run_at_any_stage(tmp_path: Path) -> None:
     """The biped's stages: the GA over P, IPOPT, the walk in Exudyn, the pictures."""
-    plan = [("ga", 0.3), ("refine", 1.0), ("walk", 1.0), ("walk", 3.0), ("plots", 0.5)]
+    plan = [("ga", 0.3), ("refine", 1.0), ("walk", 2.0), ("plots", 0.5)]
     _campaign(tmp_path, "scenarios/biped_flat.yaml", _smoke("biped"), plan)

@@ -38,8 +38,9 @@ def main() -> None:
     import skfmm
 
     from sim.core.scenario import load_scenario
-    from sim.kinds.biped import footsteps as fs
-    from sim.kinds.biped import learned, walk_terrain
+    from sim.kinds.biped import learned
+    from sim.kinds.biped.walk import footsteps as fs
+    from sim.kinds.biped.walk import terrain as walk_terrain
 
     n, res = 2048, 0.01
     X, Y = np.meshgrid(np.arange(n) * res, np.arange(n) * res)

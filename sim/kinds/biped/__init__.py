@@ -21,12 +21,12 @@ SPEC = KindSpec(
 )
 
 #: the biped walking from a start to a goal over a heightmap: wavefront footstep planning,
-#: learned and refined gaits per step, the whole walk in Exudyn (walk_config, walk_terrain,
-#: footsteps, walk_problem, walk_kind, walk_figures); same package: it is the biped's model
+#: learned and refined gaits per step, the whole walk in Exudyn: the sub-package `walk`
+#: (config, terrain, footsteps, problem, kind, figures), which imports the biped's model
 WALK = KindSpec(
     name="biped_walk",
-    config="sim.kinds.biped.walk_config:BipedWalkConfig",
-    kind="sim.kinds.biped.walk_kind:WalkKind",
+    config="sim.kinds.biped.walk.config:BipedWalkConfig",
+    kind="sim.kinds.biped.walk.kind:WalkKind",
     example="scenarios/biped_rough.yaml",
     smoke=("refine.max_iter=3", "footsteps.max_steps=6", "footsteps.goal_tol=1.5"),
 )

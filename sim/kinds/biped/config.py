@@ -170,6 +170,16 @@ class Gait(BaseModel):
     foot_spacing: float | None = Field(
         default=None, gt=0, le=2, description="m between the ankles sideways; default hip_width"
     )
+    rear_length: float | None = Field(
+        default=None,
+        gt=0,
+        le=5,
+        description="m, the rear foot's step at lift-off (the last step's length); default "
+        "step_length, steady walking",
+    )
+    rear_turn: float | None = Field(
+        default=None, ge=-0.6, le=0.6, description="rad, the last step's turn; default turn"
+    )
     torso_lean: float = Field(default=0.0, ge=-0.5, le=0.5, description="rad, forward > 0")
     samples: int = Field(
         default=32, ge=8, le=400, description="time samples per step for W and the constraints"

@@ -30,9 +30,9 @@ import numpy as np
 
 from sim.core.exudyn_solve import solve_dynamic
 from sim.kinds.biped import dynamics as dy
+from sim.kinds.biped import energy as we
 from sim.kinds.biped import gait
 from sim.kinds.biped import spatial as sp
-from sim.kinds.biped import walk_energy as we
 from sim.kinds.biped.config import BipedConfig, SlopeTerrain, StairsTerrain
 from sim.kinds.biped.model import (
     JOINTS,
@@ -168,7 +168,8 @@ def make_walk_plan(
     from the left sole at `origin` facing `heading`. Where two steps meet, the joints'
     jump between the end of one plan and the start of the next is blended out over the
     next step's first half (a smoothstep of the difference: the feet stay where they are,
-    the pelvis moves from one plan to the other)."""
+    the pelvis moves from one plan to the other), and so are the jumps of their rates (the
+    angles follow, continuous in angle and rate) and of the feed-forward torques."""
     T = configs[0].gait.step_time
     n_per = round(T / dt)
     local_t = np.arange(n_per) * dt
@@ -181,6 +182,11 @@ def make_walk_plan(
     blend = np.clip(local_t / (0.5 * T), 0.0, 1.0)
     fade = 1.0 - blend * blend * (3 - 2 * blend)
     dfade = -6 * blend * (1 - blend) / (0.5 * T) * (local_t < 0.5 * T)
+    # a rate jump: t (1 - t/tau)^2 starts with slope 1 and ends flat at 0 after tau = T/2
+    tau_b = 0.5 * T
+    ease = local_t * (1 - blend) ** 2
+    dease = ((1 - blend) ** 2 - 2 * blend * (1 - blend)) * (local_t < tau_b)
+    qd_end_prev = tau_end_prev = np.zeros(N_JOINTS)
     for k, (config, P) in enumerate(zip(configs, Ps, strict=True)):
         P = np.asarray(P, float)
         mirrored = k % 2 == 1
@@ -198,12 +204,13 @@ def make_walk_plan(
         q, qd, tau = ev["q"], ev["qd"], ev["tau"]
         if mirrored:
             q, qd, tau = _swap(q), _swap(qd), _swap(tau)
-        q, qd = q.copy(), qd.copy()
+        q, qd, tau = q.copy(), qd.copy(), tau.copy()
         if q_end_prev is not None:
-            jump = q_end_prev - q[0]
-            q[:-1] += fade[:, None] * jump
-            qd[:-1] += dfade[:, None] * jump
-        q_end_prev = q[-1]
+            jump, rate_jump = q_end_prev - q[0], qd_end_prev - qd[0]
+            q[:-1] += fade[:, None] * jump + ease[:, None] * rate_jump
+            qd[:-1] += dfade[:, None] * jump + dease[:, None] * rate_jump
+            tau[:-1] += fade[:, None] * (tau_end_prev - tau[0])
+        q_end_prev, qd_end_prev, tau_end_prev = q[-1], qd[-1], tau[-1]
         if k == 0:
             lift = world(s.lift_off.sole[None])[0]
             footholds += [
@@ -991,8 +998,8 @@ def _sphere_centres(world: World, model: BipedModel, u: np.ndarray) -> np.ndarra
 def _measured(
     world: World, model: BipedModel, config: BipedConfig, raw: _Raw, sim_time: float
 ) -> dict[str, Any]:
-    """What the walk's every integration step says (`walk_energy`): the work walked, chatter,
-    the energy account and how far loaded feet creep."""
+    """What the walk's every integration step says (`sim.kinds.biped.energy`): the work
+    walked, chatter, the energy account and how far loaded feet creep."""
     v = config.verify
     if world.sensors is None or not raw.action:
         return {}

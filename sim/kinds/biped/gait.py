@@ -123,12 +123,15 @@ def make_setup(config: BipedConfig, samples: int | None = None) -> StepSetup:
     L, d, rise, slope, psi = g.step_length, 0.5 * config.spacing, config.rise, config.slope, g.turn
     stance = Pose(np.zeros(3), _rz_ry(0.0, slope))
 
-    def placed(x: float, sign: float) -> Pose:
+    def placed(x: float, sign: float, psi: float) -> Pose:
         c, s = math.cos(sign * psi / 2), math.sin(sign * psi / 2)
         sole = np.array([c * x + s * 2 * d, s * x - c * 2 * d, sign * rise])
         return Pose(sole, _rz_ry(sign * psi, slope))
 
-    lift_off, landing = placed(-L, -1.0), placed(L, 1.0)
+    # the rear foot where the last step put it (steady walking: this step mirrored)
+    rear_length = g.rear_length if g.rear_length is not None else L
+    rear_turn = g.rear_turn if g.rear_turn is not None else psi
+    lift_off, landing = placed(-rear_length, -1.0, rear_turn), placed(L, 1.0, psi)
     corners = model.sole_corners()
 
     def sole_points(pose: Pose) -> np.ndarray:

@@ -15,7 +15,7 @@ import numpy as np
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
 from sim.core.kind import Cell, Kind, Plot, Policy, Series, Simulated, State, Table, Views
-from sim.kinds.biped import walk_energy as we
+from sim.kinds.biped import energy as we
 from sim.kinds.biped.config import BipedConfig
 from sim.kinds.biped.gait import PARAM_NAMES
 from sim.kinds.biped.model import JOINTS

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from sim.core.scenario import parse_scenario
-from sim.kinds.biped import footsteps as fs
-from sim.kinds.biped import walk_terrain
-from sim.kinds.biped.walk_config import SpeedConfig
+from sim.kinds.biped.walk import footsteps as fs
+from sim.kinds.biped.walk import terrain as walk_terrain
+from sim.kinds.biped.walk.config import SpeedConfig
 
 D = 0.08  # half the ankles' lateral distance (hip width 0.16)
 
@@ -483,7 +483,7 @@ def test_the_sole_grid_spans_the_sole() -> None:
 def _plain_cfg(start, goal, **footsteps):
     """What plan_footsteps reads of a walk config, unvalidated (hand-built grids)."""
     from sim.kinds.biped.config import Robot
-    from sim.kinds.biped.walk_config import FootstepConfig
+    from sim.kinds.biped.walk.config import FootstepConfig
 
     return SimpleNamespace(
         footsteps=FootstepConfig(**footsteps),

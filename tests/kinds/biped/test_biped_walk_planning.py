@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from sim.core.scenario import ScenarioError, load_scenario
-from sim.kinds.biped import footsteps as fs
-from sim.kinds.biped import walk_terrain
+from sim.kinds.biped.walk import footsteps as fs
+from sim.kinds.biped.walk import terrain as walk_terrain
 
 ROOT = Path(__file__).resolve().parents[3]
 DITCH = ROOT / "scenarios" / "biped_ditch.yaml"
@@ -57,7 +57,7 @@ def test_the_wave_crosses_the_ditch_where_it_is_narrow_and_feet_avoid_it():
 @pytest.mark.slow
 def test_the_footstep_recurrence_is_the_walks_plan():
     from sim.kinds.biped.exudyn_model import make_walk_plan
-    from sim.kinds.biped.walk_kind import WalkKind
+    from sim.kinds.biped.walk.kind import WalkKind
 
     kind = WalkKind(load_scenario(DITCH))
     steps = kind.footsteps.steps

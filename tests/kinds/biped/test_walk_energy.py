@@ -1,4 +1,4 @@
-"""The walk measured at every integration step (`sim.kinds.biped.walk_energy`): work against
+"""The walk measured at every integration step (`sim.kinds.biped.energy`): work against
 closed forms (a chattering velocity that a sampler at an even stride misreads), the PD torque
 in force in each step, GeneralContact's law by hand, and real walks: the default settings
 close the energy account and do not chatter; the old friction zone chatters and fails."""
@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from sim.core.scenario import parse_scenario
-from sim.kinds.biped import walk_energy as we
+from sim.kinds.biped import energy as we
 from sim.kinds.biped.exudyn_model import Ground, walk
 from tools.biped_optimise import optimise_step
 

@@ -142,7 +142,9 @@ class WalkGait(BaseModel):
     step_time: float = Field(default=0.6, gt=0.05, le=10, description="s per step")
     foot_spacing: float | None = Field(default=None, gt=0, le=2, description="m; hip_width")
     samples: int = Field(default=32, ge=8, le=400, description="time samples per step")
-    zmp_margin: float = Field(default=0.005, ge=0, le=0.5, description="m")
+    zmp_margin: float = Field(
+        default=0.015, ge=0, le=0.5, description="m, as the biped's gait.zmp_margin"
+    )
     clearance: float = Field(default=0.02, ge=0, le=0.5, description="m, least swing lift")
 
 
@@ -172,7 +174,7 @@ class BipedWalkConfig(ScenarioBase):
     def _consistent(self, info: ValidationInfo) -> BipedWalkConfig:
         from sim.core.files import scenario_file
         from sim.core.heightmap import read_heightmap
-        from sim.kinds.biped import walk_terrain
+        from sim.kinds.biped.walk import terrain as walk_terrain
 
         folder = (info.context or {}).get("scenario_dir")
         t = self.terrain

@@ -2,7 +2,7 @@
 down the arrival time's gradient, and footsteps along it within the gait's reach and turning
 limits, each step described for the learned gait model.
 
-- Speed F (see `walk_config.SpeedConfig`): 1 over the product of (1 + (|grad h| / g)^2),
+- Speed F (see `walk.config.SpeedConfig`): 1 over the product of (1 + (|grad h| / g)^2),
   (1 + sv / v) and (1 + ((h - h_start) / d)^2); obstacles masked.
 - Arrival time T: `skfmm.travel_time` of the wave started at the goal (a small disk); the
   path from the start follows -grad T (bilinear) until the goal.
@@ -24,7 +24,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from sim.kinds.biped.walk_terrain import WalkGround
+from sim.kinds.biped.walk.terrain import WalkGround
 
 #: speed (share of flat ground's) over cells stepped over, and the least speed anywhere
 STEP_OVER_SPEED = 0.3

@@ -13,20 +13,25 @@ import numpy as np
 
 from sim.core.problem import NLP, Evaluation, Objective, Problem
 from sim.kinds.biped.config import BipedConfig
-from sim.kinds.biped.footsteps import Step
 from sim.kinds.biped.gait import PARAM_NAMES
 from sim.kinds.biped.problem import CONSTRAINTS, BipedProblem
+from sim.kinds.biped.walk.footsteps import Step
 
 NP = len(PARAM_NAMES)
 
 
-def step_config(config, step: Step, steps: int) -> BipedConfig:
-    """The biped config of one footstep (its length, turn, ground) within the walk."""
+def step_config(config, step: Step, steps: int, previous: Step | None = None) -> BipedConfig:
+    """The biped config of one footstep (its length, turn, ground) within the walk; the rear
+    foot where the `previous` step put it (absent: steady walking)."""
     g = config.gait
     terrain: dict[str, Any] = {"type": "flat", "mu": config.terrain.mu}
     if step.terrain == "slope":
         terrain = {"type": "slope", "angle": step.slope, "mu": config.terrain.mu}
     turn = step.turn if step.side == "left" else -step.turn
+    rear: dict[str, float] = {}
+    if previous is not None:
+        rear_turn = previous.turn if step.side == "left" else -previous.turn
+        rear = {"rear_length": previous.length, "rear_turn": rear_turn}
     return BipedConfig.model_validate(
         {
             "name": config.name,
@@ -43,6 +48,7 @@ def step_config(config, step: Step, steps: int) -> BipedConfig:
                 "samples": g.samples,
                 "zmp_margin": g.zmp_margin,
                 "clearance": g.clearance,
+                **rear,
             },
             "refine": config.refine.model_dump(),
             "verify": config.verify.model_dump() | {"steps": steps},

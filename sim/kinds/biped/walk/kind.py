@@ -19,12 +19,12 @@ from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
 from sim.core.heightmap import height_colours, mesh
 from sim.core.kind import Cell, Kind, Simulated, Table, Views
-from sim.kinds.biped import footsteps as fs
-from sim.kinds.biped import walk_energy as we
-from sim.kinds.biped import walk_terrain
+from sim.kinds.biped import energy as we
 from sim.kinds.biped.kind import BipedKind, walk_views
-from sim.kinds.biped.walk_config import BipedWalkConfig
-from sim.kinds.biped.walk_problem import NP, WalkProblem, step_config
+from sim.kinds.biped.walk import footsteps as fs
+from sim.kinds.biped.walk import terrain as walk_terrain
+from sim.kinds.biped.walk.config import BipedWalkConfig
+from sim.kinds.biped.walk.problem import NP, WalkProblem, step_config
 
 PATH_RGBA = fg.color(0.1, 0.3, 0.9)
 FOOT_RGBA = {"left": fg.color(0.95, 0.6, 0.1), "right": fg.color(0.2, 0.8, 0.9)}
@@ -67,7 +67,10 @@ class WalkKind(Kind):
         )
         self.footsteps = fs.plan_footsteps(self.ground, config, self.path)
         steps = self.footsteps.steps
-        self.step_configs = [step_config(config, s, len(steps)) for s in steps]
+        self.step_configs = [
+            step_config(config, s, len(steps), steps[i - 1] if i else None)
+            for i, s in enumerate(steps)
+        ]
         model = (
             learned.load_cached(str(config.model_file))
             if config.model_file is not None
@@ -275,7 +278,7 @@ class WalkKind(Kind):
         }
 
     def figures(self, run_dir: Path, solutions, history) -> None:
-        from sim.kinds.biped.walk_figures import walk_figure
+        from sim.kinds.biped.walk.figures import walk_figure
 
         walked = next((s["verification"] for s in solutions if s.get("verification")), None)
         walk_figure(run_dir / "walk.png", self, getattr(self, "walked", []), walked)
