@@ -169,7 +169,10 @@ def make_walk_plan(
     jump between the end of one plan and the start of the next is blended out over the
     next step's first half (a smoothstep of the difference: the feet stay where they are,
     the pelvis moves from one plan to the other), and so are the jumps of their rates (the
-    angles follow, continuous in angle and rate) and of the feed-forward torques."""
+    angles follow, continuous in angle and rate). The feed-forward torques are not blended:
+    they jump at every step change, steady walking too, where the double-support load moves
+    to the other foot, and blending that jump into the next step put the walked CoP 35 mm
+    further from the planned ZMP (43 against 8 mm on a straight walk)."""
     T = configs[0].gait.step_time
     n_per = round(T / dt)
     local_t = np.arange(n_per) * dt
@@ -186,7 +189,7 @@ def make_walk_plan(
     tau_b = 0.5 * T
     ease = local_t * (1 - blend) ** 2
     dease = ((1 - blend) ** 2 - 2 * blend * (1 - blend)) * (local_t < tau_b)
-    qd_end_prev = tau_end_prev = np.zeros(N_JOINTS)
+    qd_end_prev = np.zeros(N_JOINTS)
     for k, (config, P) in enumerate(zip(configs, Ps, strict=True)):
         P = np.asarray(P, float)
         mirrored = k % 2 == 1
@@ -209,8 +212,7 @@ def make_walk_plan(
             jump, rate_jump = q_end_prev - q[0], qd_end_prev - qd[0]
             q[:-1] += fade[:, None] * jump + ease[:, None] * rate_jump
             qd[:-1] += dfade[:, None] * jump + dease[:, None] * rate_jump
-            tau[:-1] += fade[:, None] * (tau_end_prev - tau[0])
-        q_end_prev, qd_end_prev, tau_end_prev = q[-1], qd[-1], tau[-1]
+        q_end_prev, qd_end_prev = q[-1], qd[-1]
         if k == 0:
             lift = world(s.lift_off.sole[None])[0]
             footholds += [

@@ -1,6 +1,7 @@
-"""Where two separately optimised steps meet (`make_walk_plan`): angles, rates and feed-forward
-torques continue without a jump; and each step's rear foot is where the last step put it
-(`gait.rear_length`, `gait.rear_turn`), not one step length behind."""
+"""Where two separately optimised steps meet (`make_walk_plan`): angles and rates continue
+without a jump, the feed-forward torques are each step's own (as in steady walking: the
+double-support load moves to the other foot there); and each step's rear foot is where the
+last step put it (`gait.rear_length`, `gait.rear_turn`), not one step length behind."""
 
 from __future__ import annotations
 
@@ -30,14 +31,14 @@ def _two_steps():
     return [a, b], Ps
 
 
-def test_angles_rates_and_torques_continue_across_the_step_change():
+def test_angles_and_rates_continue_across_the_step_change():
     """At the boundary each signal changes by no more than a few control steps' worth of its
     own rate (a jump of the second plan's start would be many times that)."""
     configs, Ps = _two_steps()
     dt = configs[0].verify.control_dt
     plan = make_walk_plan(configs, Ps, dt, np.zeros(3), 0.0)
     n = round(configs[0].gait.step_time / dt)
-    for name in ("q", "qd", "tau"):
+    for name in ("q", "qd"):
         x = getattr(plan, name)
         typical = np.abs(np.diff(x[n - 6 : n], axis=0)).max(axis=0)  # before the change
         step = np.abs(x[n] - x[n - 1])
@@ -54,7 +55,19 @@ def test_without_blending_the_second_gait_would_jump():
     end = gait.evaluate_at(gait.make_setup(configs[0]), Ps[0], np.array([T]))
     start = gait.evaluate_at(gait.make_setup(configs[1]), Ps[1], np.array([0.0]))
     assert np.abs(end["qd"][0] - start["qd"][0]).max() > 0.05
-    assert np.abs(end["tau"][0] - start["tau"][0]).max() > 0.5
+
+
+def test_identical_steps_make_the_steady_walks_plan():
+    """Steps of one gait laid end to end are `make_plan`'s steady walk, torques and all."""
+    from sim.kinds.biped.exudyn_model import make_plan
+
+    configs, Ps = _two_steps()
+    c, P = configs[0], Ps[0]
+    dt = c.verify.control_dt
+    steady = make_plan(c, P, 3, dt)
+    laid = make_walk_plan([c] * 3, [P] * 3, dt, np.zeros(3), 0.0)
+    for name in ("q", "qd", "tau", "zmp", "pelvis", "com"):
+        np.testing.assert_allclose(getattr(laid, name), getattr(steady, name), atol=1e-6)
 
 
 def test_the_rear_foot_is_where_the_last_step_put_it():
@@ -87,3 +100,27 @@ def test_the_walk_gives_each_step_the_last_steps_length_and_turn():
     assert c.gait.rear_length == pytest.approx(0.27)
     assert c.gait.rear_turn == pytest.approx(-0.1)  # the right foot's step is mirrored
     assert step_config(walk, prev, 2).gait.rear_length is None
+
+
+def test_the_rear_foot_is_the_last_stance_foot_in_the_world():
+    """Laid end to end as the walk lays them (the next step mirrored, from the landing), the
+    rear foot of step k+1 lands exactly on step k's stance sole, turned or not, longer or
+    shorter: the geometry closes."""
+    rng = np.random.default_rng(5)
+    for _ in range(6):
+        L0, L1 = rng.uniform(0.1, 0.28, 2)
+        t0, t1 = rng.uniform(-0.2, 0.2, 2)
+        a = gait.make_setup(_config(f"gait.step_length={L0}", f"gait.turn={t0}"))
+        prev = Step(0, "left", (0, 0, 0, 0), (0, 0, 0, 0), L0, t0, 0.0, "flat")
+        here = Step(1, "right", (0, 0, 0, 0), (0, 0, 0, 0), L1, -t1, 0.0, "flat")
+        walk = parse_scenario(
+            "name: w\nkind: biped_walk\nterrain: {size: [2.0, 2.0]}\nstart: [0.3, 1.0]\n"
+            "goal: [1.7, 1.0]\n"
+        )
+        b = gait.make_setup(step_config(walk, here, 2, prev))
+        c, s = math.cos(t0), math.sin(t0)
+        frame = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ np.diag([1.0, -1.0, 1.0])
+        rear = a.landing.sole + frame @ b.lift_off.sole
+        yaw = t0 - math.atan2(b.lift_off.rotation[1, 0], b.lift_off.rotation[0, 0])
+        np.testing.assert_allclose(rear, 0.0, atol=1e-12)
+        assert yaw == pytest.approx(0.0, abs=1e-12)
