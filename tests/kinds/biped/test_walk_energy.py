@@ -150,3 +150,106 @@ def test_a_push_is_survived_or_not_and_said(gait):
     assert late["push"] == late["push"] | {"applied": False, "survived": None}
     assert not late["fell"] and late["steps_walked"] == 3
     assert late["energy"]["external"] == 0.0
+
+
+def _falling_point(mass: float, t: np.ndarray):
+    """An Exudyn mass point and the trace of its free fall from rest (closed form)."""
+    import exudyn as exu
+    import exudyn.itemInterface as eii
+
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    node = mbs.AddNode(eii.NodePoint(referenceCoordinates=[0.0, 0.0, 0.0]))
+    mbs.AddObject(eii.MassPoint(nodeNumber=node, mass=mass))
+    mbs.Assemble()
+    g = 9.81
+    u = np.zeros((len(t), 3))
+    ud = np.zeros((len(t), 3))
+    u[:, 2], ud[:, 2] = -0.5 * g * t**2, -g * t
+    zeros = np.zeros((len(t), 8, 3))
+    return sc, mbs, we.Trace(t=t, u=u, ud=ud, sphere_p=zeros, sphere_v=zeros)
+
+
+def test_the_energy_account_closes_on_a_free_fall_and_sees_what_is_missing():
+    """Kinetic energy from Exudyn's mass matrix, 1/2 m (g t)^2, equals gravity's work
+    m g (g t^2 / 2): residual 0; energy put in by nobody (an external push left out of the
+    account) is the residual, as a share of the motors' work."""
+    m, t = 2.0, np.linspace(0.0, 0.5, 51)
+    _sc, mbs, trace = _falling_point(m, t)
+    none = np.zeros((len(t), 1))
+    z = (float(trace.u[0, 2]), float(trace.u[-1, 2]))
+    forces = np.zeros((len(t), 8, 3))
+    closed = we.energy_account(mbs, trace, none, none, forces, z, m, 9.81)
+    fall = 0.5 * m * (9.81 * 0.5) ** 2
+    assert closed["kinetic_change"] == pytest.approx(fall)
+    assert closed["gravity"] == pytest.approx(fall)
+    assert abs(closed["residual"]) < 1e-9 and closed["motor"] == 0.0
+    pushed = we.energy_account(mbs, trace, none, none, forces, z, m, 9.81, external=3.0)
+    assert pushed["residual"] == pytest.approx(-3.0)
+    tau, qd = np.full((len(t), 1), 2.0), np.full((len(t), 1), 1.5)  # 3 W for 0.5 s
+    working = we.energy_account(mbs, trace, qd, tau, forces, z, m, 9.81)
+    assert working["motor"] == pytest.approx(1.5) and working["motor_abs"] == pytest.approx(1.5)
+    assert working["residual"] == pytest.approx(-1.5)
+    assert working["residual_share"] == pytest.approx(1.0)
+
+
+def test_contact_work_is_force_times_sphere_velocity():
+    """A sphere pushed up by a constant 10 N while it rises at 0.2 m/s for 1 s: +2 J."""
+    m, t = 1.0, np.linspace(0.0, 1.0, 101)
+    _sc, mbs, trace = _falling_point(m, t)
+    trace.u[:] = 0.0
+    trace.ud[:] = 0.0
+    trace.sphere_v = np.zeros((len(t), 8, 3))
+    trace.sphere_v[:, 3, 2] = 0.2
+    forces = np.zeros((len(t), 8, 3))
+    forces[:, 3, 2] = 10.0
+    none = np.zeros((len(t), 1))
+    account = we.energy_account(mbs, trace, none, none, forces, (0.0, 0.0), m, 9.81)
+    assert account["contact"] == pytest.approx(2.0)
+
+
+def test_foot_slip_is_the_speed_of_loaded_spheres_only():
+    t = np.arange(3) * 0.01
+    v = np.zeros((3, 8, 3))
+    v[:, 0] = [0.03, 0.04, 0.0]  # loaded, sliding 5 cm/s
+    v[:, 1] = [0.0, 0.0, 0.0]  # loaded, still
+    v[:, 4] = [1.0, 0.0, 0.0]  # the swing foot flying: not slip
+    f = np.zeros((3, 8, 3))
+    f[:, 0, 2] = f[:, 1, 2] = 100.0
+    f[:, 2, 2] = 5.0  # under a quarter of its foot's load: not counted
+    trace = we.Trace(t=t, u=np.zeros((3, 20)), ud=np.zeros((3, 20)), sphere_p=v * 0, sphere_v=v)
+    assert we.foot_slip(trace, f) == pytest.approx(0.025)
+    assert we.foot_slip(trace, np.zeros_like(f)) == 0.0
+
+
+def test_doubts_and_rows_say_what_fails_in_numbers():
+    ok = {
+        "chatter_share": 0.1,
+        "chatter_joint": "l_knee",
+        "energy": {"residual": 0.5, "residual_share": 0.01, "motor_abs": 50.0},
+        "work_per_step": 8.0,
+        "planned_work_per_step": 7.5,
+    }
+    assert we.doubts(ok) == []
+    assert we.doubts({}) == []
+    bad = ok | {"chatter_share": 0.97, "chatter_joint": "r_ankle_roll"}
+    bad["energy"] = {"residual": 27.0, "residual_share": 0.55, "motor_abs": 49.0}
+    why = we.doubts(bad)
+    assert "r_ankle_roll (97% of steps" in why[0]
+    assert "+27 J off (55% of the motors' work)" in why[1]
+    edge = ok | {"chatter_share": we.CHATTER_SHARE}
+    edge["energy"] = {"residual": 1.0, "residual_share": we.ENERGY_TOLERANCE, "motor_abs": 20}
+    assert we.doubts(edge) == []
+    rows = dict((r[0], r[1]) for r in we.summary_rows(ok))
+    assert rows["work walked"] == "8 J per step, 1.07x the plan (7.5)"
+    assert rows["energy account"] == "+0.5 J unexplained (1.0% of 50 J motor work)"
+    pushed = ok | {
+        "push": {"force": 60.0, "at": 1.0, "duration": 0.1, "applied": True, "survived": False},
+        "cop_vs_zmp_single_support_mean": 0.0081,
+        "cop_vs_zmp_single_support_max": 0.0214,
+    }
+    rows = dict((r[0], r[1]) for r in we.summary_rows(pushed))
+    assert rows["push"].text == "60 N at 1 s for 0.1 s: FELL" and rows["push"].alarm
+    assert rows["CoP vs ZMP, 1 foot"] == "8.1 mm mean, 21 mm max"
+    late = pushed | {"push": pushed["push"] | {"applied": False, "survived": None}}
+    assert dict((r[0], r[1]) for r in we.summary_rows(late))["push"].endswith("not reached")
