@@ -253,3 +253,139 @@ def test_doubts_and_rows_say_what_fails_in_numbers():
     assert rows["CoP vs ZMP, 1 foot"] == "8.1 mm mean, 21 mm max"
     late = pushed | {"push": pushed["push"] | {"applied": False, "survived": None}}
     assert dict((r[0], r[1]) for r in we.summary_rows(late))["push"].endswith("not reached")
+
+
+def _two_link():
+    """A planar two-link arm (unit masses 0.5 m along unit links) as an Exudyn tree."""
+    import exudyn as exu
+    import exudyn.itemInterface as eii
+
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    node = mbs.AddNode(
+        eii.NodeGenericODE2(
+            referenceCoordinates=[0.0, 0.0],
+            initialCoordinates=[0.0, 0.0],
+            initialCoordinates_t=[0.0, 0.0],
+            numberOfODE2Coordinates=2,
+        )
+    )
+    mbs.AddObject(
+        eii.ObjectKinematicTree(
+            nodeNumber=node,
+            jointTypes=[exu.JointType.RevoluteZ] * 2,
+            linkParents=[-1, 0],
+            jointTransformations=exu.Matrix3DList([np.eye(3)] * 2),
+            jointOffsets=exu.Vector3DList([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]]),
+            linkInertiasCOM=exu.Matrix3DList([np.zeros((3, 3))] * 2),
+            linkCOMs=exu.Vector3DList([[0.5, 0.0, 0.0]] * 2),
+            linkMasses=[1.0, 1.0],
+            gravity=[0.0, 0.0, 0.0],
+        )
+    )
+    mbs.Assemble()
+    return sc, mbs
+
+
+def _two_link_energy(q: np.ndarray, qd: np.ndarray) -> float:
+    """1/2 sum m v^2 of the two point masses, by hand."""
+    a, b = q
+    da, db = qd
+    v1 = 0.5 * da
+    vx = -np.sin(a) * da - 0.5 * np.sin(a + b) * (da + db)
+    vy = np.cos(a) * da + 0.5 * np.cos(a + b) * (da + db)
+    return 0.5 * (v1**2 + vx**2 + vy**2)
+
+
+def test_kinetic_energy_is_that_of_the_moving_masses():
+    """Exudyn's mass matrix of a two-link tree gives the point masses' kinetic energy at
+    several configurations (the elbow changes the inertia)."""
+    _sc, mbs = _two_link()
+    rng = np.random.default_rng(11)
+    for _ in range(4):
+        q, qd = rng.uniform(-2, 2, 2), rng.uniform(-3, 3, 2)
+        assert we.kinetic_energy(mbs, q, qd) == pytest.approx(_two_link_energy(q, qd))
+
+
+def test_the_account_uses_the_first_and_last_states_and_every_steps_power():
+    """Start and end in other configurations and speeds, torques and rates that change every
+    step, gravity between two heights: every term as by hand, residual what is left."""
+    _sc, mbs = _two_link()
+    n = 6
+    t = np.arange(n) * 0.1
+    u = np.column_stack([np.linspace(0.2, 1.2, n), np.linspace(-1.0, 0.7, n)])
+    ud = np.column_stack([np.linspace(1.0, -2.0, n), np.linspace(0.5, 3.0, n)])
+    tau = np.column_stack([np.arange(n) + 1.0, -2.0 * np.arange(n)])
+    v = np.zeros((n, 8, 3))
+    v[:, 2, 2] = np.arange(n) * 0.1
+    f = np.zeros((n, 8, 3))
+    f[:, 2, 2] = 10.0 + np.arange(n)
+    trace = we.Trace(t=t, u=u, ud=ud, sphere_p=np.zeros((n, 8, 3)), sphere_v=v)
+    got = we.energy_account(mbs, trace, ud, tau, f, (0.3, 0.1), 2.0, 9.81, external=0.7)
+    motor = sum(float(tau[i] @ ud[i]) * 0.1 for i in range(n - 1))
+    motor_abs = sum(float(np.abs(tau[i] * ud[i]).sum()) * 0.1 for i in range(n - 1))
+    contact = sum(float(f[i, 2, 2] * v[i, 2, 2]) * 0.1 for i in range(n - 1))
+    kinetic = _two_link_energy(u[-1], ud[-1]) - _two_link_energy(u[0], ud[0])
+    grav = 2.0 * 9.81 * 0.2
+    assert got["motor"] == pytest.approx(motor)
+    assert got["motor_abs"] == pytest.approx(motor_abs)
+    assert got["contact"] == pytest.approx(contact)
+    assert got["gravity"] == pytest.approx(grav)
+    assert got["external"] == 0.7
+    assert got["kinetic_change"] == pytest.approx(kinetic)
+    residual = kinetic - (motor + grav + contact + 0.7)
+    assert got["residual"] == pytest.approx(residual)
+    assert got["residual_share"] == pytest.approx(abs(residual) / motor_abs)
+
+
+def test_chatter_counts_sign_flips_among_moving_increments_per_joint():
+    """Per joint: flips / increments that moved; a joint at rest is not chattering, a stop
+    (increment 0) is not a flip, too short a record says nothing."""
+    qd = np.zeros((7, 3))
+    qd[:, 0] = [0, 1, 0, 1, 0, 1, 0]  # flips every step: 5 of 5
+    qd[:, 1] = [0, 1, 2, 2, 2, 3, 2]  # d = 1 1 0 0 1 -1: one flip among 4 moving pairs
+    np.testing.assert_allclose(we.chatter(qd), [1.0, 0.25, 0.0])
+    assert we.chatter(qd[:3]).tolist() == [0.0, 0.0, 0.0]
+    four = np.array([[0.0], [1.0], [0.0], [1.0]])
+    assert we.chatter(four)[0] == 1.0
+
+
+def test_the_sensors_keep_every_step_and_sphere_velocities_are_step_displacements():
+    """A falling point integrated 40 explicit steps with the sensors of `add_sensors`: one
+    row per step from t = 0, the last equal to the node's state at the end; spheres from the
+    given kinematics, their velocities each step's displacement over its length."""
+    import exudyn as exu
+    import exudyn.itemInterface as eii
+
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    node = mbs.AddNode(
+        eii.NodePoint(referenceCoordinates=[0.0, 0.0, 0.0], initialVelocities=[0.5, 0.0, 2.0])
+    )
+    mbs.AddObject(eii.MassPoint(nodeNumber=node, mass=1.0))
+    marker = mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=node))
+    mbs.AddLoad(eii.LoadForceVector(markerNumber=marker, loadVector=[0.0, 0.0, -9.81]))
+    sensors = we.add_sensors(mbs, node)
+    mbs.Assemble()
+    h, n = 1e-3, 40
+    ss = exu.SimulationSettings()
+    ss.solution.file.write = False
+    ss.solution.sensors.writePeriod = 0.5 * h
+    ss.timeIntegration.numberOfSteps = n
+    ss.timeIntegration.endTime = n * h
+    ss.timeIntegration.verboseMode = 0
+    mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.ExplicitEuler)
+
+    def spheres(u: np.ndarray) -> np.ndarray:
+        return np.repeat(u[:, None, :] * np.array([1.0, 2.0, 3.0]), 8, axis=1)
+
+    trace = we.read_trace(mbs, sensors, spheres)
+    np.testing.assert_allclose(trace.t, np.arange(n + 1) * h, atol=1e-12)
+    end = mbs.GetNodeOutput(node, exu.OutputVariableType.Coordinates)
+    np.testing.assert_allclose(trace.u[-1], end)
+    np.testing.assert_allclose(trace.ud[0], [0.5, 0.0, 2.0])
+    np.testing.assert_allclose(trace.sphere_p[:, 5], trace.u * [1.0, 2.0, 3.0])
+    step = np.diff(trace.sphere_p, axis=0) / h
+    np.testing.assert_allclose(trace.sphere_v[:-1], step, atol=1e-9)
+    np.testing.assert_allclose(trace.sphere_v[-1], step[-1], atol=1e-9)
+    assert trace.sphere_v.shape == (n + 1, 8, 3)
