@@ -12,7 +12,9 @@ and per wheel omega (rad/s), traction T and normal force N (N, from the contact)
 torque (N m), command (rad/s) and contact point (m). The summary: reached, time, f1..f4
 computed from the drive (as `objectives` defines them, with measured wheel speeds, contact
 forces and motor torques over the distance and time actually driven), the quasi-static
-model's f1..f4 on the driven track, their relative differences, and checks that the run is
+model's f1..f4 on the driven track (at the recorded poses, yaw rates and speeds: see
+`PathEvaluator.evaluate_poses`), their relative differences, f3 of both split into its
+terrain and turning parts, the driven path length, and checks that the run is
 physical: wheel penetration, loads, lift-offs, vertical speed, and the energy balance
 (motor work = potential + kinetic energy gained + energy dissipated, dissipation >= 0).
 """
@@ -26,12 +28,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from sim.kinds.rover.config import OBJECTIVE_NAMES, RoverConfig
 from sim.kinds.rover.exudyn_model import Controller, RoverWorld, TreeState
 from sim.kinds.rover.follower import PathFollower
-from sim.kinds.rover.objectives import UNLOADED, PathEvaluator, resample
-from sim.kinds.rover.quasistatic import G, wheel_ratio
+from sim.kinds.rover.objectives import UNLOADED, PathEvaluator
+from sim.kinds.rover.quasistatic import G, turning_power, wheel_ratio
 from sim.kinds.rover.terrain import Terrain
 
 #: normal force (N) below which a wheel counts as off the ground
@@ -252,16 +255,16 @@ class _Meter:
     # -- end of run ---------------------------------------------------------------------
     def summary(self, ok: bool, evaluator: PathEvaluator) -> dict[str, Any]:
         recs = self.records
-        cfg = self.cfg
         t_end = recs[-1]["t"] if recs else 0.0
         pos = np.array([r["position"] for r in recs]) if recs else np.zeros((0, 3))
         sim_f = self._objectives(pos, evaluator)
-        driven = _driven_track(pos, cfg.planner.step)
-        if len(driven) >= 2:
-            qs = evaluator.evaluate(driven[None], np.array([len(driven)]))
-            model_f = dict(zip(OBJECTIVE_NAMES, qs.F[0].tolist(), strict=True))
-        else:
-            model_f = {n: 0.0 for n in OBJECTIVE_NAMES}
+        t = np.array([r["t"] for r in recs]) if recs else np.zeros(0)
+        yaw = (
+            Rotation.from_quat([r["orientation"] for r in recs]).as_euler("ZYX")[:, 0]
+            if recs
+            else np.zeros(0)
+        )
+        model_f, model_parts = evaluator.evaluate_poses(pos, yaw, t)
         agree = {n: (sim_f[n] - model_f[n]) / max(abs(model_f[n]), 1e-9) for n in OBJECTIVE_NAMES}
         e_end = self._energy(self._last_state) if self._last_state is not None else 0.0
         e0 = self.energy_start or 0.0
@@ -286,7 +289,11 @@ class _Meter:
             "final_distance": final,
             "solver_ok": ok,
             "objectives": sim_f,
+            "f3_parts": self._f3_parts(evaluator),
             "quasi_static_on_track": model_f,
+            "quasi_static_f3_parts": model_parts,
+            "path_length": sim_f["f4"],
+            "path_length_xy": float(np.sum(np.linalg.norm(np.diff(pos[:, :2], axis=0), axis=1))),
             "relative_difference": agree,
             "physics": {
                 "max_penetration": self.max_pen,
@@ -306,6 +313,17 @@ class _Meter:
             },
         }
 
+    def _f3_parts(self, evaluator: PathEvaluator) -> dict[str, float]:
+        """f3 of the drive split as the model's (`quasistatic.turning_power`): the sides'
+        opposite drives (turning) and the rest (terrain), J."""
+        if len(self.records) < 2:
+            return {"terrain": 0.0, "turning": 0.0}
+        st = evaluator.statics
+        tau = np.array([r["wheels"]["torque"] for r in self.records[1:]])
+        total = float(st.power_coeff * np.sum((tau / st.radius) ** 2) * self.dt)
+        turning = float(st.power_coeff * np.sum(turning_power(tau / st.radius)) * self.dt)
+        return {"terrain": total - turning, "turning": turning}
+
     def _objectives(self, pos: np.ndarray, evaluator: PathEvaluator) -> dict[str, float]:
         """f1..f4 from the drive: per control step, weights are the 3D distance the chassis
         moved (f1, f2, f4) and the time step (f3)."""
@@ -324,20 +342,6 @@ class _Meter:
         f2 = float(np.sum(ds * np.max(np.abs(T) / np.maximum(N, floor), axis=1)))
         f3 = float(st.power_coeff * np.sum((tau / st.radius) ** 2) * self.dt)
         return {"f1": f1, "f2": f2, "f3": f3, "f4": float(ds.sum())}
-
-
-def _driven_track(pos: np.ndarray, step: float) -> np.ndarray:
-    """The chassis' track in the plane, thinned to points at least `step` apart and cut
-    again into pieces of at most `step` (the planner's cut)."""
-    if len(pos) < 2:
-        return pos[:, :2]
-    keep = [pos[0, :2]]
-    for p in pos[1:, :2]:
-        if np.linalg.norm(p - keep[-1]) >= step:
-            keep.append(p)
-    if len(keep) < 2:
-        keep.append(pos[-1, :2])
-    return resample(np.array(keep), step)
 
 
 def _floats(a: np.ndarray) -> list[float]:

@@ -116,14 +116,47 @@ class PathEvaluator:
         length = np.where(pts_valid[:, 1:], lxy, 0.0).sum(axis=1)
         return PathMetrics(F=F, max_tilt=tilt, min_gap=gap, length_xy=length)
 
-    def _objectives(self, st: Stance, L: np.ndarray) -> np.ndarray:
-        """Per-segment contributions (M, 4) to f1..f4."""
+    def _objectives(self, st: Stance, L: np.ndarray, time: np.ndarray | None = None) -> np.ndarray:
+        """Per-segment contributions (M, 4) to f1..f4; `time` (M,) s each segment takes
+        (default L / cruise speed)."""
         s = self.statics
         f1 = L * wheel_ratio(st.omega)
         floor = UNLOADED * s.mass * 9.81
         f2 = L * np.max(np.abs(st.T) / np.maximum(st.N, floor), axis=1)
-        f3 = s.power_coeff * st.power * L / s.speed
+        dt = L / s.speed if time is None else time
+        f3 = s.power_coeff * st.power * dt
         return np.column_stack([f1, f2, f3, L])
+
+    def evaluate_poses(
+        self, pos: np.ndarray, yaw: np.ndarray, t: np.ndarray
+    ) -> tuple[dict[str, float], dict[str, float]]:
+        """f1..f4 and f3's parts {terrain, turning} (J) of a driven track: chassis positions
+        (K, 3), headings (K,) rad and times (K,) s of its control steps. Each step is a
+        segment: the stance at its midpoint, heading as the chassis, turning at the measured
+        yaw rate and forward speed, weighted by its 3D length (f1, f2, f4) and its time (f3),
+        as the drive's own objectives are."""
+        if len(pos) < 2:
+            zero = {n: 0.0 for n in OBJECTIVE_NAMES}
+            return zero, {"terrain": 0.0, "turning": 0.0}
+        d = np.diff(pos, axis=0)
+        dt = np.maximum(np.diff(t), 1e-9)
+        psi = np.unwrap(yaw)
+        mid_psi = 0.5 * (psi[1:] + psi[:-1])
+        e = np.column_stack([np.cos(mid_psi), np.sin(mid_psi)])
+        v = np.einsum("ij,ij->i", d[:, :2], e) / dt
+        rate = np.diff(psi) / dt
+        moving = np.abs(v) > 1e-3
+        kappa = np.where(moving, rate / np.where(moving, v, 1.0), 0.0)
+        mid = pos[:-1, :2] + 0.5 * d[:, :2]
+        tm = 0.5 * (t[1:] + t[:-1])
+        accel = np.gradient(v, tm) if len(v) > 1 else np.zeros_like(v)
+        st = self.model.stance(mid, e, kappa, np.where(moving, v, 0.0), accel)
+        L = np.linalg.norm(d, axis=1)
+        per = self._objectives(st, L, dt)
+        per[~moving, 0] = 0.0  # a wheel-speed ratio at standstill says nothing (as the drive)
+        F = dict(zip(OBJECTIVE_NAMES, per.sum(axis=0).tolist(), strict=True))
+        turning = float(self.statics.power_coeff * np.sum(st.power_turning * dt))
+        return F, {"terrain": F["f3"] - turning, "turning": turning}
 
     def profile(self, path: np.ndarray, piece: float | None = None) -> dict[str, np.ndarray]:
         """Per-segment details of one path (k, 2)."""

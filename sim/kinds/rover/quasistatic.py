@@ -45,6 +45,8 @@ from sim.kinds.rover.terrain import Terrain
 G = 9.81
 #: mass of a leg link (between the spring and the wheel), share of a wheel's mass
 LEG_MASS_SHARE = 0.5
+#: bisection steps for the side tractions that balance the scrub (2^-40 of the bracket)
+BISECT = 40
 
 
 @dataclass(frozen=True)
@@ -61,6 +63,8 @@ class RoverStatics:
     zone: float  # m/s
     speed: float  # m/s
     power_coeff: float  # M_R g_m^2 r^2 / K_t^2, W / N^2
+    motor: float = 1e9  # N s/m, a motor's drive force per m/s of rim speed lost (its droop)
+    inertia: float = 0.0  # kg, the rover's mass and its six wheels' spin (6 J / r^2)
 
     @classmethod
     def from_config(cls, config: RoverConfig) -> RoverStatics:
@@ -86,6 +90,8 @@ class RoverStatics:
             * mot.gear_ratio**2
             * r.wheel_radius**2
             / mot.torque_constant**2,
+            inertia=mass + 6.0 * r.wheel_inertia / r.wheel_radius**2,
+            motor=r.max_wheel_torque / r.max_wheel_speed / r.wheel_radius**2,
         )
 
 
@@ -95,8 +101,10 @@ class Stance:
 
     N: np.ndarray  # (M, 6) N, normal forces
     T: np.ndarray  # (M, 6) N, ground tractions (along the heading, > 0 driving)
+    S: np.ndarray  # (M, 6) N, lateral scrub forces (body y, > 0 to the left)
     drive: np.ndarray  # (M, 6) N, motor torque / wheel radius: T + C_rr N
-    omega: np.ndarray  # (M, 6) wheel speeds in units of v / r
+    omega: np.ndarray  # (M, 6) wheel speeds in units of v / r, the tyres' slip included
+    rolling: np.ndarray  # (M, 6) the no-slip part of omega
     pitch: np.ndarray  # (M,) rad, nose up > 0
     roll: np.ndarray  # (M,) rad, left side up > 0
     tilt: np.ndarray  # (M,) rad, of the chassis plane
@@ -108,6 +116,13 @@ class Stance:
         """Sum of the squared drive forces per pose (N^2); times RoverStatics.power_coeff it
         is the motors' copper loss in watts."""
         return np.sum(self.drive**2, axis=1)
+
+    @property
+    def power_turning(self) -> np.ndarray:
+        """The part of `power` the sides' opposite drives make (N^2): with a_i half the
+        difference of the side means, signed by side, sum D_i^2 = sum (D_i - a_i)^2 +
+        sum a_i^2 exactly; the rest (`power - power_turning`) is the terrain's."""
+        return turning_power(self.drive)
 
 
 class QuasiStatic:
@@ -128,22 +143,34 @@ class QuasiStatic:
         wx, wy = self.s.wheel_xy[:, 0], self.s.wheel_xy[:, 1]
         return xy[:, None, :] + wx[None, :, None] * e[:, None, :] + wy[None, :, None] * lat[:, None]
 
-    def stance(self, xy: np.ndarray, e: np.ndarray, kappa: np.ndarray) -> Stance:
+    def stance(
+        self,
+        xy: np.ndarray,
+        e: np.ndarray,
+        kappa: np.ndarray,
+        speed: np.ndarray | None = None,
+        accel: np.ndarray | None = None,
+    ) -> Stance:
         """Forces and speeds at poses xy (M, 2), unit headings e (M, 2), curvature kappa (M,)
-        (1/m, > 0 turning left)."""
+        (1/m, > 0 turning left), forward speed (M,) m/s (default the cruise speed): the yaw
+        rate is kappa x speed; accel (M,) m/s^2 along the heading adds the inertial pull of
+        the rover and its spinning wheels."""
         s = self.s
         M = len(xy)
+        v = np.full(M, s.speed) if speed is None else np.asarray(speed, float)
         wp = self.wheels(xy, e)
         surf = self.surface(wp.reshape(-1, 2)).reshape(M, 6, 3)
         h, g = surf[..., 0], surf[..., 1:]
         hub = h + s.radius * np.sqrt(1.0 + g[..., 0] ** 2 + g[..., 1] ** 2)
         wx, wy = s.wheel_xy[:, 0], s.wheel_xy[:, 1]
-        mask = np.ones((M, 6))
         c = hub @ self.pinv.T  # (M, 3)
-        N = self._normals(hub, c, mask, self.AtA_inv[None])
+        N = self._normals(hub, c, np.ones((M, 6)), self.AtA_inv[None])
         lifted = N < 0.0
-        if lifted.any():
-            rows = np.nonzero(lifted.any(axis=1))[0]
+        rows = np.nonzero(lifted.any(axis=1))[0]
+        # a wheel pushed below zero by the re-solve lifts too: solve again without it
+        for _ in range(5):
+            if len(rows) == 0:
+                break
             mask_r = (~lifted[rows]).astype(float)
             Aw = self.A[None] * mask_r[..., None]  # (R, 6, 3)
             AtWA = np.einsum("rij,ik->rjk", Aw, self.A) + 1e-9 * np.eye(3)
@@ -152,26 +179,74 @@ class QuasiStatic:
             N_r = self._normals(hub[rows], c_r, mask_r, inv)
             N[rows] = np.maximum(N_r, 0.0) * mask_r
             c[rows] = c_r
-            lifted[rows] = mask_r == 0
+            again = (N_r < 0.0) & (mask_r > 0)
+            lifted[rows] |= again
+            rows = rows[again.any(axis=1)]
         c1, c2 = c[:, 1], c[:, 2]
         total = s.mass * G * c1 / np.sqrt(1.0 + c1**2)  # G_x, uphill pull
+        if accel is not None:
+            total = total + s.inertia * np.asarray(accel, float)
         on = (~lifted).astype(float)
         share = on / np.maximum(on.sum(axis=1), 1.0)[:, None]
-        T = total[:, None] * share
-        yaw = kappa * s.speed
-        slip = np.clip(yaw[:, None] * wx[None] / s.zone, -1.0, 1.0)
-        moment = s.mu * np.sum(N * wx[None] * slip, axis=1)
-        b = moment / np.maximum(np.sum(wy[None] ** 2 * on, axis=1), 1e-9)
-        dT = -b[:, None] * wy[None] * on
-        dT -= share * dT.sum(axis=1, keepdims=True)
-        T = _friction_limited(T + dT, s.mu * N, on)
+        base = total[:, None] * share
+        yaw = kappa * v
+        u = yaw[:, None] * wx[None]  # lateral slip of each wheel, m/s
+        cap = s.mu * N
+        y2 = np.maximum(np.sum(wy[None] ** 2 * on, axis=1), 1e-9)
+
+        # a side's wheels share one command: each gives the traction of its tyre (secant
+        # stiffness k = mu N / max(zone, |u|)) in series with its motor's droop, so a light
+        # or scrubbing wheel takes less of its side's traction
+        k = cap / np.maximum(s.zone, np.abs(u))
+        grip = on * k * s.motor / (k + s.motor)
+        left = wy > 0
+        side_grip = np.where(
+            left[None], grip[:, left].sum(1)[:, None], grip[:, ~left].sum(1)[:, None]
+        )
+        within = grip / np.maximum(side_grip, 1e-12)
+
+        def tractions(b: np.ndarray) -> np.ndarray:
+            dT = -b[:, None] * wy[None] * on
+            dT -= share * dT.sum(axis=1, keepdims=True)
+            T = base + dT
+            return _friction_limited(_side_sums(T, left) * within, cap, on)
+
+        def scrub_moment(T: np.ndarray) -> np.ndarray:
+            return -np.sum(wx[None] * friction_circle(T, u, cap, s.zone)[0], axis=1)
+
+        # the sides' opposite tractions b y_i balance the scrub's yaw moment, which shrinks
+        # as the tractions take up more of each wheel's friction circle: bisect for b
+        def unbalanced(b: np.ndarray) -> np.ndarray:
+            """The tractions' yaw moment less the scrub's: rises through 0 (the tractions'
+            moment grows with b while the scrub's shrinks, their circles fuller)."""
+            T = tractions(b)
+            return -np.sum(wy[None] * T, axis=1) - scrub_moment(T)
+
+        h0 = unbalanced(np.zeros(M))
+        lo, hi = np.zeros(M), 2.0 * scrub_moment(tractions(np.zeros(M))) / y2
+        for _ in range(BISECT):
+            if np.all(np.abs(hi - lo) < 1e-9):
+                break
+            mid = 0.5 * (lo + hi)
+            up = np.sign(unbalanced(mid)) == np.sign(h0)
+            lo, hi = np.where(up, mid, lo), np.where(up, hi, mid)
+        T = tractions(0.5 * (lo + hi))
+        S, _ = friction_circle(T, u, cap, s.zone)
         slope = g[..., 0] * e[:, None, 0] + g[..., 1] * e[:, None, 1]
-        omega = (1.0 - kappa[:, None] * wy[None]) * np.sqrt(1.0 + slope**2)
+        rolling = (1.0 - kappa[:, None] * wy[None]) * np.sqrt(1.0 + slope**2)
+        drive = T + s.crr * N
+        # rim speeds: the side's command less each motor's droop drive / motor; the command
+        # is what the gripping wheels need (ground speed + tyre slip T / k + droop)
+        need = rolling * v[:, None] + T / np.maximum(k, 1e-12) + drive / s.motor
+        command = _side_sums(grip * need, left) / np.maximum(_side_sums(grip, left), 1e-12)
+        omega = (command - drive / s.motor) / np.maximum(v, 1e-6)[:, None]
         return Stance(
             N=N,
             T=T,
-            drive=T + s.crr * N,
+            S=S,
+            drive=drive,
             omega=omega,
+            rolling=rolling,
             pitch=np.arctan(c1),
             roll=np.arctan(c2),
             tilt=np.arctan(np.sqrt(c1**2 + c2**2)),
@@ -191,6 +266,42 @@ class QuasiStatic:
         a = np.einsum("mjk,mk->mj", np.broadcast_to(inv, (len(hub), 3, 3)), rhs)
         resid = hub - c @ self.A.T
         return (a @ self.A.T + s.k * resid) * mask
+
+
+def _side_sums(a: np.ndarray, left: np.ndarray) -> np.ndarray:
+    """Per wheel, the sum of a (M, 6) over the wheels on its side."""
+    return np.where(left[None], a[:, left].sum(1)[:, None], a[:, ~left].sum(1)[:, None])
+
+
+def turning_power(drive: np.ndarray) -> np.ndarray:
+    """sum_i a_i^2 of drives (..., 6) in the wheel order of `wheel_xy` (left, right per axle):
+    a = (mean left - mean right) / 2, +a on the left, -a on the right. The cross term of
+    D_i - a_i with a_i vanishes because both sides' remainders have the same sum."""
+    left, right = drive[..., 0::2], drive[..., 1::2]
+    a = 0.5 * (left.mean(axis=-1) - right.mean(axis=-1))
+    return 6.0 * a**2
+
+
+def friction_circle(
+    T: np.ndarray, u: np.ndarray, cap: np.ndarray, zone: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Lateral force S and longitudinal slip s (m/s) of wheels holding traction T while
+    slipping sideways at u, under regularised Coulomb friction on the slip vector w = (s, u)
+    (Exudyn's contact): force = cap min(|w| / zone, 1) w / |w| against the slip. Below the
+    zone S = -cap u / zone and s = T zone / cap; beyond it the force lies on the circle,
+    |S| = sqrt(cap^2 - T^2) and s = T |u| / |S|. A wheel at its cap (|T| = cap) slips
+    longitudinally and holds nothing sideways."""
+    F = np.maximum(cap, 1e-12)
+    s_lin = T * zone / F
+    linear = s_lin**2 + u**2 <= zone**2
+    side = np.sqrt(np.maximum(F**2 - T**2, 0.0))
+    S = np.where(linear, -F * u / zone, -np.sign(u) * side)
+    s_sat = T * np.abs(u) / np.maximum(side, 1e-9 * F)
+    slip = np.where(
+        linear, s_lin, np.clip(s_sat, -10.0 * zone - np.abs(u), 10.0 * zone + np.abs(u))
+    )
+    held = cap > 0
+    return np.where(held, S, 0.0), np.where(held, slip, 0.0)
 
 
 def _friction_limited(T: np.ndarray, cap: np.ndarray, on: np.ndarray) -> np.ndarray:

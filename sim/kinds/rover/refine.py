@@ -233,11 +233,30 @@ def _segment_function(st) -> ca.Function:
     Gy = st.mass * G * c2 / q
     a = ca.mtimes(ca.DM(np.linalg.inv(A.T @ A)), ca.vertcat(Gn, -Gx * st.cg, -Gy * st.cg))
     N = ca.mtimes(ca.DM(A), a) + st.k * (hub - ca.mtimes(ca.DM(A), c))
-    share = 1.0 / 6.0  # every wheel on the ground, equal torques
-    slip = ca.tanh(ca.DM(wx) * (kappa * st.speed / st.zone))
+    share = 1.0 / 6.0  # every wheel on the ground
+    u = ca.DM(wx) * (kappa * st.speed)
+    slip = ca.tanh(u / st.zone)
     moment = st.mu * ca.sum1(N * ca.DM(wx) * slip)
     dT = -moment / float(np.sum(wy**2)) * ca.DM(wy)  # sums to zero
     T = Gx * share + dT
+    # one pass of the friction circle: the scrub is the regularised law on the slip
+    # vector (u, s), s the tyre's slip for that traction
+    F = st.mu * N
+    s_long = T * st.zone / F
+    lateral = F * u / ca.sqrt(st.zone**2 + u**2 + s_long**2)
+    moment = ca.sum1(ca.DM(wx) * lateral)
+    T = Gx * share - moment / float(np.sum(wy**2)) * ca.DM(wy)
+    # each side's traction shared by its tyres' grip in series with the motors (as the
+    # exact model's; its friction circle is left out here)
+    k = st.mu * N / ca.sqrt(st.zone**2 + u**2)
+    grip = k * st.motor / (k + st.motor)
+    L_, R_ = [0, 2, 4], [1, 3, 5]
+    sides = []
+    for idx in (L_, R_):
+        tot = sum(T[i] for i in idx)
+        g = sum(grip[i] for i in idx)
+        sides.append({i: tot * grip[i] / g for i in idx})
+    T = ca.vertcat(*[sides[i % 2][i] for i in range(6)])
     slope = gx * e[0] + gy * e[1]
     omega = (1 - ca.DM(wy) * kappa) * ca.sqrt(1 + slope**2)
     w2 = omega**2 + EPS  # squared speeds, kept off zero

@@ -48,6 +48,19 @@ def _plane(cfg, gx: float, gy: float, res: float = 0.25, n: int = 41) -> QuasiSt
     return QuasiStatic(t, RoverStatics.from_config(cfg))
 
 
+MOTOR = 18.0 / 13.0 / 0.15**2  # N s/m: max torque / max speed / r^2
+
+
+def _shares(N: np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+    """Each wheel's part of its side's traction: its tyre (mu N / max(zone, |u|)) in series
+    with its motor, over the side's sum."""
+    u = np.zeros(6) if u is None else u
+    k = 0.8 * N / np.maximum(0.1, np.abs(u))
+    g = k * MOTOR / (k + MOTOR)
+    side = np.where(Y > 0, g[0::2].sum(), g[1::2].sum())
+    return g / side
+
+
 def _plane_loads(c1: float, c2: float) -> np.ndarray:
     """Hand-worked loads on a plane with hub-plane slopes c1 (along), c2 (across)."""
     q = math.sqrt(1 + c1**2 + c2**2)
@@ -114,7 +127,9 @@ def test_tilted_plane_at_random_headings_matches_the_closed_form(flat) -> None:
         theta = math.atan(math.hypot(gx, gy))
         assert st.N[0].sum() == pytest.approx(W * math.cos(theta), rel=1e-9)
         assert st.N[0] == pytest.approx(_plane_loads(c1, c2), rel=1e-9, abs=1e-9)
-        assert st.T[0] == pytest.approx(np.full(6, W * math.sin(math.atan(c1)) / 6), abs=1e-9)
+        loads = _plane_loads(c1, c2)
+        pull = W * math.sin(math.atan(c1))
+        assert st.T[0] == pytest.approx(pull / 2 * _shares(loads), abs=1e-9)
         assert st.drive[0] == pytest.approx(st.T[0] + 0.01 * st.N[0], abs=1e-12)
         assert st.power[0] == pytest.approx(float(np.sum(st.drive[0] ** 2)))
         assert st.tilt[0] == pytest.approx(theta) and st.pitch[0] == pytest.approx(math.atan(c1))
@@ -122,7 +137,7 @@ def test_tilted_plane_at_random_headings_matches_the_closed_form(flat) -> None:
         wp = m.wheels(xy, e)[0]
         h = 0.3 + gx * wp[:, 0] + gy * wp[:, 1]
         assert st.hub_z[0] == pytest.approx(h + 0.15 / math.cos(theta))
-        assert st.omega[0] == pytest.approx(np.full(6, math.sqrt(1 + c1**2)))
+        assert st.rolling[0] == pytest.approx(np.full(6, math.sqrt(1 + c1**2)))
         assert not st.lifted.any()
 
 
@@ -135,7 +150,9 @@ def test_climb_straight_up_a_slope_hand_worked(flat) -> None:
     rear = gn / 6 + gx * CG * 0.5
     assert st.N[0] == pytest.approx([front, front, gn / 6, gn / 6, rear, rear], rel=1e-9)
     assert st.T[0].sum() == pytest.approx(gx, rel=1e-9)
-    assert float(np.max(st.T[0] / st.N[0])) == pytest.approx(gx / 6 / front)
+    share = _shares(st.N[0])
+    assert share[0] < 1 / 3 < share[4]  # the loaded rear grips more, the light front less
+    assert float(np.max(st.T[0] / st.N[0])) == pytest.approx(gx / 2 * share[0] / front)
 
 
 def test_side_slope_hand_worked(flat) -> None:
@@ -148,7 +165,7 @@ def test_side_slope_hand_worked(flat) -> None:
     left, right = W / q / 6 - shift, W / q / 6 + shift
     assert st.N[0] == pytest.approx([left, right] * 3, rel=1e-9)
     assert st.T[0] == pytest.approx(np.zeros(6), abs=1e-9)
-    assert st.omega[0] == pytest.approx(np.ones(6))  # no slope along the heading
+    assert st.rolling[0] == pytest.approx(np.ones(6))  # no slope along the heading
 
 
 @pytest.mark.parametrize("d", [0.004, -0.1125])
@@ -201,7 +218,10 @@ def test_a_lifted_wheel_leaves_five_that_balance_the_load(flat) -> None:
     assert st.N[0].sum() == pytest.approx(W / q, rel=1e-6)
     assert float(st.N[0] @ X) == pytest.approx(-gx * CG, rel=1e-6)
     assert float(st.N[0] @ Y) == pytest.approx(-gy * CG, rel=1e-6, abs=1e-6)
-    assert st.T[0, 1:] == pytest.approx(np.full(5, gx / 5), rel=1e-6)
+    # the sides' shares: the left's two wheels on the ground carry 2/5 of G_x, the right 3/5
+    g = _shares(np.where(np.arange(6) == 0, 1e-30, st.N[0]))
+    side = np.where(Y > 0, 2 * gx / 5, 3 * gx / 5)
+    assert st.T[0, 1:] == pytest.approx((side * g)[1:], rel=1e-6)
 
 
 def test_two_diagonal_wheels_lifted_leave_four_equal_loads(flat) -> None:
@@ -229,8 +249,13 @@ def test_turning_on_level_ground_hand_worked(flat, kappa: float) -> None:
     b = M / 0.96
     assert st.N[0] == pytest.approx(np.full(6, W / 6))
     assert st.T[0] == pytest.approx(-b * Y, abs=1e-9)
-    assert st.omega[0] == pytest.approx(1 - kappa * Y)
+    assert st.rolling[0] == pytest.approx(1 - kappa * Y)
+    # equal drives within a side: equal droop, equal rim speeds, ratio 1
     assert wheel_ratio(st.omega)[0] == pytest.approx(1.0)
+    droop = (-b * Y + 0.01 * W / 6) / MOTOR  # m/s of rim speed each motor loses
+    slip = -b * Y * 0.1 / (0.8 * W / 6)  # the tyre's, T zone / (mu N)
+    assert st.omega[0] == pytest.approx(1 - kappa * Y + slip)
+    assert droop[0] != 0
     assert st.drive[0] == pytest.approx(-b * Y + 0.01 * W / 6)
 
 
@@ -241,22 +266,13 @@ def test_many_turns_at_once_each_hand_worked(flat) -> None:
 
     fast = rover(FLAT, **{"rover.speed": "2", "rover.max_wheel_speed": "20"})
     m = _plane(fast, 0.0, 0.0)
-    kappa = np.array([0.05, -0.02, 0.0, 0.08])
+    kappa = np.array([0.05, -0.02, 0.0, 0.06])  # |slip vector| within the zone
     e = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.6, -0.8]])
     st = m.stance(np.full((4, 2), 5.0), e, kappa)
     b = 0.8 * W / 6 * kappa * 2.0 * 1.0 / 0.1 / 0.96
     traction = st.T
     assert traction == pytest.approx(-b[:, None] * Y[None], abs=1e-9)
-    assert st.omega == pytest.approx(1 - kappa[:, None] * Y[None])
-
-
-def test_turning_hard_saturates_the_scrub(flat) -> None:
-    """|kappa v x| beyond the zone: each end wheel scrubs at full friction, M = mu W/6 sum |x|."""
-    m = _plane(flat, 0.0, 0.0)
-    for kappa in (1.0, -0.5):
-        st = m.stance(np.array([[5.0, 5.0]]), np.array([[1.0, 0.0]]), np.array([kappa]))
-        M = math.copysign(0.8 * W / 6 * 2.0, kappa)
-        assert st.T[0] == pytest.approx(-M / 0.96 * Y, abs=1e-9)
+    assert st.rolling == pytest.approx(1 - kappa[:, None] * Y[None])
 
 
 def test_turning_with_a_wheel_lifted_recentres_the_side_tractions(flat) -> None:
@@ -274,22 +290,21 @@ def test_turning_with_a_wheel_lifted_recentres_the_side_tractions(flat) -> None:
     assert st.N[0] == pytest.approx(straight.N[0])
     gx = straight.T[0].sum()
     assert st.T[0].sum() == pytest.approx(gx, rel=1e-9) and st.T[0, 0] == 0.0
-    on = np.arange(1, 6)
     N = st.N[0]
-    slip = 0.05 * 1.0 * X / 0.1
-    sum_y2 = 5 * 0.4**2
-    b = 0.8 * float(np.sum(N * X * slip)) / sum_y2
-    dT = -b * Y[on]
-    dT -= dT.sum() / 5
-    assert st.T[0, on] == pytest.approx(gx / 5 + dT, rel=1e-9)
     assert np.all(np.abs(st.T[0]) <= 0.8 * N + 1e-12)
-    # with a second pose, on the plain climb, in the same call: each row recentred alone
+    assert st.T[0, 1::2].sum() > st.T[0, 0::2].sum()  # turning left: the right side drives
+    # the yaw moment of the tractions balances the scrub's (every wheel unsaturated here)
+    assert float(-Y @ st.T[0]) == pytest.approx(float(-X @ st.S[0]), rel=1e-6)
+    u = 0.05 * X
+    assert st.S[0, 1:] == pytest.approx(-0.8 * N[1:] * u[1:] / 0.1, rel=1e-9)
+    # with a second pose, on the plain climb, in the same call: each row alone
     both = m.stance(np.array([[5.0, 5.0], [7.0, 7.0]]), np.vstack([e, e]), np.full(2, 0.05))
     assert both.T[0] == pytest.approx(st.T[0])
     N1 = _plane_loads(0.1, 0.0)
     assert both.N[1] == pytest.approx(N1, rel=1e-9)
-    b1 = 0.8 * float(np.sum(N1 * X * slip)) / 0.96
-    assert both.T[1] == pytest.approx(W * 0.1 / math.sqrt(1.01) / 6 - b1 * Y, rel=1e-9)
+    b1 = 0.8 * float(np.sum(N1 * X * u / 0.1)) / 0.96
+    side = 3 * (W * 0.1 / math.sqrt(1.01) / 6 - b1 * Y)
+    assert both.T[1] == pytest.approx(side * _shares(N1), rel=1e-9)
 
 
 def test_wheel_speeds_follow_the_slope_at_each_wheel(flat) -> None:
@@ -303,9 +318,9 @@ def test_wheel_speeds_follow_the_slope_at_each_wheel(flat) -> None:
     t = derive(z, res, np.zeros((0, 3)), np.zeros(0), 1.0)
     m = QuasiStatic(t, RoverStatics.from_config(flat))
     st = m.stance(np.array([[5.0, 5.0]] * 2), np.array([[0.0, 1.0], [1.0, 0.0]]), np.full(2, 0.2))
-    assert st.omega[0] == pytest.approx(1 - 0.2 * Y)  # along the ridge: level
+    assert st.rolling[0] == pytest.approx(1 - 0.2 * Y)  # along the ridge: level
     rise = np.sqrt(1 + np.array([a, a, 0, 0, a, a]) ** 2)
-    assert st.omega[1] == pytest.approx((1 - 0.2 * Y) * rise)
+    assert st.rolling[1] == pytest.approx((1 - 0.2 * Y) * rise)
 
 
 def test_wheel_ratio_hand_worked() -> None:
@@ -393,16 +408,19 @@ def test_many_poses_at_once_on_random_terrain_keep_the_balance(flat) -> None:
     st = _random_stances(flat, 2.0)
     marked = np.all((st.N == 0) == st.lifted, axis=1)
     assert marked.sum() > 150 and st.lifted[marked].any()
-    assert np.all(_balanced(st)[marked])
+    standing = marked & ((~st.lifted).sum(axis=1) >= 3)
+    assert np.all(_balanced(st)[standing])
     assert np.all(np.abs(st.T) <= 0.8 * st.N + 1e-9)
     assert np.all(st.N[st.lifted] == 0) and np.all(st.N >= 0)
     assert np.all(st.T[st.lifted] == 0)
 
 
-@pytest.mark.xfail(strict=True, reason="a wheel going negative in the re-solve is clamped")
 def test_a_second_lift_off_keeps_the_balance(flat) -> None:
-    """Known gap of the model as it stands: when the re-solve without the lifted wheels makes
-    another wheel's N negative, it is clamped to 0 without a further re-solve (and not marked
-    lifted), so sum N misses G_n (by up to 12 % on this rough terrain)."""
+    """When the re-solve without the lifted wheels makes another wheel's N negative, that
+    wheel lifts too and the balance is solved again: every unloaded wheel is marked lifted,
+    and every stance on three wheels or more carries G_n and balances the moments."""
     st = _random_stances(flat, 2.0)
-    assert np.all(_balanced(st))
+    assert np.all((st.N == 0) == st.lifted)
+    standing = (~st.lifted).sum(axis=1) >= 3
+    assert standing.sum() > 190 and (st.lifted.sum(axis=1) >= 2).any()
+    assert np.all(_balanced(st)[standing])
