@@ -34,6 +34,17 @@ SCRUB = 0.8 * 1.0 * 1.0 * 0.4 / (0.1 * 0.96)  # |T| / N per unit curvature, unsa
 SWAP = [1, 0, 3, 2, 5, 4]  # left <-> right
 
 
+MOTOR = 18.0 / 13.0 / 0.15**2  # N s/m: max torque / max speed / r^2
+
+
+def _shares(N: np.ndarray) -> np.ndarray:
+    """Each wheel's part of its side's traction going straight: its tyre (mu N / zone) in
+    series with its motor, over the side's sum."""
+    k = 0.8 * N / 0.1
+    g = k * MOTOR / (k + MOTOR)
+    return g / np.where(Y > 0, g[0::2].sum(), g[1::2].sum())
+
+
 def _evaluator(cfg, z: np.ndarray, res: float, rocks=None) -> PathEvaluator:
     rocks = np.zeros((0, 3)) if rocks is None else np.asarray(rocks, float)
     t = derive(z, res, rocks, 0.6 * rocks[:, 2], 1.0)
@@ -146,9 +157,14 @@ def test_a_circle_on_level_ground_against_the_closed_form(flat, sign: float) -> 
     got = _one(ev, path)
     length = n * chord
     assert length == pytest.approx(2 * math.pi * R, rel=1e-3)
-    b = 0.8 * W / 6 * abs(kappa) * 1.0 / 0.1 / 0.96
+    # the end wheels' slip vector (T zone / F, kappa v x) leaves the zone: their forces lie
+    # on the friction circle, 0.96 b = 4 x 0.5 sqrt(F^2 - (0.4 b)^2), F = mu W / 6
+    F = 0.8 * W / 6
+    b = 2 * F / math.sqrt(0.96**2 + 4 * 0.16)
+    s, u = 0.4 * b * abs(kappa) * 0.5 / math.sqrt(F**2 - (0.4 * b) ** 2), abs(kappa) * 0.5
+    assert math.hypot(s, u) > 0.1 and 0.4 * b * 0.1 / F < 0.1  # ends saturated, middles not
     f3 = C_P * length * ((0.01 * W) ** 2 / 6 + 6 * (0.4 * b) ** 2)
-    assert got == pytest.approx([length, length * SCRUB * abs(kappa), f3, length], rel=1e-9)
+    assert got == pytest.approx([length, length * 0.4 * b / (W / 6), f3, length], rel=1e-9)
 
 
 def test_a_half_circle_arc_going_west_and_tight(flat) -> None:
@@ -159,8 +175,12 @@ def test_a_half_circle_arc_going_west_and_tight(flat) -> None:
     chord = 2 * R * math.sin(math.pi / (2 * n))
     for path in (arc, arc[::-1]):
         F = _one(ev, path)
-        assert F[3] == pytest.approx(n * chord) and F[0] == pytest.approx(n * chord)
-        assert F[1] == pytest.approx(n * chord * 0.4 * 2 * 0.8 / 0.96)
+        assert F[3] == pytest.approx(n * chord)
+        # the scrubbing end wheels grip less (tyre mu N / |u| in series with the motor), so
+        # each side's middle wheel drives hardest and spins slowest: f1 > f4; the friction
+        # circle keeps f2 below the scrub added on top of the tractions (2/3 per m)
+        assert n * chord < F[0] and 0.3 * n * chord < F[1] < n * chord * 0.4 * 2 * 0.8 / 0.96
+    assert _one(ev, arc[::-1]) == pytest.approx(_one(ev, arc), rel=1e-9)
 
 
 @pytest.mark.parametrize(
@@ -209,7 +229,7 @@ def test_a_gentle_corner_scores_its_scrub_at_the_piece_length_asked(flat) -> Non
     d = np.array([math.cos(0.1), math.sin(0.1)])
     path = np.vstack([leg1, leg1[-1] + 0.1 * np.arange(1, 31)[:, None] * d])
     assert _one(ev, path, 0.1)[1] == pytest.approx(1.0 * 0.1 * SCRUB)
-    assert _one(ev, path)[1] == pytest.approx(0.4 * 0.4 * 2 * 0.8 / 0.96)
+    assert 0.1 < _one(ev, path)[1] < 0.4 * 0.4 * 2 * 0.8 / 0.96  # saturated, on the circle
 
 
 def test_a_repeated_point_at_a_corner_keeps_its_turn(flat) -> None:
@@ -221,7 +241,6 @@ def test_a_repeated_point_at_a_corner_keeps_its_turn(flat) -> None:
     doubled = np.insert(path, 12, path[12], axis=0)
     m = ev.evaluate(doubled[None], np.array([len(doubled)]))
     got = m.F[0]
-    assert got[1] == pytest.approx(4 * 0.25 * 2 / 3)  # four saturated segments at pi/2 / m
     assert got == pytest.approx(_one(ev, path), rel=1e-12)
     assert m.length_xy[0] == pytest.approx(6.0)
     padded = np.vstack([path[:1], path[:1], path, np.full((3, 2), 9.0)])
@@ -279,11 +298,13 @@ def test_straight_climb_hand_worked(flat) -> None:
     L = 8.0 / math.cos(p)
     gn, gx = W * math.cos(p), W * math.sin(p)
     N = gn / 6 - gx * CG * X
-    front = gn / 6 - gx * CG * 0.5
-    D = gx / 6 + 0.01 * N
-    assert m.F[0] == pytest.approx(
-        [L, L * gx / 6 / front, C_P * L * float(np.sum(D**2)), L], rel=1e-9
+    T = gx / 2 * _shares(N)
+    D = T + 0.01 * N
+    assert m.F[0, 1:] == pytest.approx(
+        [L * T[0] / N[0], C_P * L * float(np.sum(D**2)), L], rel=1e-9
     )
+    # the light front wheels drive a little less, their motors droop less: f1 just above f4
+    assert L < m.F[0, 0] < 1.01 * L
     assert m.max_tilt[0] == pytest.approx(p)
 
 
@@ -306,7 +327,10 @@ def test_climb_energy_terms_separately(flat) -> None:
     dry = rover(FLAT, **{"rover.rolling_resistance": "0"})
     F = _one(_slope(dry, math.tan(p)), path)
     gx = W * math.sin(p)
-    assert F[2] == pytest.approx(C_P * L * gx**2 / 6) and F[2] == pytest.approx(27.29, abs=0.01)
+    N = W * math.cos(p) / 6 - gx * CG * X
+    T = gx / 2 * _shares(N)
+    assert F[2] == pytest.approx(C_P * L * float(np.sum(T**2)), rel=1e-9)
+    assert F[2] == pytest.approx(27.30, abs=0.01)  # 27.29 with equal shares
     fast = rover(FLAT, **{"rover.speed": "2", "rover.max_wheel_speed": "20"})
     level = np.column_stack([np.linspace(3.0, 11.0, 33), np.full(33, 8.0)])
     assert _one(_slope(fast, 0.0), level)[2] == pytest.approx(C_P * 8.0 * (0.01 * W) ** 2 / 12)
@@ -318,8 +342,8 @@ def test_f2_floors_the_normal_force_of_an_unloaded_wheel(flat) -> None:
     N = np.array([[0.01, 100.0, 100.0, 100.0, 100.0, 100.0], [0.0, 100.0, 100, 100, 100, 100]])
     T = np.array([[0.005, 1.0, 1.0, 1.0, 1.0, 1.0], [0.0, -30.0, 1, 1, 1, 1]])
     z = np.zeros((2, 6))
-    st = Stance(N=N, T=T, drive=T, omega=z + 1, pitch=z[:, 0], roll=z[:, 0], tilt=z[:, 0],
-                hub_z=z, lifted=z > 0)  # fmt: skip
+    st = Stance(N=N, T=T, S=z, drive=T, omega=z + 1, rolling=z + 1, pitch=z[:, 0],
+                roll=z[:, 0], tilt=z[:, 0], hub_z=z, lifted=z > 0)  # fmt: skip
     out = ev._objectives(st, np.array([2.0, 3.0]))
     floor = 1e-3 * 39.0 * 9.81
     assert out[:, 1] == pytest.approx([2.0 * 0.005 / floor, 3.0 * 0.3])
