@@ -22,6 +22,16 @@ so, and are given beside them.
   refinement's change of f1..f4 and the drive's agreement with the quasi-static model.
 - `lecture_table`: per objective its value and w1..w4, and whether the lecture's trend holds
   (w1 largest, then w4 the gradient weight, w2 and w3 smallest).
+
+    python -m tools.bench.rover --agreement     # issue 21: the model against Exudyn
+
+`agreement` (alone, one JSON line per terrain, then a summary line): whole runs (MCAP on) of
+rover_hills, rover_craters, both at other seeds, and two terrains of other shapes (a ramp
+among hills and craters; craters only, denser), each: Exudyn's f1..f4 against the
+quasi-static model's on the driven track (`verification.relative_difference`, targets
+|f1| <= 10 %, |f2|, |f3| <= 5 %), f3's parts {terrain, turning} of both, the planned
+(GA + refinement) f1..f4 against the driven ones, and the driven path length in result.json
+against the one recomputed from the poses read back from recording.mcap (target 5 %).
 """
 
 from __future__ import annotations
@@ -149,13 +159,110 @@ def _default_run(scenario: Path, png: Path | None) -> dict[str, Any]:
     }
 
 
+MIXED = """\
+name: bench_mixed
+kind: rover
+seed: 5
+terrain:
+  size: [30.0, 30.0]
+  resolution: 0.25
+  hills: {count: 4, size: [0.4, 1.5], radius: [3.0, 6.0]}
+  craters: {count: 4, size: [0.3, 0.6], radius: [2.0, 4.0]}
+  ramps:
+    - {start: [8.0, 20.0], end: [16.0, 12.0], width: 8.0, height: 1.2}
+  roughness: {amplitude: 0.025, wavelength: 0.7}
+rocks:
+  random: {count: 12, radius: [0.3, 0.6]}
+start: [3.0, 26.0]
+goal: [27.0, 4.0]
+"""
+PITTED = """\
+name: bench_pitted
+kind: rover
+seed: 9
+terrain:
+  size: [28.0, 28.0]
+  resolution: 0.2
+  craters: {count: 14, size: [0.2, 0.5], radius: [1.5, 3.5]}
+  roughness: {amplitude: 0.03, wavelength: 0.5}
+rocks:
+  random: {count: 16, radius: [0.3, 0.6]}
+start: [3.0, 3.0]
+goal: [25.0, 24.0]
+"""
+CASES: list[tuple[str, str | Path, int | None]] = [
+    ("rover_hills s3", ROOT / "scenarios" / "rover_hills.yaml", 3),
+    ("rover_craters s7", ROOT / "scenarios" / "rover_craters.yaml", 7),
+    ("rover_hills s11", ROOT / "scenarios" / "rover_hills.yaml", 11),
+    ("rover_craters s1", ROOT / "scenarios" / "rover_craters.yaml", 1),
+    ("mixed s5", MIXED, None),
+    ("pitted s9", PITTED, None),
+]
+
+
+def _recorded_length(mcap: Path) -> float:
+    """3D length of the chassis track in the recording's /rover/state frames."""
+    from bridge.mcap_read import read_frames
+
+    pos = [f.data["position"] for f in read_frames(mcap) if f.topic == "/rover/state"]
+    return float(np.sum(np.linalg.norm(np.diff(np.asarray(pos, float), axis=0), axis=1)))
+
+
+def _agreement() -> None:
+    import tempfile
+
+    from tools.runner import RunOptions, run_scenario, run_text
+
+    worst: dict[str, float] = {}
+    for name, src, seed in CASES:
+        with tempfile.TemporaryDirectory() as tmp:
+            opts = RunOptions(seed=seed, out=Path(tmp) / "run", rerun=False, plots=False)
+            t0 = time.perf_counter()
+            is_file = isinstance(src, Path)
+            run = run_scenario(src, opts) if is_file else run_text(str(src), opts, name)
+            wall = time.perf_counter() - t0
+            sol = next(s for s in run.result["solutions"] if s.get("verification"))
+            recorded = _recorded_length(run.run_dir / "recording.mcap")
+        v = sol["verification"]
+        gap = v["relative_difference"]
+        for k, x in gap.items():
+            worst[k] = max(worst.get(k, 0.0), abs(x))
+        planned = sol.get("all_objectives") or sol["objectives"]
+        row = {
+            "terrain": name,
+            "reached": v["reached"],
+            "exudyn": v["objectives"],
+            "model_on_track": v["quasi_static_on_track"],
+            "relative_difference": gap,
+            "f3_parts": {"exudyn": v["f3_parts"], "model": v["quasi_static_f3_parts"]},
+            "planned": planned,
+            "planned_vs_driven": {
+                k: (v["objectives"][k] - planned[k]) / max(abs(planned[k]), 1e-9) for k in planned
+            },
+            "path_length": {
+                "result_json": v["path_length"],
+                "recorded_poses": recorded,
+                "relative": (v["path_length"] - recorded) / max(recorded, 1e-9),
+            },
+            "run_s": wall,
+        }
+        print(json.dumps(row, default=float), flush=True)
+    print(json.dumps({"worst_relative_difference": worst}))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--png", type=Path, default=None, help="folder for terrain.png")
     ap.add_argument(
         "--scenario", type=Path, default=ROOT / "scenarios" / "rover_hills.yaml", help="default run"
     )
+    ap.add_argument(
+        "--agreement", action="store_true", help="the model against Exudyn (issue 21) only"
+    )
     args = ap.parse_args()
+    if args.agreement:
+        _agreement()
+        return
     ga = _ga_512()
     problem, x = ga.pop("problem"), ga.pop("x")
     exu = _exudyn(problem, x)

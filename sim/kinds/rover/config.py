@@ -219,7 +219,13 @@ class RoverSpec(BaseModel):
         gt=0,
         le=100,
         description="m of path over which a change of heading counts as the rover's turn "
-        "(a follower rounds corners over about this length)",
+        "(a follower rounds corners over about this length); with yaw_model: path",
+    )
+    yaw_model: Literal["follower", "path"] = Field(
+        default="follower",
+        description="how the model drives a candidate path: follower (a kinematic rollout of "
+        "the built-in follower: its track, yaw rate and speed) or path (the path itself, "
+        "its curvature over turn_length, at cruise speed)",
     )
 
     @model_validator(mode="after")

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -77,3 +78,115 @@ class PathFollower:
         half = 0.5 * r.track * self.SKID * yaw_rate
         left, right = (v_cmd - half) / r.wheel_radius, (v_cmd + half) / r.wheel_radius
         return {"wheels": [left, right] * 3}
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """Kinematic drives of padded paths by the follower's law: poses every `dt` s, K + 1 per
+    path; segment j (pose j to j + 1) is driven where `moving[:, j]`."""
+
+    xy: np.ndarray  # (P, K + 1, 2) m
+    yaw: np.ndarray  # (P, K + 1) rad
+    dt: float
+    moving: np.ndarray  # (P, K) bool
+
+
+def skid_turn(config: RoverConfig) -> tuple[float, float, float]:
+    """How the rover turns for the follower's commanded yaw rate w_c (side wheel speeds
+    SKID B w_c apart): the yaw balance of the sides' tractions (tyre k = mu N / zone in
+    series with the motor: c per wheel) against the scrub mu N |x_i| sat(w |x_i| / zone), on
+    level ground with equal loads. Below saturation w = gain w_c, gain = c SKID B sum|y| /
+    (2 (c sum y^2 + k sum x^2)); beyond it (w > w_sat, the end wheels slipping past the zone)
+    the scrub stops growing and w rises by `beyond` = SKID B sum|y| / (2 sum y^2) per unit
+    of w_c. Returns (gain, w_sat, beyond)."""
+    r = config.rover
+    xy = r.wheel_xy
+    load = (r.mass + 6 * 1.5 * r.wheel_mass) * 9.81 / 6  # wheel and leg link each
+    zone = config.sim.friction_zone
+    k = r.friction * load / zone
+    motor = r.max_wheel_torque / r.max_wheel_speed / r.wheel_radius**2
+    c = k * motor / (k + motor)
+    y2, ay = float(np.sum(xy[:, 1] ** 2)), float(np.sum(np.abs(xy[:, 1])))
+    x2 = float(np.sum(xy[:, 0] ** 2))
+    skid = PathFollower.SKID * r.track
+    gain = c * skid * ay / (2.0 * (c * y2 + k * x2))
+    w_sat = zone / max(float(np.abs(xy[:, 0]).max()), 1e-9)
+    return gain, w_sat, skid * ay / (2.0 * y2)
+
+
+def rollout(
+    paths: np.ndarray, n_points: np.ndarray, config: RoverConfig, dt: float = 0.2
+) -> Rollout:
+    """The follower's law (`PathFollower`) driving every padded path (P, S, 2) at once,
+    kinematically: pure pursuit of the point `lookahead` ahead (searched forwards in a
+    window), the speed ramp and the goal slow-down, the yaw PI; the rover turns as
+    `skid_turn` says and keeps the speed asked (the follower's speed integral makes up for
+    the motors' droop). It stops within `sim.goal_tol` of its path's end or after
+    `sim.timeout` path lengths at cruise speed (+ 5 s), as the drive does."""
+    paths = np.asarray(paths, float)[..., :2]
+    P, S, _ = paths.shape
+    r, sim = config.rover, config.sim
+    look = sim.lookahead
+    last_i = np.maximum(np.asarray(n_points, int), 1) - 1
+    rows = np.arange(P)
+    pts = np.take_along_axis(paths, np.minimum(np.arange(S)[None], last_i[:, None])[..., None], 1)
+    s = np.concatenate(
+        [np.zeros((P, 1)), np.cumsum(np.linalg.norm(np.diff(pts, axis=1), axis=-1), axis=1)],
+        axis=1,
+    )
+    length = s[:, -1]
+    last = pts[rows, last_i]
+    gain, w_sat, beyond = skid_turn(config)
+    K = int(np.ceil((sim.timeout * float(length.max(initial=0.0)) / r.speed + 5.0) / dt))
+    # heading at the start: towards the point 1 m along (as `drive.heading_of`)
+    ahead = pts[rows, np.minimum(_index_at(s, np.minimum(1.0, length)) + 1, last_i)] - pts[:, 0]
+    p = pts[:, 0].copy()
+    yaw = np.arctan2(ahead[:, 1], ahead[:, 0])
+    idx = np.zeros(P, int)
+    v_ref = np.zeros(P)
+    yaw_int = np.zeros(P)
+    active = (length > 0) & (np.linalg.norm(last - p, axis=1) > sim.goal_tol)
+    xy_out = np.repeat(p[:, None], K + 1, axis=1)
+    yaw_out = np.repeat(yaw[:, None], K + 1, axis=1)
+    moving = np.zeros((P, K), bool)
+    win = np.arange(40)[None]
+    for j in range(K):
+        if not active.any():
+            xy_out[:, j:], yaw_out[:, j:] = p[:, None], yaw[:, None]
+            break
+        moving[:, j] = active
+        w = np.minimum(idx[:, None] + win, last_i[:, None])
+        dist = np.linalg.norm(np.take_along_axis(pts, w[..., None], 1) - p[:, None], axis=-1)
+        idx = w[rows, np.argmin(dist, axis=1)]
+        s_look = s[rows, idx] + look
+        i0 = np.minimum(_index_at(s, s_look), np.maximum(last_i - 1, 0))
+        i1 = np.minimum(i0 + 1, last_i)
+        span = s[rows, i1] - s[rows, i0]
+        f = np.clip((s_look - s[rows, i0]) / np.where(span > 0, span, 1.0), 0.0, 1.0)
+        target = pts[rows, i0] + f[:, None] * (pts[rows, i1] - pts[rows, i0])
+        target = np.where((s_look >= length)[:, None], last, target)
+        to = target - p
+        alpha = np.angle(np.exp(1j * (np.arctan2(to[:, 1], to[:, 0]) - yaw)))
+        v = np.minimum(
+            r.speed * np.maximum(0.0, np.cos(alpha)), 0.8 * np.linalg.norm(last - p, axis=1)
+        )
+        v = v_ref = np.minimum(v, v_ref + PathFollower.ACCEL * dt)
+        yaw_int = np.clip(yaw_int + alpha * dt, -1.0, 1.0)
+        cmd = 2.0 * r.speed / look * alpha + PathFollower.KI_YAW * yaw_int
+        free = np.abs(cmd) * gain
+        rate = np.sign(cmd) * np.where(
+            free <= w_sat, free, w_sat + beyond * (np.abs(cmd) - w_sat / gain)
+        )
+        heading = yaw + 0.5 * rate * dt
+        p = p + np.where(active, v * dt, 0.0)[:, None] * np.column_stack(
+            [np.cos(heading), np.sin(heading)]
+        )
+        yaw = yaw + np.where(active, rate * dt, 0.0)
+        xy_out[:, j + 1], yaw_out[:, j + 1] = p, yaw
+        active &= np.linalg.norm(last - p, axis=1) > sim.goal_tol
+    return Rollout(xy=xy_out, yaw=yaw_out, dt=dt, moving=moving)
+
+
+def _index_at(s: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Per row of cumulative lengths s (P, S), the last index i with s[i] <= at."""
+    return np.maximum((s <= at[:, None]).sum(axis=1) - 1, 0)

@@ -310,12 +310,20 @@ class RoverKind(Kind):
             v = s["verification"]
             f = s.get("all_objectives") or s["objectives"]
             sim_f = v.get("objectives") or {}
+            gap = v.get("relative_difference") or {}
             vals = [
                 f"{f.get(n, float('nan')):.3g}/{sim_f.get(n, float('nan')):.3g}"
+                f" ({gap.get(n, float('nan')):+.0%})"
                 for n in OBJECTIVE_NAMES
             ]
+            parts = v.get("f3_parts") or {}
+            model_parts = v.get("quasi_static_f3_parts") or {}
+            turning = (
+                f"{parts.get('turning', float('nan')):.3g}/"
+                f"{model_parts.get('turning', float('nan')):.3g}"
+            )
             ended = v["ended"] if v["reached"] else Cell(v["ended"], alarm=True)
-            rows.append([str(i), s["stage"], *vals, ended, f"{v['time']:.1f}"])
+            rows.append([str(i), s["stage"], *vals, turning, ended, f"{v['time']:.1f}"])
         tables.append(
             Table(
                 title=f"{result['scenario']} (seed {result['seed']}): driven in Exudyn",
@@ -323,11 +331,14 @@ class RoverKind(Kind):
                     Column("#", True),
                     Column("stage"),
                     *(Column(n, True) for n in OBJECTIVE_NAMES),
+                    Column("f3 turning", True),
                     Column("drive"),
                     Column("s", True),
                 ],
                 rows=rows,
-                caption="f planned/driven: f1 wheel-speed ratio, f2 traction/normal, f3 J, f4 m",
+                caption="f planned/driven (driven against the model on the driven track): f1"
+                " wheel-speed ratio, f2 traction/normal, f3 J, f4 m; f3 turning: the sides'"
+                " opposite drives' part of f3, driven/model, J",
             )
         )
         return tables

@@ -1,17 +1,21 @@
 """The lecture's four objectives of a path, and the measurements its constraints need, for
 many paths at once (padded arrays, the GA's rollouts) or one (a refined polyline).
 
-A path is cut into its segments l (3D length L_l); the rover's stance is taken at each
-segment's midpoint, heading along it, turning at the path's curvature there (the heading's
-change over `rover.turn_length`, see `PathEvaluator.segments`):
+With `rover.yaw_model: follower` (the default) a path is first driven by a kinematic
+rollout of the built-in follower (`follower.rollout`): the segments are its steps, the
+stance at each midpoint heading as the rover, turning at its yaw rate, at its speed and
+acceleration, each step weighted by its 3D length and its time. With `path` the path is cut
+into its own segments l (3D length L_l); the stance is taken at each segment's midpoint,
+heading along it, turning at the path's curvature there (the heading's change over
+`rover.turn_length`, see `PathEvaluator.segments`), at cruise speed:
 
 - f1 = sum L_l max(rho_l, 1/rho_l): wheel-speed ratios (see `quasistatic.wheel_ratio`), m;
 - f2 = sum L_l max_i |T_i| / N_i: the traction a wheel needs per unit load (terrain failure,
   slip), m;
-- f3 = sum (M_R g_m^2 r^2 / K_t^2) sum_i D_i^2 * L_l / v: the lecture's power (with the
-  drive force D_i = motor torque / r = T_i + C_rr N_i), times the time the segment takes at
-  cruise speed v, so the copper-loss energy in J (a sum of powers alone would depend on how
-  finely the path is cut);
+- f3 = sum (M_R g_m^2 r^2 / K_t^2) sum_i D_i^2 * dt_l: the lecture's power (with the
+  drive force D_i = motor torque / r = T_i + C_rr N_i), times the time the segment takes
+  (L_l / v at cruise speed v with `path`), so the copper-loss energy in J (a sum of powers
+  alone would depend on how finely the path is cut);
 - f4 = sum L_l, m.
 """
 
@@ -22,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.kinds.rover.config import OBJECTIVE_NAMES, RoverConfig
+from sim.kinds.rover.follower import rollout
 from sim.kinds.rover.quasistatic import QuasiStatic, RoverStatics, Stance, wheel_ratio
 from sim.kinds.rover.terrain import Terrain
 
@@ -66,6 +71,8 @@ class PathEvaluator:
         self.reach = config.rover.footprint_radius
         self.turn_length = config.rover.turn_length
         self.piece = config.planner.step
+        self.config = config
+        self.follow = config.rover.yaw_model == "follower"
 
     def segments(self, paths: np.ndarray, n_points: np.ndarray, piece: float) -> Segments:
         """Segments of padded paths cut in pieces about `piece` m long. The curvature of
@@ -105,10 +112,20 @@ class PathEvaluator:
         if S < 2:
             paths = np.concatenate([paths, paths], axis=1)
             S = 2
-        seg = self.segments(paths, n_points, piece or self.piece)
-        st = self.model.stance(seg.mid.reshape(-1, 2), seg.e.reshape(-1, 2), seg.kappa.reshape(-1))
-        F = self._objectives(st, seg.L.reshape(-1)).reshape(P, S - 1, 4).sum(axis=1)
-        tilt = np.where(seg.valid, st.tilt.reshape(P, S - 1), 0.0).max(axis=1)
+        if self.follow:
+            ro = rollout(paths, n_points, self.config)
+            z = self.height(ro.xy)[..., 0]
+            pos = np.concatenate([ro.xy, z[..., None]], axis=-1)
+            per, st, seg_ok = self._track(pos, ro.yaw, np.full(ro.moving.shape, ro.dt), ro.moving)
+            F = per.sum(axis=1)
+            tilt = np.where(seg_ok, st.tilt.reshape(seg_ok.shape), 0.0).max(axis=1)
+        else:
+            seg = self.segments(paths, n_points, piece or self.piece)
+            st = self.model.stance(
+                seg.mid.reshape(-1, 2), seg.e.reshape(-1, 2), seg.kappa.reshape(-1)
+            )
+            F = self._objectives(st, seg.L.reshape(-1)).reshape(P, S - 1, 4).sum(axis=1)
+            tilt = np.where(seg.valid, st.tilt.reshape(P, S - 1), 0.0).max(axis=1)
         pts_valid = np.arange(S)[None] < n_points[:, None]
         gap = np.where(pts_valid, self.clear(paths)[..., 0] - self.reach, np.inf).min(axis=1)
         lxy = np.linalg.norm(np.diff(paths, axis=1), axis=-1)
@@ -138,30 +155,62 @@ class PathEvaluator:
         if len(pos) < 2:
             zero = {n: 0.0 for n in OBJECTIVE_NAMES}
             return zero, {"terrain": 0.0, "turning": 0.0}
-        d = np.diff(pos, axis=0)
-        dt = np.maximum(np.diff(t), 1e-9)
-        psi = np.unwrap(yaw)
-        mid_psi = 0.5 * (psi[1:] + psi[:-1])
-        e = np.column_stack([np.cos(mid_psi), np.sin(mid_psi)])
-        v = np.einsum("ij,ij->i", d[:, :2], e) / dt
-        rate = np.diff(psi) / dt
-        moving = np.abs(v) > 1e-3
-        kappa = np.where(moving, rate / np.where(moving, v, 1.0), 0.0)
-        mid = pos[:-1, :2] + 0.5 * d[:, :2]
-        tm = 0.5 * (t[1:] + t[:-1])
-        accel = np.gradient(v, tm) if len(v) > 1 else np.zeros_like(v)
-        st = self.model.stance(mid, e, kappa, np.where(moving, v, 0.0), accel)
-        L = np.linalg.norm(d, axis=1)
-        per = self._objectives(st, L, dt)
-        per[~moving, 0] = 0.0  # a wheel-speed ratio at standstill says nothing (as the drive)
-        F = dict(zip(OBJECTIVE_NAMES, per.sum(axis=0).tolist(), strict=True))
-        turning = float(self.statics.power_coeff * np.sum(st.power_turning * dt))
+        dt = np.maximum(np.diff(t), 1e-9)[None]
+        per, st, _ = self._track(pos[None], yaw[None], dt, np.ones(dt.shape, bool))
+        F = dict(zip(OBJECTIVE_NAMES, per[0].sum(axis=0).tolist(), strict=True))
+        turning = float(self.statics.power_coeff * np.sum(st.power_turning * dt[0]))
         return F, {"terrain": F["f3"] - turning, "turning": turning}
 
+    def _track(
+        self, pos: np.ndarray, yaw: np.ndarray, dt: np.ndarray, moving: np.ndarray
+    ) -> tuple[np.ndarray, Stance, np.ndarray]:
+        """Per-step contributions (P, K, 4) of tracks: positions (P, K + 1, 3), headings
+        (P, K + 1), step times (P, K), steps driven (P, K); the stance of every step (P K
+        rows) and the steps counted (driven and moving forwards)."""
+        P, K = dt.shape
+        d = np.diff(pos, axis=1)
+        psi = np.unwrap(yaw, axis=1)
+        mid_psi = 0.5 * (psi[:, 1:] + psi[:, :-1])
+        e = np.stack([np.cos(mid_psi), np.sin(mid_psi)], axis=-1)
+        v = np.einsum("pkj,pkj->pk", d[..., :2], e) / dt
+        rate = np.diff(psi, axis=1) / dt
+        ok = moving & (np.abs(v) > 1e-3)
+        kappa = np.where(ok, rate / np.where(ok, v, 1.0), 0.0)
+        tm = np.cumsum(dt, axis=1) - 0.5 * dt
+        accel = np.gradient(v, axis=1) / np.gradient(tm, axis=1) if K > 1 else np.zeros_like(v)
+        mid = pos[:, :-1, :2] + 0.5 * d[..., :2]
+        st = self.model.stance(
+            mid.reshape(-1, 2),
+            e.reshape(-1, 2),
+            kappa.reshape(-1),
+            np.where(ok, v, 0.0).reshape(-1),
+            np.where(ok, accel, 0.0).reshape(-1),
+        )
+        L = np.where(moving, np.linalg.norm(d, axis=-1), 0.0)
+        per = self._objectives(st, L.reshape(-1), np.where(moving, dt, 0.0).reshape(-1))
+        per = per.reshape(P, K, 4)
+        per[..., 0] = np.where(ok, per[..., 0], 0.0)  # a ratio at standstill says nothing
+        return per, st, ok
+
     def profile(self, path: np.ndarray, piece: float | None = None) -> dict[str, np.ndarray]:
-        """Per-segment details of one path (k, 2)."""
+        """Per-segment details of one path (k, 2): its own segments, or the rollout's steps
+        driven with `yaw_model: follower`."""
         paths = path[None]
         n = np.array([len(path)])
+        if self.follow:
+            ro = rollout(paths, n, self.config)
+            z = self.height(ro.xy)[..., 0]
+            pos = np.concatenate([ro.xy, z[..., None]], axis=-1)
+            per, st, _ = self._track(pos, ro.yaw, np.full(ro.moving.shape, ro.dt), ro.moving)
+            v = ro.moving[0]
+            return {
+                "z": self.height(path)[:, 0],
+                "L": per[0, v, 3],
+                "N": st.N[v],
+                "T": st.T[v],
+                "tilt": st.tilt[v],
+                "per_segment": per[0, v],
+            }
         seg = self.segments(paths, n, piece or self.piece)
         v = seg.valid[0]
         st = self.model.stance(seg.mid[0][v], seg.e[0][v], seg.kappa[0][v])

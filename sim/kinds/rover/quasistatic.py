@@ -45,8 +45,8 @@ from sim.kinds.rover.terrain import Terrain
 G = 9.81
 #: mass of a leg link (between the spring and the wheel), share of a wheel's mass
 LEG_MASS_SHARE = 0.5
-#: bisection steps for the side tractions that balance the scrub (2^-40 of the bracket)
-BISECT = 40
+#: most root-finding steps for the side tractions that balance the scrub
+ROOT_STEPS = 30
 
 
 @dataclass(frozen=True)
@@ -215,22 +215,40 @@ class QuasiStatic:
             return -np.sum(wx[None] * friction_circle(T, u, cap, s.zone)[0], axis=1)
 
         # the sides' opposite tractions b y_i balance the scrub's yaw moment, which shrinks
-        # as the tractions take up more of each wheel's friction circle: bisect for b
+        # as the tractions take up more of each wheel's friction circle
         def unbalanced(b: np.ndarray) -> np.ndarray:
             """The tractions' yaw moment less the scrub's: rises through 0 (the tractions'
             moment grows with b while the scrub's shrinks, their circles fuller)."""
             T = tractions(b)
             return -np.sum(wy[None] * T, axis=1) - scrub_moment(T)
 
-        h0 = unbalanced(np.zeros(M))
+        # Illinois false position between b = 0 and twice the unsaturated answer: exact in
+        # a step or two where the balance is linear, a few more across saturation
         lo, hi = np.zeros(M), 2.0 * scrub_moment(tractions(np.zeros(M))) / y2
-        for _ in range(BISECT):
-            if np.all(np.abs(hi - lo) < 1e-9):
+        f_lo, f_hi = unbalanced(lo), unbalanced(hi)
+        # no balance within reach (every wheel slipping: the rover skids round): the end
+        # that comes closest
+        unbracketed = np.sign(f_lo) == np.sign(f_hi)
+        nearest = np.where(np.abs(f_hi) < np.abs(f_lo), hi, lo)
+        b = lo.copy()
+        side_lo = np.zeros(M, bool)
+        for _ in range(ROOT_STEPS):
+            gap = f_hi - f_lo
+            b = np.where(
+                np.abs(gap) > 1e-300, (lo * f_hi - hi * f_lo) / np.where(gap == 0, 1, gap), lo
+            )
+            f = unbalanced(b)
+            if np.all(np.abs(f) <= 1e-10 * (1.0 + np.abs(b) * y2)):
                 break
-            mid = 0.5 * (lo + hi)
-            up = np.sign(unbalanced(mid)) == np.sign(h0)
-            lo, hi = np.where(up, mid, lo), np.where(up, hi, mid)
-        T = tractions(0.5 * (lo + hi))
+            same = np.sign(f) == np.sign(f_lo)
+            # the end that stays is halved when it stayed last time too (Illinois)
+            f_hi = np.where(same & side_lo, 0.5 * f_hi, f_hi)
+            f_lo = np.where(~same & ~side_lo, 0.5 * f_lo, f_lo)
+            lo, f_lo = np.where(same, b, lo), np.where(same, f, f_lo)
+            hi, f_hi = np.where(same, hi, b), np.where(same, f_hi, f)
+            side_lo = same
+        b = np.where(unbracketed, nearest, b)
+        T = tractions(b)
         S, _ = friction_circle(T, u, cap, s.zone)
         slope = g[..., 0] * e[:, None, 0] + g[..., 1] * e[:, None, 1]
         rolling = (1.0 - kappa[:, None] * wy[None]) * np.sqrt(1.0 + slope**2)
@@ -311,7 +329,7 @@ def _friction_limited(T: np.ndarray, cap: np.ndarray, on: np.ndarray) -> np.ndar
     for _ in range(2):
         held = np.clip(T, -cap, cap)
         excess = np.sum(T - held, axis=1)
-        free = (np.abs(T) < cap) & (on > 0)
+        free = (np.abs(T) < cap * (1.0 - 1e-9)) & (on > 0)  # at the cap within rounding
         T = held + free * (excess / np.maximum(free.sum(axis=1), 1))[:, None]
     return np.clip(T, -cap, cap)
 

@@ -25,6 +25,16 @@ from sim.kinds.rover.quasistatic import Stance
 from sim.kinds.rover.terrain import derive
 from tests.kinds.rover.rover_cases import FLAT, rover
 
+#: the formulas here are the model's on a path's own segments (`rover.yaw_model: path`); the
+#: follower's rollout is tested in test_rover_rollout_reference.py
+PATH = {"rover.yaw_model": "path"}
+
+
+@pytest.fixture
+def flat():
+    return rover(FLAT, **PATH)
+
+
 W = 39.0 * 9.81
 CG = 0.15 + 30.0 * 0.25 / 39.0
 X = np.array([0.5, 0.5, 0.0, 0.0, -0.5, -0.5])
@@ -324,14 +334,14 @@ def test_climb_energy_terms_separately(flat) -> None:
     assert prof["z"] == pytest.approx(0.5 + math.tan(p) * path[:, 0])
     assert prof["tilt"] == pytest.approx(np.full(32, p))
     assert prof["per_segment"][:, 3] == pytest.approx(np.full(32, L / 32))
-    dry = rover(FLAT, **{"rover.rolling_resistance": "0"})
+    dry = rover(FLAT, **{"rover.rolling_resistance": "0"}, **PATH)
     F = _one(_slope(dry, math.tan(p)), path)
     gx = W * math.sin(p)
     N = W * math.cos(p) / 6 - gx * CG * X
     T = gx / 2 * _shares(N)
     assert F[2] == pytest.approx(C_P * L * float(np.sum(T**2)), rel=1e-9)
     assert F[2] == pytest.approx(27.30, abs=0.01)  # 27.29 with equal shares
-    fast = rover(FLAT, **{"rover.speed": "2", "rover.max_wheel_speed": "20"})
+    fast = rover(FLAT, **{"rover.speed": "2", "rover.max_wheel_speed": "20"}, **PATH)
     level = np.column_stack([np.linspace(3.0, 11.0, 33), np.full(33, 8.0)])
     assert _one(_slope(fast, 0.0), level)[2] == pytest.approx(C_P * 8.0 * (0.01 * W) ** 2 / 12)
 
