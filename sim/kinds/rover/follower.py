@@ -150,40 +150,55 @@ def rollout(
     yaw_out = np.repeat(yaw[:, None], K + 1, axis=1)
     moving = np.zeros((P, K), bool)
     win = np.arange(40)[None]
+    seg = np.diff(s, axis=1)
+    shortest = float(seg[seg > 1e-9].min()) if np.any(seg > 1e-9) else look
+    ahead_win = np.arange(min(S, int(np.ceil(look / shortest)) + 2))[None]
+    a = np.nonzero(active)[0]  # the rows still driving
     for j in range(K):
-        if not active.any():
-            xy_out[:, j:], yaw_out[:, j:] = p[:, None], yaw[:, None]
+        if len(a) == 0:
+            xy_out[:, j + 1 :], yaw_out[:, j + 1 :] = p[:, None], yaw[:, None]
             break
-        moving[:, j] = active
-        w = np.minimum(idx[:, None] + win, last_i[:, None])
-        dist = np.linalg.norm(np.take_along_axis(pts, w[..., None], 1) - p[:, None], axis=-1)
-        idx = w[rows, np.argmin(dist, axis=1)]
-        s_look = s[rows, idx] + look
-        i0 = np.minimum(_index_at(s, s_look), np.maximum(last_i - 1, 0))
-        i1 = np.minimum(i0 + 1, last_i)
-        span = s[rows, i1] - s[rows, i0]
-        f = np.clip((s_look - s[rows, i0]) / np.where(span > 0, span, 1.0), 0.0, 1.0)
-        target = pts[rows, i0] + f[:, None] * (pts[rows, i1] - pts[rows, i0])
-        target = np.where((s_look >= length)[:, None], last, target)
-        to = target - p
-        alpha = np.angle(np.exp(1j * (np.arctan2(to[:, 1], to[:, 0]) - yaw)))
+        moving[a, j] = True
+        pa, ya, la = p[a], yaw[a], last_i[a]
+        w = np.minimum(idx[a, None] + win, la[:, None])
+        q = pts[a[:, None], w] - pa[:, None]
+        ia = w[np.arange(len(a)), np.argmin(q[..., 0] ** 2 + q[..., 1] ** 2, axis=1)]
+        idx[a] = ia
+        sa = s[a]
+        s_look = sa[np.arange(len(a)), ia] + look
+        # the last point at or before s_look, searched ahead of the closest one
+        k = np.minimum(ia[:, None] + ahead_win, la[:, None])
+        i0 = np.take_along_axis(
+            k, (np.take_along_axis(sa, k, 1) <= s_look[:, None]).sum(1)[:, None] - 1, 1
+        )[:, 0]
+        i0 = np.minimum(i0, np.maximum(la - 1, 0))
+        i1 = np.minimum(i0 + 1, la)
+        ra = np.arange(len(a))
+        s0, s1 = sa[ra, i0], sa[ra, i1]
+        f = np.clip((s_look - s0) / np.where(s1 > s0, s1 - s0, 1.0), 0.0, 1.0)
+        p0, p1 = pts[a, i0], pts[a, i1]
+        target = np.where((s_look >= length[a])[:, None], last[a], p0 + f[:, None] * (p1 - p0))
+        to = target - pa
+        alpha = np.arctan2(to[:, 1], to[:, 0]) - ya
+        alpha = np.arctan2(np.sin(alpha), np.cos(alpha))
+        gone = last[a] - pa
         v = np.minimum(
-            r.speed * np.maximum(0.0, np.cos(alpha)), 0.8 * np.linalg.norm(last - p, axis=1)
+            r.speed * np.maximum(0.0, np.cos(alpha)), 0.8 * np.sqrt(np.sum(gone**2, axis=1))
         )
-        v = v_ref = np.minimum(v, v_ref + PathFollower.ACCEL * dt)
-        yaw_int = np.clip(yaw_int + alpha * dt, -1.0, 1.0)
-        cmd = 2.0 * r.speed / look * alpha + PathFollower.KI_YAW * yaw_int
+        v = np.minimum(v, v_ref[a] + PathFollower.ACCEL * dt)
+        v_ref[a] = v
+        yaw_int[a] = np.clip(yaw_int[a] + alpha * dt, -1.0, 1.0)
+        cmd = 2.0 * r.speed / look * alpha + PathFollower.KI_YAW * yaw_int[a]
         free = np.abs(cmd) * gain
         rate = np.sign(cmd) * np.where(
             free <= w_sat, free, w_sat + beyond * (np.abs(cmd) - w_sat / gain)
         )
-        heading = yaw + 0.5 * rate * dt
-        p = p + np.where(active, v * dt, 0.0)[:, None] * np.column_stack(
-            [np.cos(heading), np.sin(heading)]
-        )
-        yaw = yaw + np.where(active, rate * dt, 0.0)
+        heading = ya + 0.5 * rate * dt
+        p[a] = pa + (v * dt)[:, None] * np.column_stack([np.cos(heading), np.sin(heading)])
+        yaw[a] = ya + rate * dt
         xy_out[:, j + 1], yaw_out[:, j + 1] = p, yaw
-        active &= np.linalg.norm(last - p, axis=1) > sim.goal_tol
+        gone = last[a] - p[a]
+        a = a[np.sum(gone**2, axis=1) > sim.goal_tol**2]
     return Rollout(xy=xy_out, yaw=yaw_out, dt=dt, moving=moving)
 
 

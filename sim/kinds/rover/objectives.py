@@ -116,9 +116,11 @@ class PathEvaluator:
             ro = rollout(paths, n_points, self.config)
             z = self.height(ro.xy)[..., 0]
             pos = np.concatenate([ro.xy, z[..., None]], axis=-1)
-            per, st, seg_ok = self._track(pos, ro.yaw, np.full(ro.moving.shape, ro.dt), ro.moving)
+            per, st, rows = self._track(pos, ro.yaw, np.full(ro.moving.shape, ro.dt), ro.moving)
             F = per.sum(axis=1)
-            tilt = np.where(seg_ok, st.tilt.reshape(seg_ok.shape), 0.0).max(axis=1)
+            tilt = np.zeros(ro.moving.size)
+            tilt[rows] = st.tilt
+            tilt = tilt.reshape(ro.moving.shape).max(axis=1)
         else:
             seg = self.segments(paths, n_points, piece or self.piece)
             st = self.model.stance(
@@ -165,8 +167,8 @@ class PathEvaluator:
         self, pos: np.ndarray, yaw: np.ndarray, dt: np.ndarray, moving: np.ndarray
     ) -> tuple[np.ndarray, Stance, np.ndarray]:
         """Per-step contributions (P, K, 4) of tracks: positions (P, K + 1, 3), headings
-        (P, K + 1), step times (P, K), steps driven (P, K); the stance of every step (P K
-        rows) and the steps counted (driven and moving forwards)."""
+        (P, K + 1), step times (P, K), steps driven (P, K); the stances of the steps driven
+        and their flat indices (into P K)."""
         P, K = dt.shape
         d = np.diff(pos, axis=1)
         psi = np.unwrap(yaw, axis=1)
@@ -179,18 +181,20 @@ class PathEvaluator:
         tm = np.cumsum(dt, axis=1) - 0.5 * dt
         accel = np.gradient(v, axis=1) / np.gradient(tm, axis=1) if K > 1 else np.zeros_like(v)
         mid = pos[:, :-1, :2] + 0.5 * d[..., :2]
+        rows = np.nonzero(moving.reshape(-1))[0]  # stances only where the rover drives
         st = self.model.stance(
-            mid.reshape(-1, 2),
-            e.reshape(-1, 2),
-            kappa.reshape(-1),
-            np.where(ok, v, 0.0).reshape(-1),
-            np.where(ok, accel, 0.0).reshape(-1),
+            mid.reshape(-1, 2)[rows],
+            e.reshape(-1, 2)[rows],
+            kappa.reshape(-1)[rows],
+            np.where(ok, v, 0.0).reshape(-1)[rows],
+            np.where(ok, accel, 0.0).reshape(-1)[rows],
         )
-        L = np.where(moving, np.linalg.norm(d, axis=-1), 0.0)
-        per = self._objectives(st, L.reshape(-1), np.where(moving, dt, 0.0).reshape(-1))
+        L = np.linalg.norm(d, axis=-1).reshape(-1)[rows]
+        per = np.zeros((P * K, 4))
+        per[rows] = self._objectives(st, L, dt.reshape(-1)[rows])
         per = per.reshape(P, K, 4)
         per[..., 0] = np.where(ok, per[..., 0], 0.0)  # a ratio at standstill says nothing
-        return per, st, ok
+        return per, st, rows
 
     def profile(self, path: np.ndarray, piece: float | None = None) -> dict[str, np.ndarray]:
         """Per-segment details of one path (k, 2): its own segments, or the rollout's steps
@@ -201,15 +205,14 @@ class PathEvaluator:
             ro = rollout(paths, n, self.config)
             z = self.height(ro.xy)[..., 0]
             pos = np.concatenate([ro.xy, z[..., None]], axis=-1)
-            per, st, _ = self._track(pos, ro.yaw, np.full(ro.moving.shape, ro.dt), ro.moving)
-            v = ro.moving[0]
+            per, st, rows = self._track(pos, ro.yaw, np.full(ro.moving.shape, ro.dt), ro.moving)
             return {
                 "z": self.height(path)[:, 0],
-                "L": per[0, v, 3],
-                "N": st.N[v],
-                "T": st.T[v],
-                "tilt": st.tilt[v],
-                "per_segment": per[0, v],
+                "L": per[0, rows, 3],
+                "N": st.N,
+                "T": st.T,
+                "tilt": st.tilt,
+                "per_segment": per[0, rows],
             }
         seg = self.segments(paths, n, piece or self.piece)
         v = seg.valid[0]

@@ -47,6 +47,8 @@ G = 9.81
 LEG_MASS_SHARE = 0.5
 #: most root-finding steps for the side tractions that balance the scrub
 ROOT_STEPS = 30
+#: the balance is solved to this share of the tractions' yaw moment (N m)
+ROOT_TOL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -205,49 +207,51 @@ class QuasiStatic:
         )
         within = grip / np.maximum(side_grip, 1e-12)
 
-        def tractions(b: np.ndarray) -> np.ndarray:
-            dT = -b[:, None] * wy[None] * on
-            dT -= share * dT.sum(axis=1, keepdims=True)
-            T = base + dT
-            return _friction_limited(_side_sums(T, left) * within, cap, on)
+        def tractions(b: np.ndarray, r: slice | np.ndarray = slice(None)) -> np.ndarray:
+            """Tractions of rows r with the sides' opposite share b y_i."""
+            dT = -b[:, None] * wy[None] * on[r]
+            dT -= share[r] * dT.sum(axis=1, keepdims=True)
+            T = _side_sums(base[r] + dT, left) * within[r]
+            return _friction_limited(T, cap[r], on[r])
 
-        def scrub_moment(T: np.ndarray) -> np.ndarray:
-            return -np.sum(wx[None] * friction_circle(T, u, cap, s.zone)[0], axis=1)
+        def scrub_moment(T: np.ndarray, r: slice | np.ndarray = slice(None)) -> np.ndarray:
+            return -np.sum(wx[None] * friction_circle(T, u[r], cap[r], s.zone)[0], axis=1)
 
         # the sides' opposite tractions b y_i balance the scrub's yaw moment, which shrinks
         # as the tractions take up more of each wheel's friction circle
-        def unbalanced(b: np.ndarray) -> np.ndarray:
+        def unbalanced(b: np.ndarray, r: slice | np.ndarray = slice(None)) -> np.ndarray:
             """The tractions' yaw moment less the scrub's: rises through 0 (the tractions'
             moment grows with b while the scrub's shrinks, their circles fuller)."""
-            T = tractions(b)
-            return -np.sum(wy[None] * T, axis=1) - scrub_moment(T)
+            T = tractions(b, r)
+            return -np.sum(wy[None] * T, axis=1) - scrub_moment(T, r)
 
         # Illinois false position between b = 0 and twice the unsaturated answer: exact in
-        # a step or two where the balance is linear, a few more across saturation
+        # a step or two where the balance is linear, a few more across saturation; each
+        # step on the rows not yet balanced
         lo, hi = np.zeros(M), 2.0 * scrub_moment(tractions(np.zeros(M))) / y2
         f_lo, f_hi = unbalanced(lo), unbalanced(hi)
         # no balance within reach (every wheel slipping: the rover skids round): the end
         # that comes closest
-        unbracketed = np.sign(f_lo) == np.sign(f_hi)
-        nearest = np.where(np.abs(f_hi) < np.abs(f_lo), hi, lo)
-        b = lo.copy()
-        side_lo = np.zeros(M, bool)
+        b = np.where(np.abs(f_hi) < np.abs(f_lo), hi, lo)
+        act = np.nonzero((np.sign(f_lo) != np.sign(f_hi)) & (f_lo != 0))[0]
+        last = np.zeros(M)  # +1: lo was replaced last step, -1: hi
         for _ in range(ROOT_STEPS):
-            gap = f_hi - f_lo
-            b = np.where(
-                np.abs(gap) > 1e-300, (lo * f_hi - hi * f_lo) / np.where(gap == 0, 1, gap), lo
-            )
-            f = unbalanced(b)
-            if np.all(np.abs(f) <= 1e-10 * (1.0 + np.abs(b) * y2)):
+            if len(act) == 0:
                 break
-            same = np.sign(f) == np.sign(f_lo)
+            gap = f_hi[act] - f_lo[act]
+            x = (lo[act] * f_hi[act] - hi[act] * f_lo[act]) / np.where(gap == 0, 1.0, gap)
+            f = unbalanced(x, act)
+            b[act] = x
+            new_lo = np.sign(f) == np.sign(f_lo[act])
             # the end that stays is halved when it stayed last time too (Illinois)
-            f_hi = np.where(same & side_lo, 0.5 * f_hi, f_hi)
-            f_lo = np.where(~same & ~side_lo, 0.5 * f_lo, f_lo)
-            lo, f_lo = np.where(same, b, lo), np.where(same, f, f_lo)
-            hi, f_hi = np.where(same, hi, b), np.where(same, f_hi, f)
-            side_lo = same
-        b = np.where(unbracketed, nearest, b)
+            f_hi[act] = np.where(new_lo & (last[act] > 0), 0.5 * f_hi[act], f_hi[act])
+            f_lo[act] = np.where(~new_lo & (last[act] < 0), 0.5 * f_lo[act], f_lo[act])
+            lo[act] = np.where(new_lo, x, lo[act])
+            f_lo[act] = np.where(new_lo, f, f_lo[act])
+            hi[act] = np.where(new_lo, hi[act], x)
+            f_hi[act] = np.where(new_lo, f_hi[act], f)
+            last[act] = np.where(new_lo, 1.0, -1.0)
+            act = act[np.abs(f) > ROOT_TOL * (1.0 + np.abs(x) * y2[act])]
         T = tractions(b)
         S, _ = friction_circle(T, u, cap, s.zone)
         slope = g[..., 0] * e[:, None, 0] + g[..., 1] * e[:, None, 1]
