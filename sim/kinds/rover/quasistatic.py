@@ -194,65 +194,18 @@ class QuasiStatic:
         yaw = kappa * v
         u = yaw[:, None] * wx[None]  # lateral slip of each wheel, m/s
         cap = s.mu * N
-        y2 = np.maximum(np.sum(wy[None] ** 2 * on, axis=1), 1e-9)
-
         # a side's wheels share one command: each gives the traction of its tyre (secant
-        # stiffness k = mu N / max(zone, |u|)) in series with its motor's droop, so a light
-        # or scrubbing wheel takes less of its side's traction
-        k = cap / np.maximum(s.zone, np.abs(u))
-        grip = on * k * s.motor / (k + s.motor)
+        # stiffness k = mu N / max(zone, |w|), w its slip vector) in series with its motor's
+        # droop, so a light or scrubbing wheel takes less of its side's traction; |w| from
+        # the lateral slip first, then once more with the tyre's slip for those tractions
         left = wy > 0
-        side_grip = np.where(
-            left[None], grip[:, left].sum(1)[:, None], grip[:, ~left].sum(1)[:, None]
-        )
-        within = grip / np.maximum(side_grip, 1e-12)
-
-        def tractions(b: np.ndarray, r: slice | np.ndarray = slice(None)) -> np.ndarray:
-            """Tractions of rows r with the sides' opposite share b y_i."""
-            dT = -b[:, None] * wy[None] * on[r]
-            dT -= share[r] * dT.sum(axis=1, keepdims=True)
-            T = _side_sums(base[r] + dT, left) * within[r]
-            return _friction_limited(T, cap[r], on[r])
-
-        def scrub_moment(T: np.ndarray, r: slice | np.ndarray = slice(None)) -> np.ndarray:
-            return -np.sum(wx[None] * friction_circle(T, u[r], cap[r], s.zone)[0], axis=1)
-
-        # the sides' opposite tractions b y_i balance the scrub's yaw moment, which shrinks
-        # as the tractions take up more of each wheel's friction circle
-        def unbalanced(b: np.ndarray, r: slice | np.ndarray = slice(None)) -> np.ndarray:
-            """The tractions' yaw moment less the scrub's: rises through 0 (the tractions'
-            moment grows with b while the scrub's shrinks, their circles fuller)."""
-            T = tractions(b, r)
-            return -np.sum(wy[None] * T, axis=1) - scrub_moment(T, r)
-
-        # Illinois false position between b = 0 and twice the unsaturated answer: exact in
-        # a step or two where the balance is linear, a few more across saturation; each
-        # step on the rows not yet balanced
-        lo, hi = np.zeros(M), 2.0 * scrub_moment(tractions(np.zeros(M))) / y2
-        f_lo, f_hi = unbalanced(lo), unbalanced(hi)
-        # no balance within reach (every wheel slipping: the rover skids round): the end
-        # that comes closest
-        b = np.where(np.abs(f_hi) < np.abs(f_lo), hi, lo)
-        act = np.nonzero((np.sign(f_lo) != np.sign(f_hi)) & (f_lo != 0))[0]
-        last = np.zeros(M)  # +1: lo was replaced last step, -1: hi
-        for _ in range(ROOT_STEPS):
-            if len(act) == 0:
-                break
-            gap = f_hi[act] - f_lo[act]
-            x = (lo[act] * f_hi[act] - hi[act] * f_lo[act]) / np.where(gap == 0, 1.0, gap)
-            f = unbalanced(x, act)
-            b[act] = x
-            new_lo = np.sign(f) == np.sign(f_lo[act])
-            # the end that stays is halved when it stayed last time too (Illinois)
-            f_hi[act] = np.where(new_lo & (last[act] > 0), 0.5 * f_hi[act], f_hi[act])
-            f_lo[act] = np.where(~new_lo & (last[act] < 0), 0.5 * f_lo[act], f_lo[act])
-            lo[act] = np.where(new_lo, x, lo[act])
-            f_lo[act] = np.where(new_lo, f, f_lo[act])
-            hi[act] = np.where(new_lo, hi[act], x)
-            f_hi[act] = np.where(new_lo, f_hi[act], f)
-            last[act] = np.where(new_lo, 1.0, -1.0)
-            act = act[np.abs(f) > ROOT_TOL * (1.0 + np.abs(x) * y2[act])]
-        T = tractions(b)
+        w_abs = np.abs(u)
+        for _ in range(2):
+            k = cap / np.maximum(s.zone, w_abs)
+            grip = on * k * s.motor / (k + s.motor)
+            within = grip / np.maximum(_side_sums(grip, left), 1e-12)
+            T = _balance(base, share, on, within, cap, u, s.zone, wx, wy, left)
+            w_abs = np.hypot(friction_circle(T, u, cap, s.zone)[1], u)
         S, _ = friction_circle(T, u, cap, s.zone)
         slope = g[..., 0] * e[:, None, 0] + g[..., 1] * e[:, None, 1]
         rolling = (1.0 - kappa[:, None] * wy[None]) * np.sqrt(1.0 + slope**2)
@@ -261,7 +214,7 @@ class QuasiStatic:
         # is what the gripping wheels need (ground speed + tyre slip T / k + droop)
         need = rolling * v[:, None] + T / np.maximum(k, 1e-12) + drive / s.motor
         command = _side_sums(grip * need, left) / np.maximum(_side_sums(grip, left), 1e-12)
-        omega = (command - drive / s.motor) / np.maximum(v, 1e-6)[:, None]
+        omega = (command - drive / s.motor) / np.where(np.abs(v) > 1e-6, v, 1e-6)[:, None]
         return Stance(
             N=N,
             T=T,
@@ -288,6 +241,72 @@ class QuasiStatic:
         a = np.einsum("mjk,mk->mj", np.broadcast_to(inv, (len(hub), 3, 3)), rhs)
         resid = hub - c @ self.A.T
         return (a @ self.A.T + s.k * resid) * mask
+
+
+def _balance(
+    base: np.ndarray,
+    share: np.ndarray,
+    on: np.ndarray,
+    within: np.ndarray,
+    cap: np.ndarray,
+    u: np.ndarray,
+    zone: float,
+    wx: np.ndarray,
+    wy: np.ndarray,
+    left: np.ndarray,
+) -> np.ndarray:
+    """The tractions (M, 6) whose sides' opposite shares b y_i balance the scrub's yaw
+    moment: base the climbing share, `within` each wheel's part of its side."""
+    M = len(base)
+    y2 = np.maximum(np.sum(wy[None] ** 2 * on, axis=1), 1e-9)
+
+    def tractions(b: np.ndarray, r: slice | np.ndarray = slice(None)) -> np.ndarray:
+        """Tractions of rows r with the sides' opposite share b y_i."""
+        dT = -b[:, None] * wy[None] * on[r]
+        dT -= share[r] * dT.sum(axis=1, keepdims=True)
+        T = _side_sums(base[r] + dT, left) * within[r]
+        return _friction_limited(T, cap[r], on[r])
+
+    def scrub_moment(T: np.ndarray, r: slice | np.ndarray = slice(None)) -> np.ndarray:
+        return -np.sum(wx[None] * friction_circle(T, u[r], cap[r], zone)[0], axis=1)
+
+    # the sides' opposite tractions b y_i balance the scrub's yaw moment, which shrinks
+    # as the tractions take up more of each wheel's friction circle
+    def unbalanced(b: np.ndarray, r: slice | np.ndarray = slice(None)) -> np.ndarray:
+        """The tractions' yaw moment less the scrub's: rises through 0 (the tractions'
+        moment grows with b while the scrub's shrinks, their circles fuller)."""
+        T = tractions(b, r)
+        return -np.sum(wy[None] * T, axis=1) - scrub_moment(T, r)
+
+    # Illinois false position between b = 0 and twice the unsaturated answer: exact in
+    # a step or two where the balance is linear, a few more across saturation; each
+    # step on the rows not yet balanced
+    lo, hi = np.zeros(M), 2.0 * scrub_moment(tractions(np.zeros(M))) / y2
+    f_lo, f_hi = unbalanced(lo), unbalanced(hi)
+    # no balance within reach (every wheel slipping: the rover skids round): the end
+    # that comes closest
+    b = np.where(np.abs(f_hi) < np.abs(f_lo), hi, lo)
+    act = np.nonzero((np.sign(f_lo) != np.sign(f_hi)) & (f_lo != 0))[0]
+    last = np.zeros(M)  # +1: lo was replaced last step, -1: hi
+    for _ in range(ROOT_STEPS):
+        if len(act) == 0:
+            break
+        gap = f_hi[act] - f_lo[act]
+        x = (lo[act] * f_hi[act] - hi[act] * f_lo[act]) / np.where(gap == 0, 1.0, gap)
+        f = unbalanced(x, act)
+        b[act] = x
+        new_lo = np.sign(f) == np.sign(f_lo[act])
+        # the end that stays is halved when it stayed last time too (Illinois)
+        f_hi[act] = np.where(new_lo & (last[act] > 0), 0.5 * f_hi[act], f_hi[act])
+        f_lo[act] = np.where(~new_lo & (last[act] < 0), 0.5 * f_lo[act], f_lo[act])
+        lo[act] = np.where(new_lo, x, lo[act])
+        f_lo[act] = np.where(new_lo, f, f_lo[act])
+        hi[act] = np.where(new_lo, hi[act], x)
+        f_hi[act] = np.where(new_lo, f_hi[act], f)
+        last[act] = np.where(new_lo, 1.0, -1.0)
+        act = act[np.abs(f) > ROOT_TOL * (1.0 + np.abs(x) * y2[act])]
+    T = tractions(b)
+    return T
 
 
 def _side_sums(a: np.ndarray, left: np.ndarray) -> np.ndarray:

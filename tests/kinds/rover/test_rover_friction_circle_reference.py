@@ -41,25 +41,46 @@ def _level(cfg) -> QuasiStatic:
     return QuasiStatic(t, RoverStatics.from_config(cfg))
 
 
-@pytest.mark.parametrize("kappa", [1.0, -1.0])
-def test_a_hard_skid_turn_on_level_ground_hand_worked(flat, kappa: float) -> None:
-    """kappa 1 / m at 1 m/s: end wheels slip sideways at u = 0.5 m/s, far beyond the zone, so
-    their tyres grip mu N / 0.5 (middles mu N / 0.1), each in series with its motor; the
-    side's traction splits by those grips, r_e and r_m of it. The ends' forces lie on the
-    circle, so the yaw balance reads 0.96 b = 4 x 0.5 sqrt(F^2 - (1.2 b r_e)^2), F = mu W/6:
-    b = 2 F / sqrt(0.96^2 + 4 x 1.44 r_e^2), T_end = 1.2 b r_e, T_mid = 1.2 b r_m."""
-    st = _level(flat).stance(np.array([[5.0, 5.0]]), np.array([[1.0, 0.0]]), np.array([kappa]))
-    F = 0.8 * W / 6
-    g_e, g_m = (k * MOTOR / (k + MOTOR) for k in (F / 0.5, F / 0.1))
-    r_e, r_m = g_e / (2 * g_e + g_m), g_m / (2 * g_e + g_m)
-    b = 2 * F / math.sqrt(0.96**2 + 4 * 1.44 * r_e**2)
+def skid_on_level_ground(kappa: float, v: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Tractions and lateral forces (6,) of the default rover turning at kappa on level
+    ground, by hand. Loads W / 6, F = mu W / 6; the ends slip sideways at u = kappa v 0.5.
+    Each tyre grips k = F / max(zone, |w|) in series with its motor (c = k MOTOR / (k +
+    MOTOR)); the side's traction 3 b 0.4 splits by those, r_e, r_m. The ends' forces: on the
+    circle when |w| > zone, 0.96 b = 4 x 0.5 sqrt(F^2 - (1.2 b r_e)^2), so b = 2 F /
+    sqrt(0.96^2 + 5.76 r_e^2); else S = -F u / zone, 0.96 b = 2 F |u| / zone. |w| is taken
+    from the lateral slip first, then once more with the tyres' slip for those tractions
+    (s = T zone / F inside the zone, T |u| / sqrt(F^2 - T^2) on the circle)."""
+    F, u = 0.8 * W / 6, abs(kappa) * v * 0.5
+    w_e, w_m = u, 0.0
+    for _ in range(2):
+        g_e, g_m = (F / max(0.1, w) * MOTOR / (F / max(0.1, w) + MOTOR) for w in (w_e, w_m))
+        r_e, r_m = g_e / (2 * g_e + g_m), g_m / (2 * g_e + g_m)
+        b = 2 * F * u / 0.1 / 0.96  # inside the zone
+        if math.hypot(1.2 * b * r_e * 0.1 / F, u) > 0.1:
+            b = 2 * F / math.sqrt(0.96**2 + 5.76 * r_e**2)
+        T_e, T_m = 1.2 * b * r_e, 1.2 * b * r_m
+        inside = math.hypot(T_e * 0.1 / F, u) <= 0.1
+        s_e = T_e * 0.1 / F if inside else T_e * u / math.sqrt(F**2 - T_e**2)
+        w_e, w_m = math.hypot(s_e, u), T_m * 0.1 / F
     sign = math.copysign(1.0, kappa)
     side = -sign * np.array([1, -1, 1, -1, 1, -1])  # turning left the left side brakes
-    expect = 1.2 * b * np.array([r_e, r_e, r_m, r_m, r_e, r_e]) * side
-    assert st.T[0] == pytest.approx(expect, rel=1e-6)
-    lateral = math.sqrt(F**2 - (1.2 * b * r_e) ** 2)
-    assert st.S[0] == pytest.approx(sign * lateral * np.array([-1, -1, 0, 0, 1, 1]), rel=1e-6)
-    assert np.hypot(st.T[0], st.S[0])[[0, 1, 4, 5]] == pytest.approx(np.full(4, F))
+    T = np.array([T_e, T_e, T_m, T_m, T_e, T_e]) * side
+    S_e = F * u / 0.1 if inside else math.sqrt(F**2 - T_e**2)
+    return T, sign * S_e * np.array([-1, -1, 0, 0, 1, 1])
+
+
+@pytest.mark.parametrize("kappa", [1.0, -1.0, 1.0 / 6.0, 0.05])
+def test_skid_turns_on_level_ground_hand_worked(flat, kappa: float) -> None:
+    """Hard (1 / m: the ends 0.5 m/s sideways, far beyond the zone), on a 6 m circle (the
+    ends inside the zone sideways, beyond it with the tyres' slip added) and gentle turns:
+    tractions and lateral forces as `skid_on_level_ground` works them; the ends' forces
+    on the circle where saturated."""
+    st = _level(flat).stance(np.array([[5.0, 5.0]]), np.array([[1.0, 0.0]]), np.array([kappa]))
+    T, S = skid_on_level_ground(kappa)
+    assert st.T[0] == pytest.approx(T, rel=1e-6)
+    assert st.S[0] == pytest.approx(S, rel=1e-6, abs=1e-9)
+    if abs(kappa) >= 1 / 6:
+        assert np.hypot(st.T[0], st.S[0])[[0, 1, 4, 5]] == pytest.approx(np.full(4, 0.8 * W / 6))
 
 
 def test_f3_splits_into_the_sides_opposite_drives_and_the_rest() -> None:

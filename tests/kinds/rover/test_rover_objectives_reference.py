@@ -24,6 +24,7 @@ from sim.kinds.rover.objectives import UNITS, PathEvaluator, resample
 from sim.kinds.rover.quasistatic import Stance
 from sim.kinds.rover.terrain import derive
 from tests.kinds.rover.rover_cases import FLAT, rover
+from tests.kinds.rover.test_rover_friction_circle_reference import skid_on_level_ground
 
 #: the formulas here are the model's on a path's own segments (`rover.yaw_model: path`); the
 #: follower's rollout is tested in test_rover_rollout_reference.py
@@ -168,13 +169,12 @@ def test_a_circle_on_level_ground_against_the_closed_form(flat, sign: float) -> 
     length = n * chord
     assert length == pytest.approx(2 * math.pi * R, rel=1e-3)
     # the end wheels' slip vector (T zone / F, kappa v x) leaves the zone: their forces lie
-    # on the friction circle, 0.96 b = 4 x 0.5 sqrt(F^2 - (0.4 b)^2), F = mu W / 6
-    F = 0.8 * W / 6
-    b = 2 * F / math.sqrt(0.96**2 + 4 * 0.16)
-    s, u = 0.4 * b * abs(kappa) * 0.5 / math.sqrt(F**2 - (0.4 * b) ** 2), abs(kappa) * 0.5
-    assert math.hypot(s, u) > 0.1 and 0.4 * b * 0.1 / F < 0.1  # ends saturated, middles not
-    f3 = C_P * length * ((0.01 * W) ** 2 / 6 + 6 * (0.4 * b) ** 2)
-    assert got == pytest.approx([length, length * 0.4 * b / (W / 6), f3, length], rel=1e-9)
+    # on the friction circle (worked in the friction-circle tests' skid_on_level_ground)
+    T, _ = skid_on_level_ground(kappa)
+    f3 = C_P * length * float(np.sum((T + 0.01 * W / 6) ** 2))
+    assert got[1:] == pytest.approx([length * np.abs(T).max() / (W / 6), f3, length], rel=1e-6)
+    # the middle wheels grip a little more than the scrubbing ends: f1 just above f4
+    assert length < got[0] < 1.01 * length
 
 
 def test_a_half_circle_arc_going_west_and_tight(flat) -> None:
