@@ -32,6 +32,14 @@ quasi-static model's on the driven track (`verification.relative_difference`, ta
 |f1| <= 10 %, |f2|, |f3| <= 5 %), f3's parts {terrain, turning} of both, the planned
 (GA + refinement) f1..f4 against the driven ones, and the driven path length in result.json
 against the one recomputed from the poses read back from recording.mcap (target 5 %).
+
+    python -m tools.bench.rover --ga-seeds      # issue 21: the GA's spread over its seeds
+
+`ga_seeds`: on rover_hills' terrain, the single-objective GA's best feasible f2 for GA seeds
+1..5 at three budgets (population x generations 40 x 30, the scenario's, 40 x 60, 80 x 60)
+and 40 x 30 followed by a bounded Nelder-Mead polish of the best weights (f2 plus a
+penalty on the constraints, at most 80 evaluations): per budget the values, their spread
+(max - min) / min (target 2 %) and the CPU time.
 """
 
 from __future__ import annotations
@@ -250,6 +258,54 @@ def _agreement() -> None:
     print(json.dumps({"worst_relative_difference": worst}))
 
 
+def _polish(problem: RoverProblem, x0: np.ndarray, budget: int = 80) -> tuple[np.ndarray, float]:
+    """Nelder-Mead from x0 within the bounds on f2 + 1e3 x the constraints' violation."""
+    from scipy.optimize import minimize
+
+    def cost(x: np.ndarray) -> float:
+        ev = problem.evaluate(np.clip(x, problem.xl, problem.xu)[None])
+        return float(ev.F[0, 0] + 1e3 * np.maximum(ev.G[0], 0.0).sum())
+
+    res = minimize(
+        cost,
+        x0,
+        method="Nelder-Mead",
+        bounds=list(zip(problem.xl, problem.xu, strict=True)),
+        options={"maxfev": budget, "xatol": 1e-3, "fatol": 1e-4},
+    )
+    return np.clip(res.x, problem.xl, problem.xu), float(res.fun)
+
+
+def _ga_seeds() -> None:
+    cfg = parse_scenario((ROOT / "scenarios" / "rover_hills.yaml").read_text(), "rover_hills")
+    assert isinstance(cfg, RoverConfig)
+    problem = RoverProblem(cfg).single("f2")
+    out: dict[str, Any] = {}
+    for label, pop, gens, polish in (
+        ("40x30", 40, 30, False),
+        ("40x60", 40, 60, False),
+        ("80x60", 80, 60, False),
+        ("40x30+nelder-mead", 40, 30, True),
+    ):
+        best, cpu = [], 0.0
+        for seed in range(1, 6):
+            c = time.process_time()
+            res = run_ga(problem, population=pop, generations=gens, seed=seed)
+            ok = np.nonzero(res.feasible)[0]
+            i = ok[np.argmin(res.F[ok, 0])] if len(ok) else int(np.argmin(res.F[:, 0]))
+            f = float(res.F[i, 0])
+            if polish:
+                _, f = min(_polish(problem, res.X[i]), (res.X[i], f), key=lambda t: t[1])
+            cpu += time.process_time() - c
+            best.append(f)
+        out[label] = {
+            "best_f2": best,
+            "spread": (max(best) - min(best)) / min(best),
+            "cpu_s_per_seed": cpu / 5,
+        }
+        print(json.dumps({label: out[label]}), flush=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--png", type=Path, default=None, help="folder for terrain.png")
@@ -259,7 +315,11 @@ def main() -> None:
     ap.add_argument(
         "--agreement", action="store_true", help="the model against Exudyn (issue 21) only"
     )
+    ap.add_argument("--ga-seeds", action="store_true", help="the GA's spread over seeds only")
     args = ap.parse_args()
+    if args.ga_seeds:
+        _ga_seeds()
+        return
     if args.agreement:
         _agreement()
         return

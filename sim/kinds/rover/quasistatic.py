@@ -199,13 +199,23 @@ class QuasiStatic:
         # droop, so a light or scrubbing wheel takes less of its side's traction; |w| from
         # the lateral slip first, then once more with the tyre's slip for those tractions
         left = wy > 0
-        w_abs = np.abs(u)
-        for _ in range(2):
-            k = cap / np.maximum(s.zone, w_abs)
-            grip = on * k * s.motor / (k + s.motor)
-            within = grip / np.maximum(_side_sums(grip, left), 1e-12)
-            T = _balance(base, share, on, within, cap, u, s.zone, wx, wy, left)
-            w_abs = np.hypot(friction_circle(T, u, cap, s.zone)[1], u)
+
+        def grips(w_abs: np.ndarray, r: slice | np.ndarray) -> tuple[np.ndarray, ...]:
+            k = cap[r] / np.maximum(s.zone, w_abs)
+            grip = on[r] * k * s.motor / (k + s.motor)
+            return k, grip, grip / np.maximum(_side_sums(grip, left), 1e-12)
+
+        every = slice(None)
+        k, grip, within = grips(np.abs(u), every)
+        T = _balance(base, share, on, within, cap, u, s.zone, wx, wy, left)
+        w_abs = np.hypot(friction_circle(T, u, cap, s.zone)[1], u)
+        # the second pass changes only the rows where a slip vector left the zone
+        r2 = np.nonzero(np.any(np.maximum(s.zone, w_abs) != np.maximum(s.zone, np.abs(u)), 1))[0]
+        if len(r2):
+            k[r2], grip[r2], within[r2] = grips(w_abs[r2], r2)
+            T[r2] = _balance(
+                base[r2], share[r2], on[r2], within[r2], cap[r2], u[r2], s.zone, wx, wy, left
+            )
         S, _ = friction_circle(T, u, cap, s.zone)
         slope = g[..., 0] * e[:, None, 0] + g[..., 1] * e[:, None, 1]
         rolling = (1.0 - kappa[:, None] * wy[None]) * np.sqrt(1.0 + slope**2)
