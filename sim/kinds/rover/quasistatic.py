@@ -2,8 +2,9 @@
 any number of poses: what the GA's objectives are computed from.
 
 The rover is the Exudyn model's (see `exudyn_model`): a rigid chassis on six sprung vertical
-legs, a spherical wheel on each, skid-steered. At a pose (x, y, heading) it stands still,
-moving at the cruise speed v and turning at yaw rate kappa v:
+legs, a spherical wheel on each, skid-steered. At a pose (x, y, heading) it drives at speed v
+(the cruise speed unless given), accelerating at a (0 unless given), turning at yaw rate
+kappa v:
 
 1. Wheel hubs sit one radius off the ground along its normal: z_i = h_i + r sqrt(1 + |grad h_i|^2)
    (h_i, grad h_i the surface at the wheel).
@@ -15,22 +16,27 @@ moving at the cruise speed v and turning at yaw rate kappa v:
 4. Normal forces: equal leg springs k make N_i = a0 + a1 x_i + a2 y_i + k e_i, e_i the hub's
    height above the fitted plane; (a0, a1, a2) balance the load and its moments,
    sum N = G_n, sum N x = -G_x cg, sum N y = -G_y cg. A wheel whose N_i comes out negative
-   lifts off, and the balance is solved again without it.
-5. Traction (the ground's force along the heading): climbing needs T_sum = G_x, and the
-   wheels on the ground share it equally: a motor's torque-speed line (slope
-   max_wheel_torque / max_wheel_speed) is far softer than the tyre's friction against slip
-   (mu N r^2 / zone), so wheels on the same command deliver the same torque whatever their
-   load (which is also what the Exudyn model does). Rolling resistance C_rr N_i is a moment
-   at the axle (the load acts a little ahead of the contact), so the motor drives
-   T_i + C_rr N_i: that is what the power (f3) sees, while T_i / N_i (f2) is what the ground
-   must hold. Turning, the wheels scrub sideways at kappa v x_i against friction mu N_i
-   (regularised over the slip `zone`, as in Exudyn), a yaw moment
-   M = mu sum N_i x_i sat(kappa v x_i / zone) that the sides supply as opposite tractions
-   -b y_i (b = M / sum y_i^2 over the wheels on the ground), recentred so that they add up
-   to T_sum again. No wheel gives more than mu N_i: what a nearly unloaded wheel cannot
-   hold goes to the others (it would slip, as in Exudyn).
-6. Wheel speeds (rolling, in units of v / r): (1 - kappa y_i) sqrt(1 + s_i^2), s_i the
-   surface's slope at the wheel along the heading.
+   lifts off, and the balance is solved again without it (again while another goes negative).
+5. Traction (the ground's force along the heading): climbing and accelerating need
+   T_sum = G_x + (m + 6 J / r^2) a, split equally between the sides. Within a side the wheels
+   share one command, so each gives its tyre's traction (secant stiffness k_i = mu N_i /
+   max(zone, |w_i|), w_i its slip vector) in series with its motor's droop (a DC motor's
+   line, max_wheel_torque / max_wheel_speed / r^2 N s/m): a light or scrubbing wheel takes
+   less (|w_i| from the lateral slip first, then once more with the tyre's slip for those
+   tractions). Rolling resistance C_rr N_i is a moment at the axle, so the motor drives
+   D_i = T_i + C_rr N_i: that is what the power (f3) sees, while T_i / N_i (f2) is what the
+   ground must hold. Turning, the wheels slip sideways at u_i = kappa v x_i; each wheel's
+   force is Exudyn's regularised Coulomb friction on its slip vector (s_i, u_i), so traction
+   and lateral scrub share one friction circle of radius mu N_i (`friction_circle`). The
+   scrub's yaw moment is balanced by the sides' opposite tractions -b y_i (recentred to add
+   up to T_sum), b found by false position (the scrub shrinks as the tractions fill the
+   circles). No wheel gives more than mu N_i: what a nearly unloaded wheel cannot hold goes
+   to the others (it would slip, as in Exudyn).
+6. Wheel speeds (in units of v / r): the no-slip speed on the terrain (1 - kappa y_i)
+   sqrt(1 + s_i^2) (s_i the surface's slope at the wheel along the heading) is what a
+   side's command must give its gripping wheels plus their slip T_i / k_i and droop
+   D_i / motor; each wheel runs at that command less its own droop, so wheels on one side
+   differ by how hard each drives (and f1 differs from f4).
 """
 
 from __future__ import annotations
