@@ -242,15 +242,16 @@ def _agreement() -> None:
             "exudyn": v["objectives"],
             "model_on_track": v["quasi_static_on_track"],
             "relative_difference": gap,
-            "f3_parts": {"exudyn": v["f3_parts"], "model": v["quasi_static_f3_parts"]},
+            "f3_parts": {"exudyn": v.get("f3_parts"), "model": v.get("quasi_static_f3_parts")},
             "planned": planned,
             "planned_vs_driven": {
                 k: (v["objectives"][k] - planned[k]) / max(abs(planned[k]), 1e-9) for k in planned
             },
             "path_length": {
-                "result_json": v["path_length"],
+                "result_json": v.get("path_length", v["objectives"]["f4"]),
                 "recorded_poses": recorded,
-                "relative": (v["path_length"] - recorded) / max(recorded, 1e-9),
+                "relative": (v.get("path_length", v["objectives"]["f4"]) - recorded)
+                / max(recorded, 1e-9),
             },
             "run_s": wall,
         }
