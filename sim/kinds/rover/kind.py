@@ -313,9 +313,11 @@ class RoverKind(Kind):
             gap = v.get("relative_difference") or {}
             vals = [
                 f"{f.get(n, float('nan')):.3g}/{sim_f.get(n, float('nan')):.3g}"
-                f" ({gap.get(n, float('nan')):+.0%})"
                 for n in OBJECTIVE_NAMES
             ]
+            vals.append(
+                "/".join(f"{100 * gap.get(n, float('nan')):+.0f}" for n in ("f1", "f2", "f3"))
+            )
             parts = v.get("f3_parts") or {}
             model_parts = v.get("quasi_static_f3_parts") or {}
             turning = (
@@ -331,14 +333,15 @@ class RoverKind(Kind):
                     Column("#", True),
                     Column("stage"),
                     *(Column(n, True) for n in OBJECTIVE_NAMES),
-                    Column("f3 turning", True),
+                    Column("gap %", True),
+                    Column("f3 turn", True),
                     Column("drive"),
                     Column("s", True),
                 ],
                 rows=rows,
-                caption="f planned/driven (driven against the model on the driven track): f1"
-                " wheel-speed ratio, f2 traction/normal, f3 J, f4 m; f3 turning: the sides'"
-                " opposite drives' part of f3, driven/model, J",
+                caption="f planned/driven: f1 wheel-speed ratio, f2 traction/normal, f3 J, f4 m;"
+                " gap: f1/f2/f3 driven against the model on the driven track, %; f3 turn: the"
+                " sides' opposite drives' part of f3, driven/model, J",
             )
         )
         return tables
