@@ -294,15 +294,22 @@ def _balance(
         T = tractions(b, r)
         return -np.sum(wy[None] * T, axis=1) - scrub_moment(T, r)
 
-    # Illinois false position between b = 0 and twice the unsaturated answer: exact in
-    # a step or two where the balance is linear, a few more across saturation; each
-    # step on the rows not yet balanced
-    lo, hi = np.zeros(M), 2.0 * scrub_moment(tractions(np.zeros(M))) / y2
-    f_lo, f_hi = unbalanced(lo), unbalanced(hi)
+    # the answer where the scrub does not shrink (every slip vector inside the zone), b0 =
+    # M(0) / y2, settles most rows at once; the others by Illinois false position between
+    # 0 and b0 (or 2 b0 where wheels off the ground tilt the recentring), each step on the
+    # rows not yet balanced
+    lo, b0 = np.zeros(M), scrub_moment(tractions(np.zeros(M))) / y2
+    f_lo, f_hi = unbalanced(lo), unbalanced(b0)
+    hi = b0.copy()
+    wide = np.sign(f_hi) == np.sign(f_lo)
+    if wide.any():
+        hi[wide] = 2.0 * b0[wide]
+        f_hi[wide] = unbalanced(hi[wide], np.nonzero(wide)[0])
     # no balance within reach (every wheel slipping: the rover skids round): the end
     # that comes closest
     b = np.where(np.abs(f_hi) < np.abs(f_lo), hi, lo)
-    act = np.nonzero((np.sign(f_lo) != np.sign(f_hi)) & (f_lo != 0))[0]
+    done = np.abs(f_hi) <= ROOT_TOL * (1.0 + np.abs(hi) * y2)
+    act = np.nonzero((np.sign(f_lo) != np.sign(f_hi)) & (f_lo != 0) & ~done)[0]
     last = np.zeros(M)  # +1: lo was replaced last step, -1: hi
     for _ in range(ROOT_STEPS):
         if len(act) == 0:
