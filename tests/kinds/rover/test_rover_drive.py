@@ -81,8 +81,12 @@ def test_climbing_the_ramp_agrees_with_the_quasi_static_model() -> None:
     slope = math.atan(0.6 / 4 * 1.5)  # smoothstep: steepest 1.5 x mean
     pull = np.mean([sum(r["wheels"]["traction"]) for r in recs])
     assert pull == pytest.approx(mass * G * math.sin(slope), rel=0.25)
-    assert s["relative_difference"]["f2"] == pytest.approx(0.0, abs=0.35)
-    assert s["relative_difference"]["f3"] == pytest.approx(0.0, abs=0.35)
+    # the model at the recorded poses (measured: f2 -3.5 %, f3 +1.3 %); straight up, all of
+    # f3 is the terrain's
+    assert s["relative_difference"]["f2"] == pytest.approx(0.0, abs=0.08)
+    assert s["relative_difference"]["f3"] == pytest.approx(0.0, abs=0.08)
+    assert s["f3_parts"]["turning"] < 1e-6 * s["f3_parts"]["terrain"]
+    assert sum(s["f3_parts"].values()) == pytest.approx(s["objectives"]["f3"])
     e = s["physics"]
     assert e["energy_gain"] == pytest.approx(mass * G * 0.6, rel=0.1)  # up 0.6 m
     assert 0.0 <= e["dissipated"] < e["motor_work"]
