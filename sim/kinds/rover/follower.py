@@ -114,15 +114,32 @@ def skid_turn(config: RoverConfig) -> tuple[float, float, float]:
     return gain, w_sat, skid * ay / (2.0 * y2)
 
 
+def yaw_lag(config: RoverConfig) -> tuple[float, float]:
+    """Time constants (s) of the yaw rate's response: the rover's yaw inertia (chassis box,
+    wheels and leg links at the wheel positions) over the yaw moment's slope in the yaw
+    rate, c sum y^2 + k sum x^2 below saturation and c sum y^2 beyond (see `skid_turn`)."""
+    r = config.rover
+    xy = r.wheel_xy
+    a, b, _ = r.chassis_size
+    inertia = r.mass * (a * a + b * b) / 12.0 + 1.5 * r.wheel_mass * float(np.sum(xy**2))
+    load = (r.mass + 6 * 1.5 * r.wheel_mass) * 9.81 / 6
+    k = r.friction * load / config.sim.friction_zone
+    motor = r.max_wheel_torque / r.max_wheel_speed / r.wheel_radius**2
+    c = k * motor / (k + motor)
+    y2, x2 = float(np.sum(xy[:, 1] ** 2)), float(np.sum(xy[:, 0] ** 2))
+    return inertia / (c * y2 + k * x2), inertia / (c * y2)
+
+
 def rollout(
     paths: np.ndarray, n_points: np.ndarray, config: RoverConfig, dt: float = 0.2
 ) -> Rollout:
     """The follower's law (`PathFollower`) driving every padded path (P, S, 2) at once,
     kinematically: pure pursuit of the point `lookahead` ahead (searched forwards in a
     window), the speed ramp and the goal slow-down, the yaw PI; the rover turns as
-    `skid_turn` says and keeps the speed asked (the follower's speed integral makes up for
-    the motors' droop). It stops within `sim.goal_tol` of its path's end or after
-    `sim.timeout` path lengths at cruise speed (+ 5 s), as the drive does."""
+    `skid_turn` says (lagging as `yaw_lag` says) and keeps the speed asked (the
+    follower's speed integral makes up for the motors' droop). It stops within
+    `sim.goal_tol` of its path's end or after `sim.timeout` path lengths at cruise speed
+    (+ 5 s), as the drive does."""
     paths = np.asarray(paths, float)[..., :2]
     P, S, _ = paths.shape
     r, sim = config.rover, config.sim
@@ -154,6 +171,9 @@ def rollout(
     shortest = float(seg[seg > 1e-9].min()) if np.any(seg > 1e-9) else look
     ahead_win = np.arange(min(S, int(np.ceil(look / shortest)) + 2))[None]
     a = np.nonzero(active)[0]  # the rows still driving
+    rate_now = np.zeros(P)
+    tau_lin, tau_sat = yaw_lag(config)
+    fast, slow = 1.0 - math.exp(-dt / tau_lin), 1.0 - math.exp(-dt / tau_sat)
     for j in range(K):
         if len(a) == 0:
             xy_out[:, j + 1 :], yaw_out[:, j + 1 :] = p[:, None], yaw[:, None]
@@ -190,9 +210,14 @@ def rollout(
         yaw_int[a] = np.clip(yaw_int[a] + alpha * dt, -1.0, 1.0)
         cmd = 2.0 * r.speed / look * alpha + PathFollower.KI_YAW * yaw_int[a]
         free = np.abs(cmd) * gain
-        rate = np.sign(cmd) * np.where(
+        target = np.sign(cmd) * np.where(
             free <= w_sat, free, w_sat + beyond * (np.abs(cmd) - w_sat / gain)
         )
+        # the yaw rate follows with the lag of the rover's yaw inertia against the yaw
+        # moment's slope (far longer once the ends scrub at full friction)
+        lag = np.where(np.abs(target) <= w_sat, fast, slow)
+        rate = rate_now[a] + (target - rate_now[a]) * lag
+        rate_now[a] = rate
         heading = ya + 0.5 * rate * dt
         p[a] = pa + (v * dt)[:, None] * np.column_stack([np.cos(heading), np.sin(heading)])
         yaw[a] = ya + rate * dt

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from sim.kinds.rover.follower import rollout, skid_turn
+from sim.kinds.rover.follower import rollout, skid_turn, yaw_lag
 from sim.kinds.rover.objectives import PathEvaluator
 from sim.kinds.rover.terrain import derive
 
@@ -21,10 +21,15 @@ def test_skid_turn_of_the_default_rover_hand_worked(flat) -> None:
     18 / 13 / 0.15^2 = 61.54 N s/m, in series c = 54.91; gain = c x SKID B sum|y| /
     (2 (c sum y^2 + k sum x^2)) = 54.91 x 4 x 0.8 x 2.4 / (2 (54.91 x 0.96 + 510.1 x 1.0))
     = 0.3746; the end wheels (|x| 0.5) leave the zone at 0.1 / 0.5 = 0.2 rad/s; beyond,
-    SKID B sum|y| / (2 sum y^2) = 4 x 0.8 x 2.4 / 1.92 = 4."""
+    SKID B sum|y| / (2 sum y^2) = 4 x 0.8 x 2.4 / 1.92 = 4. The yaw rate's lags follow."""
     gain, w_sat, beyond = skid_turn(flat)
     assert gain == pytest.approx(0.3746, abs=2e-4)
     assert w_sat == pytest.approx(0.2) and beyond == pytest.approx(4.0)
+    # yaw inertia 30 (1.2^2 + 0.6^2) / 12 + 1.5 x (1.0 + 0.96) = 7.44 kg m^2 over the yaw
+    # moment's slope 54.91 x 0.96 + 510.1 = 562.8 N m s (saturated: 52.71)
+    fast, slow = yaw_lag(flat)
+    assert fast == pytest.approx(7.44 / 562.8, rel=1e-3)
+    assert slow == pytest.approx(7.44 / 52.71, rel=1e-3)
 
 
 def test_a_straight_path_is_driven_at_the_speed_ramp(flat) -> None:
