@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -77,3 +78,155 @@ class PathFollower:
         half = 0.5 * r.track * self.SKID * yaw_rate
         left, right = (v_cmd - half) / r.wheel_radius, (v_cmd + half) / r.wheel_radius
         return {"wheels": [left, right] * 3}
+
+
+@dataclass(frozen=True)
+class Rollout:
+    """Kinematic drives of padded paths by the follower's law: poses every `dt` s, K + 1 per
+    path; segment j (pose j to j + 1) is driven where `moving[:, j]`."""
+
+    xy: np.ndarray  # (P, K + 1, 2) m
+    yaw: np.ndarray  # (P, K + 1) rad
+    dt: float
+    moving: np.ndarray  # (P, K) bool
+
+
+def skid_turn(config: RoverConfig) -> tuple[float, float, float]:
+    """How the rover turns for the follower's commanded yaw rate w_c (side wheel speeds
+    SKID B w_c apart): the yaw balance of the sides' tractions (tyre k = mu N / zone in
+    series with the motor: c per wheel) against the scrub mu N |x_i| sat(w |x_i| / zone), on
+    level ground with equal loads. Below saturation w = gain w_c, gain = c SKID B sum|y| /
+    (2 (c sum y^2 + k sum x^2)); beyond it (w > w_sat, the end wheels slipping past the zone)
+    the scrub stops growing and w rises by `beyond` = SKID B sum|y| / (2 sum y^2) per unit
+    of w_c. Returns (gain, w_sat, beyond)."""
+    r = config.rover
+    xy = r.wheel_xy
+    load = (r.mass + 6 * 1.5 * r.wheel_mass) * 9.81 / 6  # wheel and leg link each
+    zone = config.sim.friction_zone
+    k = r.friction * load / zone
+    motor = r.max_wheel_torque / r.max_wheel_speed / r.wheel_radius**2
+    c = k * motor / (k + motor)
+    y2, ay = float(np.sum(xy[:, 1] ** 2)), float(np.sum(np.abs(xy[:, 1])))
+    x2 = float(np.sum(xy[:, 0] ** 2))
+    skid = PathFollower.SKID * r.track
+    gain = c * skid * ay / (2.0 * (c * y2 + k * x2))
+    w_sat = zone / max(float(np.abs(xy[:, 0]).max()), 1e-9)
+    return gain, w_sat, skid * ay / (2.0 * y2)
+
+
+def yaw_lag(config: RoverConfig) -> tuple[float, float]:
+    """Time constants (s) of the yaw rate's response: the rover's yaw inertia (chassis box,
+    wheels and leg links at the wheel positions) over the yaw moment's slope in the yaw
+    rate, c sum y^2 + k sum x^2 below saturation and c sum y^2 beyond (see `skid_turn`)."""
+    r = config.rover
+    xy = r.wheel_xy
+    a, b, _ = r.chassis_size
+    inertia = r.mass * (a * a + b * b) / 12.0 + 1.5 * r.wheel_mass * float(np.sum(xy**2))
+    load = (r.mass + 6 * 1.5 * r.wheel_mass) * 9.81 / 6
+    k = r.friction * load / config.sim.friction_zone
+    motor = r.max_wheel_torque / r.max_wheel_speed / r.wheel_radius**2
+    c = k * motor / (k + motor)
+    y2, x2 = float(np.sum(xy[:, 1] ** 2)), float(np.sum(xy[:, 0] ** 2))
+    return inertia / (c * y2 + k * x2), inertia / (c * y2)
+
+
+def rollout(
+    paths: np.ndarray, n_points: np.ndarray, config: RoverConfig, dt: float = 0.2
+) -> Rollout:
+    """The follower's law (`PathFollower`) driving every padded path (P, S, 2) at once,
+    kinematically: pure pursuit of the point `lookahead` ahead (searched forwards in a
+    window), the speed ramp and the goal slow-down, the yaw PI; the rover turns as
+    `skid_turn` says (lagging as `yaw_lag` says) and keeps the speed asked (the
+    follower's speed integral makes up for the motors' droop). It stops within
+    `sim.goal_tol` of its path's end or after `sim.timeout` path lengths at cruise speed
+    (+ 5 s), as the drive does."""
+    paths = np.asarray(paths, float)[..., :2]
+    P, S, _ = paths.shape
+    r, sim = config.rover, config.sim
+    look = sim.lookahead
+    last_i = np.maximum(np.asarray(n_points, int), 1) - 1
+    rows = np.arange(P)
+    pts = np.take_along_axis(paths, np.minimum(np.arange(S)[None], last_i[:, None])[..., None], 1)
+    s = np.concatenate(
+        [np.zeros((P, 1)), np.cumsum(np.linalg.norm(np.diff(pts, axis=1), axis=-1), axis=1)],
+        axis=1,
+    )
+    length = s[:, -1]
+    last = pts[rows, last_i]
+    gain, w_sat, beyond = skid_turn(config)
+    K = int(np.ceil((sim.timeout * float(length.max(initial=0.0)) / r.speed + 5.0) / dt))
+    # heading at the start: towards the point 1 m along (as `drive.heading_of`)
+    ahead = pts[rows, np.minimum(_index_at(s, np.minimum(1.0, length)) + 1, last_i)] - pts[:, 0]
+    p = pts[:, 0].copy()
+    yaw = np.arctan2(ahead[:, 1], ahead[:, 0])
+    idx = np.zeros(P, int)
+    v_ref = np.zeros(P)
+    yaw_int = np.zeros(P)
+    active = (length > 0) & (np.linalg.norm(last - p, axis=1) > sim.goal_tol)
+    xy_out = np.repeat(p[:, None], K + 1, axis=1)
+    yaw_out = np.repeat(yaw[:, None], K + 1, axis=1)
+    moving = np.zeros((P, K), bool)
+    win = np.arange(40)[None]
+    seg = np.diff(s, axis=1)
+    shortest = float(seg[seg > 1e-9].min()) if np.any(seg > 1e-9) else look
+    ahead_win = np.arange(min(S, int(np.ceil(look / shortest)) + 2))[None]
+    a = np.nonzero(active)[0]  # the rows still driving
+    rate_now = np.zeros(P)
+    tau_lin, tau_sat = yaw_lag(config)
+    fast, slow = 1.0 - math.exp(-dt / tau_lin), 1.0 - math.exp(-dt / tau_sat)
+    for j in range(K):
+        if len(a) == 0:
+            xy_out[:, j + 1 :], yaw_out[:, j + 1 :] = p[:, None], yaw[:, None]
+            break
+        moving[a, j] = True
+        pa, ya, la = p[a], yaw[a], last_i[a]
+        w = np.minimum(idx[a, None] + win, la[:, None])
+        q = pts[a[:, None], w] - pa[:, None]
+        ia = w[np.arange(len(a)), np.argmin(q[..., 0] ** 2 + q[..., 1] ** 2, axis=1)]
+        idx[a] = ia
+        sa = s[a]
+        s_look = sa[np.arange(len(a)), ia] + look
+        # the last point at or before s_look, searched ahead of the closest one
+        k = np.minimum(ia[:, None] + ahead_win, la[:, None])
+        i0 = np.take_along_axis(
+            k, (np.take_along_axis(sa, k, 1) <= s_look[:, None]).sum(1)[:, None] - 1, 1
+        )[:, 0]
+        i0 = np.minimum(i0, np.maximum(la - 1, 0))
+        i1 = np.minimum(i0 + 1, la)
+        ra = np.arange(len(a))
+        s0, s1 = sa[ra, i0], sa[ra, i1]
+        f = np.clip((s_look - s0) / np.where(s1 > s0, s1 - s0, 1.0), 0.0, 1.0)
+        p0, p1 = pts[a, i0], pts[a, i1]
+        target = np.where((s_look >= length[a])[:, None], last[a], p0 + f[:, None] * (p1 - p0))
+        to = target - pa
+        alpha = np.arctan2(to[:, 1], to[:, 0]) - ya
+        alpha = np.arctan2(np.sin(alpha), np.cos(alpha))
+        gone = last[a] - pa
+        v = np.minimum(
+            r.speed * np.maximum(0.0, np.cos(alpha)), 0.8 * np.sqrt(np.sum(gone**2, axis=1))
+        )
+        v = np.minimum(v, v_ref[a] + PathFollower.ACCEL * dt)
+        v_ref[a] = v
+        yaw_int[a] = np.clip(yaw_int[a] + alpha * dt, -1.0, 1.0)
+        cmd = 2.0 * r.speed / look * alpha + PathFollower.KI_YAW * yaw_int[a]
+        free = np.abs(cmd) * gain
+        target = np.sign(cmd) * np.where(
+            free <= w_sat, free, w_sat + beyond * (np.abs(cmd) - w_sat / gain)
+        )
+        # the yaw rate follows with the lag of the rover's yaw inertia against the yaw
+        # moment's slope (far longer once the ends scrub at full friction)
+        lag = np.where(np.abs(target) <= w_sat, fast, slow)
+        rate = rate_now[a] + (target - rate_now[a]) * lag
+        rate_now[a] = rate
+        heading = ya + 0.5 * rate * dt
+        p[a] = pa + (v * dt)[:, None] * np.column_stack([np.cos(heading), np.sin(heading)])
+        yaw[a] = ya + rate * dt
+        xy_out[:, j + 1], yaw_out[:, j + 1] = p, yaw
+        gone = last[a] - p[a]
+        a = a[np.sum(gone**2, axis=1) > sim.goal_tol**2]
+    return Rollout(xy=xy_out, yaw=yaw_out, dt=dt, moving=moving)
+
+
+def _index_at(s: np.ndarray, at: np.ndarray) -> np.ndarray:
+    """Per row of cumulative lengths s (P, S), the last index i with s[i] <= at."""
+    return np.maximum((s <= at[:, None]).sum(axis=1) - 1, 0)

@@ -2,8 +2,9 @@
 any number of poses: what the GA's objectives are computed from.
 
 The rover is the Exudyn model's (see `exudyn_model`): a rigid chassis on six sprung vertical
-legs, a spherical wheel on each, skid-steered. At a pose (x, y, heading) it stands still,
-moving at the cruise speed v and turning at yaw rate kappa v:
+legs, a spherical wheel on each, skid-steered. At a pose (x, y, heading) it drives at speed v
+(the cruise speed unless given), accelerating at a (0 unless given), turning at yaw rate
+kappa v:
 
 1. Wheel hubs sit one radius off the ground along its normal: z_i = h_i + r sqrt(1 + |grad h_i|^2)
    (h_i, grad h_i the surface at the wheel).
@@ -15,22 +16,27 @@ moving at the cruise speed v and turning at yaw rate kappa v:
 4. Normal forces: equal leg springs k make N_i = a0 + a1 x_i + a2 y_i + k e_i, e_i the hub's
    height above the fitted plane; (a0, a1, a2) balance the load and its moments,
    sum N = G_n, sum N x = -G_x cg, sum N y = -G_y cg. A wheel whose N_i comes out negative
-   lifts off, and the balance is solved again without it.
-5. Traction (the ground's force along the heading): climbing needs T_sum = G_x, and the
-   wheels on the ground share it equally: a motor's torque-speed line (slope
-   max_wheel_torque / max_wheel_speed) is far softer than the tyre's friction against slip
-   (mu N r^2 / zone), so wheels on the same command deliver the same torque whatever their
-   load (which is also what the Exudyn model does). Rolling resistance C_rr N_i is a moment
-   at the axle (the load acts a little ahead of the contact), so the motor drives
-   T_i + C_rr N_i: that is what the power (f3) sees, while T_i / N_i (f2) is what the ground
-   must hold. Turning, the wheels scrub sideways at kappa v x_i against friction mu N_i
-   (regularised over the slip `zone`, as in Exudyn), a yaw moment
-   M = mu sum N_i x_i sat(kappa v x_i / zone) that the sides supply as opposite tractions
-   -b y_i (b = M / sum y_i^2 over the wheels on the ground), recentred so that they add up
-   to T_sum again. No wheel gives more than mu N_i: what a nearly unloaded wheel cannot
-   hold goes to the others (it would slip, as in Exudyn).
-6. Wheel speeds (rolling, in units of v / r): (1 - kappa y_i) sqrt(1 + s_i^2), s_i the
-   surface's slope at the wheel along the heading.
+   lifts off, and the balance is solved again without it (again while another goes negative).
+5. Traction (the ground's force along the heading): climbing and accelerating need
+   T_sum = G_x + (m + 6 J / r^2) a, split equally between the sides. Within a side the wheels
+   share one command, so each gives its tyre's traction (secant stiffness k_i = mu N_i /
+   max(zone, |w_i|), w_i its slip vector) in series with its motor's droop (a DC motor's
+   line, max_wheel_torque / max_wheel_speed / r^2 N s/m): a light or scrubbing wheel takes
+   less (|w_i| from the lateral slip first, then once more with the tyre's slip for those
+   tractions). Rolling resistance C_rr N_i is a moment at the axle, so the motor drives
+   D_i = T_i + C_rr N_i: that is what the power (f3) sees, while T_i / N_i (f2) is what the
+   ground must hold. Turning, the wheels slip sideways at u_i = kappa v x_i; each wheel's
+   force is Exudyn's regularised Coulomb friction on its slip vector (s_i, u_i), so traction
+   and lateral scrub share one friction circle of radius mu N_i (`friction_circle`). The
+   scrub's yaw moment is balanced by the sides' opposite tractions -b y_i (recentred to add
+   up to T_sum), b found by false position (the scrub shrinks as the tractions fill the
+   circles). No wheel gives more than mu N_i: what a nearly unloaded wheel cannot hold goes
+   to the others (it would slip, as in Exudyn).
+6. Wheel speeds (in units of v / r): the no-slip speed on the terrain (1 - kappa y_i)
+   sqrt(1 + s_i^2) (s_i the surface's slope at the wheel along the heading) is what a
+   side's command must give its gripping wheels plus their slip T_i / k_i and droop
+   D_i / motor; each wheel runs at that command less its own droop, so wheels on one side
+   differ by how hard each drives (and f1 differs from f4).
 """
 
 from __future__ import annotations
@@ -45,6 +51,10 @@ from sim.kinds.rover.terrain import Terrain
 G = 9.81
 #: mass of a leg link (between the spring and the wheel), share of a wheel's mass
 LEG_MASS_SHARE = 0.5
+#: most root-finding steps for the side tractions that balance the scrub
+ROOT_STEPS = 30
+#: the balance is solved to this share of the tractions' yaw moment (N m)
+ROOT_TOL = 1e-10
 
 
 @dataclass(frozen=True)
@@ -61,6 +71,8 @@ class RoverStatics:
     zone: float  # m/s
     speed: float  # m/s
     power_coeff: float  # M_R g_m^2 r^2 / K_t^2, W / N^2
+    motor: float = 1e9  # N s/m, a motor's drive force per m/s of rim speed lost (its droop)
+    inertia: float = 0.0  # kg, the rover's mass and its six wheels' spin (6 J / r^2)
 
     @classmethod
     def from_config(cls, config: RoverConfig) -> RoverStatics:
@@ -86,6 +98,8 @@ class RoverStatics:
             * mot.gear_ratio**2
             * r.wheel_radius**2
             / mot.torque_constant**2,
+            inertia=mass + 6.0 * r.wheel_inertia / r.wheel_radius**2,
+            motor=r.max_wheel_torque / r.max_wheel_speed / r.wheel_radius**2,
         )
 
 
@@ -95,8 +109,10 @@ class Stance:
 
     N: np.ndarray  # (M, 6) N, normal forces
     T: np.ndarray  # (M, 6) N, ground tractions (along the heading, > 0 driving)
+    S: np.ndarray  # (M, 6) N, lateral scrub forces (body y, > 0 to the left)
     drive: np.ndarray  # (M, 6) N, motor torque / wheel radius: T + C_rr N
-    omega: np.ndarray  # (M, 6) wheel speeds in units of v / r
+    omega: np.ndarray  # (M, 6) wheel speeds in units of v / r, the tyres' slip included
+    rolling: np.ndarray  # (M, 6) the no-slip part of omega
     pitch: np.ndarray  # (M,) rad, nose up > 0
     roll: np.ndarray  # (M,) rad, left side up > 0
     tilt: np.ndarray  # (M,) rad, of the chassis plane
@@ -108,6 +124,13 @@ class Stance:
         """Sum of the squared drive forces per pose (N^2); times RoverStatics.power_coeff it
         is the motors' copper loss in watts."""
         return np.sum(self.drive**2, axis=1)
+
+    @property
+    def power_turning(self) -> np.ndarray:
+        """The part of `power` the sides' opposite drives make (N^2): with a_i half the
+        difference of the side means, signed by side, sum D_i^2 = sum (D_i - a_i)^2 +
+        sum a_i^2 exactly; the rest (`power - power_turning`) is the terrain's."""
+        return turning_power(self.drive)
 
 
 class QuasiStatic:
@@ -128,22 +151,34 @@ class QuasiStatic:
         wx, wy = self.s.wheel_xy[:, 0], self.s.wheel_xy[:, 1]
         return xy[:, None, :] + wx[None, :, None] * e[:, None, :] + wy[None, :, None] * lat[:, None]
 
-    def stance(self, xy: np.ndarray, e: np.ndarray, kappa: np.ndarray) -> Stance:
+    def stance(
+        self,
+        xy: np.ndarray,
+        e: np.ndarray,
+        kappa: np.ndarray,
+        speed: np.ndarray | None = None,
+        accel: np.ndarray | None = None,
+    ) -> Stance:
         """Forces and speeds at poses xy (M, 2), unit headings e (M, 2), curvature kappa (M,)
-        (1/m, > 0 turning left)."""
+        (1/m, > 0 turning left), forward speed (M,) m/s (default the cruise speed): the yaw
+        rate is kappa x speed; accel (M,) m/s^2 along the heading adds the inertial pull of
+        the rover and its spinning wheels."""
         s = self.s
         M = len(xy)
+        v = np.full(M, s.speed) if speed is None else np.asarray(speed, float)
         wp = self.wheels(xy, e)
         surf = self.surface(wp.reshape(-1, 2)).reshape(M, 6, 3)
         h, g = surf[..., 0], surf[..., 1:]
         hub = h + s.radius * np.sqrt(1.0 + g[..., 0] ** 2 + g[..., 1] ** 2)
         wx, wy = s.wheel_xy[:, 0], s.wheel_xy[:, 1]
-        mask = np.ones((M, 6))
         c = hub @ self.pinv.T  # (M, 3)
-        N = self._normals(hub, c, mask, self.AtA_inv[None])
+        N = self._normals(hub, c, np.ones((M, 6)), self.AtA_inv[None])
         lifted = N < 0.0
-        if lifted.any():
-            rows = np.nonzero(lifted.any(axis=1))[0]
+        rows = np.nonzero(lifted.any(axis=1))[0]
+        # a wheel pushed below zero by the re-solve lifts too: solve again without it
+        for _ in range(5):
+            if len(rows) == 0:
+                break
             mask_r = (~lifted[rows]).astype(float)
             Aw = self.A[None] * mask_r[..., None]  # (R, 6, 3)
             AtWA = np.einsum("rij,ik->rjk", Aw, self.A) + 1e-9 * np.eye(3)
@@ -152,26 +187,57 @@ class QuasiStatic:
             N_r = self._normals(hub[rows], c_r, mask_r, inv)
             N[rows] = np.maximum(N_r, 0.0) * mask_r
             c[rows] = c_r
-            lifted[rows] = mask_r == 0
+            again = (N_r < 0.0) & (mask_r > 0)
+            lifted[rows] |= again
+            rows = rows[again.any(axis=1)]
         c1, c2 = c[:, 1], c[:, 2]
         total = s.mass * G * c1 / np.sqrt(1.0 + c1**2)  # G_x, uphill pull
+        if accel is not None:
+            total = total + s.inertia * np.asarray(accel, float)
         on = (~lifted).astype(float)
         share = on / np.maximum(on.sum(axis=1), 1.0)[:, None]
-        T = total[:, None] * share
-        yaw = kappa * s.speed
-        slip = np.clip(yaw[:, None] * wx[None] / s.zone, -1.0, 1.0)
-        moment = s.mu * np.sum(N * wx[None] * slip, axis=1)
-        b = moment / np.maximum(np.sum(wy[None] ** 2 * on, axis=1), 1e-9)
-        dT = -b[:, None] * wy[None] * on
-        dT -= share * dT.sum(axis=1, keepdims=True)
-        T = _friction_limited(T + dT, s.mu * N, on)
+        base = total[:, None] * share
+        yaw = kappa * v
+        u = yaw[:, None] * wx[None]  # lateral slip of each wheel, m/s
+        cap = s.mu * N
+        # a side's wheels share one command: each gives the traction of its tyre (secant
+        # stiffness k = mu N / max(zone, |w|), w its slip vector) in series with its motor's
+        # droop, so a light or scrubbing wheel takes less of its side's traction; |w| from
+        # the lateral slip first, then once more with the tyre's slip for those tractions
+        left = wy > 0
+
+        def grips(w_abs: np.ndarray, r: slice | np.ndarray) -> tuple[np.ndarray, ...]:
+            k = cap[r] / np.maximum(s.zone, w_abs)
+            grip = on[r] * k * s.motor / (k + s.motor)
+            return k, grip, grip / np.maximum(_side_sums(grip, left), 1e-12)
+
+        every = slice(None)
+        k, grip, within = grips(np.abs(u), every)
+        T = _balance(base, share, on, within, cap, u, s.zone, wx, wy, left)
+        w_abs = np.hypot(friction_circle(T, u, cap, s.zone)[1], u)
+        # the second pass changes only the rows where a slip vector left the zone
+        r2 = np.nonzero(np.any(np.maximum(s.zone, w_abs) != np.maximum(s.zone, np.abs(u)), 1))[0]
+        if len(r2):
+            k[r2], grip[r2], within[r2] = grips(w_abs[r2], r2)
+            T[r2] = _balance(
+                base[r2], share[r2], on[r2], within[r2], cap[r2], u[r2], s.zone, wx, wy, left
+            )
+        S, _ = friction_circle(T, u, cap, s.zone)
         slope = g[..., 0] * e[:, None, 0] + g[..., 1] * e[:, None, 1]
-        omega = (1.0 - kappa[:, None] * wy[None]) * np.sqrt(1.0 + slope**2)
+        rolling = (1.0 - kappa[:, None] * wy[None]) * np.sqrt(1.0 + slope**2)
+        drive = T + s.crr * N
+        # rim speeds: the side's command less each motor's droop drive / motor; the command
+        # is what the gripping wheels need (ground speed + tyre slip T / k + droop)
+        need = rolling * v[:, None] + T / np.maximum(k, 1e-12) + drive / s.motor
+        command = _side_sums(grip * need, left) / np.maximum(_side_sums(grip, left), 1e-12)
+        omega = (command - drive / s.motor) / np.where(np.abs(v) > 1e-6, v, 1e-6)[:, None]
         return Stance(
             N=N,
             T=T,
-            drive=T + s.crr * N,
+            S=S,
+            drive=drive,
             omega=omega,
+            rolling=rolling,
             pitch=np.arctan(c1),
             roll=np.arctan(c2),
             tilt=np.arctan(np.sqrt(c1**2 + c2**2)),
@@ -193,6 +259,115 @@ class QuasiStatic:
         return (a @ self.A.T + s.k * resid) * mask
 
 
+def _balance(
+    base: np.ndarray,
+    share: np.ndarray,
+    on: np.ndarray,
+    within: np.ndarray,
+    cap: np.ndarray,
+    u: np.ndarray,
+    zone: float,
+    wx: np.ndarray,
+    wy: np.ndarray,
+    left: np.ndarray,
+) -> np.ndarray:
+    """The tractions (M, 6) whose sides' opposite shares b y_i balance the scrub's yaw
+    moment: base the climbing share, `within` each wheel's part of its side."""
+    M = len(base)
+    y2 = np.maximum(np.sum(wy[None] ** 2 * on, axis=1), 1e-9)
+
+    def tractions(b: np.ndarray, r: slice | np.ndarray = slice(None)) -> np.ndarray:
+        """Tractions of rows r with the sides' opposite share b y_i."""
+        dT = -b[:, None] * wy[None] * on[r]
+        dT -= share[r] * dT.sum(axis=1, keepdims=True)
+        T = _side_sums(base[r] + dT, left) * within[r]
+        return _friction_limited(T, cap[r], on[r])
+
+    def scrub_moment(T: np.ndarray, r: slice | np.ndarray = slice(None)) -> np.ndarray:
+        return -np.sum(wx[None] * friction_circle(T, u[r], cap[r], zone)[0], axis=1)
+
+    # the sides' opposite tractions b y_i balance the scrub's yaw moment, which shrinks
+    # as the tractions take up more of each wheel's friction circle
+    def unbalanced(b: np.ndarray, r: slice | np.ndarray = slice(None)) -> np.ndarray:
+        """The tractions' yaw moment less the scrub's: rises through 0 (the tractions'
+        moment grows with b while the scrub's shrinks, their circles fuller)."""
+        T = tractions(b, r)
+        return -np.sum(wy[None] * T, axis=1) - scrub_moment(T, r)
+
+    # the answer where the scrub does not shrink (every slip vector inside the zone), b0 =
+    # M(0) / y2, settles most rows at once; the others by Illinois false position between
+    # 0 and b0 (or 2 b0 where wheels off the ground tilt the recentring), each step on the
+    # rows not yet balanced
+    lo, b0 = np.zeros(M), scrub_moment(tractions(np.zeros(M))) / y2
+    f_lo, f_hi = unbalanced(lo), unbalanced(b0)
+    hi = b0.copy()
+    wide = np.sign(f_hi) == np.sign(f_lo)
+    if wide.any():
+        hi[wide] = 2.0 * b0[wide]
+        f_hi[wide] = unbalanced(hi[wide], np.nonzero(wide)[0])
+    # no balance within reach (every wheel slipping: the rover skids round): the end
+    # that comes closest
+    b = np.where(np.abs(f_hi) < np.abs(f_lo), hi, lo)
+    done = np.abs(f_hi) <= ROOT_TOL * (1.0 + np.abs(hi) * y2)
+    act = np.nonzero((np.sign(f_lo) != np.sign(f_hi)) & (f_lo != 0) & ~done)[0]
+    last = np.zeros(M)  # +1: lo was replaced last step, -1: hi
+    for _ in range(ROOT_STEPS):
+        if len(act) == 0:
+            break
+        gap = f_hi[act] - f_lo[act]
+        x = (lo[act] * f_hi[act] - hi[act] * f_lo[act]) / np.where(gap == 0, 1.0, gap)
+        f = unbalanced(x, act)
+        b[act] = x
+        new_lo = np.sign(f) == np.sign(f_lo[act])
+        # the end that stays is halved when it stayed last time too (Illinois)
+        f_hi[act] = np.where(new_lo & (last[act] > 0), 0.5 * f_hi[act], f_hi[act])
+        f_lo[act] = np.where(~new_lo & (last[act] < 0), 0.5 * f_lo[act], f_lo[act])
+        lo[act] = np.where(new_lo, x, lo[act])
+        f_lo[act] = np.where(new_lo, f, f_lo[act])
+        hi[act] = np.where(new_lo, hi[act], x)
+        f_hi[act] = np.where(new_lo, f_hi[act], f)
+        last[act] = np.where(new_lo, 1.0, -1.0)
+        act = act[np.abs(f) > ROOT_TOL * (1.0 + np.abs(x) * y2[act])]
+    T = tractions(b)
+    return T
+
+
+def _side_sums(a: np.ndarray, left: np.ndarray) -> np.ndarray:
+    """Per wheel, the sum of a (M, 6) over the wheels on its side."""
+    return np.where(left[None], a[:, left].sum(1)[:, None], a[:, ~left].sum(1)[:, None])
+
+
+def turning_power(drive: np.ndarray) -> np.ndarray:
+    """sum_i a_i^2 of drives (..., 6) in the wheel order of `wheel_xy` (left, right per axle):
+    a = (mean left - mean right) / 2, +a on the left, -a on the right. The cross term of
+    D_i - a_i with a_i vanishes because both sides' remainders have the same sum."""
+    left, right = drive[..., 0::2], drive[..., 1::2]
+    a = 0.5 * (left.mean(axis=-1) - right.mean(axis=-1))
+    return 6.0 * a**2
+
+
+def friction_circle(
+    T: np.ndarray, u: np.ndarray, cap: np.ndarray, zone: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Lateral force S and longitudinal slip s (m/s) of wheels holding traction T while
+    slipping sideways at u, under regularised Coulomb friction on the slip vector w = (s, u)
+    (Exudyn's contact): force = cap min(|w| / zone, 1) w / |w| against the slip. Below the
+    zone S = -cap u / zone and s = T zone / cap; beyond it the force lies on the circle,
+    |S| = sqrt(cap^2 - T^2) and s = T |u| / |S|. A wheel at its cap (|T| = cap) slips
+    longitudinally and holds nothing sideways."""
+    F = np.maximum(cap, 1e-12)
+    s_lin = T * zone / F
+    linear = s_lin**2 + u**2 <= zone**2
+    side = np.sqrt(np.maximum(F**2 - T**2, 0.0))
+    S = np.where(linear, -F * u / zone, -np.sign(u) * side)
+    s_sat = T * np.abs(u) / np.maximum(side, 1e-9 * F)
+    slip = np.where(
+        linear, s_lin, np.clip(s_sat, -10.0 * zone - np.abs(u), 10.0 * zone + np.abs(u))
+    )
+    held = cap > 0
+    return np.where(held, S, 0.0), np.where(held, slip, 0.0)
+
+
 def _friction_limited(T: np.ndarray, cap: np.ndarray, on: np.ndarray) -> np.ndarray:
     """Tractions held within the friction limit |T_i| <= mu N_i: a wheel asked for more
     slips and gives only that, the rest going to the wheels with grip to spare (two passes
@@ -200,7 +375,7 @@ def _friction_limited(T: np.ndarray, cap: np.ndarray, on: np.ndarray) -> np.ndar
     for _ in range(2):
         held = np.clip(T, -cap, cap)
         excess = np.sum(T - held, axis=1)
-        free = (np.abs(T) < cap) & (on > 0)
+        free = (np.abs(T) < cap * (1.0 - 1e-9)) & (on > 0)  # at the cap within rounding
         T = held + free * (excess / np.maximum(free.sum(axis=1), 1))[:, None]
     return np.clip(T, -cap, cap)
 
