@@ -452,6 +452,49 @@ def _single_objective(
     return rows
 
 
+def _chosen(
+    config: ScenarioBase,
+    problem: Problem | None,
+    solutions: list[dict[str, Any]],
+    refined: list[dict[str, Any]],
+    feasible_idx: list[int],
+    F_keep: np.ndarray,
+) -> list[int]:
+    """The solutions to simulate: the refined ones, else a spread of the feasible front, else
+    the least violating one (it shows why); at most `verify.solutions`."""
+    base = len(solutions) - len(refined)
+    chosen = list(range(base, len(solutions)))
+    if not chosen and feasible_idx and problem is not None:
+        chosen = [
+            feasible_idx[j]
+            for j in spread(F_keep[feasible_idx], problem.objectives, config.verify.solutions)
+        ]
+    elif not chosen and solutions:
+        chosen = [0]  # nothing feasible: the least violating solution shows why
+    return chosen[: config.verify.solutions]
+
+
+def first_solution(config: ScenarioBase, kind: Kind) -> dict[str, Any]:
+    """The solution a run of `config` simulates first, without recording or simulating
+    anything (the GA and refinement only; the yardstick's exact set is left out unless it is
+    the optimiser): what `tools.gym` starts its episodes from."""
+    problem = kind.problem
+    if problem is None:
+        return {"objectives": {}, "feasible": True, "stage": "given"}
+    timing: dict[str, float] = {}
+    progress = _progress(RunOptions())
+    wanted = _exact_wanted(config, problem)
+    exact = _exact_here(config, problem, progress, timing) if wanted == "optimiser" else None
+    with interrupt.deferred():
+        solutions, refined, feasible_idx, F_keep = _optimise(
+            config, problem, exact, lambda rep, ga=True: None, FanOut([]), progress, timing
+        )
+    chosen = _chosen(config, problem, solutions, refined, feasible_idx, F_keep)
+    if not chosen:
+        raise ValueError(f"scenario {config.name!r}: the optimisation gave no solution")
+    return solutions[chosen[0]]
+
+
 def _execute(
     config: ScenarioBase,
     kind: Kind,
@@ -514,16 +557,7 @@ def _execute(
 
     # simulate the chosen solutions in Exudyn: the refined ones, else a spread of the front
     t = time.perf_counter()
-    base = len(solutions) - len(refined)
-    chosen = list(range(base, len(solutions)))
-    if not chosen and feasible_idx:
-        chosen = [
-            feasible_idx[j]
-            for j in spread(F_keep[feasible_idx], problem.objectives, config.verify.solutions)
-        ]
-    elif not chosen and solutions:
-        chosen = [0]  # nothing feasible: the least violating solution shows why
-    chosen = chosen[: config.verify.solutions]
+    chosen = _chosen(config, problem, solutions, refined, feasible_idx, F_keep)
     t0 = 0.0
     if chosen:
         progress(kind.simulate_label, 0, len(chosen))

@@ -22,6 +22,7 @@ two classes, named in its `KindSpec`:
     kind.figures(run_dir, solutions, history)  # the kind's own PNGs in the run folder
     kind.summary(result)                  # [Table]: what the CLI prints after a run
     kind.agent_policy()                   # the built-in controller as a lock-step policy
+    kind.reward()                         # how a lock-step episode scores (Gymnasium)
 
 `solution` is the dict the runner put in result.json (objectives, stage, and what
 `problem.decode` returned). Simulations are laid end to end on `sim_time`, each from `t0`.
@@ -231,6 +232,29 @@ class LockStepSpec:
     source: str = "controller.kind is zenoh"
 
 
+class Reward:
+    """How an episode of a lock-step simulation scores, for reinforcement learning
+    (`tools/gym.py`, Gymnasium's reward, termination and truncation). `Kind.reward()` gives a
+    fresh one per episode.
+
+    `reset(obs)` sees the first observation; `step(obs, action, state)` is called at each
+    control step after the first with the observation the last `action` led to and the
+    kind's latest state record (the data of its `state_topic` frame, or None; it may lag the
+    observation by a step); `end(summary)` once the simulation has returned, with its summary
+    (the solution's `verification`), and gives the last reward and whether the episode
+    terminated (a terminal state: goal reached, fallen over) rather than being truncated (its
+    time budget ran out). This default scores nothing and ends terminated."""
+
+    def reset(self, obs: dict[str, Any]) -> None:
+        return None
+
+    def step(self, obs: dict[str, Any], action: Any, state: dict[str, Any] | None) -> float:
+        return 0.0
+
+    def end(self, summary: dict[str, Any]) -> tuple[float, bool]:
+        return 0.0, True
+
+
 class Kind(ABC):
     """Base class of the kinds: the methods the runner, CLI, sinks and server call. Defaults
     cover a kind with no pictures of its own, no lock-step and no summary table."""
@@ -291,3 +315,7 @@ class Kind(ABC):
         """A fresh instance of the built-in controller as a lock-step policy (step, t, obs) ->
         action, for example agents (`python -m tools.agent`); None if there is none."""
         return None
+
+    def reward(self) -> Reward:
+        """A fresh scorer of one lock-step episode (see `Reward`); the default scores 0."""
+        return Reward()

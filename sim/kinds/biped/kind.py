@@ -14,7 +14,7 @@ import numpy as np
 
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
-from sim.core.kind import Cell, Kind, Plot, Policy, Series, Simulated, State, Table, Views
+from sim.core.kind import Cell, Kind, Plot, Policy, Reward, Series, Simulated, State, Table, Views
 from sim.kinds.biped.config import BipedConfig
 from sim.kinds.biped.gait import PARAM_NAMES
 from sim.kinds.biped.model import JOINTS
@@ -320,3 +320,9 @@ class BipedKind(Kind):
             return ctrl[0](step, t, obs)
 
         return policy
+
+    def reward(self) -> Reward:
+        """Distance walked, m, less the work and a fall (`sim.kinds.biped.reward`)."""
+        from sim.kinds.biped.reward import BipedReward
+
+        return BipedReward(self.config.robot.total_mass, self.config.gait.step_time)

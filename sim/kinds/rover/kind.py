@@ -15,7 +15,19 @@ import numpy as np
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
 from sim.core.heightmap import height_colours
-from sim.core.kind import Cell, Column, Kind, Plot, Policy, Series, Simulated, State, Table, Views
+from sim.core.kind import (
+    Cell,
+    Column,
+    Kind,
+    Plot,
+    Policy,
+    Reward,
+    Series,
+    Simulated,
+    State,
+    Table,
+    Views,
+)
 from sim.core.transforms import quat_from_rpy, quat_multiply
 from sim.kinds.rover.config import OBJECTIVE_NAMES, RoverConfig
 from sim.kinds.rover.problem import WEIGHT_NAMES, RoverProblem
@@ -344,3 +356,9 @@ class RoverKind(Kind):
             return follower[0](step, t, obs)
 
         return policy
+
+    def reward(self) -> Reward:
+        """Progress towards the goal, m, and the end's bonus (`sim.kinds.rover.reward`)."""
+        from sim.kinds.rover.reward import RoverReward
+
+        return RoverReward(self.config.goal)

@@ -21,7 +21,7 @@ import numpy as np
 
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
-from sim.core.kind import Cell, Kind, Plot, Policy, Series, Simulated, State, Table, Views
+from sim.core.kind import Cell, Kind, Plot, Policy, Reward, Series, Simulated, State, Table, Views
 from sim.core.polygon import arc_points
 from sim.kinds.swarm.capture import Capture
 from sim.kinds.swarm.config import SwarmBase
@@ -316,6 +316,15 @@ class SwarmKindBase(Kind):
             return {"wheels": planner(step, t, obs), "avoidances": planner.avoidances}
 
         return policy
+
+    def reward(self) -> Reward:
+        """Capture and push progress, m, and the end's bonus (`sim.kinds.swarm.reward`)."""
+        from sim.kinds.swarm.reward import SwarmReward
+
+        c = self.config
+        goal = getattr(c, "goal", None)  # the pushing kinds have one
+        position = goal.position if goal is not None else None
+        return SwarmReward(c.object.vertices, c.robots.radius, position)
 
 
 class SwarmCaptureKind(SwarmKindBase):
