@@ -32,7 +32,7 @@ import weakref
 from collections.abc import Callable, Sequence
 from functools import cache
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import gymnasium
 import numpy as np
@@ -335,7 +335,7 @@ class CosimEnv(gymnasium.Env):
     out: strings, step-0 extras such as a planned path), `info["state"]` the kind's latest
     state record, and at the end `info["summary"]` the run's summary."""
 
-    metadata = {"render_modes": []}
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
 
     def __init__(
         self,
@@ -419,12 +419,19 @@ class CosimEnv(gymnasium.Env):
         return self._obs_field.encode(obs), {"obs": obs, "state": None, "step": 0}
 
     def action_json(self, action: Any) -> Any:
-        """The action as the kind takes it: JSON, checked against the kind's action schema."""
-        out = self._act_field.decode(action)
+        """The action as the kind takes it: JSON, checked against the kind's action schema;
+        ValueError naming the offending field."""
+        failure = None
+        try:
+            out = self._act_field.decode(action)
+        except (ValueError, KeyError, TypeError, IndexError) as exc:
+            out, failure = _plain(action), f"{type(exc).__name__}: {exc}"
         error = best_match(self._validator.iter_errors(out))
         if error is not None:
             where = "/".join(str(p) for p in error.absolute_path) or "<action>"
-            raise ValueError(f"cosim/{self.kind_name}-v0: bad action: {where}: {error.message}")
+            failure = f"{where}: {error.message}"
+        if failure is not None:
+            raise ValueError(f"cosim/{self.kind_name}-v0: bad action: {failure}")
         return out
 
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
@@ -453,6 +460,15 @@ class CosimEnv(gymnasium.Env):
     def close(self) -> None:
         self._stop()
         super().close()
+
+
+def _plain(value: Any) -> Any:
+    """numpy arrays and scalars as lists and numbers (for the schema check's message)."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value.tolist() if isinstance(value, (np.ndarray, np.generic)) else value
 
 
 def _close_episode(box: list[Episode | None]) -> None:

@@ -1,0 +1,254 @@
+"""tools/gym.py: every lock-step kind is a Gymnasium environment, built from the registry.
+
+Gymnasium's own checker on every registered env; the kind's own controller driven through
+`step()` gives the built-in simulation's summary (as lock-step over Zenoh does); the rewards
+add up to the hand-computed progress; closing mid-episode ends the simulation's thread;
+`make_vec(..., "async")` steps two envs in two processes."""
+
+from __future__ import annotations
+
+import json
+import math
+import threading
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+from gymnasium import spaces
+from gymnasium.utils.env_checker import check_env
+
+from sim.core import registry
+from tools import gym as cosim_gym
+
+#: the kinds that have a controller section and so a lock-step spec (the issue's list)
+LOCKSTEP_KINDS = {"swarm_capture", "push", "capture_and_push", "rover", "biped"}
+
+
+def make(kind: str, *more: str, **kwargs):
+    """The kind's env at its quick (smoke) settings."""
+    overrides = [*registry.spec(kind).smoke, *more]
+    return gymnasium.make(
+        cosim_gym.env_id(kind), overrides=overrides, disable_env_checker=True, **kwargs
+    )
+
+
+def episode_threads() -> list[threading.Thread]:
+    return [t for t in threading.enumerate() if t.name == "cosim-gym-episode" and t.is_alive()]
+
+
+def test_every_kind_with_a_lockstep_spec_is_registered_and_no_other():
+    ids = set(cosim_gym.ENV_IDS)
+    assert {f"cosim/{k}-v0" for k in LOCKSTEP_KINDS} <= ids
+    assert "cosim/grasp-v0" not in ids  # a grasp has no controller to hand over
+    for env_id in ids:
+        assert env_id in gymnasium.registry
+        assert gymnasium.spec(env_id).entry_point == "tools.gym:CosimEnv"
+
+
+def test_space_of_a_schema_bounds_enums_open_keys_and_columns():
+    schema = {
+        "type": "object",
+        "required": ["a", "mode", "robots", "wheels"],
+        "properties": {
+            "a": {"type": "number", "minimum": -2, "maximum": 3},
+            "free": {"type": "number"},  # optional, in both samples: in the space
+            "once": {"type": "number"},  # optional, in one sample only: left out
+            "name": {"type": "string"},
+            "mode": {"enum": ["go", "stop"]},
+            "count": {"type": "integer", "minimum": 0},
+            "robots": {"type": "object", "additionalProperties": {"type": "array"}},
+            "wheels": {
+                "type": "array",
+                "items": {
+                    "type": "object",
+                    "properties": {"w": {"type": "number"}, "xy": {"type": "array"}},
+                },
+            },
+        },
+    }
+    schema["properties"]["robots"]["additionalProperties"]["items"] = {"type": "number"}
+    schema["properties"]["wheels"]["items"]["properties"]["xy"]["items"] = {"type": "number"}
+    wheels = [{"w": 1.0, "xy": [0.0, 1.0]}, {"w": 2.0, "xy": [2.0, 3.0]}, {"w": 3.0, "xy": [4, 5]}]
+    first = {
+        "a": 0.5,
+        "free": 1.0,
+        "once": 2.0,
+        "name": "x",
+        "mode": "stop",
+        "count": 4,
+        "robots": {"r0": [1.0, 2.0], "r1": [3.0, 4.0]},
+        "wheels": wheels,
+    }
+    second = {k: v for k, v in first.items() if k != "once"}
+    field = cosim_gym.space_of(schema, [first, second])
+    space = field.space
+    assert set(space.keys()) == {"a", "free", "mode", "count", "robots", "wheels"}
+    assert space["a"].low == -2 and space["a"].high == 3
+    assert space["free"].low == -math.inf and space["free"].high == math.inf
+    assert space["count"].dtype == np.int64 and space["count"].low == 0
+    assert space["mode"] == spaces.Discrete(2)
+    assert set(space["robots"].keys()) == {"r0", "r1"}
+    assert space["robots"]["r1"].shape == (2,)
+    assert space["wheels"]["w"].shape == (3,) and space["wheels"]["xy"].shape == (3, 2)
+    value = field.encode(second)
+    assert space.contains(value)
+    assert value["mode"] == 1
+    assert value["wheels"]["xy"].tolist() == [[0, 1], [2, 3], [4, 5]]
+    back = field.decode(value)
+    assert back == {k: v for k, v in second.items() if k != "name"}
+    assert json.dumps(back)  # plain JSON again
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("env_id", cosim_gym.ENV_IDS)
+def test_gymnasiums_checker_passes(env_id):
+    kind = gymnasium.spec(env_id).kwargs["kind"]
+    env = make(kind)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # unbounded Boxes are warned about, by design
+            check_env(env.unwrapped)
+    finally:
+        env.close()
+    assert not episode_threads()
+
+
+def drive(env, policy, through_space: bool):
+    """One episode with `policy(step, t, obs)` on the JSON observation in info; its actions
+    handed to step() as JSON or as values of the action space."""
+    obs, info = env.reset(seed=3)
+    assert env.observation_space.contains(obs)
+    rewards, step = [], 0
+    while True:
+        action = policy(step, info["obs"]["t"], info["obs"])
+        if through_space:
+            action = env.unwrapped._act_field.encode(action)
+            assert env.action_space.contains(action)
+        obs, reward, terminated, truncated, info = env.step(action)
+        rewards.append(reward)
+        step += 1
+        if terminated or truncated:
+            return rewards, terminated, truncated, info
+        assert env.observation_space.contains(obs)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("kind", "through_space"), [("rover", True), ("swarm_capture", False)])
+def test_the_kinds_own_controller_through_gym_gives_the_built_in_summary(kind, through_space):
+    env = make(kind)
+    try:
+        unwrapped = env.unwrapped
+        _rewards, terminated, truncated, info = drive(
+            env, unwrapped.kind.agent_policy(), through_space
+        )
+    finally:
+        env.close()
+    # the built-in run of the same solution: the kind's own controller inside the simulation
+    built_in = registry.kind_class(kind)(unwrapped.config).simulate(unwrapped.solution, 0, 0.0)
+    assert json.dumps(info["summary"], sort_keys=True) == json.dumps(
+        built_in.summary, sort_keys=True
+    )
+    assert terminated != truncated
+    assert terminated == bool(built_in.summary.get("passed"))
+
+
+@pytest.mark.slow
+def test_rover_rewards_add_up_to_the_progress_towards_the_goal():
+    env = make("rover")
+    try:
+        obs, info = env.reset(seed=0)
+        goal = np.asarray(env.unwrapped.config.goal, float)
+        d0 = float(np.linalg.norm(obs["pose"]["position"][:2] - goal))
+        policy = env.unwrapped.kind.agent_policy()
+        rewards, terminated, truncated, info = drive(env, policy, False)
+    finally:
+        env.close()
+    last = np.asarray(info["obs"]["pose"]["position"][:2])
+    assert truncated and not terminated  # 4 s of driving: the time budget ends it
+    assert info["summary"]["ended"] == "time budget used up"
+    assert rewards[-1] == 0.0  # no bonus, no penalty
+    progress = d0 - float(np.linalg.norm(last - goal))
+    assert progress > 0.5  # the follower drives towards the goal
+    assert sum(rewards) == pytest.approx(progress, abs=1e-9)
+
+
+def test_reset_and_close_mid_episode_end_the_simulation_thread():
+    env = make("swarm_capture")
+    try:
+        first, _ = env.reset(seed=0)
+        for _ in range(3):
+            env.step(env.action_space.sample())
+        assert len(episode_threads()) == 1
+        again, _ = env.reset(seed=0)  # the running episode is aborted, a new one starts
+        assert len(episode_threads()) == 1
+        assert json.dumps(_plain(first)) == json.dumps(_plain(again))
+        env.step(env.action_space.sample())
+    finally:
+        env.close()
+    assert not episode_threads()
+    with pytest.raises(RuntimeError, match="reset"):
+        env.unwrapped.step(env.action_space.sample())
+
+
+def test_a_bad_action_names_the_field():
+    env = make("swarm_capture")
+    try:
+        env.reset(seed=0)
+        with pytest.raises(ValueError, match=r"bad action: wheels/r0/1: 'x' is not of type"):
+            env.step({"wheels": {"r0": [1.0, "x"]}})
+        with pytest.raises(ValueError, match="'wheels' is a required property"):
+            env.step({"wheelz": {}})
+    finally:
+        env.close()
+
+
+def test_a_bad_override_is_a_clear_error():
+    with pytest.raises(ValueError, match=r"robots\.max: planar form closure needs at least 4"):
+        make("swarm_capture", "robots.min=3", "robots.max=3")
+
+
+def test_the_module_colon_id_form_and_a_given_solution():
+    env = make("swarm_capture")
+    solution = env.unwrapped.solution
+    env.close()
+    other = gymnasium.make(
+        "tools.gym:cosim/swarm_capture-v0",
+        overrides=list(registry.spec("swarm_capture").smoke),
+        solution=solution,
+        disable_env_checker=True,
+    )
+    try:
+        assert other.unwrapped.solution == solution
+        obs, _info = other.reset(seed=0)
+        assert other.observation_space.contains(obs)
+    finally:
+        other.close()
+
+
+@pytest.mark.slow
+def test_make_vec_async_steps_two_envs_in_two_processes():
+    vec = gymnasium.make_vec(
+        "cosim/swarm_capture-v0",
+        num_envs=2,
+        vectorization_mode="async",
+        overrides=list(registry.spec("swarm_capture").smoke),
+    )
+    try:
+        obs, _ = vec.reset(seed=0)
+        assert obs["t"].shape == (2,)
+        vec.action_space.seed(0)
+        for _ in range(5):
+            obs, reward, _terminated, _truncated, _info = vec.step(vec.action_space.sample())
+        assert reward.shape == (2,)
+        assert np.all(obs["t"] > 0)
+        # the same scenario and seed: both envs are at the same state for the same actions
+        assert obs["robots"]["r0"]["pose"].shape == (2, 3)
+    finally:
+        vec.close()
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    return np.asarray(value).tolist()
