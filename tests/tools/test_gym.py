@@ -252,3 +252,49 @@ def _plain(value):
     if isinstance(value, dict):
         return {k: _plain(v) for k, v in value.items()}
     return np.asarray(value).tolist()
+
+
+def _gap_sum(obs: dict, vertices, radius: float) -> float:
+    """Robots' gaps to the object outline, from shapely (an independent distance)."""
+    from shapely.geometry import Point, Polygon
+
+    x, y, th = obs["object"]["pose"]
+    c, s = math.cos(th), math.sin(th)
+    outline = Polygon([(x + c * vx - s * vy, y + s * vx + c * vy) for vx, vy in vertices])
+    gaps = [outline.distance(Point(r["pose"][:2])) - radius for r in obs["robots"].values()]
+    return sum(max(g, 0.0) for g in gaps)
+
+
+@pytest.mark.slow
+def test_swarm_capture_rewards_add_up_to_the_gaps_closed_and_the_bonus():
+    env = make("swarm_capture")
+    try:
+        _, info = env.reset(seed=0)
+        first = info["obs"]
+        cfg = env.unwrapped.config
+        rewards, terminated, truncated, info = drive(env, env.unwrapped.kind.agent_policy(), False)
+    finally:
+        env.close()
+    assert info["summary"]["captured"] and terminated and not truncated
+    v, r = cfg.object.vertices, cfg.robots.radius
+    closed = _gap_sum(first, v, r) - _gap_sum(info["obs"], v, r)
+    assert closed > 0.5
+    assert rewards[-1] == 1.0  # the bonus of a mission that passed
+    assert sum(rewards) == pytest.approx(closed + 1.0, abs=1e-6)
+
+
+@pytest.mark.slow
+def test_a_biped_walk_of_all_its_steps_is_truncated_and_pays_for_its_work():
+    env = make("biped")
+    try:
+        obs, _ = env.reset(seed=0)
+        start = obs["base"]["position"][:2].copy()
+        rewards, terminated, truncated, info = drive(env, env.unwrapped.kind.agent_policy(), False)
+    finally:
+        env.close()
+    assert not info["summary"]["fell"]
+    assert truncated and not terminated
+    walked = float(np.linalg.norm(np.asarray(info["obs"]["base"]["position"][:2]) - start))
+    assert walked > 0.05
+    assert sum(rewards[:-1]) == pytest.approx(walked, abs=1e-9)
+    assert rewards[-1] < 0  # the work's cost, at the end
