@@ -62,7 +62,10 @@ class Field:
     def encode(self, value: Any) -> Any:
         raise NotImplementedError
 
-    def decode(self, value: Any) -> Any:
+    def decode(self, value: Any, strict: bool = False) -> Any:
+        """JSON from a space value or from JSON. `strict`: every property of the space, no
+        other, numbers within bounds (ValueError, KeyError otherwise), so the result has the
+        structure of the kind's own action and needs no schema check."""
         raise NotImplementedError
 
 
@@ -72,6 +75,7 @@ class Number(Field):
     def __init__(self, schema: dict[str, Any], shape: tuple[int, ...], integer: bool) -> None:
         self.integer = integer
         self.shape = shape
+        self._has_bounds: bool | None = None
         dtype = np.int64 if integer else np.float64
         big = INT_BOUND if integer else np.inf
         low = max(_bound(schema, "minimum", "exclusiveMinimum", -big), -big)
@@ -81,9 +85,19 @@ class Number(Field):
     def encode(self, value: Any) -> np.ndarray:
         return np.asarray(value, dtype=self.space.dtype).reshape(self.shape)
 
-    def decode(self, value: Any) -> Any:
+    def decode(self, value: Any, strict: bool = False) -> Any:
         a = np.asarray(value, dtype=self.space.dtype).reshape(self.shape)
+        if not self.integer and not np.isfinite(a).all():
+            raise ValueError(f"not a finite number: {a.tolist()}")
+        if strict and self._bounded() and not self.space.contains(a):
+            raise ValueError("out of bounds")
         return a.tolist()  # Python floats / ints, nested lists for arrays
+
+    def _bounded(self) -> bool:
+        if self._has_bounds is None:  # Columns sets its bounds after __init__
+            box = self.space
+            self._has_bounds = bool(np.isfinite(box.low).any() or np.isfinite(box.high).any())
+        return self._has_bounds
 
 
 class Enum(Field):
@@ -94,7 +108,7 @@ class Enum(Field):
     def encode(self, value: Any) -> np.int64:
         return np.int64(self.values.index(value))
 
-    def decode(self, value: Any) -> Any:
+    def decode(self, value: Any, strict: bool = False) -> Any:
         if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
             return self.values[int(value)]
         return self.values[self.values.index(value)]  # the value itself (JSON actions)
@@ -108,8 +122,10 @@ class Object(Field):
     def encode(self, value: Any) -> dict[str, Any]:
         return {k: f.encode(value[k]) for k, f in self.fields.items()}
 
-    def decode(self, value: Any) -> dict[str, Any]:
-        return {k: f.decode(value[k]) for k, f in self.fields.items() if k in value}
+    def decode(self, value: Any, strict: bool = False) -> dict[str, Any]:
+        if strict and (not isinstance(value, dict) or value.keys() != self.fields.keys()):
+            raise KeyError("not the space's properties")
+        return {k: f.decode(value[k], strict) for k, f in self.fields.items() if k in value}
 
 
 class Sequence_(Field):
@@ -122,8 +138,8 @@ class Sequence_(Field):
     def encode(self, value: Any) -> tuple[Any, ...]:
         return tuple(f.encode(v) for f, v in zip(self.items, value, strict=True))
 
-    def decode(self, value: Any) -> list[Any]:
-        return [f.decode(v) for f, v in zip(self.items, value, strict=True)]
+    def decode(self, value: Any, strict: bool = False) -> list[Any]:
+        return [f.decode(v, strict) for f, v in zip(self.items, value, strict=True)]
 
 
 class Columns(Field):
@@ -142,8 +158,10 @@ class Columns(Field):
     def encode(self, value: Any) -> dict[str, Any]:
         return {k: f.encode([v[k] for v in value]) for k, f in self.fields.items()}
 
-    def decode(self, value: Any) -> list[dict[str, Any]]:
-        cols = {k: f.decode(value[k]) for k, f in self.fields.items()}
+    def decode(self, value: Any, strict: bool = False) -> list[dict[str, Any]]:
+        if strict and value.keys() != self.fields.keys():
+            raise KeyError("not the space's properties")
+        cols = {k: f.decode(value[k], strict) for k, f in self.fields.items()}
         return [{k: c[i] for k, c in cols.items()} for i in range(self.n)]
 
 
@@ -419,12 +437,18 @@ class CosimEnv(gymnasium.Env):
         return self._obs_field.encode(obs), {"obs": obs, "state": None, "step": 0}
 
     def action_json(self, action: Any) -> Any:
-        """The action as the kind takes it: JSON, checked against the kind's action schema;
-        ValueError naming the offending field."""
+        """The action as the kind takes it: JSON that fits the kind's action schema, else
+        ValueError naming the offending field. An action with every property of the space
+        (any value of it) has the kind's own action's structure: no schema check needed
+        (it costs ~100 us a step); anything else is checked against the schema."""
+        try:
+            return self._act_field.decode(action, strict=True)
+        except (ValueError, KeyError, TypeError, IndexError, AttributeError):
+            pass
         failure = None
         try:
             out = self._act_field.decode(action)
-        except (ValueError, KeyError, TypeError, IndexError) as exc:
+        except (ValueError, KeyError, TypeError, IndexError, AttributeError) as exc:
             out, failure = _plain(action), f"{type(exc).__name__}: {exc}"
         error = best_match(self._validator.iter_errors(out))
         if error is not None:
