@@ -32,7 +32,7 @@ import weakref
 from collections.abc import Callable, Sequence
 from functools import cache
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import gymnasium
 import numpy as np
@@ -44,6 +44,9 @@ from sim.core import registry
 from sim.core.frames import Frame
 from sim.core.kind import Kind, LockStepSpec, Simulated
 from sim.core.scenario import ScenarioError, dump_scenario, load_scenario, parse_scenario
+
+if TYPE_CHECKING:
+    from tools.gym_record import EpisodeRecorder
 
 #: the controller the env's episodes force: the kinds then ask for a lock-step agent
 LOCKSTEP = "controller.kind=zenoh"
@@ -270,7 +273,9 @@ class _Handoff:
 class Episode:
     """One simulation of the kind in a daemon thread, traded with message by message."""
 
-    def __init__(self, kind: Kind, solution: dict[str, Any]) -> None:
+    def __init__(
+        self, kind: Kind, solution: dict[str, Any], record: Callable[[Frame], None] | None = None
+    ) -> None:
         self.handoff = _Handoff()
         self.state: dict[str, Any] | None = None
         self.done = False
@@ -279,6 +284,8 @@ class Episode:
         def emit(frame: Frame) -> None:
             if frame.topic == topic:
                 self.state = frame.data
+            if record is not None:
+                record(frame)
 
         def run() -> None:
             try:
@@ -361,6 +368,8 @@ class CosimEnv(gymnasium.Env):
         scenario: str | Path | None = None,
         overrides: Sequence[str] = (),
         solution: dict[str, Any] | str | Path | None = None,
+        record: str | Path | None = None,
+        record_rerun: bool = True,
         render_mode: str | None = None,
         **more: Any,
     ) -> None:
@@ -381,7 +390,14 @@ class CosimEnv(gymnasium.Env):
         # a forgotten env's episode is aborted when the env is collected, or at exit
         self._episode_box: list[Episode | None] = [None]
         weakref.finalize(self, _close_episode, self._episode_box)
-        self._spaces()
+        self._recorder: EpisodeRecorder | None = None
+        self._spaces()  # a probe episode, not recorded
+        if record is not None:
+            from tools.gym_record import EpisodeRecorder
+
+            self._recorder = EpisodeRecorder(
+                record, self.config, self.kind, self.solution, record_rerun
+            )
 
     # the spaces need the shapes the schemas leave open: the first observation gives them
     def _spaces(self) -> None:
@@ -411,7 +427,12 @@ class CosimEnv(gymnasium.Env):
 
     def _start(self) -> dict[str, Any]:
         self._stop()
-        self._episode = Episode(self.kind, self.solution)
+        recorder = self._recorder
+        if recorder is not None:
+            recorder.start()
+        self._episode = Episode(
+            self.kind, self.solution, recorder.write if recorder is not None else None
+        )
         self._episode_box[0] = self._episode
         what, value = self._episode.next()
         if what != "obs":
@@ -422,6 +443,8 @@ class CosimEnv(gymnasium.Env):
         if self._episode is not None:
             self._episode.close()
             self._episode = self._episode_box[0] = None
+        if self._recorder is not None:
+            self._recorder.abort()  # an episode cut short stays .partial
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
@@ -433,7 +456,7 @@ class CosimEnv(gymnasium.Env):
         obs = self._start()
         self._reward = self.kind.reward()
         self._reward.reset(obs)
-        self._obs, self._steps = obs, 0
+        self._obs, self._steps, self._return = obs, 0, 0.0
         return self._obs_field.encode(obs), {"obs": obs, "state": None, "step": 0}
 
     def action_json(self, action: Any) -> Any:
@@ -469,10 +492,16 @@ class CosimEnv(gymnasium.Env):
         if what == "obs":
             self._obs = value
             reward = float(self._reward.step(value, act, state))
+            self._return += reward
             return self._obs_field.encode(value), reward, False, False, info | {"obs": value}
         assert isinstance(value, Simulated)
         reward, terminated = self._reward.end(value.summary)
+        self._return += reward
         info |= {"obs": self._obs, "summary": value.summary, "duration": value.duration}
+        if self._recorder is not None:
+            episode = {"steps": self._steps, "return": self._return}
+            episode |= {"terminated": bool(terminated), "truncated": not terminated}
+            info["run_dir"] = str(self._recorder.finish(value, episode))
         return (
             self._obs_field.encode(self._obs),  # the simulation ends without a new one
             float(reward),

@@ -298,3 +298,37 @@ def test_a_biped_walk_of_all_its_steps_is_truncated_and_pays_for_its_work():
     assert walked > 0.05
     assert sum(rewards[:-1]) == pytest.approx(walked, abs=1e-9)
     assert rewards[-1] < 0  # the work's cost, at the end
+
+
+@pytest.mark.slow
+def test_record_writes_each_episode_as_a_run_folder(tmp_path):
+    from mcap.reader import make_reader
+    from rerun.chunk import RrdReader
+
+    env = make("swarm_capture", record=tmp_path)
+    try:
+        rewards, terminated, truncated, info = drive(env, env.unwrapped.kind.agent_policy(), False)
+        env.reset(seed=0)  # a second episode, cut short by close()
+        env.step(env.action_space.sample())
+    finally:
+        env.close()
+    run = tmp_path / info["run_dir"].rsplit("/", 1)[-1]
+    assert sorted(p.name.endswith(".partial") for p in tmp_path.iterdir()) == [False, True]
+    result = json.loads((run / "result.json").read_text())
+    assert result["status"] == "ok" and result["kind"] == "swarm_capture"
+    assert result["solutions"][0]["verification"] == info["summary"] | {"t_start": 0.0}
+    assert result["episode"] == {
+        "steps": len(rewards),
+        "return": pytest.approx(sum(rewards)),
+        "terminated": terminated,
+        "truncated": truncated,
+    }
+    assert result["verdict"]["passed"] is True
+    with (run / "recording.mcap").open("rb") as f:
+        topics = [channel.topic for _, channel, _ in make_reader(f).iter_messages()]
+    assert topics.count("/swarm_capture/state") == len(rewards)  # one per control step
+    assert "/views" in topics
+    entities = {c.entity_path for c in RrdReader(run / "recording.rrd").stream()}
+    assert any("swarm_capture" in e for e in entities)
+    partial = next(p for p in tmp_path.iterdir() if p.name.endswith(".partial"))
+    assert json.loads((partial / "result.json").read_text())["status"] == "interrupted"

@@ -1,7 +1,7 @@
 """Benchmark of issue 27: Gymnasium env steps per second against the kind's own simulate loop.
 
     python -m tools.bench.gym              # prints one JSON line
-    python -m tools.bench.gym --repeat 5   # best of five of each
+    python -m tools.bench.gym --repeat 9   # best of nine of each (default five)
 
 For rover (rover_hills.yaml, 20 s of driving) and swarm_capture (swarm_capture.yaml), the
 same solution (the scenario's first, at the kinds' smoke GA budget) is simulated
@@ -69,14 +69,14 @@ def bench_kind(kind: str, repeat: int) -> dict[str, Any]:
     u = env.unwrapped
     out: dict[str, Any] = {}
     try:
-        builtin = []
-        for _ in range(repeat):
-            k = registry.kind_class(kind)(u.config)  # fresh, as each gym episode reuses one
+        builtin, json_runs, space_runs = [], [], []
+        for _ in range(repeat):  # interleaved: a load that comes and goes hits all three
+            k = registry.kind_class(kind)(u.config)
             t = time.perf_counter()
             sim = k.simulate(u.solution, 0, 0.0)
             builtin.append(time.perf_counter() - t)
-        json_runs = [_episode(env, False) for _ in range(repeat)]
-        space_runs = [_episode(env, True) for _ in range(repeat)]
+            json_runs.append(_episode(env, False))
+            space_runs.append(_episode(env, True))
     finally:
         env.close()
     steps = json_runs[0][0]
@@ -121,7 +121,7 @@ def bench_async(kind: str, steps: int) -> dict[str, Any]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--async-steps", type=int, default=400)
     args = parser.parse_args()
     result: dict[str, Any] = {"benchmark": "gym", "cores": os.cpu_count()}
