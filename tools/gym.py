@@ -86,7 +86,8 @@ class Number(Field):
         self.space = spaces.Box(low=low, high=high, shape=shape, dtype=dtype)
 
     def encode(self, value: Any) -> np.ndarray:
-        return np.asarray(value, dtype=self.space.dtype).reshape(self.shape)
+        a = np.array(value, dtype=self.space.dtype)
+        return a if a.shape == self.shape else a.reshape(self.shape)
 
     def decode(self, value: Any, strict: bool = False) -> Any:
         a = np.asarray(value, dtype=self.space.dtype).reshape(self.shape)
@@ -358,7 +359,9 @@ class CosimEnv(gymnasium.Env):
     lock-step JSON Schemas; `step()` also takes the action as plain JSON (the kind's own
     controller's answer). `info["obs"]` is the observation as JSON (with what the space leaves
     out: strings, step-0 extras such as a planned path), `info["state"]` the kind's latest
-    state record, and at the end `info["summary"]` the run's summary."""
+    state record, and at the end `info["summary"]` the run's summary. `record`: a folder in
+    which each episode becomes a run folder (`tools.gym_record`; `record_rerun=False`: no
+    .rrd), named at the end in `info["run_dir"]`."""
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
 

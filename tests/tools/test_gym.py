@@ -9,8 +9,13 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import signal
+import subprocess
+import sys
 import threading
 import warnings
+from pathlib import Path
 
 import gymnasium
 import numpy as np
@@ -332,3 +337,55 @@ def test_record_writes_each_episode_as_a_run_folder(tmp_path):
     assert any("swarm_capture" in e for e in entities)
     partial = next(p for p in tmp_path.iterdir() if p.name.endswith(".partial"))
     assert json.loads((partial / "result.json").read_text())["status"] == "interrupted"
+
+
+CTRL_C_SCRIPT = """
+import sys, threading
+import gymnasium
+import tools.gym
+from sim.core import registry
+
+env = gymnasium.make("cosim/swarm_capture-v0", disable_env_checker=True,
+                     overrides=[*registry.spec("swarm_capture").smoke, "sim.duration=600",
+                                "sim.stop_when_done=false"])
+env.reset(seed=0)
+close = sys.argv[1] == "close"
+try:
+    n = 0
+    while True:
+        env.step(env.action_space.sample())
+        n += 1
+        if n == 20:
+            print("stepping", flush=True)
+except KeyboardInterrupt:
+    if close:
+        env.close()
+        alive = [t for t in threading.enumerate() if t.name == "cosim-gym-episode"]
+        print("closed", len(alive), flush=True)
+    raise
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("close", ["close", "forget"])
+def test_ctrl_c_mid_episode_ends_the_process_and_its_simulation(close):
+    """Ctrl-C while step() waits for the simulation: KeyboardInterrupt in the main thread;
+    close() then ends the simulation's thread, and a forgotten env does not hold up exit."""
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.Popen(
+        [sys.executable, "-c", CTRL_C_SCRIPT, close],
+        cwd=root,
+        env={**os.environ, "PYTHONPATH": str(root)},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert proc.stdout.readline().strip() == "stepping"
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode != 0 and "KeyboardInterrupt" in err
+    if close == "close":
+        assert out.strip() == "closed 0"
