@@ -389,3 +389,25 @@ def test_ctrl_c_mid_episode_ends_the_process_and_its_simulation(close):
     assert proc.returncode != 0 and "KeyboardInterrupt" in err
     if close == "close":
         assert out.strip() == "closed 0"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    "name",  # in the xdist group of the scenario's shared tiny run (tests/conftest.py)
+    [pytest.param(n, marks=pytest.mark.xdist_group(n)) for n in ("swarm_capture", "rover_hills")],
+)
+def test_first_solution_is_what_a_run_simulates_first(name, tiny_run):
+    """`tools.runner.first_solution` (the episodes' default) against a real run's result."""
+    from sim.core.scenario import load_scenario
+    from tests.conftest import ROOT, tiny_overrides
+    from tools.runner import first_solution
+
+    path = ROOT / "scenarios" / f"{name}.yaml"
+    result = tiny_run(path).result
+    simulated = [s for s in result["solutions"] if s.get("verification")]
+    first = min(simulated, key=lambda s: s["verification"]["t_start"])
+    config = load_scenario(path, tiny_overrides(path))
+    mine = first_solution(config, registry.kind_class(config.kind)(config))
+    assert json.dumps(mine, sort_keys=True) == json.dumps(
+        {k: v for k, v in first.items() if k != "verification"}, sort_keys=True
+    )
