@@ -13,7 +13,9 @@ same solution (the scenario's first, at the kinds' smoke GA budget) is simulated
   hands over: numpy arrays in a Dict).
 
 Reported per kind: control steps per second of wall time, and the API's cost as the extra
-wall time per step over `builtin` (target <= 10 %). Then `gymnasium.make_vec(...,
+wall time and the extra CPU time of the process over `builtin` (target <= 10 %; the CPU
+figure holds on a machine shared with other jobs, the wall figure does not). Best of
+`--repeat` interleaved runs each. Then `gymnasium.make_vec(...,
 vectorization_mode="async")` with 1 and 2 envs (random actions, swarm_capture): env steps per
 second summed over the envs, on this machine's cores.
 """
@@ -42,10 +44,10 @@ def _quick(kind: str) -> list[str]:
     return [s for s in registry.spec(kind).smoke if s.startswith(("ga.", "refine."))]
 
 
-def _episode(env: Any, through_space: bool) -> tuple[int, float, dict[str, Any]]:
+def _episode(env: Any, through_space: bool) -> tuple[int, float, float, dict[str, Any]]:
     u = env.unwrapped
     policy = u.kind.agent_policy()
-    t = time.perf_counter()
+    t, cpu = time.perf_counter(), time.process_time()
     _, info = env.reset(seed=0)
     n = 0
     while True:
@@ -55,7 +57,8 @@ def _episode(env: Any, through_space: bool) -> tuple[int, float, dict[str, Any]]
         _, _, terminated, truncated, info = env.step(action)
         n += 1
         if terminated or truncated:
-            return n, time.perf_counter() - t, info["summary"]
+            wall, cpu = time.perf_counter() - t, time.process_time() - cpu
+            return n, wall, cpu, info["summary"]
 
 
 def bench_kind(kind: str, repeat: int) -> dict[str, Any]:
@@ -72,23 +75,27 @@ def bench_kind(kind: str, repeat: int) -> dict[str, Any]:
         builtin, json_runs, space_runs = [], [], []
         for _ in range(repeat):  # interleaved: a load that comes and goes hits all three
             k = registry.kind_class(kind)(u.config)
-            t = time.perf_counter()
+            t, cpu = time.perf_counter(), time.process_time()
             sim = k.simulate(u.solution, 0, 0.0)
-            builtin.append(time.perf_counter() - t)
+            builtin.append((time.perf_counter() - t, time.process_time() - cpu))
             json_runs.append(_episode(env, False))
             space_runs.append(_episode(env, True))
     finally:
         env.close()
     steps = json_runs[0][0]
-    base = min(builtin)
+    base = min(b[0] for b in builtin)
+    base_cpu = min(b[1] for b in builtin)
     out["steps"] = steps
     out["builtin_steps_per_s"] = round(steps / base, 1)
     for name, runs in (("gym_json", json_runs), ("gym_space", space_runs)):
         best = min(r[1] for r in runs)
+        best_cpu = min(r[2] for r in runs)
         out[f"{name}_steps_per_s"] = round(steps / best, 1)
         out[f"{name}_cost_pct"] = round(100 * (best / base - 1), 1)
-        out[f"{name}_us_per_step"] = round(1e6 * (best - base) / steps, 1)
-    same = {json.dumps(r[2], sort_keys=True) for r in json_runs + space_runs}
+        # CPU time of the process: what the API costs, whatever else the machine runs
+        out[f"{name}_cpu_cost_pct"] = round(100 * (best_cpu / base_cpu - 1), 1)
+        out[f"{name}_cpu_us_per_step"] = round(1e6 * (best_cpu - base_cpu) / steps, 1)
+    same = {json.dumps(r[3], sort_keys=True) for r in json_runs + space_runs}
     out["same_summary_as_builtin"] = same == {json.dumps(sim.summary, sort_keys=True)}
     return out
 
