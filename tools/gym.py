@@ -26,6 +26,7 @@ Reward, termination and truncation come from the kind (`Kind.reward()`). See doc
 from __future__ import annotations
 
 import json
+import math
 import queue
 import threading
 import weakref
@@ -90,6 +91,12 @@ class Number(Field):
         return a if a.shape == self.shape else a.reshape(self.shape)
 
     def decode(self, value: Any, strict: bool = False) -> Any:
+        if not self.integer and len(self.shape) == 1 and isinstance(value, (list, tuple)):
+            # the common JSON case (wheel speeds) in plain Python: numpy costs ~10x here
+            out = [float(v) for v in value]
+            fine = len(out) == self.shape[0] and all(map(math.isfinite, out))
+            if fine and not (strict and self._bounded()):
+                return out
         a = np.asarray(value, dtype=self.space.dtype).reshape(self.shape)
         if not self.integer and not np.isfinite(a).all():
             raise ValueError(f"not a finite number: {a.tolist()}")
@@ -260,8 +267,9 @@ class _Handoff:
     held = None
 
     def __init__(self) -> None:
-        self.obs: queue.Queue[tuple[str, Any]] = queue.Queue()
-        self.act: queue.Queue[Any] = queue.Queue()
+        # SimpleQueue: half the cost of a Queue's hand-over (~15 us a round trip)
+        self.obs: queue.SimpleQueue[tuple[str, Any]] = queue.SimpleQueue()
+        self.act: queue.SimpleQueue[Any] = queue.SimpleQueue()
 
     def __call__(self, step: int, t: float, obs: dict[str, Any]) -> Any:
         self.obs.put(("obs", obs))
