@@ -91,6 +91,13 @@ class Number(Field):
         return a if a.shape == self.shape else a.reshape(self.shape)
 
     def decode(self, value: Any, strict: bool = False) -> Any:
+        if isinstance(value, (bool, np.bool_)):
+            raise TypeError(f"{value!r} is a boolean, not a number")
+        if not self.shape and isinstance(value, (int, float, np.integer, np.floating)):
+            x = int(value) if self.integer else float(value)  # a scalar in plain Python
+            box = self.space
+            if math.isfinite(x) and (not strict or float(box.low) <= x <= float(box.high)):
+                return x
         if not self.integer and len(self.shape) == 1 and isinstance(value, (list, tuple)):
             # the common JSON case (wheel speeds) in plain Python: numpy costs ~10x here
             out = [float(v) for v in value]
