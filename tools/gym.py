@@ -93,6 +93,8 @@ class Number(Field):
     def decode(self, value: Any, strict: bool = False) -> Any:
         if isinstance(value, (bool, np.bool_)):
             raise TypeError(f"{value!r} is a boolean, not a number")
+        if not self.shape and isinstance(value, np.ndarray) and value.ndim == 0:
+            value = value.item()  # a value of a Box of shape (): a Python scalar
         if not self.shape and isinstance(value, (int, float, np.integer, np.floating)):
             x = int(value) if self.integer else float(value)  # a scalar in plain Python
             box = self.space
@@ -376,7 +378,8 @@ class CosimEnv(gymnasium.Env):
     out: strings, step-0 extras such as a planned path), `info["state"]` the kind's latest
     state record, and at the end `info["summary"]` the run's summary. `record`: a folder in
     which each episode becomes a run folder (`tools.gym_record`; `record_rerun=False`: no
-    .rrd), named at the end in `info["run_dir"]`."""
+    .rrd), named at the end in `info["run_dir"]`. `info_json=False` leaves `obs` and `state`
+    out of `info` (less for vectorised envs to pickle and merge)."""
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
 
@@ -388,6 +391,7 @@ class CosimEnv(gymnasium.Env):
         solution: dict[str, Any] | str | Path | None = None,
         record: str | Path | None = None,
         record_rerun: bool = True,
+        info_json: bool = True,
         render_mode: str | None = None,
         **more: Any,
     ) -> None:
@@ -403,6 +407,7 @@ class CosimEnv(gymnasium.Env):
             solution = json.loads(_cached_solution(kind, dump_scenario(self.config)))
         self.solution = _solution_from(solution)
         self.render_mode = render_mode
+        self.info_json = info_json
         self._validator = Draft202012Validator(spec.action_schema)
         self._episode: Episode | None = None
         # a forgotten env's episode is aborted when the env is collected, or at exit
@@ -475,7 +480,8 @@ class CosimEnv(gymnasium.Env):
         self._reward = self.kind.reward()
         self._reward.reset(obs)
         self._obs, self._steps, self._return = obs, 0, 0.0
-        return self._obs_field.encode(obs), {"obs": obs, "state": None, "step": 0}
+        info = {"obs": obs, "state": None, "step": 0} if self.info_json else {"step": 0}
+        return self._obs_field.encode(obs), info
 
     def action_json(self, action: Any) -> Any:
         """The action as the kind takes it: JSON that fits the kind's action schema, else
@@ -506,16 +512,22 @@ class CosimEnv(gymnasium.Env):
         what, value = self._episode.next(act)
         self._steps += 1
         state = self._episode.state
-        info: dict[str, Any] = {"state": state, "step": self._steps}
+        info: dict[str, Any] = {"step": self._steps}
+        if self.info_json:
+            info["state"] = state
         if what == "obs":
             self._obs = value
             reward = float(self._reward.step(value, act, state))
             self._return += reward
-            return self._obs_field.encode(value), reward, False, False, info | {"obs": value}
+            if self.info_json:
+                info["obs"] = value
+            return self._obs_field.encode(value), reward, False, False, info
         assert isinstance(value, Simulated)
         reward, terminated = self._reward.end(value.summary)
         self._return += reward
-        info |= {"obs": self._obs, "summary": value.summary, "duration": value.duration}
+        info |= {"summary": value.summary, "duration": value.duration}
+        if self.info_json:
+            info["obs"] = self._obs
         if self._recorder is not None:
             episode = {"steps": self._steps, "return": self._return}
             episode |= {"terminated": bool(terminated), "truncated": not terminated}

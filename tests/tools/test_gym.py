@@ -204,6 +204,14 @@ def test_a_bad_action_names_the_field():
             env.step({"wheels": {"r0": [1.0, "x"]}})
         with pytest.raises(ValueError, match="'wheels' is a required property"):
             env.step({"wheelz": {}})
+        good = env.action_space.sample()
+        with pytest.raises(ValueError, match="avoidances: -1 is less than the minimum of 0"):
+            env.step(good | {"avoidances": np.int64(-1)})
+        with pytest.raises(ValueError, match="not a finite number"):
+            env.step(good | {"wheels": good["wheels"] | {"r1": np.array([0.0, np.nan])}})
+        with pytest.raises(ValueError, match="is not of type 'integer'"):
+            env.step(good | {"avoidances": True})
+        env.step(good)  # the episode goes on
     finally:
         env.close()
 

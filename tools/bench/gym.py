@@ -16,8 +16,8 @@ Reported per kind: control steps per second of wall time, and the API's cost as 
 wall time and the extra CPU time of the process over `builtin` (target <= 10 %; the CPU
 figure holds on a machine shared with other jobs, the wall figure does not). Best of
 `--repeat` interleaved runs each. Then `gymnasium.make_vec(...,
-vectorization_mode="async")` with 1 and 2 envs (random actions, swarm_capture): env steps per
-second summed over the envs, on this machine's cores.
+vectorization_mode="async")` with 1 and 2 envs against one env in-process (random actions,
+swarm_capture): env steps per second summed over the envs, on this machine's cores.
 """
 
 from __future__ import annotations
@@ -101,26 +101,38 @@ def bench_kind(kind: str, repeat: int) -> dict[str, Any]:
 
 
 def bench_async(kind: str, steps: int) -> dict[str, Any]:
+    """Random actions: in one process (`in_process`), then `make_vec` async with 1 and 2 envs
+    (env steps per second summed over the envs)."""
     scenario, more = SCENARIOS[kind]
-    rates = {}
+    kwargs = {"scenario": scenario, "overrides": [*_quick(kind), *more], "info_json": False}
+    env = gymnasium.make(tools.gym.env_id(kind), disable_env_checker=True, **kwargs)
+    try:
+        env.reset(seed=0)
+        env.action_space.seed(0)
+        actions = [env.action_space.sample() for _ in range(steps)]  # drawn before timing
+        t = time.perf_counter()
+        for action in actions:
+            _, _, terminated, truncated, _ = env.step(action)
+            if terminated or truncated:
+                env.reset()
+        rates = {"in_process_steps_per_s": round(steps / (time.perf_counter() - t), 1)}
+    finally:
+        env.close()
     for n in (1, 2):
         vec = gymnasium.make_vec(
-            tools.gym.env_id(kind),
-            num_envs=n,
-            vectorization_mode="async",
-            scenario=scenario,
-            overrides=[*_quick(kind), *more],
+            tools.gym.env_id(kind), num_envs=n, vectorization_mode="async", **kwargs
         )
         try:
             vec.reset(seed=0)
             vec.action_space.seed(0)
+            batches = [vec.action_space.sample() for _ in range(steps)]
             t = time.perf_counter()
-            for _ in range(steps):
-                vec.step(vec.action_space.sample())
+            for batch in batches:
+                vec.step(batch)
             rates[f"async_{n}_env_steps_per_s"] = round(n * steps / (time.perf_counter() - t), 1)
         finally:
             vec.close()
-    rates["async_speed_up"] = round(
+    rates["async_2_over_1"] = round(
         rates["async_2_env_steps_per_s"] / rates["async_1_env_steps_per_s"], 2
     )
     return rates
