@@ -321,10 +321,14 @@ def test_record_writes_each_episode_as_a_run_folder(tmp_path):
     env = make("swarm_capture", record=tmp_path)
     try:
         rewards, terminated, truncated, info = drive(env, env.unwrapped.kind.agent_policy(), False)
-        env.reset(seed=0)  # a second episode, cut short by close()
-        env.step(env.action_space.sample())
     finally:
         env.close()
+    other = make("swarm_capture", record=tmp_path, record_rerun=False)
+    try:
+        other.reset(seed=0)  # an episode cut short by close()
+        other.step(other.action_space.sample())
+    finally:
+        other.close()
     run = tmp_path / info["run_dir"].rsplit("/", 1)[-1]
     assert sorted(p.name.endswith(".partial") for p in tmp_path.iterdir()) == [False, True]
     result = json.loads((run / "result.json").read_text())
@@ -345,6 +349,7 @@ def test_record_writes_each_episode_as_a_run_folder(tmp_path):
     assert any("swarm_capture" in e for e in entities)
     partial = next(p for p in tmp_path.iterdir() if p.name.endswith(".partial"))
     assert json.loads((partial / "result.json").read_text())["status"] == "interrupted"
+    assert (partial / "recording.mcap").is_file() and not (partial / "recording.rrd").exists()
 
 
 CTRL_C_SCRIPT = """
