@@ -230,8 +230,10 @@ def test_the_module_colon_id_form_and_a_given_solution():
         overrides=list(registry.spec("swarm_capture").smoke),
         solution=solution,
         disable_env_checker=True,
+        sim__duration=7.5,  # a keyword override, `sim.duration=7.5`
     )
     try:
+        assert other.unwrapped.config.sim.duration == 7.5
         assert other.unwrapped.solution == solution
         obs, _info = other.reset(seed=0)
         assert other.observation_space.contains(obs)
