@@ -509,7 +509,13 @@ class CosimEnv(gymnasium.Env):
         if self._episode is None or self._episode.done:
             raise RuntimeError("call reset() before step() (and after an episode ended)")
         act = self.action_json(action)
-        what, value = self._episode.next(act)
+        try:
+            what, value = self._episode.next(act)
+        except BaseException:
+            # Ctrl-C (or the kind's error) mid-step: the simulation and the env may be a step
+            # apart now, so this episode takes no more actions (reset() or close() ends it)
+            self._episode.done = True
+            raise
         self._steps += 1
         state = self._episode.state
         info: dict[str, Any] = {"step": self._steps}

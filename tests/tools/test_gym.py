@@ -364,16 +364,21 @@ env = gymnasium.make("cosim/swarm_capture-v0", disable_env_checker=True,
                      overrides=[*registry.spec("swarm_capture").smoke, "sim.duration=600",
                                 "sim.stop_when_done=false"])
 env.reset(seed=0)
+action = env.action_space.sample()
 close = sys.argv[1] == "close"
 try:
     n = 0
     while True:
-        env.step(env.action_space.sample())
+        env.step(action)  # nearly all the time is spent in here
         n += 1
         if n == 20:
             print("stepping", flush=True)
 except KeyboardInterrupt:
     if close:
+        try:
+            env.step(action)
+        except RuntimeError as exc:  # the interrupted episode takes no more actions
+            print("refused:", "reset" in str(exc), flush=True)
         env.close()
         alive = [t for t in threading.enumerate() if t.name == "cosim-gym-episode"]
         print("closed", len(alive), flush=True)
@@ -403,7 +408,7 @@ def test_ctrl_c_mid_episode_ends_the_process_and_its_simulation(close):
         proc.kill()
     assert proc.returncode != 0 and "KeyboardInterrupt" in err
     if close == "close":
-        assert out.strip() == "closed 0"
+        assert out.split() == ["refused:", "True", "closed", "0"]
 
 
 @pytest.mark.slow
