@@ -508,14 +508,18 @@ class CosimEnv(gymnasium.Env):
     def step(self, action: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
         if self._episode is None or self._episode.done:
             raise RuntimeError("call reset() before step() (and after an episode ended)")
-        act = self.action_json(action)
+        act = self.action_json(action)  # a bad action: nothing sent, the episode goes on
         try:
-            what, value = self._episode.next(act)
+            return self._step(act)
         except BaseException:
-            # Ctrl-C (or the kind's error) mid-step: the simulation and the env may be a step
-            # apart now, so this episode takes no more actions (reset() or close() ends it)
+            # Ctrl-C (or the kind's error) once the action is sent: the simulation and the
+            # env may be a step apart, so this episode takes no more (reset() or close())
             self._episode.done = True
             raise
+
+    def _step(self, act: Any) -> tuple[Any, float, bool, bool, dict[str, Any]]:
+        assert self._episode is not None
+        what, value = self._episode.next(act)
         self._steps += 1
         state = self._episode.state
         info: dict[str, Any] = {"step": self._steps}

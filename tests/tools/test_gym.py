@@ -366,19 +366,23 @@ env = gymnasium.make("cosim/swarm_capture-v0", disable_env_checker=True,
 env.reset(seed=0)
 action = env.action_space.sample()
 close = sys.argv[1] == "close"
+last = None
 try:
     n = 0
     while True:
-        env.step(action)  # nearly all the time is spent in here
+        obs, *_ = env.step(action)  # nearly all the time is spent in here
+        last = float(obs["t"])
         n += 1
         if n == 20:
             print("stepping", flush=True)
 except KeyboardInterrupt:
     if close:
         try:
-            env.step(action)
-        except RuntimeError as exc:  # the interrupted episode takes no more actions
-            print("refused:", "reset" in str(exc), flush=True)
+            obs, *_ = env.step(action)
+            # Ctrl-C between two steps: the episode goes on, one control step further
+            print("went on", round(float(obs["t"]) - last, 9), flush=True)
+        except RuntimeError as exc:  # Ctrl-C in a step: that episode takes no more actions
+            print("refused", "reset" in str(exc), flush=True)
         env.close()
         alive = [t for t in threading.enumerate() if t.name == "cosim-gym-episode"]
         print("closed", len(alive), flush=True)
@@ -408,7 +412,11 @@ def test_ctrl_c_mid_episode_ends_the_process_and_its_simulation(close):
         proc.kill()
     assert proc.returncode != 0 and "KeyboardInterrupt" in err
     if close == "close":
-        assert out.split() == ["refused:", "True", "closed", "0"]
+        words = out.split()
+        assert words[-2:] == ["closed", "0"]
+        assert words[:2] in (["refused", "True"], ["went", "on"])
+        if words[0] == "went":  # one control step of the swarm (20 Hz) further, no more
+            assert float(words[2]) == pytest.approx(0.05)
 
 
 @pytest.mark.slow
