@@ -418,9 +418,7 @@ class CosimEnv(gymnasium.Env):
         if record is not None:
             from tools.gym_record import EpisodeRecorder
 
-            self._recorder = EpisodeRecorder(
-                record, self.config, self.kind, self.solution, record_rerun
-            )
+            self._recorder = EpisodeRecorder(record, self.config, self.solution, record_rerun)
 
     # the spaces need the shapes the schemas leave open: the first observation gives them
     def _spaces(self) -> None:
@@ -450,9 +448,12 @@ class CosimEnv(gymnasium.Env):
 
     def _start(self) -> dict[str, Any]:
         self._stop()
+        # a fresh kind per episode (17 ms for a rover, < 1 ms for the others): nothing a
+        # simulation leaves in it (tracks kept for pictures) carries over or piles up
+        self.kind = registry.kind_class(self.kind_name)(self.config)
         recorder = self._recorder
         if recorder is not None:
-            recorder.start()
+            recorder.start(self.kind)
         self._episode = Episode(
             self.kind, self.solution, recorder.write if recorder is not None else None
         )

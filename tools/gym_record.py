@@ -31,20 +31,22 @@ class EpisodeRecorder:
     (from the simulation's thread), `finish` writes result.json and renames the folder."""
 
     def __init__(
-        self, root: str | Path, config: Any, kind: Kind, solution: dict[str, Any], rerun: bool
+        self, root: str | Path, config: Any, solution: dict[str, Any], rerun: bool
     ) -> None:
         self.root = Path(root)
-        self.config, self.kind, self.solution, self.rerun = config, kind, solution, rerun
+        self.config, self.solution, self.rerun = config, solution, rerun
+        self.kind: Kind | None = None
         self.count = 0
         self.out: FanOut | None = None
         self.work_dir: Path | None = None
         self.run_id = ""
 
-    def start(self) -> None:
+    def start(self, kind: Kind) -> None:
         """A new episode's folder, its sinks, the views and the static frames."""
         from tools.runner import cosim_version
 
         self.abort()
+        self.kind = kind
         self.count += 1
         stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
         self.run_id = f"{self.config.name}-{stamp}-p{os.getpid()}-ep{self.count:04d}"
@@ -52,7 +54,7 @@ class EpisodeRecorder:
         self.work_dir.mkdir(parents=True)
         text = dump_scenario(self.config)
         (self.work_dir / "scenario.yaml").write_text(text)
-        facts = json.dumps(self.kind.describe(), indent=1, sort_keys=True).encode()
+        facts = json.dumps(kind.describe(), indent=1, sort_keys=True).encode()
         meta = {"scenario": self.config.name, "kind": self.config.kind}
         meta |= {"seed": str(self.config.seed), "version": cosim_version(), "run_id": self.run_id}
         attachments = {"scenario.yaml": text.encode(), "object.json": facts}
@@ -64,8 +66,8 @@ class EpisodeRecorder:
                 RerunProcessSink(self.work_dir / "recording.rrd", recording_id=self.run_id)
             )
         self.out = FanOut(sinks)
-        self.out.write(Frame("/views", "cosim.Views", 0, self.kind.views().to_json()))
-        for frame in self.kind.static_frames():
+        self.out.write(Frame("/views", "cosim.Views", 0, kind.views().to_json()))
+        for frame in kind.static_frames():
             self.out.write(frame)
 
     def write(self, frame: Frame) -> None:
@@ -76,7 +78,7 @@ class EpisodeRecorder:
         """The episode ended: its last frames, result.json, the folder renamed; its path."""
         from tools.runner import cosim_version
 
-        assert self.out is not None and self.work_dir is not None
+        assert self.out is not None and self.work_dir is not None and self.kind is not None
         for frame in sim.frames:
             self.out.write(frame)
         self.out.end()
