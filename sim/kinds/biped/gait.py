@@ -85,6 +85,8 @@ class StepSetup:
     turn: float
     lean: float
     stairs: bool
+    rear_L: float  # the rear foot's distance behind at lift-off (steady walking: L)
+    rear_turn: float  # its turn (steady walking: turn): lift-off yaw -rear_turn
     tread_offset: float  # stairs: tread centres sit this far ahead of the ankles (mid-foot)
     peak_base: float
     mu: float
@@ -159,6 +161,8 @@ def make_setup(config: BipedConfig, samples: int | None = None) -> StepSetup:
         turn=psi,
         lean=g.torso_lean,
         stairs=isinstance(config.terrain, StairsTerrain),
+        rear_L=rear_length,
+        rear_turn=rear_turn,
         tread_offset=tread_offset(config),
         peak_base=max(0.0, rise) if isinstance(config.terrain, StairsTerrain) else 0.0,
         mu=config.terrain.mu,
@@ -237,8 +241,9 @@ def pelvis(ops: Ops, s: StepSetup, P: list[Any], seg: int, t: Any) -> Pelvis:
     y = y - s.d
     k = s.rise / L
     z, zd, zdd = z + k * x, zd + k * xd, zdd + k * xdd
-    yaw = -0.5 * psi + psi * t / T
-    wz = psi / T
+    # from half the last step's turn behind to half this one's ahead (steady: -psi/2..psi/2)
+    wz = 0.5 * (psi + s.rear_turn) / T
+    yaw = -0.5 * s.rear_turn + wz * t
     c, sn = ops.cos(yaw), ops.sin(yaw)
 
     def rot2(a, b):
@@ -273,9 +278,9 @@ def swing_foot(ops: Ops, s: StepSetup, P: list[Any], seg: int, t: Any) -> tuple[
         smooth = sig * sig * sig * (10 - 15 * sig + 6 * sig * sig)
     else:  # cubic: less peak speed, less work
         smooth = 3 * sig * sig - 2 * sig * sig * sig
-    L, psi = s.L, s.turn
-    xf = -L + 2 * L * smooth
-    yaw = -psi + 2 * psi * smooth
+    # from where the last step left the rear foot to the landing (steady: -L..L, -psi..psi)
+    xf = -s.rear_L + (s.L + s.rear_L) * smooth
+    yaw = -s.rear_turn + (s.turn + s.rear_turn) * smooth
     c, sn = ops.cos(0.5 * yaw), ops.sin(0.5 * yaw)
     yf = -2 * s.d
     h = 0.5 * span

@@ -124,3 +124,26 @@ def test_the_rear_foot_is_the_last_stance_foot_in_the_world():
         yaw = t0 - math.atan2(b.lift_off.rotation[1, 0], b.lift_off.rotation[0, 0])
         np.testing.assert_allclose(rear, 0.0, atol=1e-12)
         assert yaw == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_swing_foot_leaves_from_the_rear_foot_and_the_pelvis_from_between_the_feet():
+    """With a rear foot 0.27 m behind turned -0.15 rad and a 0.2 m step turning 0.1 rad, the
+    swing foot is where it stood when single support starts (no jump at the knot), and the
+    pelvis starts half-way between the two feet's yaws."""
+    from sim.kinds.biped import spatial as sp
+
+    c = _config(
+        "gait.step_length=0.2", "gait.turn=0.1", "gait.rear_length=0.27", "gait.rear_turn=0.15"
+    )
+    s = gait.make_setup(c)
+    lo, hi = gait.bounds(s, c)
+    P = [np.float64(v) for v in 0.5 * (lo + hi)]
+    _, td1, _, td2, _ = gait.knots(s, P[0])
+    foot, rot = gait.swing_foot(sp.NP, s, P, 1, td1)
+    np.testing.assert_allclose(np.asarray(foot, float)[:2], s.lift_off.sole[:2], atol=1e-12)
+    rot = np.array([[float(x) for x in row] for row in rot])
+    np.testing.assert_allclose(rot, s.lift_off.rotation, atol=1e-12)
+    land, _ = gait.swing_foot(sp.NP, s, P, 2, td2)
+    np.testing.assert_allclose(np.asarray(land, float)[:2], s.landing.sole[:2], atol=1e-12)
+    assert float(gait.pelvis(sp.NP, s, P, 0, 0.0).yaw) == pytest.approx(-0.075)
+    assert float(gait.pelvis(sp.NP, s, P, 3, s.T).yaw) == pytest.approx(0.05)
