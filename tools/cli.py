@@ -536,6 +536,7 @@ def sweep(
             mcap=mcap,
             rerun=rerun,
             plots=plots,
+            option="--grid" if random is None else "--range",
         )
     except ScenarioError as exc:
         raise _scenario_error(exc) from None
@@ -561,22 +562,30 @@ def sweep(
         def publish(row) -> None:
             sink.write(Frame(sw.ZENOH_TOPIC, "cosim.SweepPoint", int(row["point"]), row))
 
+    if plan.done:
+        err.print(_skipped_text(plan), highlight=False, markup=False)
     bar = _progress_display()
     failed = [0]
+    todo = len(plan.todo)
+    ran = [0]
 
     def on_row(row, done, total) -> None:
+        if row.get("skipped"):  # done before: named above, not counted as run now
+            return
         if row.get("status") != "ok":
             failed[0] += 1
-            if not row.get("skipped"):
-                err.print(
-                    f"point {row['point']} ({row['folder']}): {row['status']}: {row['error']}",
-                    highlight=False,
-                    markup=False,
-                )
-        bar("sweep", done, total)
+            err.print(
+                f"point {row['point']} ({row['folder']}): {row['status']}: {row['error']}",
+                highlight=False,
+                markup=False,
+            )
+        ran[0] += 1
+        bar("sweep", ran[0], todo)
 
     try:
         with bar:
+            if todo:  # the clock starts with the first point, not when it ends
+                bar("sweep", 0, todo)
             rows = sw.run_sweep(plan, workers=workers, dask=dask, on_row=on_row, publish=publish)
     except KeyboardInterrupt:
         err.print("interrupted: the table holds the points done; run again to resume")
@@ -594,6 +603,15 @@ def sweep(
         f"picture {plan.sweep_dir / 'sweep.png'}",
         highlight=False,
     )
+
+
+def _skipped_text(plan) -> str:
+    """What a resumed sweep skips: the points whose run completed before, by folder."""
+    folders = [Path(plan.jobs[i].run_dir).name for i in sorted(plan.done)]
+    shown = ", ".join(folders[:8]) + (f", … ({len(folders) - 8} more)" if len(folders) > 8 else "")
+    left = len(plan.jobs) - len(folders)
+    then = f"running the other {left}" if left else "nothing left to run"
+    return f"skipping {len(folders)} point(s) done before ({shown}): their rows are kept; {then}"
 
 
 def _mcap_of(path: Path) -> Path:

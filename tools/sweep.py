@@ -4,7 +4,8 @@ A point is a list of `--set` overrides (`terrain.angle=0.1`, ...); each is run b
 `tools.runner.run_config` into its own run folder `<sweep>/pNNNN` (so every kind works, and
 each point's folder is what `cosim run` writes), and gives one row of the sweep table
 (`sweep.parquet`, `sweep.csv`): the point's parameters, its status (ok, failed, invalid) and
-error, the best value of each objective among the feasible solutions, a digest of its
+error, the best value of each objective among the feasible solutions (in the tables named
+with its SI unit, `best.angle_sum [rad]`, from the points' result.json), a digest of its
 result.json less timing (`result_hash`: equal runs, equal digests), and timing.
 
 Where the points run:
@@ -38,10 +39,13 @@ from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import yaml
+
+if TYPE_CHECKING:
+    from sim.core.scenario import Override
 
 ROW_FILE = "sweep_row.json"
 MANIFEST = "sweep.json"
@@ -140,6 +144,16 @@ class PointJob:
     mcap: bool = True
     rerun: bool = False
     plots: bool = True
+    option: str = "--grid"  # the option that gave the point's values, named in its errors
+
+
+def labelled(overrides: list[str], n_point: int, option: str) -> list[str | Override]:
+    """The overrides with the point's own (the last `n_point`) labelled as the option that
+    gave them, so a bad value is reported as `--grid a=x`, not as `--set a=x`."""
+    from sim.core.scenario import Override
+
+    cut = len(overrides) - n_point
+    return [*overrides[:cut], *(Override(t, f"{option} {t}") for t in overrides[cut:])]
 
 
 def _best(result: dict[str, Any], senses: dict[str, str]) -> dict[str, Any]:
@@ -168,9 +182,8 @@ def run_point(job: PointJob) -> dict[str, Any]:
         return json.loads((run_dir / ROW_FILE).read_text())  # died holding its row
     partial = run_dir.with_name(run_dir.name + ".partial")
     try:
-        config = parse_scenario(
-            job.scenario_text, job.scenario_file, list(job.overrides), job.scenario_dir
-        )
+        overrides = labelled(list(job.overrides), len(job.params), job.option)
+        config = parse_scenario(job.scenario_text, job.scenario_file, overrides, job.scenario_dir)
     except ScenarioError as exc:
         return row | {"status": "invalid", "error": str(exc)} | _timing(t0, c0, {})
     if partial.exists():  # an interrupted or failed try: run it again
@@ -248,11 +261,13 @@ def plan_sweep(
     mcap: bool = True,
     rerun: bool = False,
     plots: bool = True,
+    option: str = "--grid",
 ) -> SweepPlan:
     """The sweep folder (made or found again) and the points still to run. The scenario
     must validate at one point at least (its name names the folder; ScenarioError
     otherwise, with the first point's issues); each point is validated by its worker (a point
-    whose values the schema refuses is a row of status 'invalid')."""
+    whose values the schema refuses is a row of status 'invalid'). `option` is what gave the
+    points (`--grid`, `--range`): errors in their values name it."""
     from sim.core.scenario import ScenarioError, load_scenario
 
     if not points:
@@ -261,7 +276,8 @@ def plan_sweep(
     config, first = None, None
     for params in points:
         try:
-            config = load_scenario(scenario, overrides + overrides_of(params))
+            point = overrides_of(params)
+            config = load_scenario(scenario, labelled(overrides + point, len(point), option))
             break
         except ScenarioError as exc:
             first = first or exc
@@ -307,6 +323,7 @@ def plan_sweep(
             mcap=mcap,
             rerun=rerun,
             plots=plots,
+            option=option,
         )
         jobs.append(job)
         row_file = run_dir / ROW_FILE
@@ -420,18 +437,40 @@ def run_sweep(
     finally:
         stream.close()  # now, not when collected: the pool or Dask cancels what is left
         ordered = [rows[i] for i in sorted(rows)]
-        write_table(plan.sweep_dir, ordered)
+        objectives = objectives_of(plan.sweep_dir, ordered)
+        write_table(plan.sweep_dir, ordered, objectives)
         if ordered:
             from tools.sweep_plot import sweep_figure
 
             params = list(plan.jobs[0].params) if plan.jobs else []
-            sweep_figure(plan.sweep_dir / "sweep.png", ordered, params)
+            sweep_figure(plan.sweep_dir / "sweep.png", ordered, params, objectives)
     return [rows[i] for i in sorted(rows)]
 
 
-def table(rows: list[dict[str, Any]]):
+def objectives_of(sweep_dir: Path, rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The objectives (name, sense, SI unit, label) as the first ok point's result.json
+    lists them; [] when no point ran or its result.json has none."""
+    for row in rows:
+        if row.get("status") != "ok" or not row.get("folder"):
+            continue
+        try:
+            result = json.loads((Path(sweep_dir) / row["folder"] / "result.json").read_text())
+        except (OSError, ValueError):
+            continue
+        if result.get("objectives"):
+            return list(result["objectives"])
+    return []
+
+
+def best_column(name: str, unit: str) -> str:
+    """A best-objective column of the tables: `best.angle_sum [rad]` (SI, as result.json)."""
+    return f"best.{name} [{unit}]" if unit else f"best.{name}"
+
+
+def table(rows: list[dict[str, Any]], objectives: list[dict[str, Any]] | None = None):
     """The rows as a pandas DataFrame, point order, columns: point, folder, parameters,
-    status, error, objectives, the rest, timing last."""
+    status, error, objectives (their SI unit in the name when `objectives` gives one), the
+    rest, timing last."""
     import pandas as pd
 
     df = pd.DataFrame(rows).sort_values("point").reset_index(drop=True)
@@ -443,14 +482,18 @@ def table(rows: list[dict[str, Any]]):
             df[c] = df[c].map(lambda v: v if v is None or v != v else str(v))
     timing = [c for c in df.columns if c.startswith(TIMING_PREFIX) or c in TIMING_COLUMNS]
     rest = [c for c in df.columns if c not in timing]
-    return df[rest + sorted(timing)]
+    units = {o["name"]: o.get("unit", "") for o in objectives or []}
+    names = {f"best.{n}": best_column(n, u) for n, u in units.items()}
+    return df[rest + sorted(timing)].rename(columns=names)
 
 
-def write_table(sweep_dir: Path, rows: list[dict[str, Any]]) -> None:
+def write_table(
+    sweep_dir: Path, rows: list[dict[str, Any]], objectives: list[dict[str, Any]] | None = None
+) -> None:
     """sweep.parquet and sweep.csv (written next to each other, each atomically)."""
     if not rows:
         return
-    df = table(rows)
+    df = table(rows, objectives)
     for name, write in (
         ("sweep.parquet", lambda p: df.to_parquet(p, index=False)),
         ("sweep.csv", lambda p: df.to_csv(p, index=False)),
