@@ -49,7 +49,7 @@ def test_a_failing_point_is_a_row_and_a_resumed_sweep_skips_the_done_ones(tmp_pa
     assert "boundary_points" in rows[1]["error"]
     df = pd.read_parquet(tmp_path / "s" / "sweep.parquet")
     assert list(df["status"]) == ["ok", "invalid", "ok"]
-    assert {"best.moment_sum", "best.angle_sum", "time.wall_s"} <= set(df.columns)
+    assert {"best.moment_sum [m]", "best.angle_sum [rad]", "time.wall_s"} <= set(df.columns)
     csv = pd.read_csv(tmp_path / "s" / "sweep.csv")
     assert list(csv["point"]) == [0, 1, 2]
     assert (tmp_path / "s" / "sweep.png").read_bytes()[:4] == b"\x89PNG"
