@@ -75,6 +75,8 @@ def refine(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Re
     defaults here (e.g. a limited-memory Hessian for a costly model)."""
     import casadi as ca  # here, so that importing optim (GA, exact) does not load CasADi
 
+    from sim.core import progress
+
     sign = [(-1.0 if o.sense == "max" else 1.0) for o in objectives]
     no_worse = ca.vertcat(*[s * o for s, o in zip(sign, nlp.objectives, strict=True)])
     # bounds from the smooth model's own values at the seed (it may use stand-ins), tightened
@@ -90,7 +92,7 @@ def refine(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Re
         # any feasible point (see below): "no worse" would forbid the feasible optimum when
         # it costs more than the infeasible seed, and leave IPOPT an empty set
         ubg[len(nlp.ubg) :] = np.inf
-    stop = _stop_when_interrupted(nlp.w.numel(), g.numel())
+    stop = _stop_when_interrupted(nlp.w.numel(), g.numel(), max_iter)
     solver = ca.nlpsol(
         "refine",
         "ipopt",
@@ -109,6 +111,9 @@ def refine(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Re
     )
     sol = solver(x0=nlp.w0, lbx=nlp.lbw, ubx=nlp.ubw, lbg=lbg, ubg=ubg)
     stats = solver.stats()
+    if max_iter:  # the stage ends where IPOPT stopped: converged, it took fewer iterations
+        n_iter = int(stats.get("iter_count", 0))
+        progress.report("ipopt", n_iter, n_iter)
     w_opt = np.asarray(sol["x"], dtype=float).ravel()
 
     steps = [1.0, 0.5, 0.25, 0.125, 0.0625, 0.03125]
@@ -136,16 +141,20 @@ def refine(nlp: NLP, objectives: Sequence[Objective], max_iter: int = 200) -> Re
     raise AssertionError("the seed always dominates-or-equals itself")  # pragma: no cover
 
 
-def _stop_when_interrupted(nx: int, ng: int) -> Any:
+def _stop_when_interrupted(nx: int, ng: int, max_iter: int = 0) -> Any:
     """An IPOPT iteration callback that stops the solve once Ctrl-C was asked for
     (`sim.core.interrupt`): IPOPT is C++ and runs to its end otherwise (tens of seconds for
     a rover path or a walk's steps), while the signal handler waits for Python code to run.
-    Calling back into Python each iteration also lets that handler run."""
+    Calling back into Python each iteration also lets that handler run, and reports the
+    iterations as the "ipopt" stage (`sim.core.progress`), so a long solve shows movement."""
     import casadi as ca
+
+    from sim.core import progress
 
     class Stop(ca.Callback):
         def __init__(self) -> None:
             ca.Callback.__init__(self)
+            self.iterations = -1  # IPOPT calls back at iteration 0 (the seed) too
             self.construct("stop_when_interrupted", {})
 
         def get_n_in(self) -> int:
@@ -165,6 +174,9 @@ def _stop_when_interrupted(nx: int, ng: int) -> Any:
             return ca.Sparsity(0, 0) if size is None else ca.Sparsity.dense(size)
 
         def eval(self, arg):
+            self.iterations += 1
+            if max_iter:
+                progress.report("ipopt", min(self.iterations, max_iter), max_iter)
             return [1 if interrupt.requested() else 0]
 
     return Stop()

@@ -161,6 +161,7 @@ class _StageLines:
     def __init__(self) -> None:
         self._started: dict[str, float] = {}
         self._last: dict[str, float] = {}
+        self._finished: set[str] = set()
 
     def __enter__(self) -> _StageLines:
         return self
@@ -170,6 +171,9 @@ class _StageLines:
 
     def __call__(self, stage: str, done: int, total: int) -> None:
         now = time.monotonic()
+        if done == 0 and stage in self._finished:  # the stage again (IPOPT for the next
+            self._finished.discard(stage)  # solution): timed afresh
+            self._started.pop(stage, None)
         first = stage not in self._started
         started = self._started.setdefault(stage, now)
         finished = done >= total
@@ -179,6 +183,7 @@ class _StageLines:
         elapsed = now - started
         text = f"{stage} {done}/{total}"
         if finished:
+            self._finished.add(stage)
             text += f" done in {elapsed:.1f} s"
         elif done:
             text += f" ({elapsed:.0f} s, about {elapsed * (total - done) / done:.0f} s left)"

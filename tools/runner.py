@@ -33,6 +33,7 @@ from sim.core.config import ScenarioBase
 from sim.core.frames import Frame
 from sim.core.kind import Kind
 from sim.core.problem import Problem
+from sim.core.progress import reporting
 from sim.core.scenario import Override, dump_scenario, load_scenario, parse_scenario
 from sim.core.verdict import verdict_of
 from tools.yardstick import ExactBeside
@@ -380,10 +381,11 @@ def _optimise(
         progress("refine", 0, len(picks))
     for n, j in enumerate(picks):
         interrupt.check("refinement")
-        nlp = problem.refinement(ga.X[keep[j]])
-        if nlp is None:
-            continue
-        r = refine_stages(nlp, problem.objectives, max_iter=config.refine.max_iter)
+        with reporting(progress):  # the kind's NLP building and IPOPT's iterations
+            nlp = problem.refinement(ga.X[keep[j]])
+            if nlp is None:
+                continue
+            r = refine_stages(nlp, problem.objectives, max_iter=config.refine.max_iter)
         solver: dict[str, Any] = {"status": r.status, "iterations": r.iterations, "step": r.step}
         if r.stages:
             solver["stages"] = list(r.stages)

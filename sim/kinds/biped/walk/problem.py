@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from sim.core.problem import NLP, Evaluation, Objective, Problem
+from sim.core.progress import report
 from sim.kinds.biped.config import BipedConfig
 from sim.kinds.biped.gait import PARAM_NAMES
 from sim.kinds.biped.problem import CONSTRAINTS, BipedProblem
@@ -124,7 +125,11 @@ class WalkProblem(Problem):
 
         from sim.kinds.biped.refine import IPOPT_OPTIONS, build_nlp
 
-        nlps = [build_nlp(p, xk[0], 1) for p, xk in zip(self.problems, self.split(x), strict=True)]
+        nlps = []
+        report("steps", 0, len(self.problems))
+        for k, (p, xk) in enumerate(zip(self.problems, self.split(x), strict=True)):
+            nlps.append(build_nlp(p, xk[0], 1))
+            report("steps", k + 1, len(self.problems))  # about 0.8 s a step
         w = ca.MX.sym("w", self.n_var)
         work, g = 0, []
         for k, n in enumerate(nlps):
