@@ -59,3 +59,21 @@ def test_plain_progress_times_a_stage_that_comes_again_afresh(monkeypatch):
         "ipopt 0/5",
         "ipopt 3/3 done in 1.0 s",
     ]
+
+
+def test_a_run_shows_ipopt_moving_inside_its_refine_stage(tmp_path):
+    from pathlib import Path
+
+    from sim.core.scenario import load_scenario
+    from tools.runner import RunOptions, run_config
+
+    root = Path(__file__).resolve().parents[2]
+    sets = ["ga.population=8", "ga.generations=3", "refine.solutions=1", "verify.solutions=0"]
+    config = load_scenario(root / "scenarios" / "grasp_form_rectangle.yaml", sets)
+    seen: list[tuple] = []
+    options = RunOptions(out=tmp_path / "r", mcap=False, rerun=False, plots=False)
+    options.progress = lambda *a: seen.append(a)
+    run_config(config, options)
+    stages = [s[0] for s in seen]
+    first, last = stages.index("refine"), len(stages) - 1 - stages[::-1].index("refine")
+    assert "ipopt" in stages[first:last]  # between "refine 0/1" and "refine 1/1"
