@@ -5,6 +5,7 @@ timing a stage that comes again (the next solution's IPOPT) afresh."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from optim.refine import refine
 from sim.core.progress import report, reporting
@@ -61,6 +62,7 @@ def test_plain_progress_times_a_stage_that_comes_again_afresh(monkeypatch):
     ]
 
 
+@pytest.mark.slow
 def test_a_run_shows_ipopt_moving_inside_its_refine_stage(tmp_path):
     from pathlib import Path
 
