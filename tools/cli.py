@@ -943,7 +943,8 @@ def record(
     duration: Annotated[float | None, typer.Option(help="s, then stop", min=0)] = None,
     zenoh_config: ZenohConfigOption = None,
 ) -> None:
-    """Record the frames of one run from Zenoh into an MCAP file until Ctrl-C."""
+    """Record the runs' frames from Zenoh until Ctrl-C, one MCAP file per run: --out while
+    one run is seen; from a second run on, each run's file is <stem>-<run_id>.mcap."""
     from tools.record import record as run_recorder
 
     if out_file.exists():

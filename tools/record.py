@@ -1,4 +1,6 @@
-"""`cosim record`: record cosim frames from a Zenoh router into an MCAP file until stopped.
+"""`cosim record`: record cosim frames from a Zenoh router into MCAP files until stopped,
+one file per run (`bridge.zenoh_record`: `--out` itself while one run is seen, then
+`<stem>-<run_id>.mcap` for each).
 
 Ctrl-C and SIGTERM are the normal way to stop: both finish the MCAP (summary and index) and
 exit 0, because the file is then complete. `--duration` stops by itself (for scripts). It
@@ -37,11 +39,16 @@ def record(
         previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
     opened = open_client(connect, config_file)
     try:
-        recorder = ZenohRecorder(opened.session, out, keyexpr)
+        recorder = ZenohRecorder(
+            opened.session,
+            out,
+            keyexpr,
+            on_run=lambda run_id, path: say(f"run {run_id}: recording into {path}"),
+        )
 
         def ended(run_id: str) -> None:
-            mine = run_id == recorder.run_id
-            say(f"run {run_id} ended" + (f" ({recorder.frames} frames recorded)" if mine else ""))
+            bag = recorder.bags.get(run_id)
+            say(f"run {run_id} ended" + (f" ({bag.frames} frames recorded)" if bag else ""))
 
         watch = zenoh_wire.watch_runs(
             opened.session, lambda run_id: say(f"run {run_id} started"), ended
@@ -62,12 +69,14 @@ def record(
         opened.close()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
-    extra = ""
-    if recorder.other_runs:
-        extra += f", {recorder.other_runs} frames of other runs skipped"
-    if recorder.errors:
-        extra += f", {len(recorder.errors)} frames refused ({recorder.errors[0]})"
-    if recorder.attachments:
-        extra += f", with {', '.join(recorder.attachments)}"
-    say(f"recorded {recorder.frames} frames of run {recorder.run_id or '-'} into {out}{extra}")
+    errors = recorder.errors
+    refused = f", {len(errors)} frames refused ({errors[0]})" if errors else ""
+    if not recorder.bags:
+        say(f"recorded no frames (no run seen) into {out}{refused}")
+    for run_id, bag in recorder.bags.items():
+        names = recorder.attachments_of(run_id)
+        extra = f", with {', '.join(names)}" if names else ""
+        say(f"recorded {bag.frames} frames of run {run_id} into {bag.path}{extra}")
+    if refused and recorder.bags:
+        say(refused[2:])
     return recorder

@@ -131,28 +131,41 @@ def test_real_run_streamed_and_recorded_equals_its_own_mcap(router, tmp_path):
         assert frames_equal(want[topic], have[topic]) is None, topic
 
 
-def test_recorder_keeps_one_run_and_skips_foreign_samples(router, tmp_path):
+def test_recorder_writes_every_run_to_a_file_of_its_own_and_skips_foreign_samples(router, tmp_path):
+    """One run: the file is --out itself. A second run: each run in `<stem>-<run_id>.mcap`
+    (the first file renamed while open), every frame of each in its own file, said at once."""
     pub = open_client(router.endpoint)
     rec = open_client(router.endpoint)
+    said: list[tuple[str, Path]] = []
     try:
-        recorder = ZenohRecorder(rec.session, tmp_path / "one.mcap")
+        recorder = ZenohRecorder(
+            rec.session, tmp_path / "one.mcap", on_run=lambda r, p: said.append((r, p))
+        )
         assert wait_routed(pub.session, "cosim/run-a/probe")
         a, b = ZenohSink(pub.session, "run-a"), ZenohSink(pub.session, "run-b")
         a.write(synthetic.state(0))
         assert wait_until(lambda: recorder.frames == 1)
+        assert recorder.paths == {"run-a": tmp_path / "one.mcap"}
         b.write(synthetic.state(1))
         pub.session.put("cosim/run-a/cosim/obs", b"{}")  # no frame attachment
         a.write(synthetic.state(2))
-        assert wait_until(lambda: recorder.frames == 2 and recorder.skipped == 1)
-        assert wait_until(lambda: recorder.other_runs == 1)
+        assert wait_until(lambda: recorder.frames == 3 and recorder.skipped == 1)
         a.close()
         b.close()
         recorder.close()
     finally:
         pub.close()
         rec.close()
-    got = list(read_frames(tmp_path / "one.mcap"))
-    assert [f.log_time_ns for f in got] == [0, 2 * synthetic.STEP_NS]
+    files = {"run-a": tmp_path / "one-run-a.mcap", "run-b": tmp_path / "one-run-b.mcap"}
+    assert recorder.paths == files and not (tmp_path / "one.mcap").exists()
+    assert said == [
+        ("run-a", tmp_path / "one.mcap"),
+        ("run-a", files["run-a"]),
+        ("run-b", files["run-b"]),
+    ]
+    got = {r: [f.log_time_ns for f in read_frames(p)] for r, p in files.items()}
+    assert got == {"run-a": [0, 2 * synthetic.STEP_NS], "run-b": [synthetic.STEP_NS]}
+    assert read_metadata(files["run-b"])["run_id"] == "run-b"
 
 
 def test_slow_subscriber_blocks_but_memory_stays_bounded(router):
