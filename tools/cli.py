@@ -248,19 +248,23 @@ def _render(table: KindTable) -> Table:
 
 
 def _summary(outcome) -> None:
-    """The kind's tables, the timing line and the run folder."""
-    for table in outcome.kind.summary(outcome.result):
+    """The kind's tables, the timing line, the run folder and the verdict."""
+    _print_summary(outcome.kind, outcome.result, f"run folder: {outcome.run_dir}")
+
+
+def _print_summary(kind, result: dict, where: str) -> None:
+    for table in kind.summary(result):
         out.print(_render(table))
-    t = outcome.result.get("timing", {})
-    warm = any(s.get("stage") == "warm" for s in outcome.result.get("solutions", []))
+    t = result.get("timing", {})
+    warm = any(s.get("stage") == "warm" for s in result.get("solutions", []))
     out.print(
         f"{'warm start' if warm else 'GA'} {t.get('ga_s', 0):.2f} s "
         f"({int(t.get('ga_evals', 0))} evaluations), refine "
-        f"{t.get('refine_s', 0):.2f} s, {outcome.kind.simulate_label} {t.get('verify_s', 0):.2f} s",
+        f"{t.get('refine_s', 0):.2f} s, {kind.simulate_label} {t.get('verify_s', 0):.2f} s",
         highlight=False,
     )
-    out.print(f"run folder: {outcome.run_dir}", highlight=False)
-    _print_verdict(outcome.result)
+    out.print(where, highlight=False)
+    _print_verdict(result)
 
 
 def _print_verdict(result: dict) -> None:
@@ -822,9 +826,10 @@ def _progress_text(progress: dict[str, list[int]]) -> str:
     return ", ".join(f"{stage} {done}/{total}" for stage, (done, total) in progress.items())
 
 
-def _follow(session, run_id: str, poll_s: float = 0.5) -> int:
+def _follow(session, run_id: str, poll_s: float = 0.5, config=None) -> int:
     """Print a served run's progress until it ends; its exit code (0 ok, 1 failed, 130
-    cancelled). Ctrl-C stops following, not the run."""
+    cancelled). Ctrl-C stops following, not the run. With the run's `config`, a run that
+    ended with a result.json gets the summary and verdict `cosim run` prints."""
     from bridge.zenoh_ctl import FINAL_STATES, run_status
 
     shown: dict[str, list[int]] = {}
@@ -847,7 +852,13 @@ def _follow(session, run_id: str, poll_s: float = 0.5) -> int:
         err.print(f"stopped following; the run goes on (cosim cancel {run_id} stops it)")
         return EXIT_INTERRUPTED
     if state == "ok":
-        out.print(f"run {run_id} ok: run folder {status['run_dir']} on the server", highlight=False)
+        where = f"run {run_id} ok: run folder {status['run_dir']} on the server"
+        if config is not None and status.get("result"):  # the summary, the verdict last
+            from sim.core import registry
+
+            _print_summary(registry.kind_class(config.kind)(config), status["result"], where)
+        else:
+            out.print(where, highlight=False)
         return 0
     if state == "cancelled":
         err.print(f"run {run_id} cancelled", highlight=False, markup=False)
@@ -881,7 +892,7 @@ def submit(
             run_id = submit_run(session, text)
         out.print(run_id, highlight=False)
         if wait:
-            raise typer.Exit(_follow(session, run_id))
+            raise typer.Exit(_follow(session, run_id, config=config))
 
 
 @app.command()

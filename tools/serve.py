@@ -243,8 +243,14 @@ class Server:
         return record
 
     def _status(self, query: zenoh.Query) -> Any:
+        """The run's status; a finished run's also holds its result.json as `result`, so a
+        client prints the summary `cosim run` would (`cosim submit --wait`)."""
         with self._lock:
-            return self._record(query).status()
+            status = self._record(query).status()
+        if status["state"] in FINAL_STATES:
+            with contextlib.suppress(OSError, ValueError):
+                status["result"] = json.loads((Path(status["run_dir"]) / "result.json").read_text())
+        return status
 
     def _runs(self, query: zenoh.Query) -> Any:
         with self._lock:
