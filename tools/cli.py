@@ -23,10 +23,21 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 from rich.table import Table
+from typer.core import TyperOption
 
 from sim.core.kind import Cell
 from sim.core.kind import Table as KindTable
 from sim.core.scenario import ScenarioError, load_scenario
+
+
+def _flag_type(self, ctx) -> str | None:
+    """An on/off flag takes no value, so its help row shows no type (typer's rich help
+    prints `<bool>` beside every flag, --help included)."""
+    return None if self.is_flag else _option_type(self, ctx)
+
+
+_option_type = TyperOption.display_type_rich
+TyperOption.display_type_rich = _flag_type  # type: ignore[method-assign]
 
 app = typer.Typer(
     name="cosim",
@@ -895,6 +906,21 @@ def submit(
             raise typer.Exit(_follow(session, run_id, config=config))
 
 
+def _status_table(run_id: str, st: dict) -> Table:
+    """One run's status as a two-column table; long values (the run folder's path) wrap
+    onto further lines rather than being cut at the terminal's width."""
+    table = Table(title=f"run {escape(run_id)}", show_header=False)
+    table.add_column(no_wrap=True)
+    table.add_column(overflow="fold")
+    for key in ("state", "run_dir", "progress", "error", "exitcode", "pid"):
+        value = st.get(key)
+        if key == "progress":
+            value = _progress_text(value or {})
+        if value not in (None, ""):
+            table.add_row(key, escape(str(value)))
+    return table
+
+
 @app.command()
 def status(
     run_id: Annotated[str | None, typer.Argument(help="a run id (default: every run)")] = None,
@@ -906,15 +932,7 @@ def status(
 
     with _client(connect, zenoh_config) as session, _control():
         if run_id is not None:
-            st = run_status(session, run_id)
-            table = Table(title=f"run {escape(run_id)}", show_header=False)
-            for key in ("state", "run_dir", "progress", "error", "exitcode", "pid"):
-                value = st.get(key)
-                if key == "progress":
-                    value = _progress_text(value or {})
-                if value not in (None, ""):
-                    table.add_row(key, escape(str(value)))
-            out.print(table)
+            out.print(_status_table(run_id, run_status(session, run_id)))
             return
         runs = list_runs(session)
     if not runs:
