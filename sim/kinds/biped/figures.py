@@ -6,6 +6,7 @@ result.json can be drawn without the optimiser.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Any
 
@@ -108,7 +109,8 @@ def gait_figure(path: str | Path, data: dict[str, Any]) -> Path:
     ax_z.set_aspect("equal")
     ax_z.set_xlabel("x (m), stance foot frame")
     ax_z.set_ylabel("y (m)")
-    ax_z.set_title(f"ZMP (least margin {1e3 * data['margin']:.1f} mm, dense samples)", fontsize=9)
+    margin = data.get("margin_text") or f"{1e3 * data['margin']:.1f} mm, dense samples"
+    ax_z.set_title("\n".join(textwrap.wrap(f"ZMP: least margin {margin}", 56)), fontsize=9)
     ax_z.legend(fontsize=7, loc="upper left")
     ax_z.grid(alpha=0.3)
     dense = data.get("work_dense")

@@ -254,9 +254,20 @@ class BipedKind(Kind):
             model.save(run_dir / "gait_model.skops")
         best = self._best(solutions)
         if best is not None:
-            gait_figure(
-                run_dir / "gait.png", gait_data(self.problem, np.asarray(best["P_vector"], float))
-            )
+            data = gait_data(self.problem, np.asarray(best["P_vector"], float))
+            data["margin_text"] = self._margin_text(best)  # the summary's words and numbers
+            gait_figure(run_dir / "gait.png", data)
+
+    def _margin_text(self, sol: dict[str, Any]) -> str:
+        """The least ZMP margin at the GA's samples and at the dense ones (IPOPT's), each
+        named with its sample count: the two numbers differ, so neither is shown bare."""
+        n = sum(self.problem.setup.samples)
+        text = f"{1e3 * sol['zmp_margin']:.1f} mm at the GA's {n} samples"
+        dense = sol.get("zmp_margin_dense")
+        if dense is not None:
+            m = n * self.config.gait.dense_factor
+            text += f", {1e3 * dense:.1f} mm at {m} dense samples"
+        return text
 
     @staticmethod
     def _best(solutions: list[dict[str, Any]]) -> dict[str, Any] | None:
@@ -279,7 +290,7 @@ class BipedKind(Kind):
                 if best["feasible"]
                 else Cell("NO: " + "; ".join(best.get("violated", [])) or "NO", True),
             ],
-            ["ZMP margin", f"{1e3 * best['zmp_margin']:.1f} mm"],
+            ["ZMP margin", self._margin_text(best)],
             ["P", ", ".join(f"{v:.3g}" for v in best["P_vector"])],
         ]
         walked = next(
