@@ -16,6 +16,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 from typing import IO, BinaryIO
 
 
@@ -46,6 +47,27 @@ def lower_priority(nice: int = 10) -> None:
         os.nice(nice)
     with contextlib.suppress(OSError), open("/proc/self/autogroup", "w") as group:
         group.write(str(nice))
+
+
+def restore_priority(tries: int = 20) -> bool:
+    """Back to the run's share of the CPUs once the run only waits for this helper (its
+    input ended): the group's nice value back to 0, which needs no privilege (only a
+    negative one does; the kernel refuses a change within 0.1 s of the last with EAGAIN,
+    so it is tried again). The process's own nice value cannot be lowered without the
+    right to, but alone in its group it does not count. Measured by `tools.bench.record`
+    on a shared 2-core machine (load about 2): the writer handed grasp_form_rectangle's
+    1921 frames took 5.9 s lowered throughout, 1.5 s restored (median of 5).
+    True when the group's value was set (False without autogroup scheduling)."""
+    for _ in range(tries):
+        try:
+            with open("/proc/self/autogroup", "w") as group:
+                group.write("0")
+            return True
+        except BlockingIOError:  # EAGAIN: changed less than 0.1 s ago
+            time.sleep(0.11)
+        except OSError:
+            return False
+    return False
 
 
 def last_words(stderr: BinaryIO, code: int) -> str:

@@ -20,7 +20,7 @@ import traceback
 from pathlib import Path
 from typing import BinaryIO
 
-from bridge.background import last_words, lower_priority, start
+from bridge.background import last_words, lower_priority, restore_priority, start
 from bridge.sink import ClosesOnExit
 from sim.core.frames import Frame
 
@@ -108,7 +108,9 @@ def _read_all(source: BinaryIO, batches: queue.SimpleQueue, hurry: threading.Eve
             batches.put(batch)
         hurry.set()
     except EOFError:
-        pass  # the run closed the pipe, or died: finish the file either way
+        # the run closed the pipe (it now waits for this file: the "record" stage), or died:
+        # finish the file either way, no longer yielding the CPU to a run that only waits
+        restore_priority()
     finally:
         batches.put(None)
 
