@@ -228,6 +228,8 @@ class _StageBars:
         new = stage not in self._tasks
         if new:
             self._tasks[stage] = self.bar.add_task(stage, total=total)
+        elif done == 0 and self.bar.tasks[self._tasks[stage]].finished:
+            self.bar.reset(self._tasks[stage], total=total)  # the stage again: timed afresh
         self.bar.update(self._tasks[stage], completed=done, total=total)
         if new:
             self.bar.refresh()  # a stage shows when it starts, not at the next redraw

@@ -79,3 +79,18 @@ def test_a_run_shows_ipopt_moving_inside_its_refine_stage(tmp_path):
     stages = [s[0] for s in seen]
     first, last = stages.index("refine"), len(stages) - 1 - stages[::-1].index("refine")
     assert "ipopt" in stages[first:last]  # between "refine 0/1" and "refine 1/1"
+
+
+def test_progress_bars_time_a_stage_that_comes_again_afresh():
+    now = [0.0]
+    bars = cli._StageBars()
+    bars.bar.get_time = lambda: now[0]
+    bars("ipopt", 0, 5)
+    now[0] = 10.0
+    bars("ipopt", 5, 5)
+    now[0] = 100.0
+    bars("ipopt", 0, 5)  # the next solution
+    now[0] = 101.0
+    bars("ipopt", 3, 3)
+    (task,) = bars.bar.tasks
+    assert task.finished and task.elapsed == 1.0
