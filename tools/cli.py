@@ -188,6 +188,8 @@ class _StageLines:
         first = stage not in self._started
         started = self._started.setdefault(stage, now)
         finished = done >= total
+        if finished and stage in self._finished:  # said already (IPOPT's last iteration,
+            return  # then where it stopped)
         if not (first or finished or now - self._last.get(stage, now) >= self.EVERY_S):
             return
         self._last[stage] = now

@@ -47,11 +47,12 @@ def test_the_walk_reports_each_steps_nlp_as_it_is_built():
 def test_plain_progress_times_a_stage_that_comes_again_afresh(monkeypatch):
     lines: list[str] = []
     monkeypatch.setattr(cli.err, "print", lambda text, **kw: lines.append(text))
-    clock = iter([0.0, 10.0, 100.0, 101.0])
+    clock = iter([0.0, 10.0, 10.0, 100.0, 101.0])
     monkeypatch.setattr(cli.time, "monotonic", lambda: next(clock))
     stages = cli._StageLines()
     stages("ipopt", 0, 5)
     stages("ipopt", 5, 5)  # 10 s
+    stages("ipopt", 5, 5)  # where IPOPT stopped, after its last iteration: said once
     stages("ipopt", 0, 5)  # the next solution, at 100 s
     stages("ipopt", 3, 3)  # 1 s later
     assert lines == [
