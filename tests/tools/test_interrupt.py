@@ -94,7 +94,9 @@ def _interrupt(scenario: str, sets: list[str], stage: str, delay: float, out: Pa
     os.close(master)
     text = "".join(buf)
     partial = out.with_name(out.name + ".partial")
-    late = proc.returncode == 0 and out.is_dir()
+    # the run had completed (its folder final) when the signal came: exit 0, or 130 when it
+    # came while the summary printed (the record stage can now end within milliseconds)
+    late = proc.returncode in (0, 130) and out.is_dir()
     status = None
     if late:
         return Outcome(stage, delay, proc.returncode, "ok", [], True)
