@@ -23,10 +23,21 @@ from rich.progress import (
     TimeRemainingColumn,
 )
 from rich.table import Table
+from typer.core import TyperOption
 
 from sim.core.kind import Cell
 from sim.core.kind import Table as KindTable
 from sim.core.scenario import ScenarioError, load_scenario
+
+
+def _flag_type(self, ctx) -> str | None:
+    """An on/off flag takes no value, so its help row shows no type (typer's rich help
+    prints `<bool>` beside every flag, --help included)."""
+    return None if self.is_flag else _option_type(self, ctx)
+
+
+_option_type = TyperOption.display_type_rich
+TyperOption.display_type_rich = _flag_type  # type: ignore[method-assign]
 
 app = typer.Typer(
     name="cosim",
@@ -161,6 +172,7 @@ class _StageLines:
     def __init__(self) -> None:
         self._started: dict[str, float] = {}
         self._last: dict[str, float] = {}
+        self._finished: set[str] = set()
 
     def __enter__(self) -> _StageLines:
         return self
@@ -170,15 +182,21 @@ class _StageLines:
 
     def __call__(self, stage: str, done: int, total: int) -> None:
         now = time.monotonic()
+        if done == 0 and stage in self._finished:  # the stage again (IPOPT for the next
+            self._finished.discard(stage)  # solution): timed afresh
+            self._started.pop(stage, None)
         first = stage not in self._started
         started = self._started.setdefault(stage, now)
         finished = done >= total
+        if finished and stage in self._finished:  # said already (IPOPT's last iteration,
+            return  # then where it stopped)
         if not (first or finished or now - self._last.get(stage, now) >= self.EVERY_S):
             return
         self._last[stage] = now
         elapsed = now - started
         text = f"{stage} {done}/{total}"
         if finished:
+            self._finished.add(stage)
             text += f" done in {elapsed:.1f} s"
         elif done:
             text += f" ({elapsed:.0f} s, about {elapsed * (total - done) / done:.0f} s left)"
@@ -212,6 +230,8 @@ class _StageBars:
         new = stage not in self._tasks
         if new:
             self._tasks[stage] = self.bar.add_task(stage, total=total)
+        elif done == 0 and self.bar.tasks[self._tasks[stage]].finished:
+            self.bar.reset(self._tasks[stage], total=total)  # the stage again: timed afresh
         self.bar.update(self._tasks[stage], completed=done, total=total)
         if new:
             self.bar.refresh()  # a stage shows when it starts, not at the next redraw
@@ -243,19 +263,23 @@ def _render(table: KindTable) -> Table:
 
 
 def _summary(outcome) -> None:
-    """The kind's tables, the timing line and the run folder."""
-    for table in outcome.kind.summary(outcome.result):
+    """The kind's tables, the timing line, the run folder and the verdict."""
+    _print_summary(outcome.kind, outcome.result, f"run folder: {outcome.run_dir}")
+
+
+def _print_summary(kind, result: dict, where: str) -> None:
+    for table in kind.summary(result):
         out.print(_render(table))
-    t = outcome.result.get("timing", {})
-    warm = any(s.get("stage") == "warm" for s in outcome.result.get("solutions", []))
+    t = result.get("timing", {})
+    warm = any(s.get("stage") == "warm" for s in result.get("solutions", []))
     out.print(
         f"{'warm start' if warm else 'GA'} {t.get('ga_s', 0):.2f} s "
         f"({int(t.get('ga_evals', 0))} evaluations), refine "
-        f"{t.get('refine_s', 0):.2f} s, {outcome.kind.simulate_label} {t.get('verify_s', 0):.2f} s",
+        f"{t.get('refine_s', 0):.2f} s, {kind.simulate_label} {t.get('verify_s', 0):.2f} s",
         highlight=False,
     )
-    out.print(f"run folder: {outcome.run_dir}", highlight=False)
-    _print_verdict(outcome.result)
+    out.print(where, highlight=False)
+    _print_verdict(result)
 
 
 def _print_verdict(result: dict) -> None:
@@ -536,6 +560,7 @@ def sweep(
             mcap=mcap,
             rerun=rerun,
             plots=plots,
+            option="--grid" if random is None else "--range",
         )
     except ScenarioError as exc:
         raise _scenario_error(exc) from None
@@ -561,22 +586,30 @@ def sweep(
         def publish(row) -> None:
             sink.write(Frame(sw.ZENOH_TOPIC, "cosim.SweepPoint", int(row["point"]), row))
 
+    if plan.done:
+        err.print(_skipped_text(plan), highlight=False, markup=False)
     bar = _progress_display()
     failed = [0]
+    todo = len(plan.todo)
+    ran = [0]
 
     def on_row(row, done, total) -> None:
+        if row.get("skipped"):  # done before: named above, not counted as run now
+            return
         if row.get("status") != "ok":
             failed[0] += 1
-            if not row.get("skipped"):
-                err.print(
-                    f"point {row['point']} ({row['folder']}): {row['status']}: {row['error']}",
-                    highlight=False,
-                    markup=False,
-                )
-        bar("sweep", done, total)
+            err.print(
+                f"point {row['point']} ({row['folder']}): {row['status']}: {row['error']}",
+                highlight=False,
+                markup=False,
+            )
+        ran[0] += 1
+        bar("sweep", ran[0], todo)
 
     try:
         with bar:
+            if todo:  # the clock starts with the first point, not when it ends
+                bar("sweep", 0, todo)
             rows = sw.run_sweep(plan, workers=workers, dask=dask, on_row=on_row, publish=publish)
     except KeyboardInterrupt:
         err.print("interrupted: the table holds the points done; run again to resume")
@@ -594,6 +627,15 @@ def sweep(
         f"picture {plan.sweep_dir / 'sweep.png'}",
         highlight=False,
     )
+
+
+def _skipped_text(plan) -> str:
+    """What a resumed sweep skips: the points whose run completed before, by folder."""
+    folders = [Path(plan.jobs[i].run_dir).name for i in sorted(plan.done)]
+    shown = ", ".join(folders[:8]) + (f", … ({len(folders) - 8} more)" if len(folders) > 8 else "")
+    left = len(plan.jobs) - len(folders)
+    then = f"running the other {left}" if left else "nothing left to run"
+    return f"skipping {len(folders)} point(s) done before ({shown}): their rows are kept; {then}"
 
 
 def _mcap_of(path: Path) -> Path:
@@ -799,9 +841,10 @@ def _progress_text(progress: dict[str, list[int]]) -> str:
     return ", ".join(f"{stage} {done}/{total}" for stage, (done, total) in progress.items())
 
 
-def _follow(session, run_id: str, poll_s: float = 0.5) -> int:
+def _follow(session, run_id: str, poll_s: float = 0.5, config=None) -> int:
     """Print a served run's progress until it ends; its exit code (0 ok, 1 failed, 130
-    cancelled). Ctrl-C stops following, not the run."""
+    cancelled). Ctrl-C stops following, not the run. With the run's `config`, a run that
+    ended with a result.json gets the summary and verdict `cosim run` prints."""
     from bridge.zenoh_ctl import FINAL_STATES, run_status
 
     shown: dict[str, list[int]] = {}
@@ -824,7 +867,13 @@ def _follow(session, run_id: str, poll_s: float = 0.5) -> int:
         err.print(f"stopped following; the run goes on (cosim cancel {run_id} stops it)")
         return EXIT_INTERRUPTED
     if state == "ok":
-        out.print(f"run {run_id} ok: run folder {status['run_dir']} on the server", highlight=False)
+        where = f"run {run_id} ok: run folder {status['run_dir']} on the server"
+        if config is not None and status.get("result"):  # the summary, the verdict last
+            from sim.core import registry
+
+            _print_summary(registry.kind_class(config.kind)(config), status["result"], where)
+        else:
+            out.print(where, highlight=False)
         return 0
     if state == "cancelled":
         err.print(f"run {run_id} cancelled", highlight=False, markup=False)
@@ -858,7 +907,22 @@ def submit(
             run_id = submit_run(session, text)
         out.print(run_id, highlight=False)
         if wait:
-            raise typer.Exit(_follow(session, run_id))
+            raise typer.Exit(_follow(session, run_id, config=config))
+
+
+def _status_table(run_id: str, st: dict) -> Table:
+    """One run's status as a two-column table; long values (the run folder's path) wrap
+    onto further lines rather than being cut at the terminal's width."""
+    table = Table(title=f"run {escape(run_id)}", show_header=False)
+    table.add_column(no_wrap=True)
+    table.add_column(overflow="fold")
+    for key in ("state", "run_dir", "progress", "error", "exitcode", "pid"):
+        value = st.get(key)
+        if key == "progress":
+            value = _progress_text(value or {})
+        if value not in (None, ""):
+            table.add_row(key, escape(str(value)))
+    return table
 
 
 @app.command()
@@ -872,15 +936,7 @@ def status(
 
     with _client(connect, zenoh_config) as session, _control():
         if run_id is not None:
-            st = run_status(session, run_id)
-            table = Table(title=f"run {escape(run_id)}", show_header=False)
-            for key in ("state", "run_dir", "progress", "error", "exitcode", "pid"):
-                value = st.get(key)
-                if key == "progress":
-                    value = _progress_text(value or {})
-                if value not in (None, ""):
-                    table.add_row(key, escape(str(value)))
-            out.print(table)
+            out.print(_status_table(run_id, run_status(session, run_id)))
             return
         runs = list_runs(session)
     if not runs:
@@ -920,7 +976,8 @@ def record(
     duration: Annotated[float | None, typer.Option(help="s, then stop", min=0)] = None,
     zenoh_config: ZenohConfigOption = None,
 ) -> None:
-    """Record the frames of one run from Zenoh into an MCAP file until Ctrl-C."""
+    """Record the runs' frames from Zenoh until Ctrl-C, one MCAP file per run: --out while
+    one run is seen; from a second run on, each run's file is <stem>-<run_id>.mcap."""
     from tools.record import record as run_recorder
 
     if out_file.exists():
