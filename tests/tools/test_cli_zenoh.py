@@ -300,4 +300,5 @@ def test_a_sweep_publishes_each_finished_point(server, tmp_path):
     for row, (_, want) in zip(rows, table.iterrows(), strict=True):
         assert row["folder"] == want["folder"]
         if row["status"] == "ok":
-            assert row["best.moment_sum"] == pytest.approx(want["best.moment_sum"])
+            # the table names the objective with its unit; the published row by name (SI)
+            assert row["best.moment_sum"] == pytest.approx(want["best.moment_sum [m]"])

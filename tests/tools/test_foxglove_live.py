@@ -202,10 +202,18 @@ def test_cosim_view_foxglove_bridges_zenoh_to_the_app(tmp_path: Path) -> None:
         client = Client(f"ws://127.0.0.1:{port}")
         # the viewer's Zenoh subscription has reached the router
         assert wait_routed(publisher.session, "cosim/fox-run/grasp/state")
-        frames = [synthetic.state(n) for n in range(400)]
+        # the app subscribes once the viewer has advertised the topic (at its first frame):
+        # publish until a frame arrives, then 400 more, all of which must arrive in order
+        frames = []
+        deadline = time.monotonic() + 120
         with ZenohSink(publisher.session, "fox-run") as sink:
-            for frame in frames:
-                sink.write(frame)
+            while not client.messages["/grasp/state"] and time.monotonic() < deadline:
+                frames.append(synthetic.state(len(frames)))
+                sink.write(frames[-1])
+                time.sleep(0.01)
+            for _ in range(400):
+                frames.append(synthetic.state(len(frames)))
+                sink.write(frames[-1])
                 time.sleep(0.002)
         deadline = time.monotonic() + 60  # generous: a loaded machine
         while time.monotonic() < deadline and len(client.messages["/grasp/state"]) < 300:
