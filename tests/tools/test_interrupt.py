@@ -127,14 +127,20 @@ def _smoke(kind: str) -> list[str]:
     return list(registry.spec(kind).smoke)
 
 
-def _campaign(tmp_path: Path, scenario: str, sets: list[str], plan: list[tuple[str, float]]):
+def _campaign(tmp_path: Path, scenario: str, sets: list[str], plan: list[tuple]):
+    """`plan`: (stage, longest delay[, settings of that run instead of `sets`])."""
     rng = random.Random(8)
     jobs = [
-        (stage, rng.uniform(0.0, longest), tmp_path / f"run{i}-{stage}")
-        for i, (stage, longest) in enumerate(plan)
+        (item[0], rng.uniform(0.0, item[1]), tmp_path / f"run{i}-{item[0]}", *item[2:])
+        for i, item in enumerate(plan)
     ]
+
+    def one(job: tuple) -> Outcome:
+        stage, delay, out, *own = job
+        return _interrupt(scenario, own[0] if own else sets, stage, delay, out)
+
     with ThreadPoolExecutor(AT_ONCE) as pool:
-        outcomes = list(pool.map(lambda j: _interrupt(scenario, sets, j[0], j[1], j[2]), jobs))
+        outcomes = list(pool.map(one, jobs))
     counts: dict[str, str] = {}
     for o in outcomes:
         counts.setdefault(o.stage, "")
@@ -149,13 +155,13 @@ def _campaign(tmp_path: Path, scenario: str, sets: list[str], plan: list[tuple[s
 @pytest.mark.slow
 def test_ctrl_c_interrupts_a_grasp_run_at_any_stage(tmp_path: Path) -> None:
     plan = [
-        ("ga", 0.6),
+        ("ga", 0.6, ["ga.generations=60"]),  # a GA long enough to land in
         ("refine", 0.1),
         ("verify", 0.6),
         ("plots", 0.3),
         ("record", 0.0),
     ]
-    _campaign(tmp_path, "scenarios/grasp_form_rectangle.yaml", ["ga.generations=60"], plan)
+    _campaign(tmp_path, "scenarios/grasp_form_rectangle.yaml", ["ga.generations=8"], plan)
 
 
 @pytest.mark.slow
