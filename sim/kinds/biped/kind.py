@@ -21,6 +21,8 @@ from sim.kinds.biped.gait import PARAM_NAMES
 from sim.kinds.biped.model import JOINTS
 from sim.kinds.biped.problem import BipedProblem
 
+PASSED_RGBA = fg.color(0.3, 0.85, 0.4)
+FAILED_RGBA = fg.color(1.0, 0.25, 0.2)
 GROUND_RGBA = fg.color(0.45, 0.5, 0.45)
 BONE_RGBA = fg.color(0.9, 0.9, 0.95)
 SOLE_RGBA = fg.color(0.3, 0.6, 1.0)
@@ -211,11 +213,13 @@ class BipedKind(Kind):
         text = f"solution {index}: {verdict}, {s['distance']:.3f} m"
         level = "warning" if s["fell"] else "info"
         frames.append(Frame("/log", "foxglove.Log", ns, fg.log(ns, text, level=level)))
-        why = (
-            [f"the biped fell at {s['fall_time']:.2f} s ({s['steps']} steps)"] if s["fell"] else []
-        )
+        walked = f"after {s.get('steps_walked', 0)} of {s['steps']} steps"
+        why = [f"the biped fell at {s['fall_time']:.2f} s, {walked}"] if s["fell"] else []
         why += we.doubts(s)
         summary = s | {"passed": not why, **({"reason": "; ".join(why)} if why else {})}
+        if res.records:
+            scene = outcome_scene(res.records[-1]["com"], summary, verdict, ns)
+            frames.append(Frame("/scene", "foxglove.SceneUpdate", ns, scene))
         return Simulated(frames=frames, summary=summary, duration=duration)
 
     def describe(self) -> dict[str, Any]:
@@ -337,3 +341,17 @@ class BipedKind(Kind):
         from sim.kinds.biped.reward import BipedReward
 
         return BipedReward(self.config.robot.total_mass, self.config.gait.step_time)
+
+
+def outcome_scene(com: list[float], summary: dict[str, Any], what: str, ns: int) -> dict:
+    """The walk's outcome in the 3D scene, where it ended: a green label, or a red one and a
+    red ball at the centre of mass when the check failed (a fall reads as a fall, not only
+    as a log line)."""
+    passed = bool(summary.get("passed"))
+    reason = str(summary.get("reason", ""))
+    label = f"{what}: passed" if passed else f"FAILED: {reason[:70]}"
+    rgba = PASSED_RGBA if passed else FAILED_RGBA
+    above = (com[0], com[1], com[2] + 0.5)
+    balls = [] if passed else [fg.sphere(com, 0.06, rgba=FAILED_RGBA)]
+    texts = [fg.text(above, label, rgba=rgba, font_size=16.0)]
+    return fg.scene_update([fg.entity("outcome", ns, texts=texts, spheres=balls)])

@@ -20,7 +20,7 @@ from sim.core.frames import Frame, seconds_to_ns
 from sim.core.heightmap import height_colours, mesh
 from sim.core.kind import Cell, Kind, Simulated, Table, Views
 from sim.kinds.biped import energy as we
-from sim.kinds.biped.kind import BipedKind, walk_views
+from sim.kinds.biped.kind import BipedKind, outcome_scene, walk_views
 from sim.kinds.biped.walk import footsteps as fs
 from sim.kinds.biped.walk import terrain as walk_terrain
 from sim.kinds.biped.walk.config import BipedWalkConfig
@@ -246,7 +246,11 @@ class WalkKind(Kind):
             )
         )
         tol = c.footsteps.goal_tol
-        return Simulated(frames=frames, summary=s | _walk_verdict(s, tol), duration=duration)
+        summary = s | _walk_verdict(s, tol)
+        if res.records:
+            scene = outcome_scene(res.records[-1]["com"], summary, verdict, ns)
+            frames.append(Frame("/scene", "foxglove.SceneUpdate", ns, scene))
+        return Simulated(frames=frames, summary=summary, duration=duration)
 
     def describe(self) -> dict[str, Any]:
         seg = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
@@ -320,7 +324,8 @@ def _walk_verdict(s: dict[str, Any], tol: float) -> dict[str, Any]:
     tolerance (`footsteps.goal_tol`); otherwise `reason` says which, in numbers."""
     why = []
     if s["fell"]:
-        why.append(f"the biped fell at {s['fall_time']:.2f} s")
+        walked = f"after {s.get('steps_walked', 0)} of {s['steps']} steps"
+        why.append(f"the biped fell at {s['fall_time']:.2f} s, {walked}")
     if s["final_distance_to_goal"] > tol:
         away = s["final_distance_to_goal"]
         why.append(f"it ended {away:.2f} m from the goal (tolerance {tol:g} m)")
