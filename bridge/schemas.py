@@ -3,7 +3,12 @@
 The `foxglove.*` files in `schemas/` are copied verbatim from Foxglove's published JSON Schemas
 (github.com/foxglove/foxglove-sdk, `schemas/jsonschema/`, commit ca8a1ced73b2, MIT licence).
 They mark every field required: a message Foxglove renders must be complete (see
-`sim.core.foxglove` for builders that fill every field). A `cosim.<Name>` schema without a file
+`sim.core.foxglove` for builders that fill every field).
+
+The generic `cosim.*` schemas (solutions, generations, views) are files here too; a kind's own
+state schema is package data of the kind's package (`<package>/schemas/cosim.<Name>.json`, the
+package `sim.core.registry.package` names), so a kind brings its schema without the bridge
+knowing it. A `cosim.<Name>` schema without a file anywhere (a plug-in kind that ships none)
 is a permissive object schema titled with its name.
 """
 
@@ -24,9 +29,39 @@ FOXGLOVE_SCHEMAS = (
 )
 
 
+@cache
+def _kind_packages() -> tuple[str, ...]:
+    """The packages of every registered kind, each once, in the registry's order."""
+    from sim.core import registry
+
+    found: list[str] = []
+    for kind in registry.names():
+        try:
+            package = registry.package(kind)
+        except Exception:  # a broken plug-in is reported where it is used, not here
+            continue
+        if package not in found:
+            found.append(package)
+    return tuple(found)
+
+
+@cache
 def _file_text(name: str) -> str | None:
     path = resources.files("bridge") / "schemas" / f"{name}.json"
-    return path.read_text(encoding="utf-8") if path.is_file() else None
+    if path.is_file():
+        return path.read_text(encoding="utf-8")
+    if not name.startswith("cosim."):
+        return None
+    for package in _kind_packages():
+        path = resources.files(package) / "schemas" / f"{name}.json"
+        if path.is_file():
+            return path.read_text(encoding="utf-8")
+    return None
+
+
+def is_placeholder(name: str) -> bool:
+    """True when `name` has no schema file: a permissive object schema stands in for it."""
+    return _file_text(name) is None
 
 
 @cache

@@ -90,6 +90,16 @@ def spec(name: str) -> KindSpec:
     return found
 
 
+def package(name: str) -> str:
+    """The package that declares a kind (the module of its KindSpec reference, or that
+    module's package): where the kind's package data lives, e.g. its state schemas in
+    `schemas/<name>.json`."""
+    module = BUILTIN[name] if name in BUILTIN else _plugins()[name].value
+    module = module.partition(":")[0].strip()
+    found = importlib.import_module(module)
+    return module if hasattr(found, "__path__") else (module.rpartition(".")[0] or module)
+
+
 def config_class(name: str) -> Any:
     """The pydantic model of a kind."""
     return load(spec(name).config)
