@@ -386,12 +386,12 @@ def _frame_ok(frame: Any, where: str) -> None:
     error = _json_error(frame.data, f"{frame.topic} at {frame.log_time_ns} ns: data")
     if error:
         raise _Failed(f"{where}: {error}")
-    if frame.schema.startswith("foxglove."):
-        errors = schemas.errors(frame.schema, frame.data)
-        if errors:
-            raise _Failed(
-                f"{where}: {frame.schema} on {frame.topic} breaks Foxglove's schema: {errors[0]}"
-            )
+    # every frame against its schema: Foxglove's, cosim's, or the kind's own file (a kind
+    # that ships none gets the permissive object schema, which any JSON object fits)
+    errors = schemas.errors(frame.schema, frame.data)
+    if errors:
+        whose = "Foxglove's schema" if frame.schema.startswith("foxglove.") else "its schema"
+        raise _Failed(f"{where}: {frame.schema} on {frame.topic} breaks {whose}: {errors[0]}")
 
 
 class _Watched:
