@@ -8,7 +8,10 @@ Queryables (server in `tools/serve.py`), all replies JSON:
 - `cosim/ctl/status/<run_id>`: `{"run_id", "state", "run_dir", "error", "exitcode", ...}` with
   state one of queued, running, cancelling, ok, failed, cancelled;
 - `cosim/ctl/cancel/<run_id>`: the status after the cancel request;
-- `cosim/ctl/runs`: the status of every run the server remembers, oldest first.
+- `cosim/ctl/runs`: the status of every run the server remembers, oldest first, each without
+  `pid` and with `run_dir` relative to the server's runs folder.
+
+Replies and error replies are labelled `application/json` (Zenoh's Encoding).
 
 Errors come back as Zenoh error replies `{"error": message, "issues": [lines]}`, raised here as
 `ControlError`.
@@ -28,6 +31,7 @@ SCENARIOS = f"{zenoh_wire.CTL}/scenarios"
 RUN = f"{zenoh_wire.CTL}/run"
 STATUS = f"{zenoh_wire.CTL}/status"
 CANCEL = f"{zenoh_wire.CTL}/cancel"
+JSON = zenoh.Encoding.APPLICATION_JSON
 RUNS = f"{zenoh_wire.CTL}/runs"
 FINAL_STATES = frozenset({"ok", "failed", "cancelled"})
 

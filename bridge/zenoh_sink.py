@@ -111,6 +111,7 @@ class ZenohSink(ClosesOnExit):
                 self.session.put(
                     zenoh_wire.facts_key(self.run_id, name),
                     data,
+                    encoding=zenoh_wire.fact_encoding(name),
                     congestion_control=zenoh.CongestionControl.BLOCK,
                 )
             if self._facts_queryable is None:
@@ -127,7 +128,7 @@ class ZenohSink(ClosesOnExit):
             for name, data in self._facts.items():
                 key = zenoh_wire.facts_key(self.run_id, name)
                 if zenoh.KeyExpr(key).intersects(query.key_expr):
-                    query.reply(key, data)
+                    query.reply(key, data, encoding=zenoh_wire.fact_encoding(name))
 
     def close(self) -> None:
         """Undeclare publishers and the liveliness token (and close an owned session)."""

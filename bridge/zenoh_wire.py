@@ -1,6 +1,8 @@
 """How a Frame travels over Zenoh, defined once for the sink, the recorder and the live viewer.
 
-- Key: `cosim/<run_id>/<topic without its leading slash>` (DESIGN.md), e.g.
+The README's Zenoh section documents this for other programs.
+
+- Key: `cosim/<run_id>/<topic without its leading slash>`, e.g.
   `cosim/grasp_form_rectangle-20261212-190000-s1/grasp/state`.
 - Payload: `codec.encode(frame)`, byte for byte what the MCAP message holds.
 - Encoding: `application/json;<schema>` so generic Zenoh tools see JSON and the schema name.
@@ -17,7 +19,12 @@ Run facts: when a run starts, its sink puts what the run's own MCAP holds beside
 `cosim/@run/<run_id>/<name>`: `scenario.yaml` (the resolved scenario), `object.json` (the
 kind's facts) and `metadata.json` (the MCAP's `cosim` metadata record, as a JSON object), and
 answers queries on `cosim/@run/<run_id>/**` while it streams, for recorders that join late.
-So a bag recorded over Zenoh carries the scenario and can be verified by re-running it.
+So a bag recorded over Zenoh carries the scenario and can be verified by re-running it. Each
+fact is labelled with its encoding (`fact_encoding`: `application/yaml`, `application/json`).
+
+A chunk starting with `@` is matched only by itself (Zenoh's rule for verbatim chunks):
+`cosim/**` does not match `cosim/@run/...` or `cosim/@live/...`; subscribe to those keys
+explicitly.
 """
 
 from __future__ import annotations
@@ -109,6 +116,15 @@ def split_key(key: str) -> tuple[str, str] | None:
 
 def encoding_for(schema: str) -> zenoh.Encoding:
     return zenoh.Encoding.APPLICATION_JSON.with_schema(schema)
+
+
+def fact_encoding(name: str) -> zenoh.Encoding:
+    """The encoding of a run fact, from its file name (`scenario.yaml`, `object.json`)."""
+    if name.endswith((".yaml", ".yml")):
+        return zenoh.Encoding.APPLICATION_YAML
+    if name.endswith(".json"):
+        return zenoh.Encoding.APPLICATION_JSON
+    return zenoh.Encoding.APPLICATION_OCTET_STREAM
 
 
 def attachment_for(frame: Frame) -> bytes:

@@ -78,6 +78,19 @@ class RunRecord:
             "finished": self.finished,
         }
 
+    def listed(self, runs_dir: Path) -> dict[str, Any]:
+        """The status as `cosim/ctl/runs` lists it for anyone who asks: the run folder
+        relative to the server's runs folder and no worker PID (nothing of the server's
+        file system or processes)."""
+        status = self.status()
+        del status["pid"]
+        folder = Path(status["run_dir"])
+        try:
+            status["run_dir"] = folder.relative_to(runs_dir).as_posix()
+        except ValueError:
+            status["run_dir"] = folder.name
+        return status
+
 
 def _worker(
     text: str,
@@ -202,11 +215,14 @@ class Server:
         def answer(query: zenoh.Query) -> None:
             try:
                 body = handler(query)
-                query.reply(query.key_expr, json.dumps(body).encode())
+                query.reply(query.key_expr, json.dumps(body).encode(), encoding=zenoh_ctl.JSON)
             except RequestError as exc:
-                query.reply_err(zenoh_ctl.error_payload(exc.message, exc.issues))
+                query.reply_err(
+                    zenoh_ctl.error_payload(exc.message, exc.issues), encoding=zenoh_ctl.JSON
+                )
             except Exception as exc:
-                query.reply_err(zenoh_ctl.error_payload(f"server error: {type(exc).__name__}"))
+                error = zenoh_ctl.error_payload(f"server error: {type(exc).__name__}")
+                query.reply_err(error, encoding=zenoh_ctl.JSON)
                 print(f"cosim serve: {query.key_expr}: {exc!r}", file=sys.stderr)
 
         return answer
@@ -255,7 +271,7 @@ class Server:
     def _runs(self, query: zenoh.Query) -> Any:
         with self._lock:
             records = sorted(self.runs.values(), key=lambda r: r.submitted)
-            return [r.status() for r in records]
+            return [r.listed(self.runs_dir) for r in records]
 
     def _cancel(self, query: zenoh.Query) -> Any:
         with self._lock:
