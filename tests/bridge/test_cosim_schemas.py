@@ -158,3 +158,36 @@ def test_sweep_rows_fit_the_sweep_point_schema(tmp_path):
     for row in rows:
         assert schemas.errors("cosim.SweepPoint", row) == [], row
     assert schemas.errors("cosim.SweepPoint", rows[0] | {"time.wall_s": "fast"})
+
+
+def test_a_plug_in_kind_brings_its_schema_as_package_data(tmp_path, monkeypatch):
+    """A plug-in found through its `cosim.kinds` entry point (a dist-info on sys.path, as pip
+    leaves it) ships `schemas/cosim.PlugState.json`: the bridge finds it in its package."""
+    pkg = tmp_path / "plug_kind"
+    (pkg / "schemas").mkdir(parents=True)
+    (pkg / "__init__.py").write_text(
+        "from sim.core.registry import KindSpec\n"
+        "SPEC = KindSpec(name='plug', config='plug_kind:C', kind='plug_kind:K')\n"
+    )
+    plug = {"title": "cosim.PlugState", "type": "object", "required": ["x"]}
+    plug["properties"] = {"x": {"type": "number", "description": "position, m"}}
+    (pkg / "schemas" / "cosim.PlugState.json").write_text(json.dumps(plug))
+    info = tmp_path / "plug_kind-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: plug-kind\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[cosim.kinds]\nplug = plug_kind:SPEC\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    caches = [registry._plugins, schemas._kind_packages, schemas._file_text, schemas.schema]
+    caches += [schemas.schema_bytes, schemas._validator]
+    for cached in caches:
+        cached.cache_clear()
+    try:
+        assert registry.package("plug") == "plug_kind"
+        assert not schemas.is_placeholder("cosim.PlugState")
+        assert schemas.errors("cosim.PlugState", {"x": 1.0}) == []
+        assert schemas.errors("cosim.PlugState", {"x": "one"})
+        assert schemas.is_placeholder("cosim.OtherState")  # none shipped: the fallback
+    finally:
+        monkeypatch.undo()
+        for cached in caches:
+            cached.cache_clear()
