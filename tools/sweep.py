@@ -21,7 +21,11 @@ worker ran it or in what order: the table of a Dask sweep equals the local one's
 timing columns (`TIMING_COLUMNS`). A sweep started again in the same folder skips the points
 whose run folder completed (a `.partial` one is run again), so an interrupted sweep resumes.
 The folder is named after a hash of the scenario and the points, so the same command finds
-the same folder again.
+the same folder again. A point runs in one process at a time (a lock file `pNNNN.lock` next
+to its folder): a sweep run again while the killed one's Dask workers still run its points
+waits for them and keeps their rows. A Dask scheduler lost mid-sweep (its workers stop with
+it) ends the sweep with `SchedulerLost`: the rows so far are in the table, the same command
+run again once the cluster is back runs the rest.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ import time
 from collections.abc import Callable, Generator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
@@ -61,6 +66,11 @@ POOL_START = "spawn"
 
 class SweepError(ValueError):
     """Bad sweep arguments (a grid that does not parse, a folder holding another sweep)."""
+
+
+class SchedulerLost(ConnectionError):
+    """The Dask scheduler went away mid-sweep: Dask cancels every unfinished point (and its
+    workers stop), so the sweep stops; what it says is what to do."""
 
 
 # -- the points --------------------------------------------------------------------------
@@ -170,14 +180,37 @@ def run_point(job: PointJob) -> dict[str, Any]:
     """Run one point into `job.run_dir` and return its row; never raises for a bad point (the
     row carries status and error). A point run before gives its stored row (run again only
     if its folder has none). Safe to call in any process: imports happen here."""
-    from sim.core.scenario import ScenarioError, parse_scenario
-    from tools.runner import RunOptions, run_config
-
     t0, c0 = time.perf_counter(), time.process_time()
     row: dict[str, Any] = {"point": job.index, "folder": Path(job.run_dir).name, **job.params}
     row |= {"status": "ok", "error": None, "feasible": None, "solutions": None}
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     run_dir = Path(job.run_dir)
+    with _point_lock(run_dir):
+        return _run_locked(job, row, run_dir, t0, c0)
+
+
+@contextmanager
+def _point_lock(run_dir: Path) -> Generator[None, None, None]:
+    """Hold `<run_dir>.lock` (flock: released when its process dies, however it dies)."""
+    try:
+        import fcntl
+    except ImportError:  # no flock here: points of one sweep must not run twice at once
+        yield
+        return
+    with open(run_dir.with_name(run_dir.name + ".lock"), "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _run_locked(
+    job: PointJob, row: dict[str, Any], run_dir: Path, t0: float, c0: float
+) -> dict[str, Any]:
+    from sim.core.scenario import ScenarioError, parse_scenario
+    from tools.runner import RunOptions, run_config
+
     if (run_dir / ROW_FILE).is_file():  # run already: Dask runs a point again whose worker
         return json.loads((run_dir / ROW_FILE).read_text())  # died holding its row
     partial = run_dir.with_name(run_dir.name + ".partial")
@@ -393,9 +426,18 @@ def _dask(jobs: list[PointJob], address: str) -> Generator[dict[str, Any], None,
     with Client(address) as client:
         futures = client.map(run_point, jobs, pure=False)
         by_key = {f.key: job for f, job in zip(futures, jobs, strict=True)}
+        ended = 0
         try:
             for fut in dask_completed(futures):
+                if fut.cancelled() and client.status != "running":
+                    left = len(futures) - ended
+                    raise SchedulerLost(
+                        f"lost the Dask scheduler at {address} with {left} point(s) not "
+                        "finished; the finished ones are kept: start the scheduler and "
+                        "workers again, then run the same command to run the rest"
+                    )
                 yield _collect(fut, by_key[fut.key])
+                ended += 1
         finally:
             client.cancel(futures)
 

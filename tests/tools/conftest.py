@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+import os
 
 import pytest
 
@@ -16,4 +17,13 @@ def probe(tmp_path_factory):
         importlib.import_module(module)
     added = site.enable(tmp_path_factory.mktemp("probe-site"))
     yield site.PROBE
+    site.disable(added)
+
+
+@pytest.fixture(scope="module")
+def probe_env(tmp_path_factory):
+    """The probe kind known here and to child processes (the environment to give them)."""
+    target = tmp_path_factory.mktemp("probe-site")
+    added = site.enable(target)
+    yield dict(os.environ, PYTHONPATH=site.pythonpath(target))
     site.disable(added)

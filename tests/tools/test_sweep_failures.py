@@ -29,15 +29,6 @@ PROBE = site.HERE / "probe.yaml"
 TIMEOUT_S = 240.0
 
 
-@pytest.fixture(scope="module")
-def probe_env(tmp_path_factory):
-    """The probe kind known here and to child processes (the environment to give them)."""
-    target = tmp_path_factory.mktemp("probe-site")
-    added = site.enable(target)
-    yield dict(os.environ, PYTHONPATH=site.pythonpath(target))
-    site.disable(added)
-
-
 def _pid(gate: Path) -> int | None:
     """The pid of the process that waits for `gate` (None until it has written it)."""
     try:
