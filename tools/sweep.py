@@ -423,23 +423,61 @@ def _dask(jobs: list[PointJob], address: str) -> Generator[dict[str, Any], None,
     from dask.distributed import Client
     from dask.distributed import as_completed as dask_completed
 
-    with Client(address) as client:
+    with _quiet_reconnect(), Client(address) as client:
         futures = client.map(run_point, jobs, pure=False)
         by_key = {f.key: job for f, job in zip(futures, jobs, strict=True)}
-        ended = 0
+        ended: set[int] = set()
         try:
             for fut in dask_completed(futures):
-                if fut.cancelled() and client.status != "running":
-                    left = len(futures) - ended
+                if _lost(fut):  # every unfinished point is cancelled: keep what finished
+                    for job in jobs:
+                        row_file = Path(job.run_dir) / ROW_FILE
+                        if job.index not in ended and row_file.is_file():
+                            ended.add(job.index)
+                            yield json.loads(row_file.read_text())
                     raise SchedulerLost(
-                        f"lost the Dask scheduler at {address} with {left} point(s) not "
-                        "finished; the finished ones are kept: start the scheduler and "
-                        "workers again, then run the same command to run the rest"
+                        f"lost the Dask scheduler at {address} with {len(jobs) - len(ended)} "
+                        "point(s) not finished; the finished ones are kept: start the "
+                        "scheduler and workers again, then run the same command to run the rest"
                     )
+                ended.add(by_key[fut.key].index)
                 yield _collect(fut, by_key[fut.key])
-                ended += 1
         finally:
             client.cancel(futures)
+
+
+def _lost(fut: Any) -> bool:
+    """Whether Dask cancelled the future because the client lost its scheduler."""
+    from distributed.client import FutureCancelledError
+
+    if not fut.cancelled():
+        return False
+    try:
+        fut.result()  # cancelled: raises at once
+    except FutureCancelledError as exc:
+        return exc.reason == "scheduler-connection-lost"
+    except Exception:
+        return False
+    return False
+
+
+@contextmanager
+def _quiet_reconnect() -> Generator[None, None, None]:
+    """No traceback from the Dask client's failed reconnects to a lost scheduler (logged at
+    ERROR level): the sweep says what happened, and what to do, in one line."""
+    import asyncio
+    import logging
+
+    def keep(record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        return not isinstance(exc, (asyncio.CancelledError, OSError))
+
+    logger = logging.getLogger("distributed.client")
+    logger.addFilter(keep)
+    try:
+        yield
+    finally:
+        logger.removeFilter(keep)
 
 
 def _collect(fut: Any, job: PointJob) -> dict[str, Any]:

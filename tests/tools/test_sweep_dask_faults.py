@@ -187,7 +187,7 @@ def test_a_restarted_scheduler_stops_the_sweep_saying_what_to_do(probe_env, tmp_
     log_file = tmp_path / "first.log"
     with _restartable(tmp_path, probe_env) as (address, scheduler, worker):
         old = scheduler()
-        worker()
+        old_worker = worker()
         _wait_for_workers(address, 1)
         cmd = _command(tmp_path, gates, address)
         with log_file.open("w") as log:
@@ -211,9 +211,10 @@ def test_a_restarted_scheduler_stops_the_sweep_saying_what_to_do(probe_env, tmp_
         table = pd.read_parquet(tmp_path / "s" / "sweep.parquet")
         assert list(table["point"]) == [0] and list(table["status"]) == ["ok"]
         mtime = (tmp_path / "s" / "p0000" / "result.json").stat().st_mtime_ns
+        assert old_worker.wait(TIMEOUT_S) is not None  # it stops with its scheduler
         for g in gates:
             g.touch()
-        worker()  # the old one stopped with its scheduler
+        worker()
         _wait_for_workers(address, 1)
         again = subprocess.run(
             cmd, cwd=ROOT, env=probe_env, capture_output=True, text=True, timeout=TIMEOUT_S
