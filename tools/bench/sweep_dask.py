@@ -5,9 +5,12 @@ of 2 spawned processes, then on a cluster of `dask scheduler` and 2 `dask worker
 
     python -m tools.bench.sweep_dask [--points 30] [--order local,dask]   # one JSON line
 
-Overhead per point = (Dask wall - pool wall) x 2 workers / N: the worker time a point costs
-beyond the pool's; its share = that over the mean of the pool's points' own wall times
-(target <= 5 %). The cluster is up with both workers before the clock starts (as a
+Each way's cost outside the points = its wall x 2 workers / N less the mean of its points'
+own wall times (`time.wall_s`: the run inside `run_point`), per point: scheduling, moving
+the job and the row, process start. Dask's overhead per point = Dask's outside cost less
+the pool's; its share = that over the pool's mean point time (target <= 5 %). Taken this
+way, a point slowed by other load on the machine counts for neither; the plain wall-clock
+difference is printed beside it. The cluster is up with both workers before the clock starts (as a
 user's cluster is); both ways pay their processes' imports at their first point. The
 tables of the two ways are compared less timing.
 """
@@ -81,7 +84,8 @@ def main() -> None:
         sw.without_timing(sw.table(rows["dask"]))
     )
     point_s = {w: float(np.mean([r["time.wall_s"] for r in rows[w]])) for w in rows}
-    overhead = (walls["dask"] - walls["local"]) * WORKERS / n
+    outside = {w: walls[w] * WORKERS / n - point_s[w] for w in rows}
+    overhead = outside["dask"] - outside["local"]
     print(
         json.dumps(
             {
@@ -92,7 +96,11 @@ def main() -> None:
                 "local_2_workers_s": round(walls["local"], 2),
                 "dask_2_workers_s": round(walls["dask"], 2),
                 "point_wall_s_mean": {w: round(v, 3) for w, v in point_s.items()},
+                "outside_points_s_per_point": {w: round(v, 4) for w, v in outside.items()},
                 "dask_overhead_per_point_s": round(overhead, 4),
+                "wall_difference_per_point_s": round(
+                    (walls["dask"] - walls["local"]) * WORKERS / n, 4
+                ),
                 "dask_overhead_share": round(overhead / point_s["local"], 4),
                 "target_share": 0.05,
                 "dask_table_equals_local": same,
