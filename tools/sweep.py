@@ -21,8 +21,8 @@ worker ran it or in what order: the table of a Dask sweep equals the local one's
 timing columns (`TIMING_COLUMNS`). A sweep started again in the same folder skips the points
 whose run folder completed (a `.partial` one is run again), so an interrupted sweep resumes.
 The folder is named after a hash of the scenario and the points, so the same command finds
-the same folder again. A point runs in one process at a time (a lock file `pNNNN.lock` next
-to its folder): a sweep run again while the killed one's Dask workers still run its points
+the same folder again. A point runs in one process at a time (a lock file `.pNNNN.lock`
+next to its folder): a sweep run again while the killed one's Dask workers still run its points
 waits for them and keeps their rows. A Dask scheduler lost mid-sweep (its workers stop with
 it) ends the sweep with `SchedulerLost`: the rows so far are in the table, the same command
 run again once the cluster is back runs the rest.
@@ -191,13 +191,14 @@ def run_point(job: PointJob) -> dict[str, Any]:
 
 @contextmanager
 def _point_lock(run_dir: Path) -> Generator[None, None, None]:
-    """Hold `<run_dir>.lock` (flock: released when its process dies, however it dies)."""
+    """Hold `.<name>.lock` beside the run folder (flock: released when its process dies,
+    however it dies)."""
     try:
         import fcntl
     except ImportError:  # no flock here: points of one sweep must not run twice at once
         yield
         return
-    with open(run_dir.with_name(run_dir.name + ".lock"), "a") as fh:
+    with open(run_dir.with_name(f".{run_dir.name}.lock"), "a") as fh:
         fcntl.flock(fh, fcntl.LOCK_EX)
         try:
             yield

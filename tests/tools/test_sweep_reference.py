@@ -106,7 +106,9 @@ def test_probe_rows_have_the_hand_worked_best_values_and_match_their_result_json
     again = sw.run_sweep(_plan(tmp_path / "again", points[:1]))
     assert again[0]["result_hash"] == rows[0]["result_hash"]
     assert sorted(p.name for p in (tmp_path / "s").iterdir()) == sorted(
-        [f"p{i:04d}" for i in range(9)] + ["sweep.json", "sweep.parquet", "sweep.csv"]
+        [f"p{i:04d}" for i in range(9)]
+        + ["sweep.json", "sweep.parquet", "sweep.csv"]
+        + [f".p{i:04d}.lock" for i in range(9)]  # a point runs in one process at a time
     )
 
 
