@@ -430,19 +430,21 @@ def _dask(jobs: list[PointJob], address: str) -> Generator[dict[str, Any], None,
         ended: set[int] = set()
         try:
             for fut in dask_completed(futures):
-                if _lost(fut):  # every unfinished point is cancelled: keep what finished
-                    for job in jobs:
-                        row_file = Path(job.run_dir) / ROW_FILE
-                        if job.index not in ended and row_file.is_file():
-                            ended.add(job.index)
-                            yield json.loads(row_file.read_text())
-                    raise SchedulerLost(
-                        f"lost the Dask scheduler at {address} with {len(jobs) - len(ended)} "
-                        "point(s) not finished; the finished ones are kept: start the "
-                        "scheduler and workers again, then run the same command to run the rest"
-                    )
-                ended.add(by_key[fut.key].index)
-                yield _collect(fut, by_key[fut.key])
+                job = by_key[fut.key]
+                try:
+                    row = fut.result()
+                except Exception as exc:
+                    if _lost(fut):  # Dask cancelled every unfinished point: keep what finished
+                        yield from _stored_rows(jobs, ended)
+                        raise SchedulerLost(
+                            f"lost the Dask scheduler at {address} with "
+                            f"{len(jobs) - len(ended)} point(s) not finished; the finished "
+                            "ones are kept: start the scheduler and workers again, then run "
+                            "the same command to run the rest"
+                        ) from None
+                    row = _stored_row(job) or _failed_row(job, exc)
+                ended.add(job.index)
+                yield row
         finally:
             client.cancel(futures)
 
@@ -486,8 +488,29 @@ def _collect(fut: Any, job: PointJob) -> dict[str, Any]:
     try:
         return fut.result()
     except Exception as exc:
-        row = {"point": job.index, "folder": Path(job.run_dir).name, **job.params}
-        return row | {"status": "failed", "error": f"worker: {type(exc).__name__}: {exc}"}
+        return _failed_row(job, exc)
+
+
+def _failed_row(job: PointJob, exc: BaseException) -> dict[str, Any]:
+    row = {"point": job.index, "folder": Path(job.run_dir).name, **job.params}
+    return row | {"status": "failed", "error": f"worker: {type(exc).__name__}: {exc}"}
+
+
+def _stored_row(job: PointJob) -> dict[str, Any] | None:
+    """The row a completed point wrote into its folder (None if it has none): a point whose
+    result could not be fetched (its worker or the scheduler gone since) is still done."""
+    try:
+        return json.loads((Path(job.run_dir) / ROW_FILE).read_text())
+    except (OSError, ValueError):  # none, or not readable: the point is not done
+        return None
+
+
+def _stored_rows(jobs: list[PointJob], ended: set[int]) -> Generator[dict[str, Any], None, None]:
+    for job in jobs:
+        row = None if job.index in ended else _stored_row(job)
+        if row is not None:
+            ended.add(job.index)
+            yield row
 
 
 def run_sweep(
