@@ -44,6 +44,7 @@ class Client:
         self.channels: dict[int, dict] = {}
         self.messages: dict[str, list[tuple[int, bytes]]] = defaultdict(list)
         self.subscribed = threading.Event()
+        self.statuses: list[str] = []  # the server's "Unknown channel" answers, for the record
         self.stop = threading.Event()
         self.error: BaseException | None = None
         self.thread = threading.Thread(target=lambda: asyncio.run(self._main()), daemon=True)
@@ -63,6 +64,7 @@ class Client:
         try:
             ws = await self._connect()
             by_sub: dict[int, str] = {}
+            resubscribed = 0
             async with ws:
                 while not self.stop.is_set():
                     try:
@@ -85,6 +87,17 @@ class Client:
                             subs.append({"id": ch["id"], "channelId": ch["id"]})
                         await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
                         self.subscribed.set()
+                    elif msg["op"] == "status" and "nknown channel" in msg.get("message", ""):
+                        # foxglove-sdk's race (issue 23): a subscribe right after a mid-run
+                        # advertise can meet "Unknown channel ID"; a client subscribes again
+                        self.statuses.append(msg["message"])
+                        resubscribed += 1
+                        subs = []
+                        for cid, ch in self.channels.items():
+                            sid = cid + 1000 * resubscribed
+                            by_sub[sid] = ch["topic"]
+                            subs.append({"id": sid, "channelId": cid})
+                        await ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
         except BaseException as exc:  # reported by the test
             self.error = exc
 
@@ -232,4 +245,5 @@ def test_cosim_view_foxglove_bridges_zenoh_to_the_app(tmp_path: Path) -> None:
     from bridge import codec
 
     sent = [(f.log_time_ns, codec.encode(f)) for f in frames]
-    assert len(got) >= 300 and got == sent[-len(got) :]  # the tail from the subscription on
+    seen = f"{len(got)} of {len(sent)} frames; server said {client.statuses}"
+    assert len(got) >= 300 and got == sent[-len(got) :], seen  # the tail from the subscription
