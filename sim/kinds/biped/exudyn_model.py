@@ -828,10 +828,7 @@ def _records(
     t = np.array(raw.t[a:b])
     q = world.signs * u[:, N_BASE:]
     qd = world.signs * ud[:, N_BASE:]
-    rot = _rotation(u[:, 3], u[:, 4], u[:, 5])
-    kin = dy.forward_kinematics(
-        sp.NP, model, (u[:, 0], u[:, 1], u[:, 2]), rot, [q[:, j] for j in range(N_JOINTS)]
-    )
+    kin = _tree_kinematics(world, model, u)
     com = np.stack([np.asarray(c, float) for c in dy.centre_of_mass(model, kin)], axis=-1)
     pts = np.array(raw.spheres[a:b])
     fz = np.array(raw.fz[a:b])
@@ -973,16 +970,21 @@ def _summary(
     }
 
 
-def _sphere_centres(world: World, model: BipedModel, u: np.ndarray) -> np.ndarray:
-    """Centres (n, 8, 3) of the foot spheres at tree coordinates u (n, 20), left foot first:
-    the model's forward kinematics, vectorised over the rows."""
-    kin = dy.forward_kinematics(
+def _tree_kinematics(world: World, model: BipedModel, u: np.ndarray) -> dy.Kinematics:
+    """The model's link frames at tree coordinates u (n, 20), vectorised over the rows."""
+    return dy.forward_kinematics(
         sp.NP,
         model,
         (u[:, 0], u[:, 1], u[:, 2]),
         _rotation(u[:, 3], u[:, 4], u[:, 5]),
         [world.signs[j] * u[:, N_BASE + j] for j in range(N_JOINTS)],
     )
+
+
+def _sphere_centres(world: World, model: BipedModel, u: np.ndarray) -> np.ndarray:
+    """Centres (n, 8, 3) of the foot spheres at tree coordinates u (n, 20), left foot first:
+    the model's forward kinematics, vectorised over the rows."""
+    kin = _tree_kinematics(world, model, u)
     local = model.sole_corners() + np.array([0.0, 0.0, world.radius])
     out = []
     for link in FEET.values():
@@ -1024,14 +1026,7 @@ def _measured(
         config.terrain.mu,
         v.friction_zone,
     )
-    ends = trace.u[[0, -1]]
-    kin = dy.forward_kinematics(
-        sp.NP,
-        model,
-        (ends[:, 0], ends[:, 1], ends[:, 2]),
-        _rotation(ends[:, 3], ends[:, 4], ends[:, 5]),
-        [world.signs[j] * ends[:, N_BASE + j] for j in range(N_JOINTS)],
-    )
+    kin = _tree_kinematics(world, model, trace.u[[0, -1]])
     z = np.asarray(dy.centre_of_mass(model, kin)[2], float)
     energy = we.energy_account(
         world.mbs,
