@@ -159,29 +159,19 @@ class BipedKind(Kind):
         ]
         return fg.scene_update(entities)
 
-    def simulate(
-        self,
-        solution: dict[str, Any],
-        index: int,
-        t0: float,
-        emit: Callable[[Frame], None] | None = None,
-        controller: Any = None,
-    ) -> Simulated:
-        """Walk the solution's step `verify.steps` times in Exudyn; state and scene frames every
-        control step (emitted in batches while the walk runs when `emit` is given)."""
-        from sim.kinds.biped.exudyn_model import walk
-
-        frames: list[Frame] = []
-        out = emit if emit is not None else frames.append
+    def _recorder(
+        self, index: int, t0: float, out: Callable[[Frame], None]
+    ) -> Callable[[list[dict[str, Any]]], None]:
+        """`walk`'s on_records: per record a state frame (with the work so far, at the
+        control rate, and the CoP's distance from the planned ZMP) and a scene frame."""
         work = [0.0]
-        last_t = [None]
+        last_t: list[float | None] = [None]
 
         def on_records(batch: list[dict[str, Any]]) -> None:
             for rec in batch:
                 t = float(rec["t"])
                 if last_t[0] is not None:
-                    dt = t - last_t[0]
-                    work[0] += dt * float(
+                    work[0] += (t - last_t[0]) * float(
                         np.sum(np.abs(np.asarray(rec["torque"]) * np.asarray(rec["qd"])))
                     )
                 last_t[0] = t
@@ -200,11 +190,27 @@ class BipedKind(Kind):
                 out(Frame(self.state_topic, "cosim.BipedState", ns, data))
                 out(Frame("/scene", "foxglove.SceneUpdate", ns, self._scene(rec, ns)))
 
+        return on_records
+
+    def simulate(
+        self,
+        solution: dict[str, Any],
+        index: int,
+        t0: float,
+        emit: Callable[[Frame], None] | None = None,
+        controller: Any = None,
+    ) -> Simulated:
+        """Walk the solution's step `verify.steps` times in Exudyn; state and scene frames every
+        control step (emitted in batches while the walk runs when `emit` is given)."""
+        from sim.kinds.biped.exudyn_model import walk
+
+        frames: list[Frame] = []
+        out = emit if emit is not None else frames.append
         res = walk(
             self.config,
             np.asarray(solution["P_vector"], float),
             controller=controller,
-            on_records=on_records,
+            on_records=self._recorder(index, t0, out),
         )
         s = res.summary
         duration = float(s["sim_time"])

@@ -54,6 +54,7 @@ class WalkKind(Kind):
     state_topic = "/biped_walk/state"
     simulate_label = "walk"
     _scene = BipedKind._scene  # the skeleton, soles, support polygon, CoM, ZMP and CoP
+    _recorder = BipedKind._recorder  # its state and scene frames per record
 
     def __init__(self, config: BipedWalkConfig) -> None:
         super().__init__(config)
@@ -193,33 +194,12 @@ class WalkKind(Kind):
         ground = MeshGround(mesh(self.ground, CONTACT_SPACING))
         frames: list[Frame] = []
         out = emit if emit is not None else frames.append
-        work = [0.0]
-        last_t = [None]
         self.walked: list[list[float]] = []
+        record = self._recorder(index, t0, out)
 
         def on_records(batch: list[dict[str, Any]]) -> None:
-            for rec in batch:
-                t = float(rec["t"])
-                if last_t[0] is not None:
-                    work[0] += (t - last_t[0]) * float(
-                        np.sum(np.abs(np.asarray(rec["torque"]) * np.asarray(rec["qd"])))
-                    )
-                last_t[0] = t
-                self.walked.append(rec["com"][:2])
-                ns = seconds_to_ns(t0 + t)
-                cop_error = None
-                if rec["cop_in_foot"] is not None:
-                    cop_error = float(
-                        np.linalg.norm(np.subtract(rec["cop_in_foot"][:2], rec["zmp_in_foot"][:2]))
-                    )
-                data = rec | {
-                    "t": t0 + t,
-                    "solution": index,
-                    "work": work[0],
-                    "cop_error": cop_error,
-                }
-                out(Frame(self.state_topic, "cosim.BipedState", ns, data))
-                out(Frame("/scene", "foxglove.SceneUpdate", ns, self._scene(rec, ns)))
+            self.walked.extend(rec["com"][:2] for rec in batch)
+            record(batch)
 
         res = walk(
             self.step_configs[0],
