@@ -25,6 +25,7 @@ from tests.tools.test_sweep_failures import (
     TIMEOUT_S,
     _check_rows,
     _cluster,
+    _dask_processes,
     _folders,
     _pid,
     _wait_for_workers,
@@ -147,33 +148,15 @@ def _restartable(tmp: Path, env: dict[str, str]):
     and `dask worker`s on it; all stopped at the end."""
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
-    procs: list[subprocess.Popen] = []
-    logs = (tmp / "dask.log").open("w")
+    with _dask_processes(tmp, env) as start:
 
-    def start(*args: str) -> subprocess.Popen:
-        cmd = [sys.executable, "-m", "dask", *args, "--no-dashboard"]
-        proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=logs, stderr=logs)
-        procs.append(proc)
-        return proc
+        def scheduler() -> subprocess.Popen:
+            return start("scheduler", "--host", "127.0.0.1", "--port", str(port))
 
-    def scheduler() -> subprocess.Popen:
-        return start("scheduler", "--host", "127.0.0.1", "--port", str(port))
+        def worker() -> subprocess.Popen:
+            return start("worker", address, "--nworkers", "1", "--nthreads", "1")
 
-    def worker() -> subprocess.Popen:
-        return start("worker", address, "--nworkers", "1", "--nthreads", "1")
-
-    try:
         yield address, scheduler, worker
-    finally:
-        for proc in reversed(procs):
-            if proc.poll() is None:
-                proc.terminate()
-        for proc in procs:
-            try:
-                proc.wait(60)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-        logs.close()
 
 
 @pytest.mark.slow

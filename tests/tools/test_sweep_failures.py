@@ -142,11 +142,9 @@ def test_a_killed_sweep_client_resumes_with_the_same_command(probe_env, tmp_path
 
 # -- a real Dask cluster: a scheduler and workers as processes of their own -----------------
 @contextmanager
-def _cluster(tmp: Path, env: dict[str, str], **config: str):
-    """`dask scheduler` on a free loopback port (its address from --scheduler-file), and a
-    way to start `dask worker`s on it (each 1 process, 1 thread); all stopped at the end."""
-    env = dict(env) | {f"DASK_DISTRIBUTED__SCHEDULER__{k.upper()}": v for k, v in config.items()}
-    file = tmp / "scheduler.json"
+def _dask_processes(tmp: Path, env: dict[str, str]):
+    """`start(*args)` runs `python -m dask ARGS --no-dashboard` logging to tmp/dask.log; every
+    process started is stopped at the end (terminated, killed if it lingers)."""
     procs: list[subprocess.Popen] = []
     logs = (tmp / "dask.log").open("w")
 
@@ -156,22 +154,8 @@ def _cluster(tmp: Path, env: dict[str, str], **config: str):
         procs.append(proc)
         return proc
 
-    def address() -> str | None:
-        try:
-            return json.loads(file.read_text())["address"]
-        except (OSError, ValueError, KeyError):
-            return None
-
-    start("scheduler", "--host", "127.0.0.1", "--port", "0", "--scheduler-file", str(file))
     try:
-        assert wait_until(lambda: address() is not None, TIMEOUT_S)
-        addr = address()
-        assert addr is not None and addr.startswith("tcp://127.0.0.1:")
-
-        def worker(*extra: str) -> subprocess.Popen:
-            return start("worker", addr, "--nworkers", "1", "--nthreads", "1", *extra)
-
-        yield addr, worker
+        yield start
     finally:
         for proc in reversed(procs):
             if proc.poll() is None:
@@ -182,6 +166,31 @@ def _cluster(tmp: Path, env: dict[str, str], **config: str):
             except subprocess.TimeoutExpired:
                 proc.kill()
         logs.close()
+
+
+@contextmanager
+def _cluster(tmp: Path, env: dict[str, str], **config: str):
+    """`dask scheduler` on a free loopback port (its address from --scheduler-file), and a
+    way to start `dask worker`s on it (each 1 process, 1 thread); all stopped at the end."""
+    env = dict(env) | {f"DASK_DISTRIBUTED__SCHEDULER__{k.upper()}": v for k, v in config.items()}
+    file = tmp / "scheduler.json"
+
+    def address() -> str | None:
+        try:
+            return json.loads(file.read_text())["address"]
+        except (OSError, ValueError, KeyError):
+            return None
+
+    with _dask_processes(tmp, env) as start:
+        start("scheduler", "--host", "127.0.0.1", "--port", "0", "--scheduler-file", str(file))
+        assert wait_until(lambda: address() is not None, TIMEOUT_S)
+        addr = address()
+        assert addr is not None and addr.startswith("tcp://127.0.0.1:")
+
+        def worker(*extra: str) -> subprocess.Popen:
+            return start("worker", addr, "--nworkers", "1", "--nthreads", "1", *extra)
+
+        yield addr, worker
 
 
 def _wait_for_workers(address: str, n: int) -> None:
