@@ -123,12 +123,24 @@ def convergence_figure(
     )
     for ax, objective in zip(axes[0], objectives, strict=False):
         vals = np.array([h["best"].get(objective.name, np.nan) for h in history], dtype=float)
-        ax.plot(gens, shown(objective, vals), marker="o" if len(gens) < 30 else None, ms=3)
+        marker = "o" if len(gens) < 30 else None
+        text = objective.label or objective.name.replace("_", " ")
+        cv = np.array([h.get("cv_min", np.nan) for h in history], dtype=float)
+        if not np.isfinite(vals).any() and np.isfinite(cv).any():
+            # no feasible value to show: the GA's progress is how close it came to feasible
+            ax.plot(gens, cv, marker=marker, ms=3, c="tab:orange")
+            ax.set_title(
+                f"no feasible solution in {len(gens)} generation(s):\n"
+                "least constraint violation (0 = feasible)",
+                fontsize=8.5,
+            )
+            ax.set_ylabel("constraint violation [sum of excesses]", fontsize=8)
+            continue
+        ax.plot(gens, shown(objective, vals), marker=marker, ms=3)
         if not np.isfinite(vals).any():  # say why the panel is empty instead of bare axes
             _say(ax, f"no feasible solution\nin {len(gens)} generation(s)")
         elif len(gens) == 1:
             _say(ax, "one generation only\n(nothing to converge)", y=0.2)
-        text = objective.label or objective.name.replace("_", " ")
         ax.set_title(f"best {text}\n({objective.sense}imised)", fontsize=8.5)
         ax.set_ylabel(axis_label(objective), fontsize=8)
     if with_hv:

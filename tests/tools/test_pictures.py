@@ -79,6 +79,21 @@ def test_grasp_panels_are_named_by_table_row_in_degrees_and_nothing_is_cut(
     plt.close(fig)
 
 
+def test_convergence_without_a_feasible_value_plots_the_least_violation() -> None:
+    """A GA that never reached feasible (the biped's, which IPOPT then repairs) shows how
+    close it came, not an empty panel with a note."""
+    from sim.core.problem import Objective
+
+    cv = [0.9, 0.4, 0.4, 0.1]
+    history = [{"generation": g, "best": {}, "cv_min": c} for g, c in enumerate(cv)]
+    fig = plots.convergence_figure([Objective("work", "min", "J")], history)
+    (ax,) = fig.axes
+    assert list(ax.lines[0].get_ydata()) == cv
+    assert "no feasible" in ax.get_title() and "violation" in ax.get_ylabel()
+    _inside_and_apart(fig, [ax.title, ax.yaxis.label])
+    plt.close(fig)
+
+
 @pytest.mark.slow
 def test_convergence_names_objectives_and_units_and_has_no_empty_panel(tmp_path: Path) -> None:
     from bridge.mcap_read import read_frames
