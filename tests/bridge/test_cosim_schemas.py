@@ -68,8 +68,7 @@ def test_schema_files_are_json_schema_with_every_field_described(path: Path):
     jsonschema.Draft202012Validator.check_schema(value)
     assert value["title"] == path.stem and value["description"]
     assert schemas.schema_bytes(path.stem) == path.read_bytes()
-    if path.stem not in ("cosim.Views", "cosim.Generation"):  # older files, described at top
-        assert _leaves_without_description(value, "") == []
+    assert _leaves_without_description(value, "") == []
 
 
 def test_kind_schemas_are_package_data_of_the_kind():
