@@ -11,11 +11,17 @@ Why these choices:
 - A `foxglove.Context` of its own per sink: channels of two sinks (a test, a run and a viewer
   in one process) never mix, and closing one sink closes only its channels.
 - Loopback by default, like every other cosim server; the port is the Foxglove app's default.
-- Channels are advertised when a topic's first frame arrives; `advertise` creates some up front
-  so that a client can subscribe before the run starts (`wait_for_subscriber`). While a client
-  watches, a new topic's first message waits up to `grace_s` for it to subscribe, so the
-  client sees that topic from its first message (a run's topics are few: it costs a moment
-  once per topic, and nothing when nobody watches).
+- Both subprotocols: foxglove-sdk 0.30 accepts only `foxglove.sdk.v1`, so the port is a small
+  proxy (`bridge.foxglove_proxy`) that also accepts the spec's `foxglove.websocket.v1` (the
+  official `@foxglove/ws-protocol` client, Lichtblick) and relays to the SDK's server on a
+  free loopback port.
+- Every topic of a run is announced before the run starts (`advertise`: the run's and the
+  kind's topics, `tools.runner.run_topics`): a channel foxglove-sdk creates while a client is
+  connected can answer that client's subscribe with "Unknown channel ID" and never deliver
+  (issue 23), channels created before it connects were always complete. A topic nobody
+  announced still gets a channel at its first frame; while a client watches, that first
+  message waits up to `grace_s` for it to subscribe (the fallback for plug-ins and for
+  `cosim view --foxglove`, which learns a run's topics as they come).
 - Live viewing drops nothing on the run's side: a slow client loses its oldest messages in
   the server's per-client backlog, the run is never held up by it.
 """
@@ -30,6 +36,7 @@ from typing import Any
 import foxglove
 
 from bridge import codec, schemas
+from bridge.foxglove_proxy import SubprotocolProxy
 from bridge.sink import ClosesOnExit
 from sim.core.frames import Frame
 
@@ -39,7 +46,9 @@ DEFAULT_PORT = 8765
 BACKLOG = 16384
 #: s a new topic's first message waits for a watching client to subscribe to it
 GRACE_S = 0.5
-#: topics every run writes, whatever its kind (advertised before the run starts)
+#: s without a new subscription after which a client has subscribed to what it wants
+SETTLE_S = 0.3
+#: topics every run writes, whatever its kind (advertised by `cosim view` before any run)
 RUN_TOPICS = (("/views", "cosim.Views"), ("/optim/generation", "cosim.Generation"))
 
 
@@ -69,6 +78,15 @@ class _Subscriptions:
             self.active = max(0, self.active - 1)
             self.topics[channel.topic] = max(0, self.topics.get(channel.topic, 0) - 1)
 
+    def settle(self, quiet_s: float, at_most_s: float) -> None:
+        """Wait until no subscription came for `quiet_s` (a client subscribing to each
+        channel in turn has done so), at most `at_most_s`."""
+        deadline = time.monotonic() + at_most_s
+        with self._changed:
+            while time.monotonic() < deadline:
+                if not self._changed.wait(min(quiet_s, max(0.0, deadline - time.monotonic()))):
+                    return
+
     def wait_for_topic(self, topic: str, timeout_s: float) -> bool:
         """Wait until a client subscribes to `topic`, at most `timeout_s`."""
         with self._changed:
@@ -76,7 +94,8 @@ class _Subscriptions:
 
 
 class FoxgloveLiveSink(ClosesOnExit):
-    """Serves every frame written to it on `ws://host:port` for the Foxglove app."""
+    """Serves every frame written to it on `ws://host:port` for the Foxglove app (either
+    subprotocol); `advertise`: (topic, schema) pairs announced before any frame."""
 
     def __init__(
         self,
@@ -93,20 +112,27 @@ class FoxgloveLiveSink(ClosesOnExit):
         try:
             self.server = foxglove.start_server(
                 name=name,
-                host=host,
-                port=port,
+                host="127.0.0.1",  # behind the proxy: only it connects
+                port=0,
                 context=self._context,
                 server_listener=self._subscriptions,
                 message_backlog_size=backlog,
             )
         except Exception as exc:
             raise FoxgloveServerError(
+                f"could not start the Foxglove WebSocket server: {exc}"
+            ) from None
+        try:
+            self._proxy = SubprotocolProxy(f"ws://127.0.0.1:{self.server.port}", host, port)
+        except OSError as exc:
+            self.server.stop()
+            raise FoxgloveServerError(
                 f"could not start the Foxglove WebSocket server on {host}:{port}: {exc} "
                 "(port in use? try another --port)"
             ) from None
         self.host = host
         self.grace_s = grace_s
-        self.port = int(self.server.port)
+        self.port = self._proxy.port
         self._channels: dict[str, tuple[foxglove.Channel, str]] = {}
         self._closed = False
         self.frames_written = 0
@@ -123,8 +149,12 @@ class FoxgloveLiveSink(ClosesOnExit):
         return self._subscriptions.ever.is_set()
 
     def wait_for_subscriber(self, timeout_s: float) -> bool:
-        """Wait until a client subscribes to one of the channels; False after `timeout_s`."""
-        return self._subscriptions.ever.wait(timeout_s)
+        """Wait until a client subscribes to one of the channels, and to the others it wants
+        (no subscription for SETTLE_S); False after `timeout_s` without one."""
+        if not self._subscriptions.ever.wait(timeout_s):
+            return False
+        self._subscriptions.settle(SETTLE_S, at_most_s=5.0)
+        return True
 
     def _channel(self, topic: str, schema: str) -> foxglove.Channel:
         found = self._channels.get(topic)
@@ -166,3 +196,4 @@ class FoxgloveLiveSink(ClosesOnExit):
         for channel, _ in self._channels.values():
             channel.close()
         self.server.stop()
+        self._proxy.close()  # after the server: its last messages pass on first

@@ -368,9 +368,7 @@ def run(
     opened = _open_zenoh(zenoh, zenoh_config, options) if zenoh else None
     try:
         if foxglove:
-            from bridge.foxglove_live import RUN_TOPICS
-
-            live = _foxglove_server(foxglove_port, RUN_TOPICS)
+            live = _foxglove_server(foxglove_port, _run_topics(config, options))
             options.extra_sinks.append(live)
             if wait_subscribers is not None and not zenoh:
                 _wait_for_foxglove(live, wait_subscribers)
@@ -440,10 +438,24 @@ def _wait_for_subscriber(session, run_id: str, timeout_s: float) -> None:
         probe.undeclare()
 
 
+def _run_topics(config, options) -> tuple[tuple[str, str], ...]:
+    """Every topic of the run, for `--foxglove` to announce before it starts (a topic first
+    advertised mid-run can be lost to a watching client); the kind made for it is the run's."""
+    from sim.core import registry
+    from tools.runner import run_topics
+
+    try:
+        options.kind = registry.kind_class(config.kind)(config)
+    except Exception as exc:  # as a failing run says it
+        if os.environ.get("COSIM_DEBUG"):
+            raise
+        raise _fail(f"run failed: {type(exc).__name__}: {exc}") from None
+    return tuple(run_topics(config, options.kind).items())
+
+
 def _wait_for_foxglove(live, timeout_s: float) -> None:
     err.print(
-        f"foxglove: waiting up to {timeout_s:g} s for the Foxglove app to subscribe to "
-        f"/views or /optim/generation on {live.url}",
+        f"foxglove: waiting up to {timeout_s:g} s for the Foxglove app to subscribe on {live.url}",
         highlight=False,
         markup=False,
     )

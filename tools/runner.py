@@ -205,6 +205,19 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     return RunOutcome(run_dir=final_dir, result=result, kind=kind)
 
 
+def run_topics(config: ScenarioBase, kind: Kind) -> dict[str, str]:
+    """Every topic a run of `config` may write, with its schema: the run's own (the views, the
+    optimisation's) and the kind's (`Kind.topics`), for live viewers to announce before the
+    first frame. A topic may be announced and stay empty (no feasible exact front)."""
+    topics = {"/views": "cosim.Views"}
+    problem = kind.problem
+    if problem is not None:
+        topics |= {"/optim/generation": "cosim.Generation", "/optim/solutions": "cosim.Solutions"}
+        if _exact_wanted(config, problem) == "yardstick":
+            topics["/optim/quality"] = "cosim.Quality"
+    return topics | kind.topics()
+
+
 def _ga_seed(config: ScenarioBase) -> int:
     """`ga.seed` when given, else the scenario seed (which also makes terrains, objects)."""
     return config.seed if config.ga.seed is None else config.ga.seed

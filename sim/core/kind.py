@@ -17,6 +17,7 @@ two classes, named in its `KindSpec`:
     kind.problem                          # a Problem for the GA/refinement, or None
     kind.views()                          # Views: how a reviewer sees it (Rerun blueprint)
     kind.static_frames()                  # frames at t = 0 (scene outlines, candidates)
+    kind.topics()                         # {topic: schema} of every frame it may write
     kind.simulate(solution, index, t0, emit, controller)  # one chosen solution -> Simulated
     kind.describe()                       # kind-level facts: result.json and object.json
     kind.figures(run_dir, solutions, history)  # the kind's own PNGs in the run folder
@@ -261,6 +262,8 @@ class Kind(ABC):
 
     #: MCAP topic of the per-step state (`/<kind>/state`)
     state_topic: str = "/state"
+    #: schema of the `state_topic` frames (`cosim.<Name>`: a file in the kind's package)
+    state_schema: str = "cosim.State"
     #: the name of the simulation stage in progress bars and the timing line
     simulate_label: str = "simulate"
     #: the two objectives a Pareto picture shows as (x, y); None: every pair
@@ -286,6 +289,14 @@ class Kind(ABC):
 
     def static_frames(self) -> list[Frame]:
         return []
+
+    def topics(self) -> dict[str, str]:
+        """Every topic the kind's frames may go to, with its schema name, so live viewers
+        announce them before the run starts (a Foxglove client can subscribe only to what it
+        was told of). The default: the state, the scene and the log; a kind that writes more
+        adds to `super().topics()`. A topic may be announced and stay empty."""
+        scene = {"/scene": "foxglove.SceneUpdate", "/log": "foxglove.Log"}
+        return {self.state_topic: self.state_schema} | scene
 
     @abstractmethod
     def simulate(

@@ -88,6 +88,7 @@ def walk_views(state_topic: str, base: Views) -> Views:
 
 class BipedKind(Kind):
     state_topic = "/biped/state"
+    state_schema = "cosim.BipedState"
     simulate_label = "walk"
 
     def __init__(self, config: BipedConfig) -> None:

@@ -34,6 +34,7 @@ class GraspKind(Kind):
     """Everything the runner needs from the grasp kind."""
 
     state_topic = "/grasp/state"
+    state_schema = "cosim.GraspState"
     simulate_label = "verify"
 
     def __init__(self, config: GraspConfig):

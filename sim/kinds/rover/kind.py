@@ -55,12 +55,17 @@ AXLE = quat_from_rpy(np.pi / 2, 0.0, 0.0)
 
 class RoverKind(Kind):
     state_topic = "/rover/state"
+    state_schema = "cosim.RoverState"
     simulate_label = "drive"
 
     def __init__(self, config: RoverConfig) -> None:
         super().__init__(config)
         self.problem: RoverProblem = RoverProblem(config)
         self.driven: list[np.ndarray] = []
+
+    def topics(self) -> dict[str, str]:
+        """The default topics and the chassis pose (`/tf`, the `rover` frame the body is in)."""
+        return super().topics() | {"/tf": "foxglove.FrameTransforms"}
 
     # -- frames ----------------------------------------------------------------------------
     def views(self) -> Views:

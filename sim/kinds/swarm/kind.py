@@ -80,6 +80,7 @@ class SwarmKindBase(Kind):
     #: the mission's stages, in order
     stages: tuple[StageFactory, ...] = (Capture,)
     state_topic = "/swarm_capture/state"
+    state_schema = "cosim.SwarmState"
     simulate_label = "simulate"
 
     def __init__(self, config: SwarmBase):

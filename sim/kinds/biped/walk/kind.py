@@ -52,6 +52,7 @@ def time_colours(t: np.ndarray) -> list[dict[str, float]]:
 
 class WalkKind(Kind):
     state_topic = "/biped_walk/state"
+    state_schema = "cosim.BipedState"
     simulate_label = "walk"
     _scene = BipedKind._scene  # the skeleton, soles, support polygon, CoM, ZMP and CoP
     _recorder = BipedKind._recorder  # its state and scene frames per record
