@@ -374,6 +374,22 @@ def _frames(kind: Kind) -> None:
     schemas.validate("cosim.Views", kind.views().to_json())
     for frame in kind.static_frames():
         _frame_ok(frame, "static_frames()")
+    _announced(kind, kind.static_frames(), "static_frames()")
+
+
+def _announced(kind: Kind, frames: list[Frame], where: str) -> None:
+    """Every frame's topic is among `kind.topics()` with its schema: live viewers announce
+    those before the run, and a topic first advertised mid-run can be lost to a client."""
+    topics = kind.topics()
+    for f in frames:
+        if topics.get(f.topic) == f.schema:
+            continue
+        if f.topic == kind.state_topic and kind.state_schema is None:
+            fix = f'set state_schema = "{f.schema}" in the kind class'
+        else:
+            fix = f'add "{f.topic}": "{f.schema}" to topics() (super().topics() | {{...}})'
+        said = f" (topics() says {topics[f.topic]})" if f.topic in topics else ""
+        raise _Failed(f"{where}: {f.topic} ({f.schema}) is not announced{said}: {fix}")
 
 
 def _frame_ok(frame: Any, where: str) -> None:
@@ -437,6 +453,7 @@ class _Watched:
             _frame_ok(frame, f"{where}: Simulated.frames")
         _both(emitted, list(sim.frames), where)
         _span(emitted + list(sim.frames), t0, float(sim.duration), self.kind.state_topic, where)
+        _announced(self.kind, emitted + list(sim.frames), where)
         return sim
 
 

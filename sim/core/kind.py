@@ -262,8 +262,9 @@ class Kind(ABC):
 
     #: MCAP topic of the per-step state (`/<kind>/state`)
     state_topic: str = "/state"
-    #: schema of the `state_topic` frames (`cosim.<Name>`: a file in the kind's package)
-    state_schema: str = "cosim.State"
+    #: schema of the `state_topic` frames (`cosim.<Name>State`, a file in the kind's
+    #: package); None: not announced, a live viewer advertises it at its first frame
+    state_schema: str | None = None
     #: the name of the simulation stage in progress bars and the timing line
     simulate_label: str = "simulate"
     #: the two objectives a Pareto picture shows as (x, y); None: every pair
@@ -295,8 +296,8 @@ class Kind(ABC):
         announce them before the run starts (a Foxglove client can subscribe only to what it
         was told of). The default: the state, the scene and the log; a kind that writes more
         adds to `super().topics()`. A topic may be announced and stay empty."""
-        scene = {"/scene": "foxglove.SceneUpdate", "/log": "foxglove.Log"}
-        return {self.state_topic: self.state_schema} | scene
+        state = {self.state_topic: self.state_schema} if self.state_schema else {}
+        return state | {"/scene": "foxglove.SceneUpdate", "/log": "foxglove.Log"}
 
     @abstractmethod
     def simulate(

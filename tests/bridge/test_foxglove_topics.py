@@ -26,6 +26,7 @@ from websockets.sync.client import connect
 
 from bridge.foxglove_live import FoxgloveLiveSink
 from bridge.zenoh_session import free_port
+from sim.core.kind import Kind
 from tests.conftest import every_scenario
 from tools.runner import run_topics
 
@@ -98,6 +99,24 @@ def mcap_messages(path: Path) -> tuple[dict[str, str], dict[str, list[tuple[int,
             schemas[channel.topic] = schema.name
             messages[channel.topic].append((message.log_time, bytes(message.data)))
     return schemas, messages
+
+
+class _Plain(Kind):
+    state_topic = "/plain/state"
+
+    def simulate(self, solution, index, t0, emit=None, controller=None):
+        raise NotImplementedError
+
+
+class _Declared(_Plain):
+    state_schema = "cosim.PlainState"
+
+
+def test_the_default_topics_are_the_state_the_scene_and_the_log():
+    scene = {"/scene": "foxglove.SceneUpdate", "/log": "foxglove.Log"}
+    # without state_schema the state is not announced (a live viewer advertises it late)
+    assert _Plain(None).topics() == scene
+    assert _Declared(None).topics() == {"/plain/state": "cosim.PlainState"} | scene
 
 
 @pytest.mark.parametrize("offered", [SPEC, SDK])

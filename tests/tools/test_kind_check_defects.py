@@ -46,6 +46,7 @@ RUN_DEFECTS = [
     ("late_ends", "two /faulty/state frames at t0 + 0.2 s: one state per stamp"),
     ("no_t0", "frame at t0 -0.3 s lies outside the simulation's span"),
     ("numpy_bool", "summary.passed: numpy.bool is not JSON serializable"),
+    ("unannounced", "/faulty/debug (cosim.FaultyState) is not announced: add"),
 ]
 
 
