@@ -24,7 +24,7 @@ from mcap.reader import make_reader
 from websockets.exceptions import ConnectionClosed, InvalidStatus
 from websockets.sync.client import connect
 
-from bridge.foxglove_live import FoxgloveLiveSink
+from bridge.foxglove_live import FoxgloveLiveSink, FoxgloveServerError
 from bridge.zenoh_session import free_port
 from sim.core.kind import Kind
 from tests.conftest import every_scenario
@@ -184,3 +184,12 @@ def test_every_topic_a_run_writes_was_announced_with_its_schema(path: Path, tiny
     schemas, _ = mcap_messages(run.run_dir / "recording.mcap")
     missing = {t: s for t, s in schemas.items() if announced.get(t) != s}
     assert not missing, f"written but not announced (or with another schema): {missing}"
+
+
+def test_a_port_in_use_is_a_clear_error_and_closing_leaves_no_thread():
+    with (
+        FoxgloveLiveSink(port=0) as first,
+        pytest.raises(FoxgloveServerError, match="port in use"),
+    ):
+        FoxgloveLiveSink(port=first.port)
+    assert not [t for t in threading.enumerate() if t.name == "foxglove-proxy"]
