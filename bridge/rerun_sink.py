@@ -15,6 +15,7 @@ import rerun.blueprint as rrb
 
 from bridge import rerun_map as rmap
 from bridge import rerun_plots as rplots
+from bridge.rerun_camera import SceneCamera
 from bridge.rerun_optim import Y_UP as _Y_UP
 from bridge.rerun_optim import OptimCharts
 from bridge.sink import ClosesOnExit
@@ -220,6 +221,7 @@ class RerunSink(ClosesOnExit):
         self._extent: list[float] | None = None  # [x0, y0, x1, y1] of the focused geometry
         self._entity_order: dict[str, int] = {}  # scene entity path -> first appearance
         self._optim = OptimCharts(self.rec)
+        self._camera = SceneCamera()  # the 3D eye on the robot, hidden entities, legend
         self._dims: int | None = None  # 2 (planar, y up) or 3; fixed at the first scene flush
         self._frame_parent: dict[str, str] = {}  # frame id -> parent frame id (FrameTransforms)
         self._tf: dict[str, list] = {}  # entity path -> [(t, translation, quaternion)] to send
@@ -367,6 +369,7 @@ class RerunSink(ClosesOnExit):
                 self._geometry(f"{base}/{kind}", kind, frame.timeline, t, prims)
                 if focused and prims and (box := rmap.extent(kind, prims)) is not None:
                     self._extend(box)
+            self._camera.entity(str(entity.get("id", "")), base, entity)
             self._triangles(f"{base}/triangles", frame.timeline, t, entity.get("triangles") or [])
 
     def _extend(self, box: tuple[float, float, float, float]) -> None:
@@ -396,6 +399,7 @@ class RerunSink(ClosesOnExit):
             if not child or child == "world":
                 continue
             self._frame_parent[child] = parent or "world"
+            self._camera.transform(self._frame_path(child), translation, rotation)
             rows = self._tf.setdefault(self._frame_path(child), [])
             rows.append((frame.timeline, frame.log_time_ns, translation, rotation))
             self._n_pending += 1
@@ -464,6 +468,8 @@ class RerunSink(ClosesOnExit):
         self._lane_of.clear()
         self._optim.views(frame.data)
         self._focus = {str(f) for f in frame.data.get("focus") or []}
+        self._camera.views(frame.data)
+        self._camera.log_legend(self.rec)
         if self._dims is None and frame.data.get("scene") in ("2d", "3d"):
             self._scene_kind = frame.data["scene"]
 
@@ -560,7 +566,7 @@ class RerunSink(ClosesOnExit):
 
     def _scene_view(self) -> rrb.View:
         if self._scene_dims() == 3:
-            return rrb.Spatial3DView(origin="/", contents="world/**", name="scene")
+            return self._camera.scene_3d()
         bounds = None
         if self._extent is not None:
             x0, y0, x1, y1 = self._extent
@@ -620,8 +626,9 @@ class RerunSink(ClosesOnExit):
         name = "simulation (sim_time)"
         if self._has_world:
             log_share = 0.6 + 0.2 * min(self._log_rows, 6)  # the scene's is 5
-            left = rrb.Vertical(self._scene_view(), log, row_shares=[5, log_share]) if log else None
-            left = left or self._scene_view()
+            scene, log, log_share = self._camera.with_legend(self._scene_view(), log, log_share)
+            left = rrb.Vertical(scene, log, row_shares=[5, log_share]) if log else None
+            left = left or scene
             if right:
                 column = rrb.Vertical(*right, row_shares=shares)
                 tabs.append(rrb.Horizontal(left, column, column_shares=[3, 2], name=name))

@@ -186,6 +186,26 @@ class Axis:
 
 
 @dataclass(frozen=True)
+class Camera:
+    """Where a 3D scene view looks: it follows scene entity `follow` (the robot) from behind
+    its motion, `elevation` degrees above it and turned `azimuth` degrees to its left, near
+    enough that about `span` m of the scene fills the view's height."""
+
+    follow: str
+    span: float
+    azimuth: float = 30.0
+    elevation: float = 30.0
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "follow": self.follow,
+            "span": self.span,
+            "azimuth": self.azimuth,
+            "elevation": self.elevation,
+        }
+
+
+@dataclass(frozen=True)
 class Views:
     """How a reviewer sees the kind in Rerun. Sent once as a `/views` frame, so replays and
     live viewers build the same blueprint from the recording alone.
@@ -196,6 +216,10 @@ class Views:
     - `pareto`: the (x, y) objective pairs shown as Pareto charts.
     - `focus`: ids of scene entities the 2D scene view frames (over the whole run); empty:
       everything drawn.
+    - `camera`: how the 3D scene view follows the robot (None: Rerun's default eye).
+    - `hidden`: ids of scene entities drawn but hidden when the view opens (the eye icon in
+      Rerun's blueprint panel shows them).
+    - `legend`: (what a marker looks like, what it means), listed in a panel by the scene.
     """
 
     scene: Literal["2d", "3d"] = "2d"
@@ -203,15 +227,25 @@ class Views:
     objectives: tuple[Axis, ...] = ()
     pareto: tuple[tuple[str, str], ...] = ()
     focus: tuple[str, ...] = ()
+    camera: Camera | None = None
+    hidden: tuple[str, ...] = ()
+    legend: tuple[tuple[str, str], ...] = ()
 
     def to_json(self) -> dict[str, Any]:
-        return {
+        out = {
             "scene": self.scene,
             "plots": [p.to_json() for p in self.plots],
             "objectives": [a.to_json() for a in self.objectives],
             "pareto": [list(pair) for pair in self.pareto],
             "focus": list(self.focus),
         }
+        if self.camera is not None:
+            out["camera"] = self.camera.to_json()
+        if self.hidden:
+            out["hidden"] = list(self.hidden)
+        if self.legend:
+            out["legend"] = [list(item) for item in self.legend]
+        return out
 
 
 @dataclass(frozen=True)

@@ -14,7 +14,19 @@ import numpy as np
 
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
-from sim.core.kind import Cell, Kind, Plot, Policy, Reward, Series, Simulated, State, Table, Views
+from sim.core.kind import (
+    Camera,
+    Cell,
+    Kind,
+    Plot,
+    Policy,
+    Reward,
+    Series,
+    Simulated,
+    State,
+    Table,
+    Views,
+)
 from sim.kinds.biped import energy as we
 from sim.kinds.biped.config import BipedConfig
 from sim.kinds.biped.gait import PARAM_NAMES
@@ -32,6 +44,18 @@ ZMP_RGBA = fg.color(0.2, 0.9, 0.4)
 COP_RGBA = fg.color(1.0, 0.5, 0.1)
 #: the planar view of the ground: the walk goes along +x
 GROUND_WIDTH = 1.0
+#: stair treads alternate between these shades, risers are darker (so the climb reads)
+TREAD_RGBA = (fg.color(0.55, 0.6, 0.55), fg.color(0.42, 0.47, 0.42))
+RISER_RGBA = fg.color(0.25, 0.28, 0.25)
+EDGE_RGBA = fg.color(0.85, 0.85, 0.8)
+#: what the scene's markers mean (a panel beside the scene)
+LEGEND = (
+    ("white lines", "the skeleton"),
+    ("blue outlines", "the soles"),
+    ("yellow outline", "the support polygon (soles on the ground)"),
+    ("red sphere", "the centre of mass (a big red ball and a red label: a fall)"),
+    ("green / orange dot", "the planned ZMP / the measured centre of pressure (CoP)"),
+)
 
 
 def _convex_hull(points: np.ndarray) -> np.ndarray:
@@ -52,6 +76,28 @@ def _convex_hull(points: np.ndarray) -> np.ndarray:
         return out[:-1]
 
     return np.asarray(half(pts) + half(reversed(pts)), float)
+
+
+def _stair_shading(points: np.ndarray, tris: np.ndarray) -> tuple[list, list]:
+    """Vertex colours and edge lines that make a flight of stairs read as one: treads in two
+    alternating shades, risers darker (the mesh has no normals, so one colour would look
+    flat), and each tread outlined. Tread and riser quads have vertices of their own."""
+    colours: list = [GROUND_RGBA] * len(points)
+    edges = []
+    levels = sorted({round(float(z), 6) for z in points[:, 2]})
+    for quad in np.asarray(tris).reshape(-1, 2, 3):  # two triangles per quad
+        idx = sorted(set(quad.ravel().tolist()))
+        z = points[idx, 2]
+        if np.ptp(z) > 1e-9:  # a riser
+            for i in idx:
+                colours[i] = RISER_RGBA
+            continue
+        shade = TREAD_RGBA[levels.index(round(float(z[0]), 6)) % 2]
+        for i in idx:
+            colours[i] = shade
+        outline = [(float(x), float(y), float(h) + 0.001) for x, y, h in points[idx]]
+        edges.append(fg.line(outline, rgba=EDGE_RGBA, kind=fg.LINE_LOOP, thickness=0.003))
+    return colours, edges
 
 
 def walk_views(state_topic: str, base: Views) -> Views:
@@ -83,7 +129,13 @@ def walk_views(state_topic: str, base: Views) -> Views:
             (Series(f"{root}/cop_error", "|CoP - ZMP|"),),
         ),
     )
-    return replace(base, scene="3d", plots=plots)
+    return replace(
+        base,
+        scene="3d",
+        plots=plots,
+        camera=Camera("skeleton", span=1.6, azimuth=65.0, elevation=20.0),
+        legend=LEGEND,
+    )
 
 
 class BipedKind(Kind):
@@ -114,8 +166,14 @@ class BipedKind(Kind):
             points = np.array(
                 [[x0, -w, x0 * h], [x1, -w, x1 * h], [x1, w, x1 * h], [x0, w, x0 * h]]
             )
-        tri = fg.triangles(points, tris.ravel(), rgba=GROUND_RGBA)
-        ent = fg.entity("ground", 0, triangles=[tri])
+        if ground.kind == "stairs":
+            colours, edges = _stair_shading(points, tris)
+            tri = fg.triangles(points, tris.ravel(), rgba=GROUND_RGBA, colors=colours)
+            ent = fg.entity("ground", 0, triangles=[tri], lines=edges)
+        else:
+            ent = fg.entity(
+                "ground", 0, triangles=[fg.triangles(points, tris.ravel(), rgba=GROUND_RGBA)]
+            )
         return [Frame("/scene", "foxglove.SceneUpdate", 0, fg.scene_update([ent]))]
 
     def _scene(self, rec: dict[str, Any], ns: int) -> dict[str, Any]:

@@ -16,6 +16,7 @@ from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
 from sim.core.heightmap import height_colours
 from sim.core.kind import (
+    Camera,
     Cell,
     Column,
     Kind,
@@ -51,6 +52,17 @@ LIFT = 0.05
 FORCE_SCALE = 0.01
 #: wheel axles: a cylinder's axis (z) turned onto the chassis' y axis
 AXLE = quat_from_rpy(np.pi / 2, 0.0, 0.0)
+#: what the scene's markers mean (a panel beside the scene)
+LEGEND = (
+    ("terrain", "coloured by height: low green, then sand, high white; grey domes: rocks"),
+    ("white / yellow sphere", "start / goal"),
+    ("blue line", "the refined path the rover follows"),
+    ("pink line", "the track the rover drove"),
+    (
+        "green / orange arrows",
+        f"normal force / traction at each wheel ({1 / FORCE_SCALE:.0f} N per m)",
+    ),
+)
 
 
 class RoverKind(Kind):
@@ -82,7 +94,9 @@ class RoverKind(Kind):
             wheels("normal", "normal forces [N]"),
             wheels("torque", "motor torques [N m]"),
         )
-        return replace(super().views(), scene="3d", plots=plots)
+        return replace(
+            super().views(), scene="3d", plots=plots, camera=Camera("body", span=9.0), legend=LEGEND
+        )
 
     def _ground(self, xy: np.ndarray) -> np.ndarray:
         """Terrain height at points (k, 2), rocks included."""

@@ -31,6 +31,21 @@ GOAL_RGBA = fg.color(0.3, 0.85, 0.4)
 GOAL_FILL_RGBA = fg.color(0.3, 0.85, 0.4, 0.15)
 HEADING_RGBA = fg.color(0.95, 0.95, 0.95)
 LABEL_RGBA = fg.color(0.85, 0.85, 0.85)
+TRAIL_RGBA = fg.color(0.35, 0.6, 1.0, 0.55)
+OBJECT_TRAIL_RGBA = fg.color(0.95, 0.3, 0.25, 0.55)
+#: a trail keeps a point when it has moved this far from the last one, m
+TRAIL_STEP = 0.02
+#: trails are redrawn this often, s of simulated time (a line per robot from its start)
+TRAIL_EVERY_S = 0.5
+#: what the arena's markers mean (a panel beside the scene)
+LEGEND = (
+    ("red outline", "the object, and its path so far"),
+    ("blue discs", "robots (white tick: heading; number: id); yellow: pushing"),
+    ("blue lines", "each robot's trail so far"),
+    ("faint blue discs", "where each robot will be at the end of the planning horizon"),
+    ("grey outline / grey discs", "the expanded boundary the robots take places on / obstacles"),
+    ("green circle", "the goal and its tolerance"),
+)
 
 
 def circle(c: np.ndarray, r: float, n: int = 32) -> np.ndarray:
@@ -62,6 +77,31 @@ class SceneBuilder:
         self.expanded = expanded_boundary(vertices, drive.radius + margin)
         self.horizon_s = horizon_s
         self.goal = goal
+        self._trails: dict[str, list[tuple[float, float]]] = {}  # robot id / object -> points
+        self._trail_drawn: float | None = None  # record time of the last trail drawn
+
+    def _trail_entity(self, rec: dict[str, Any], ns: int) -> list[dict[str, Any]]:
+        """Each robot's and the object's path so far (points TRAIL_STEP apart), redrawn every
+        TRAIL_EVERY_S; [] between redraws (the viewer keeps the last one)."""
+        moving = {str(rb["id"]): rb["pose"][:2] for rb in rec["robots"]}
+        moving["object"] = rec["object"]["pose"][:2]
+        for key, (x, y) in moving.items():
+            pts = self._trails.setdefault(key, [])
+            if not pts or math.dist(pts[-1], (x, y)) >= TRAIL_STEP:
+                pts.append((float(x), float(y)))
+        t = float(rec.get("t", 0.0))
+        if self._trail_drawn is not None and t - self._trail_drawn < TRAIL_EVERY_S - 1e-9:
+            return []
+        self._trail_drawn = t
+        lines = [
+            fg.line(
+                [*pts, tuple(map(float, moving[key]))],
+                rgba=OBJECT_TRAIL_RGBA if key == "object" else TRAIL_RGBA,
+                thickness=0.008,
+            )
+            for key, pts in self._trails.items()
+        ]
+        return [fg.entity("trails", ns, lines=lines)]
 
     def frames(self, records: list[dict[str, Any]], t0: float, index: int) -> list[Frame]:
         out: list[Frame] = []
@@ -97,7 +137,7 @@ class SceneBuilder:
             v, _ = self.drive.body_speeds(*rb["wheel_speeds"])
             ahead = np.array([x, y]) + v * self.horizon_s * np.array([math.cos(th), math.sin(th)])
             images.append(fg.sphere(ahead, r, rgba=IMAGE_RGBA))
-        entities = []
+        entities = self._trail_entity(rec, ns)  # first: drawn under everything else
         if self.goal is not None:
             g, tol = self.goal
             entities.append(

@@ -26,7 +26,7 @@ from sim.core.polygon import arc_points
 from sim.kinds.swarm.capture import Capture
 from sim.kinds.swarm.config import SwarmBase
 from sim.kinds.swarm.diffdrive import DiffDrive
-from sim.kinds.swarm.frames import ACTIVE_RGBA, SceneBuilder
+from sim.kinds.swarm.frames import ACTIVE_RGBA, LEGEND, SceneBuilder
 from sim.kinds.swarm.mission import Mission, MissionResult, Places, StageFactory
 from sim.kinds.swarm.placement import SwarmPlacementProblem, places_json
 from sim.kinds.swarm.push import Push
@@ -122,7 +122,7 @@ class SwarmKindBase(Kind):
             Plot("wheel energy used [J]", (Series(f"{root}/energy", "energy"),)),
         ]
         focus = ("object", "expanded_boundary", "robots", "projected_images", "obstacles", "goal")
-        return replace(super().views(), plots=tuple(plots), focus=focus)
+        return replace(super().views(), plots=tuple(plots), focus=focus, legend=LEGEND)
 
     def static_frames(self) -> list[Frame]:
         """The arena outline at t = 0; its metadata carries the object's outline (object frame,

@@ -10,6 +10,7 @@ coloured by arrival time, both with the path and the footsteps; the walking skel
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -28,12 +29,19 @@ from sim.kinds.biped.walk.problem import NP, WalkProblem, step_config
 
 PATH_RGBA = fg.color(0.1, 0.3, 0.9)
 FOOT_RGBA = {"left": fg.color(0.95, 0.6, 0.1), "right": fg.color(0.2, 0.8, 0.9)}
-GOAL_RGBA = fg.color(0.9, 0.2, 0.2)
+GOAL_RGBA = fg.color(0.85, 0.3, 0.95)
 #: most vertices a side of the drawn meshes
 DISPLAY_SIDE = 120
 #: m between the vertices of the mesh Exudyn's feet touch
 CONTACT_SPACING = 0.04
 LIFT = 0.004
+#: what the plan's markers mean (before the biped's own)
+LEGEND = (
+    ("terrain", "coloured by height: low green, then sand, high white"),
+    ("blue line / magenta ball", "the planned path down the arrival time / the goal"),
+    ("orange / cyan outlines", "the planned left / right footholds"),
+    ("arrival-time map", "hidden: show world/arrival_time in the blueprint panel"),
+)
 
 
 def time_colours(t: np.ndarray) -> list[dict[str, float]]:
@@ -82,7 +90,11 @@ class WalkKind(Kind):
 
     # -- frames ----------------------------------------------------------------------------
     def views(self) -> Views:
-        return walk_views(self.state_topic, super().views())
+        """The biped's views; the arrival-time copy of the plan starts hidden (it stands
+        beside the terrain and would halve the scene)."""
+        base = walk_views(self.state_topic, super().views())
+        legend = (*LEGEND, *base.legend)
+        return replace(base, hidden=("arrival_time", "plan_on_arrival_time"), legend=legend)
 
     def _display_mesh(self):
         g = self.ground
