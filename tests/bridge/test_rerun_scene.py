@@ -210,3 +210,22 @@ def test_swarm_robots_leave_trails_from_where_they_started(tmp_path: Path):
     # points about TRAIL_STEP (0.02 m) apart, not one per control step
     assert 15 <= len(r0) <= 22 and 8 <= len(r1) <= 12
     assert any("trail" in meaning for _, meaning in kind.views().legend)
+
+
+@pytest.mark.slow
+def test_a_rover_run_opens_on_the_rover_and_leaves_its_track(tiny_run):
+    """The shared tiny rover run: the eye looks at the rover's start (on the ground there),
+    tracks its chassis and the driven track is drawn."""
+    out = tiny_run(ROOT / "scenarios" / "rover_hills.yaml")
+    rrd = out.run_dir / "recording.rrd"
+    eye = _eye(rrd)
+    assert eye["EyeControls3D:tracking_entity"] == ["world/rover/body/cubes"]
+    config = load_scenario(ROOT / "scenarios" / "rover_hills.yaml")
+    (look,) = eye["EyeControls3D:look_target"]
+    assert math.dist(look[:2], config.start) < 0.5  # the chassis' centre at the start
+    (pos,) = eye["EyeControls3D:position"]
+    # the view's height shows about 9 m: the eye within ~9 m of the rover, not the 32 m field
+    assert 5.0 < math.dist(pos, look) < 12.0 and pos[2] > look[2]
+    entities = _entities(rrd)
+    assert "Boxes3D:centers" in entities["world/rover/body/cubes"]
+    assert "LineStrips3D:strips" in entities["world/track/lines"]
