@@ -186,11 +186,11 @@ class SceneCamera:
         self, scene: rrb.View, log: rrb.View | None, log_share: float
     ) -> tuple[rrb.View | rrb.Container, rrb.View | rrb.Container | None, float]:
         """(scene, log, the log row's height share) with the kind's legend, if it gave one:
-        beside the log (the log's table leaves half the row empty), or under the scene."""
+        beside the log (its table seldom fills the row), or under the scene."""
         if not self.legend:
             return scene, log, log_share
         legend = rrb.TextDocumentView(origin=LEGEND_PATH, name="legend")
         share = 0.4 + 0.22 * len(self.legend)  # of the scene's 5
         if log is None:
             return rrb.Vertical(scene, legend, row_shares=[5, share]), None, log_share
-        return scene, rrb.Horizontal(log, legend, column_shares=[1, 1]), max(log_share, share)
+        return scene, rrb.Horizontal(log, legend, column_shares=[3, 2]), max(log_share, share)

@@ -175,6 +175,10 @@ def test_the_rover_and_the_bipeds_name_a_body_to_follow_and_a_legend():
         views = registry.kind_class(config.kind)(config).views()
         assert views.camera is not None and views.camera.follow == follow
         assert views.camera.span > 0 and len(views.legend) >= 4
+    for stem in ("grasp_form_rectangle", "capture_and_push"):  # 2D scenes: a legend, no eye
+        config = load_scenario(ROOT / "scenarios" / f"{stem}.yaml")
+        views = registry.kind_class(config.kind)(config).views()
+        assert views.camera is None and len(views.legend) >= 4
 
 
 def _swarm_record(t: float) -> dict:

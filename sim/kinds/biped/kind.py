@@ -133,7 +133,7 @@ def walk_views(state_topic: str, base: Views) -> Views:
         base,
         scene="3d",
         plots=plots,
-        camera=Camera("skeleton", span=1.6, azimuth=65.0, elevation=20.0),
+        camera=Camera("skeleton", span=1.3, azimuth=65.0, elevation=20.0),
         legend=LEGEND,
     )
 

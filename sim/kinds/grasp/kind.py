@@ -25,6 +25,14 @@ FINGER_RGBA = fg.color(0.3, 0.6, 1.0)
 CANDIDATE_RGBA = fg.color(0.55, 0.55, 0.55, 0.7)
 FORCE_RGBA = fg.color(0.1, 0.7, 0.3)
 LOAD_RGBA = fg.color(0.95, 0.6, 0.1)
+#: what the scene's markers mean (a panel beside the scene)
+LEGEND = (
+    ("red outline", "the object, as it moves under the load"),
+    ("blue discs", "the fingers of the solution verified (numbered)"),
+    ("grey dots", "the candidate contact points on the outline"),
+    ("green arrows", "each finger's contact force"),
+    ("orange arrow", "the disturbance load at the centre of gravity"),
+)
 #: one colour per finger in the plots (its F_x; F_y a lighter shade)
 FINGER_PLOT_RGB = ((31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189))
 SCENE_PERIOD_S = 0.02  # 50 Hz is smooth to watch; the state topic keeps every sample
@@ -92,7 +100,7 @@ class GraspKind(Kind):
                 ),
             ),
         )
-        return replace(super().views(), plots=plots)
+        return replace(super().views(), plots=plots, legend=LEGEND)
 
     def describe(self) -> dict[str, Any]:
         """Kind-level facts for result.json: the polygon actually used."""
