@@ -415,7 +415,7 @@ def outcome_scene(com: list[float], summary: dict[str, Any], what: str, ns: int)
     reason = str(summary.get("reason", ""))
     label = f"{what}: passed" if passed else f"FAILED: {reason[:90]}"
     rgba = PASSED_RGBA if passed else FAILED_RGBA
-    above = (com[0], com[1], com[2] + 0.35)
+    above = (com[0], com[1], com[2] + 0.5)
     balls = [] if passed else [fg.sphere(com, 0.06, rgba=FAILED_RGBA)]
     texts = [fg.text(above, label, rgba=rgba, font_size=16.0)]
     return fg.scene_update([fg.entity("outcome", ns, texts=texts, spheres=balls)])

@@ -5,7 +5,8 @@ At construction: terrain features -> speed map -> fast marching from the goal ->
 down the arrival time -> footsteps -> each step's biped config and the learned gait
 (`WalkProblem`). The runner refines the learned gaits (no GA: `Problem.warm_start`), then
 `simulate` walks them. Scene: the terrain coloured by height and, beside it, the same mesh
-coloured by arrival time, both with the path and the footsteps; the walking skeleton."""
+coloured by arrival time (hidden when the Rerun view opens), both with the path and the
+footsteps; the walking skeleton."""
 
 from __future__ import annotations
 
