@@ -169,6 +169,20 @@ class ChartFrame:
         x, y = float(xy[0]), float(xy[1])
         return np.array([x + 6.0 / self.px + 0.5 * self.char * len(text), y + 0.5 * self.line])
 
+    def left_of(self, xy: np.ndarray, text: str) -> np.ndarray:
+        """An anchor that puts `text` just left of the point `xy` (inside the box when the
+        point is on its right edge)."""
+        x, y = float(xy[0]), float(xy[1])
+        return np.array([x - 8.0 / self.px - 0.5 * self.char * len(text), y + 0.5 * self.line])
+
+    def above_left(self, xy: np.ndarray, text: str) -> np.ndarray:
+        """An anchor that puts `text` above the point `xy` and ending at it (below it near
+        the top of the box), never left of the box: an end value that is not cut off."""
+        x, y = float(xy[0]), float(xy[1])
+        half = 0.5 * self.char * len(text)
+        up = y + 1.5 * self.line <= HEIGHT
+        return np.array([max(x - half, half), y + 1.5 * self.line if up else y - 0.4 * self.line])
+
     def _legend_rows(self, texts: Sequence[str]) -> list[list[int]]:
         """Indices of the legend entries on each row: as many per row as fit the width."""
         widest = max((len(t) for t in texts), default=0) * self.char + 16.0 / self.px

@@ -35,8 +35,12 @@ Y_UP = rr.Transform3D(scale=[1.0, -1.0, 1.0])  # Rerun's 2D views draw y down
 FRONT = (90, 150, 255)
 FINAL = (255, 165, 40)
 POPULATION = (130, 130, 130)
-STAGE_COLOURS = {"refined": (240, 70, 70), "exact": (70, 220, 120)}
+STAGE_COLOURS = {"refined": (175, 120, 255), "exact": (70, 200, 210)}
 OTHER_STAGE = (200, 200, 200)
+#: a simulated solution's outcome: passed, failed, not checked
+PASSED = (60, 205, 90)
+FAILED = (240, 60, 60)
+UNCHECKED = (235, 235, 235)
 AXES = (170, 170, 170)
 GRID = (50, 50, 55)
 TEXT = (215, 215, 215)
@@ -45,25 +49,40 @@ _LEGEND = {
     "front": "generation's front",
     "final": "final front",
     "population": "final population",
-    "refined": "refined (IPOPT)",
+    "refined": "refined (IPOPT), not simulated",
     "exact": "exact Pareto set",
+    "single": "one objective alone",
 }
 PARETO_WIDTH = 1.6
-CONVERGENCE_WIDTH = 3.0
-# pixels a chart unit takes in its view in a 1600 x 1000 window (label offsets follow from it):
-# one Pareto chart fills the left 3/5 of the tab, several share it in a grid of two columns;
-# the convergence charts are stacked in the right 2/5 (the whole width without Pareto charts)
+# the optimisation tab in a 1600 x 1000 window: the Pareto charts in its left 3/5, the other
+# charts in the rest (the whole width without Pareto charts); a region of several charts has
+# rows of two (the last alone when their number is odd: no empty cell)
 _TAB_W, _TAB_H, _TITLE_H = 1600.0, 900.0, 30.0
+_MARGIN_W, _MARGIN_H = 230.0, 90.0  # px of tick labels, titles, end values, legend
 
 
-def pareto_px(charts: int) -> float:
-    return 480.0 if charts <= 1 else 250.0
+def cells(n: int, width: float) -> tuple[int, float, float]:
+    """(columns, width, height) in px of each of `n` charts sharing a region `width` wide."""
+    columns = 2 if n >= 3 and width >= 600 else 1
+    rows = -(-max(n, 1) // columns)
+    return columns, width / columns, _TAB_H / rows - _TITLE_H
 
 
-def convergence_px(charts: int, beside_pareto: bool) -> float:
-    width = _TAB_W * (0.4 if beside_pareto else 1.0)
-    height = _TAB_H / max(charts, 1) - _TITLE_H
-    return max(60.0, min(width / (CONVERGENCE_WIDTH + 0.4), height / 1.25))
+def fit(cell_w: float, cell_h: float, margin_h: float = _MARGIN_H) -> tuple[float, float]:
+    """(chart width in chart units, px per chart unit) filling a cell of that size."""
+    box_w, box_h = max(cell_w - _MARGIN_W, 80.0), max(cell_h - margin_h, 50.0)
+    width = min(max(box_w / box_h, 1.2), 4.0)
+    return width, min(box_h, box_w / width)
+
+
+def arrange(views: list[rrb.View]) -> rrb.Container:
+    """Views in rows of two (as `cells` counts them), the last alone when odd."""
+    if len(views) < 3:
+        return rrb.Vertical(*views)
+    rows = [rrb.Horizontal(*views[i : i + 2]) for i in range(0, len(views), 2)]
+    return rrb.Vertical(
+        *[r if len(views[i * 2 : i * 2 + 2]) > 1 else views[i * 2] for i, r in enumerate(rows)]
+    )
 
 
 _PT = rr.Radius.ui_points
@@ -101,8 +120,13 @@ class OptimCharts:
     best: list[dict[str, float]] = field(default_factory=list)
     extras: dict[str, list[float]] = field(default_factory=dict)  # hypervolume, feasible, cv_min
     stages: list[tuple[str, int, list[dict[str, Any]]]] = field(default_factory=list)
+    outcomes: dict[int, bool | None] = field(default_factory=dict)  # result.json index
+    words: tuple[str, str] = ("passed", "failed")
+    quality: dict[int, float] = field(default_factory=dict)  # generation -> hv share
+    step_charts: list[dict[str, Any]] = field(default_factory=list)
     _n_solutions: int = 0
     _drawn: dict[str, _Drawn] = field(default_factory=dict)
+    _layers_drawn: set[str] = field(default_factory=set)
     _dirty: bool = False
 
     # -- input --------------------------------------------------------------------------------
@@ -117,6 +141,10 @@ class OptimCharts:
                 a.get("sense", "min"),
             )
         self.pairs = [(str(x), str(y)) for x, y in data.get("pareto") or []]
+        words = [str(w) for w in data.get("outcomes") or []]
+        self.words = (words[0], words[1]) if len(words) == 2 else self.words
+        self.step_charts = [c for c in data.get("steps") or [] if c.get("field")]
+        self._dirty = True
 
     def generation(self, g: int, data: dict[str, Any]) -> None:
         names = [str(n) for n in data.get("objectives") or []]
@@ -136,11 +164,39 @@ class OptimCharts:
         self._dirty = True
 
     def solutions(self, data: dict[str, Any]) -> None:
-        """A stage's solutions, numbered as result.json lists them (stages in frame order)."""
+        """A stage's solutions, numbered as result.json lists them: from the frame's `first`
+        (else after the solutions before, as frames came)."""
         sols = list(data.get("solutions") or [])
-        self.stages.append((str(data.get("stage", "solutions")), self._n_solutions, sols))
-        self._n_solutions += len(sols)
+        first = data.get("first")
+        first = first if isinstance(first, int) and first >= 0 else self._n_solutions
+        self.stages.append((str(data.get("stage", "solutions")), first, sols))
+        self._n_solutions = max(self._n_solutions, first + len(sols))
         self._dirty = True
+
+    def outcome(self, index: int, passed: bool | None) -> None:
+        """Solution `index` was simulated: its point takes the outcome's colour."""
+        self.outcomes[index] = passed
+        self._dirty = True
+
+    def add_quality(self, generation: int, ratio: Any) -> None:
+        """The share of the exact front's hypervolume the GA's front reached (`/optim/quality`)."""
+        if _finite(ratio):
+            self.quality[int(generation)] = float(ratio)
+            self._dirty = True
+
+    def word(self, index: int) -> tuple[str, tuple[int, int, int]]:
+        """(word, colour) of a simulated solution's outcome."""
+        passed = self.outcomes.get(index)
+        if passed is None:
+            return "simulated", UNCHECKED
+        return (self.words[0], PASSED) if passed else (self.words[1], FAILED)
+
+    def outcome_style(self, label: str, state: str) -> tuple[str, tuple[int, int, int] | None]:
+        """(label, colour) of a solution lane's state (the solution's index as text)."""
+        if not state.isdigit() or int(state) not in self.outcomes:
+            return label, None
+        word, colour = self.word(int(state))
+        return f"{label}: {word}", colour
 
     # -- what is shown ------------------------------------------------------------------------
 
@@ -153,27 +209,97 @@ class OptimCharts:
         pairs = [p for p in self.pairs if p[0] in self.names and p[1] in self.names]
         return pairs or list(itertools.combinations(self.names, 2))[:3]
 
-    def _convergence(self) -> list[tuple[str, str, np.ndarray, np.ndarray]]:
-        """(key, view name, generations, values) of each convergence chart with data."""
+    def _index_of(self) -> list[tuple[str, int, dict[str, Any]]]:
+        """(stage, result.json index, solution) of every solution known."""
+        return [
+            (st, first + k, sol) for st, first, sols in self.stages for k, sol in enumerate(sols)
+        ]
+
+    def _marks(self, name: str) -> list[tuple[float, str, tuple[int, int, int]]]:
+        """(value, label, colour) of the solutions a convergence chart marks at its end: the
+        simulated ones (in their outcome's colour) and the refined ones."""
+        a = self.axis(name)
+        out = []
+        for stage, index, sol in self._index_of():
+            value = (sol.get("objectives") or {}).get(name)
+            if not _finite(value):
+                continue
+            if index in self.outcomes:
+                word, colour = self.word(index)
+                out.append((float(value) * a.scale, f"#{index} {word}", colour))
+            elif stage == "refined":
+                out.append((float(value) * a.scale, f"#{index}", STAGE_COLOURS["refined"]))
+        return out
+
+    def _convergence(self) -> list[tuple[str, str, str, np.ndarray, np.ndarray]]:
+        """(key, view name, y title, generations, values) of each chart over generations worth
+        showing: at least two generations (a warm start's one generation is no curve)."""
         gens = np.asarray(self.generations, float)
+        if len(gens) < 2:
+            return []
         out = []
         for name in self.names:
             a = self.axis(name)
             values = np.array([b.get(name, math.nan) for b in self.best]) * a.scale
             unit = f" [{a.unit}]" if a.unit else ""
-            out.append((name, f"best {a.label}{unit} ({a.sense}) by generation", gens, values))
-        for key, title in (
-            ("hypervolume", "hypervolume of the front"),
-            ("feasible", "feasible solutions on the front"),
-            ("cv_min", "least constraint violation"),
+            view = f"best {a.label}{unit} ({a.sense}) by generation"
+            if not np.isfinite(values).any():
+                view = f"{a.label}{unit} ({a.sense}): nothing feasible in the GA; the solutions"
+            out.append((name, view, a.title, gens, values))
+        share = np.array([self.quality.get(int(g), math.nan) for g in gens]) * 100.0
+        for key, title, y_title, values in (
+            (
+                "hypervolume",
+                "hypervolume of the front",
+                "hypervolume",
+                self.extras.get("hypervolume"),
+            ),
+            (
+                "feasible",
+                "feasible solutions on the front",
+                "solutions",
+                self.extras.get("feasible"),
+            ),
+            ("cv_min", "least constraint violation", "violation", self.extras.get("cv_min")),
+            ("hv_ratio", "share of the exact front's hypervolume reached", "share [%]", share),
         ):
-            values = np.asarray(self.extras.get(key) or [], float)
+            values = np.asarray(values if values is not None else [], float)
+            if len(values) != len(gens):
+                continue
             if key == "cv_min" and not np.any(values > 0):
                 continue  # feasible from the start: nothing to show
             if key == "feasible" and not np.any(values > 1):
                 continue  # one best solution (a single objective): nothing to show
-            out.append((key, f"{title} by generation", gens, values))
-        return [c for c in out if np.isfinite(c[3]).any()]
+            out.append((key, f"{title} by generation", y_title, gens, values))
+        return [
+            c
+            for c in out
+            if np.isfinite(c[4]).sum() >= 2 or (c[0] in self.names and self._marks(c[0]))
+        ]
+
+    def _steps(self) -> list[tuple[str, dict[str, Any], list[tuple[int, dict[str, Any]]]]]:
+        """(key, step chart, [(index, solution)]) of each step chart some solution has data for."""
+        out = []
+        for n, spec in enumerate(self.step_charts):
+            sols = [
+                (index, sol)
+                for stage, index, sol in self._index_of()
+                if stage != "ga"
+                and isinstance(sol.get(spec["field"]), list)
+                and len(sol[spec["field"]]) >= 2
+            ]
+            if sols:
+                out.append((f"steps{n}", spec, sols))
+        return out
+
+    def _others(self) -> int:
+        return len(self._convergence()) + len(self._steps())
+
+    def _cell(self) -> tuple[float, float]:
+        """(width, px) of each non-Pareto chart."""
+        width = _TAB_W * (0.4 if self.shown_pairs() else 1.0)
+        _, w, h = cells(self._others(), width)
+        return fit(w, h)
 
     # -- drawing ------------------------------------------------------------------------------
 
@@ -184,10 +310,11 @@ class OptimCharts:
         self._dirty = False
         for x, y in self.shown_pairs():
             self._draw_pareto(x, y)
-        charts = self._convergence()
-        px = convergence_px(len(charts), bool(self.shown_pairs()))
-        for key, _name, gens, values in charts:
-            self._draw_convergence(key, gens, values, px)
+        width, px = self._cell()
+        for key, _name, y_title, gens, values in self._convergence():
+            self._draw_convergence(key, y_title, gens, values, width, px)
+        for key, spec, sols in self._steps():
+            self._draw_steps(key, spec, sols, width, px)
 
     def _root(self, key: str) -> str:
         return f"optim/{key}"
@@ -215,23 +342,44 @@ class OptimCharts:
     def _titles(self, root: str, frame: chart.ChartFrame, x_title: str, y_title: str) -> None:
         self.rec.log(f"{root}/titles", _labels(frame.titles(x_title, y_title), TEXT), static=True)
 
-    def _pareto_points(self, stage_sols: list[dict[str, Any]], x: str, y: str) -> np.ndarray:
+    def _layers(self, x: str, y: str) -> dict[str, tuple[np.ndarray, list[str]]]:
+        """The solutions of a Pareto chart by layer (population, refined, single, exact,
+        passed, failed, simulated): their points (chart data units) and labels."""
         ax, ay = self.axis(x), self.axis(y)
-        rows = []
-        for s in stage_sols:
+        layers: dict[str, tuple[list, list[str]]] = {}
+        for stage, index, s in self._index_of():
             obj = s.get("objectives") or {}
-            if s.get("feasible", True) and _finite(obj.get(x)) and _finite(obj.get(y)):
-                rows.append((obj[x] * ax.scale, obj[y] * ay.scale))
-        return np.array(rows, float).reshape(-1, 2)
+            if not (_finite(obj.get(x)) and _finite(obj.get(y))):
+                continue
+            simulated = index in self.outcomes
+            if not simulated and not s.get("feasible", True):
+                continue
+            point = (obj[x] * ax.scale, obj[y] * ay.scale)
+            if simulated:
+                word, colour = self.word(index)
+                layer = {PASSED: "passed", FAILED: "failed"}.get(colour, "simulated")
+                label = f"#{index} {word}"
+            elif stage in ("ga", "warm"):
+                layer, label = "population", ""
+            elif stage == "exact":
+                layer, label = "exact", ""
+            else:
+                layer, label = (stage if stage in _LEGEND else "single"), f"#{index}"
+            points, labels = layers.setdefault(layer, ([], []))
+            points.append(point)
+            labels.append(label)
+        return {k: (np.array(p, float).reshape(-1, 2), lab) for k, (p, lab) in layers.items()}
 
     def _draw_pareto(self, x: str, y: str) -> None:
         ax, ay = self.axis(x), self.axis(y)
         i, j = self.names.index(x), self.names.index(y)
         scale = np.array([ax.scale, ay.scale])
         fronts = [f[:, [i, j]] * scale for f in self.fronts]
-        stages = [(*stage, self._pareto_points(stage[2], x, y)) for stage in self.stages]
-        every = np.vstack([*fronts, *(p for *_, p in stages), np.zeros((0, 2))])
-        px = pareto_px(len(self.shown_pairs()))
+        layers = self._layers(x, y)
+        every = np.vstack([*fronts, *(p for p, _ in layers.values()), np.zeros((0, 2))])
+        _, w, h = cells(len(self.shown_pairs()), _TAB_W * 0.6)
+        box_w, box_h = w - _MARGIN_W, h - _MARGIN_H - 40.0  # and two rows of legend
+        px = max(100.0, min(box_h, box_w / PARETO_WIDTH, 480.0))
         frame = chart.chart_frame(every[:, 0], every[:, 1], PARETO_WIDTH, px=px)
         root, start = self._start(f"pareto/{x}-{y}", frame)
         self._titles(root, frame, ax.title, ay.title)
@@ -246,42 +394,39 @@ class OptimCharts:
             else:
                 self.rec.log(f"{root}/final", points, static=True)
             legend.append((_LEGEND["final"], FINAL))
-        for stage, base, sols, points in stages:
+        styles = {
+            "population": (POPULATION, 2.0, 10.0, _LEGEND["population"]),
+            "exact": (STAGE_COLOURS["exact"], 4.5, 40.0, _LEGEND["exact"]),
+            "single": (OTHER_STAGE, 5.0, 45.0, _LEGEND["single"]),
+            "refined": (STAGE_COLOURS["refined"], 5.0, 50.0, _LEGEND["refined"]),
+            "simulated": (UNCHECKED, 6.5, 60.0, "simulated"),
+            "passed": (PASSED, 6.5, 60.0, f"simulated: {self.words[0]}"),
+            "failed": (FAILED, 6.5, 60.0, f"simulated: {self.words[1]}"),
+        }
+        for layer, (colour, radius, order, text) in styles.items():
+            points, labels = layers.get(layer, (np.zeros((0, 2)), []))
             if not len(points):
+                if f"{root}/{layer}" in self._layers_drawn:
+                    self.rec.log(f"{root}/{layer}", rr.Clear(recursive=False), static=True)
                 continue
-            if stage == "ga":
-                self.rec.log(
-                    f"{root}/population",
-                    rr.Points2D(frame.place(points), colors=POPULATION, radii=_PT(2.0)),
-                    static=True,
-                )
-                legend.insert(0, (_LEGEND["population"], POPULATION))
-                continue
-            colour = STAGE_COLOURS.get(stage, OTHER_STAGE)
-            labels = None
-            if stage != "exact":  # an exact set is a front, not a few picks
-                index = [
-                    base + k
-                    for k, s in enumerate(sols)
-                    if s.get("feasible", True)
-                    and _finite((s.get("objectives") or {}).get(x))
-                    and _finite((s.get("objectives") or {}).get(y))
-                ]
-                labels = [f"#{n}" for n in index]
-            radius = 4.5 if stage == "exact" else 5.5
+            self._layers_drawn.add(f"{root}/{layer}")
+            shown = any(labels)
             self.rec.log(
-                f"{root}/{stage}",
+                f"{root}/{layer}",
                 rr.Points2D(
                     frame.place(points),
                     colors=colour,
                     radii=_PT(radius),
-                    labels=labels,
-                    show_labels=labels is not None,
-                    draw_order=40.0 if stage == "exact" else 50.0,
+                    labels=labels if shown else None,
+                    show_labels=shown,
+                    draw_order=order,
                 ),
                 static=True,
             )
-            legend.append((_LEGEND.get(stage, stage), colour))
+            if layer == "population":
+                legend.insert(0, (text, colour))
+            else:
+                legend.append((text, colour))
         self._legend(root, frame, legend)
         self._drawn[f"pareto/{x}-{y}"].legend = tuple(t for t, _ in legend)
         rows = [frame.place(f) for f in fronts[start:]]
@@ -311,12 +456,43 @@ class OptimCharts:
             static=True,
         )
 
-    def _draw_convergence(self, key: str, gens: np.ndarray, values: np.ndarray, px: float) -> None:
-        counts = key == "feasible"
-        frame = chart.chart_frame(
-            gens, values, CONVERGENCE_WIDTH, px=px, x_integer=True, y_integer=counts
+    def _draw_marks(self, root: str, frame: chart.ChartFrame, marks: list) -> None:
+        """Labelled points (x, y, label, colour) on a chart, each label right of its point."""
+        if not marks:
+            return
+        at = frame.place(np.array([(x, y) for x, y, *_ in marks], float))
+        self.rec.log(
+            f"{root}/solutions",
+            rr.Points2D(at, colors=[c for *_, c in marks], radii=_PT(5.0), draw_order=60.0),
+            static=True,
         )
-        root, start = self._start(f"convergence/{key}", frame)  # titled by its view
+        self.rec.log(
+            f"{root}/solution_labels",
+            rr.Points2D(
+                [frame.left_of(p, t) for p, (*_, t, _c) in zip(at, marks, strict=True)],
+                labels=[t for *_, t, _c in marks],
+                colors=[c for *_, c in marks],
+                radii=0.0,
+                show_labels=True,
+                draw_order=61.0,
+            ),
+            static=True,
+        )
+
+    def _draw_convergence(
+        self, key: str, y_title: str, gens: np.ndarray, values: np.ndarray, width: float, px: float
+    ) -> None:
+        counts = key == "feasible"
+        marks = (
+            [(float(gens[-1]), v, t, c) for v, t, c in self._marks(key)]
+            if key in self.names
+            else []
+        )
+        ys = np.concatenate([values, [m[1] for m in marks]])
+        frame = chart.chart_frame(gens, ys, width, px=px, x_integer=True, y_integer=counts)
+        root, start = self._start(f"convergence/{key}", frame)
+        self._titles(root, frame, "generation", y_title)
+        self._draw_marks(root, frame, marks)
         ok = np.isfinite(values)
         line = frame.place(np.column_stack([gens[ok], values[ok]]))
         self.rec.log(
@@ -342,8 +518,8 @@ class OptimCharts:
         for g, v in shown:
             if math.isfinite(v):
                 at = frame.place(np.array([[g, v]]))[0]
-                text = f"{chart.tick_text(v, step)} (generation {int(g)})"
-                positions += [at, frame.beside(at, text)]
+                text = f"{chart.tick_text(v, step)} (gen. {int(g)})"
+                positions += [at, frame.above_left(at, text)]
                 labels += ["", text]
                 lengths.append(2)
             else:
@@ -360,25 +536,78 @@ class OptimCharts:
             ).partition(lengths),
         )
 
+    def _draw_steps(
+        self, key: str, spec: dict[str, Any], sols: list, width: float, px: float
+    ) -> None:
+        """Each solution's per-step values as a line over the step number, infeasible steps
+        marked red, the solution labelled at its last step."""
+        value, ok_key = str(spec.get("value", "")), str(spec.get("feasible") or "")
+        lines, marks, every = [], [], []
+        for index, sol in sols:
+            items = sol[spec["field"]]
+            ys = np.array(
+                [float(it.get(value)) if _finite(it.get(value)) else math.nan for it in items]
+            )
+            xs = np.arange(1, len(ys) + 1, dtype=float)
+            bad = [bool(ok_key) and it.get(ok_key) is False for it in items]
+            lines.append((index, xs, ys, bad))
+            every.append(np.column_stack([xs, ys]))
+        pts = np.vstack(every)
+        frame = chart.chart_frame(pts[:, 0], pts[:, 1], width, px=px, x_integer=True)
+        root, _ = self._start(f"steps/{key}", frame)
+        unit = f" [{spec['unit']}]" if spec.get("unit") else ""
+        self._titles(root, frame, str(spec.get("step") or "step"), f"{spec['label']}{unit}")
+        strips, points, colours = [], [], []
+        for index, xs, ys, bad in lines:
+            ok = np.isfinite(ys)
+            strips.append(frame.place(np.column_stack([xs[ok], ys[ok]])))
+            for x, y, b in zip(xs[ok], ys[ok], np.asarray(bad)[ok], strict=True):
+                points.append((x, y))
+                colours.append(FAILED if b else FRONT)
+            if ok.any():
+                word, colour = self.word(index) if index in self.outcomes else ("", FINAL)
+                text = f"#{index} {word}".strip()
+                marks.append((float(xs[ok][-1]), float(ys[ok][-1]), text, colour))
+        self.rec.log(
+            f"{root}/line", rr.LineStrips2D(strips, colors=FINAL, radii=_PT(1.25)), static=True
+        )
+        self.rec.log(
+            f"{root}/points",
+            rr.Points2D(
+                frame.place(np.array(points, float).reshape(-1, 2)), colors=colours, radii=_PT(3.0)
+            ),
+            static=True,
+        )
+        self._draw_marks(root, frame, marks)
+        entries = [(f"each {spec.get('step') or 'step'}: constraints met", FRONT)]
+        if any(c == FAILED for c in colours):
+            entries.append(("constraints violated", FAILED))
+        self._legend(root, frame, entries)
+        self._drawn[f"steps/{key}"].legend = tuple(t for t, _ in entries)
+
     # -- blueprint ----------------------------------------------------------------------------
 
     def blueprint_views(self) -> tuple[list[rrb.View], list[rrb.View]]:
-        """(Pareto views, convergence views) of the charts drawn."""
+        """(Pareto views, other views) of the charts drawn."""
         pareto = []
         for x, y in self.shown_pairs():
             key = f"pareto/{x}-{y}"
             if key in self._drawn:
                 name = f"Pareto front: {self.axis(y).label} vs {self.axis(x).label}"
-                pareto.append(self._view(key, name, labelled=True))
-        convergence = []
+                pareto.append(self._view(key, name))
+        others = []
         for key, name, *_ in self._convergence():
             if f"convergence/{key}" in self._drawn:
-                convergence.append(self._view(f"convergence/{key}", name, labelled=False))
-        return pareto, convergence
+                others.append(self._view(f"convergence/{key}", name))
+        for key, spec, _sols in self._steps():
+            if f"steps/{key}" in self._drawn:
+                name = f"{spec['label']} by {spec.get('step') or 'step'} (the solver's progress)"
+                others.append(self._view(f"steps/{key}", name))
+        return pareto, others
 
-    def _view(self, key: str, name: str, labelled: bool) -> rrb.Spatial2DView:
+    def _view(self, key: str, name: str) -> rrb.Spatial2DView:
         drawn = self._drawn[key]
-        x_range, y_range = drawn.frame.view_bounds(titles=labelled, legend=drawn.legend)
+        x_range, y_range = drawn.frame.view_bounds(titles=True, legend=drawn.legend)
         return rrb.Spatial2DView(
             origin=self._root(key),
             name=name,

@@ -16,7 +16,7 @@ import rerun.blueprint as rrb
 from bridge import rerun_map as rmap
 from bridge import rerun_plots as rplots
 from bridge.rerun_optim import Y_UP as _Y_UP
-from bridge.rerun_optim import OptimCharts
+from bridge.rerun_optim import OptimCharts, arrange
 from bridge.sink import ClosesOnExit
 from sim.core.frames import Frame, Timeline
 
@@ -34,6 +34,9 @@ _PALETTE = (
     (140, 86, 75), (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207),
     (174, 199, 232), (255, 187, 120),
 )  # fmt: skip
+#: a sim_time plot of more series is split; a page of the plot column shows at most this many
+PAGE_SERIES, PAGE_VIEWS = 4, 4
+_COLUMN_PX = 880.0  # about the height of the simulation tab's column in a 1000 px window
 _FOCUS_PAD = 0.08  # share of the focused extent added on each side of the scene view
 
 
@@ -201,6 +204,8 @@ class RerunSink(ClosesOnExit):
             "cosim.Generation": self._generation,
             "cosim.Solutions": self._solutions,
             "cosim.Views": self._views,
+            "cosim.Verification": self._verification,
+            "cosim.Quality": self._quality,
         }
         self._pending: dict[str, tuple[Timeline, list[int], list[float]]] = {}
         self._n_pending = 0
@@ -220,6 +225,8 @@ class RerunSink(ClosesOnExit):
         self._extent: list[float] | None = None  # [x0, y0, x1, y1] of the focused geometry
         self._entity_order: dict[str, int] = {}  # scene entity path -> first appearance
         self._optim = OptimCharts(self.rec)
+        self._solution_leaf = ""  # the lane naming the simulated solution (Views.solution)
+        self._outcomes: dict[int, bool | None] = {}  # result.json index -> passed
         self._dims: int | None = None  # 2 (planar, y up) or 3; fixed at the first scene flush
         self._frame_parent: dict[str, str] = {}  # frame id -> parent frame id (FrameTransforms)
         self._tf: dict[str, list] = {}  # entity path -> [(t, translation, quaternion)] to send
@@ -458,9 +465,21 @@ class RerunSink(ClosesOnExit):
         """A stage's solutions: points in the Pareto charts (the full records live in the MCAP)."""
         self._optim.solutions(frame.data)
 
+    def _quality(self, frame: Frame) -> None:
+        """The GA's front against the exact one: a chart of the optimisation tab."""
+        self._optim.add_quality(frame.log_time_ns, frame.data.get("hv_ratio"))
+
+    def _verification(self, frame: Frame) -> None:
+        """A simulated solution's outcome: its lane state and its Pareto point take its colour."""
+        index, passed = frame.data.get("solution"), frame.data.get("passed")
+        if isinstance(index, int):
+            self._outcomes[index] = passed if isinstance(passed, bool) else None
+            self._optim.outcome(index, self._outcomes[index])
+
     def _views(self, frame: Frame) -> None:
         """The kind's presentation: scene kind, plots, objective axes, Pareto pairs, focus."""
         self._specs = rplots.parse(frame.data.get("plots") or [])
+        self._solution_leaf = str(frame.data.get("solution") or "").strip("/")
         self._lane_of.clear()
         self._optim.views(frame.data)
         self._focus = {str(f) for f in frame.data.get("focus") or []}
@@ -546,13 +565,17 @@ class RerunSink(ClosesOnExit):
                 continue
             spec, name = lane
             states = sorted(values, key=rplots.natural_key)
-            style = ("states", tuple(states))
+            solution = path == self._solution_leaf
+            known = tuple(sorted(self._outcomes.items())) if solution else ()
+            style = ("states", tuple(states), known)
             if self._styled.get(path) == style:
                 continue
             self._styled[path] = style
             labels, colours = [], []
             for k, state in enumerate(states):
                 label, colour = rplots.state_style(spec.states or (), name, state)
+                if solution:
+                    label, colour = self._optim.outcome_style(label, state)
                 labels.append(label)
                 colours.append(colour or _PALETTE[k % len(_PALETTE)])
             config = rr.StateConfiguration(values=states, labels=labels, colors=colours)
@@ -573,30 +596,74 @@ class RerunSink(ClosesOnExit):
             origin="/", contents="world/**", name="scene", visual_bounds=bounds
         )
 
-    def _plot_views(self) -> tuple[list[_Sized], list[_Sized], list[_Sized]]:
-        """(sim_time plots, generation plots, state-lane views), each with its height share."""
+    def _plot_views(self) -> tuple[list[list[_Sized]], list[_Sized], list[_Sized]]:
+        """(sim_time plots grouped by the kind's plot, generation plots, state-lane views),
+        each with its height share; a sim_time plot of more than `PAGE_SERIES` series is split
+        (six wheels: two plots of three, each with its whole legend)."""
         leaves = self._all_leaves()
-        sim: list[_Sized] = []
+        sim: list[list[_Sized]] = []
         optim: list[_Sized] = []
         lanes: list[_Sized] = []
         for spec in self._specs:
             if spec.lanes:
                 lines = rplots.resolve(spec, self._lane_values)
                 if lines:
-                    lanes.append((_lane_view(spec.name, lines), 0.3 + 0.3 * min(len(lines), 9)))
+                    lanes.append((_lane_view(spec.name, lines), _lane_px(len(lines))))
                 continue
-            parts = rplots.chunks(rplots.resolve(spec, leaves))
-            views = optim if spec.timeline == "generation" else sim
+            optimised = spec.timeline == "generation"
+            parts = rplots.chunks(rplots.resolve(spec, leaves), size=PAGE_SERIES)
+            group: list[_Sized] = []
             for i, part in enumerate(parts):
                 suffix = f" ({i + 1}/{len(parts)})" if len(parts) > 1 else ""
-                views.append((_series_view(spec.name + suffix, part), _share(len(part))))
+                group.append((_series_view(spec.name + suffix, part), _share(len(part))))
+            if optimised:
+                optim += group
+            elif group:
+                sim.append(group)
         for root, timeline in sorted(self._series_roots.items()):
             if rplots.covers(self._specs, root):
                 continue
-            views = optim if timeline == "generation" else sim
             for name, lines in rplots.fallback(root, self._plottable(root)):
-                views.append((_series_view(name, lines), _share(len(lines))))
+                sized = (_series_view(name, lines), _share(len(lines)))
+                if timeline == "generation":
+                    optim.append(sized)
+                else:
+                    sim.append([sized])
         return sim, optim, lanes
+
+    def _plot_column(self, lanes: list[_Sized], groups: list[list[_Sized]]) -> rrb.Container | None:
+        """The lanes on top, then the plots in pages of at most `PAGE_VIEWS` (tabs when there
+        are several): a plot tall enough for its legend and ticks, not a dozen squashed ones."""
+        pages: list[list[_Sized]] = []
+        for group in groups:
+            if pages and len(pages[-1]) + len(group) <= PAGE_VIEWS:
+                pages[-1] += group
+            else:
+                pages.append(list(group))
+        containers: list[rrb.Container] = []
+        for page in pages:
+            names = []
+            for view, _ in page:
+                base = str(view.name).split(" (", 1)[0] if view.name else ""
+                if base not in names:
+                    names.append(base)
+            shares = [share for _, share in page]
+            containers.append(
+                rrb.Vertical(*[v for v, _ in page], row_shares=shares, name=" · ".join(names))
+            )
+        plots: rrb.Container | None = None
+        if len(containers) > 1:
+            plots = rrb.Tabs(*containers, active_tab=0)
+        elif containers:
+            plots = containers[0]
+        if not lanes:
+            return plots
+        lane_px = sum(share for _, share in lanes)
+        items = [v for v, _ in lanes] + ([plots] if plots is not None else [])
+        shares = [share for _, share in lanes] + (
+            [max(_COLUMN_PX - lane_px, 300.0)] if plots else []
+        )
+        return rrb.Vertical(*items, row_shares=shares)
 
     def blueprint(self) -> rrb.Blueprint:
         """A tab for the simulation (scene, log, state lanes and plots on `sim_time`) and one
@@ -604,8 +671,7 @@ class RerunSink(ClosesOnExit):
         only views that have data."""
         sim_plots, optim_plots, lanes = self._plot_views()
         tabs: list[rrb.Container] = []
-        right = [v for v, _ in lanes + sim_plots]
-        shares = [share for _, share in lanes + sim_plots]
+        column = self._plot_column(lanes, sim_plots)
         log = None
         if self._has_log:
             columns = rrb.archetypes.TextLogColumns(
@@ -622,24 +688,24 @@ class RerunSink(ClosesOnExit):
             log_share = 0.6 + 0.2 * min(self._log_rows, 6)  # the scene's is 5
             left = rrb.Vertical(self._scene_view(), log, row_shares=[5, log_share]) if log else None
             left = left or self._scene_view()
-            if right:
-                column = rrb.Vertical(*right, row_shares=shares)
+            if column is not None:
                 tabs.append(rrb.Horizontal(left, column, column_shares=[3, 2], name=name))
             else:
                 tabs.append(rrb.Vertical(left, name=name))
-        elif right or log:
-            tabs.append(rrb.Vertical(*right, *([log] if log else []), name=name))
+        elif column is not None or log:
+            tabs.append(
+                rrb.Vertical(*([column] if column else []), *([log] if log else []), name=name)
+            )
         pareto, convergence = self._optim.blueprint_views()
         convergence += [v for v, _ in optim_plots]
         name = "optimisation (generation)"
-        fronts = rrb.Grid(*pareto, grid_columns=2) if len(pareto) > 1 else rrb.Vertical(*pareto)
         if pareto and convergence:
-            charts = (fronts, rrb.Vertical(*convergence))
+            charts = (arrange(pareto), arrange(convergence))
             tabs.append(rrb.Horizontal(*charts, column_shares=[3, 2], name=name))
         elif pareto:
-            tabs.append(rrb.Vertical(fronts, name=name))
+            tabs.append(rrb.Vertical(arrange(pareto), name=name))
         elif convergence:
-            tabs.append(rrb.Vertical(*convergence, name=name))
+            tabs.append(rrb.Vertical(arrange(convergence), name=name))
         layout = tabs[0] if len(tabs) == 1 else rrb.Tabs(*tabs, active_tab=0)
         timeline = "sim_time" if "sim_time" in self._timelines else "generation"
         return rrb.Blueprint(
@@ -678,6 +744,11 @@ def _contents(lines: list[rplots.Line]) -> tuple[str, list[str]]:
 def _share(series: int) -> float:
     """Height share of a plot: more room for more series (and the legend that lists them)."""
     return 0.7 + 0.15 * min(series, 12)
+
+
+def _lane_px(lanes: int) -> float:
+    """About the pixels a state timeline of `lanes` lanes needs (its axis and one row each)."""
+    return 60.0 + 34.0 * min(lanes, 9)
 
 
 def _series_view(name: str, lines: list[rplots.Line]) -> rrb.TimeSeriesView:

@@ -6,6 +6,7 @@ the search, bridge/ the recordings. The folder is `<dir>.partial` until the run 
 
 from __future__ import annotations
 
+import copy
 import json
 import os
 import time
@@ -30,7 +31,7 @@ from optim.select import hypervolume, spread, unique_rows
 from optim.single import SingleObjective
 from sim.core import interrupt, registry
 from sim.core.config import ScenarioBase
-from sim.core.frames import Frame
+from sim.core.frames import Frame, seconds_to_ns
 from sim.core.kind import Kind
 from sim.core.problem import Problem
 from sim.core.progress import reporting
@@ -245,6 +246,30 @@ def _generation_frame(problem: Problem, rep: GenerationReport) -> Frame:
     return Frame("/optim/generation", "cosim.Generation", rep.generation, data)
 
 
+def _solutions_frame(
+    stage: str, first: int, rows: list[dict[str, Any]], generation: int
+) -> Frame:
+    """A stage's solutions, `first` the result.json index of the first (the one number every
+    view names a solution by). A copy: sinks may encode it later (the Rerun writer batches),
+    after the runner has appended to the list or added a solution's verification."""
+    data = {"stage": stage, "first": first, "solutions": copy.deepcopy(rows)}
+    return Frame("/optim/solutions", "cosim.Solutions", generation, data)
+
+
+def _verification_frame(index: int, summary: dict[str, Any], t0: float, t1: float) -> Frame:
+    """A simulated solution's outcome at the end of its simulation (`/verification`): viewers
+    colour the solution by it (the solution lane, the Pareto points)."""
+    passed = summary.get("passed")
+    data = {
+        "solution": index,
+        "passed": passed if isinstance(passed, bool) else None,
+        "reason": str(summary.get("reason") or ""),
+        "t_start": t0,
+        "t_end": t1,
+    }
+    return Frame("/verification", "cosim.Verification", seconds_to_ns(t1), data)
+
+
 def _exact_wanted(config: ScenarioBase, problem: Problem) -> str | None:
     """ "optimiser" when the scenario asks for the exact set instead of the GA, "yardstick"
     when it measures the GA's front against it (`ga.front_quality`, and it fits), else None."""
@@ -357,14 +382,7 @@ def _optimise(
         solutions.append(sol)
     feasible_idx = [j for j, s in enumerate(solutions) if s["feasible"]]
     F_keep = ga.F[keep]
-    out.write(
-        Frame(
-            "/optim/solutions",
-            "cosim.Solutions",
-            last_gen,
-            {"stage": stage, "solutions": solutions},
-        )
-    )
+    out.write(_solutions_frame(stage, 0, solutions, last_gen))
 
     # refine a spread of the feasible front; with none feasible, the least violating GA
     # solution (the GA's best, first in its order): IPOPT may restore feasibility
@@ -403,14 +421,7 @@ def _optimise(
         progress("refine", n + 1, len(picks))
     timing["refine_s"] = time.perf_counter() - t
     if refined:
-        out.write(
-            Frame(
-                "/optim/solutions",
-                "cosim.Solutions",
-                last_gen,
-                {"stage": "refined", "solutions": refined},
-            )
-        )
+        out.write(_solutions_frame("refined", len(solutions), refined, last_gen))
     solutions.extend(refined)
     return solutions, refined, feasible_idx, F_keep
 
@@ -421,6 +432,7 @@ def _single_objective(
     out: FanOut,
     progress: Progress,
     timing: dict[str, float],
+    first: int,
 ) -> list[dict[str, Any]]:
     """With `ga.single_objective`, each objective optimised alone (same budget and seed): the
     best of each as a solution of stage "single" naming the objective it was run for, with all
@@ -448,10 +460,7 @@ def _single_objective(
         rows.append(sol | problem.decode(x))
         progress("single", n + 1, len(problem.objectives))
     timing["single_s"] = time.perf_counter() - t
-    last = config.ga.generations
-    out.write(
-        Frame("/optim/solutions", "cosim.Solutions", last, {"stage": "single", "solutions": rows})
-    )
+    out.write(_solutions_frame("single", first, rows, config.ga.generations))
     return rows
 
 
@@ -554,9 +563,10 @@ def _execute(
                 fq = front_quality(ga_front, exact.F[exact.feasible], problem.objectives)
                 extra["front_quality"] = fq.as_dict()
             yardstick = _exact_solutions(problem, exact)
-            data = {"stage": "exact", "solutions": yardstick}
-            out.write(Frame("/optim/solutions", "cosim.Solutions", config.ga.generations, data))
-    singles = _single_objective(config, problem, out, progress, timing)
+    singles = _single_objective(config, problem, out, progress, timing, len(solutions))
+    if yardstick:  # after the singles in result.json
+        first = len(solutions) + len(singles)
+        out.write(_solutions_frame("exact", first, yardstick, config.ga.generations))
 
     # simulate the chosen solutions in Exudyn: the refined ones, else a spread of the front
     t = time.perf_counter()
@@ -570,6 +580,7 @@ def _execute(
         for frame in sim.frames:
             out.write(frame)
         solutions[j]["verification"] = sim.summary | {"t_start": t0}
+        out.write(_verification_frame(j, sim.summary, t0, t0 + sim.duration))
         t0 += sim.duration + 0.1
         interrupt.check(kind.simulate_label)
         progress(kind.simulate_label, n + 1, len(chosen))

@@ -186,6 +186,31 @@ class Axis:
 
 
 @dataclass(frozen=True)
+class StepChart:
+    """A chart of what the optimiser did step by step inside one solution, when that is not a
+    GA's generations (a walk's footstep NLPs, solved one after the other): `field` is the
+    list in the solution (result.json), `value` the number of each item plotted against the
+    step number, in `unit`; items whose `feasible` key is false are marked."""
+
+    field: str
+    value: str
+    label: str
+    unit: str = ""
+    step: str = "step"
+    feasible: str = "feasible"
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "field": self.field,
+            "value": self.value,
+            "label": self.label,
+            "unit": self.unit,
+            "step": self.step,
+            "feasible": self.feasible,
+        }
+
+
+@dataclass(frozen=True)
 class Views:
     """How a reviewer sees the kind in Rerun. Sent once as a `/views` frame, so replays and
     live viewers build the same blueprint from the recording alone.
@@ -196,6 +221,10 @@ class Views:
     - `pareto`: the (x, y) objective pairs shown as Pareto charts.
     - `focus`: ids of scene entities the 2D scene view frames (over the whole run); empty:
       everything drawn.
+    - `solution`: the state leaf whose value is the index (in result.json) of the solution
+      being simulated; its lane is coloured by each solution's outcome (its verification's
+      `passed`), which `outcomes` words as (passed, failed), e.g. ("held", "slipped").
+    - `steps`: charts of the optimiser's progress inside a solution (see `StepChart`).
     """
 
     scene: Literal["2d", "3d"] = "2d"
@@ -203,6 +232,9 @@ class Views:
     objectives: tuple[Axis, ...] = ()
     pareto: tuple[tuple[str, str], ...] = ()
     focus: tuple[str, ...] = ()
+    solution: str = ""
+    outcomes: tuple[str, str] = ("passed", "failed")
+    steps: tuple[StepChart, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
         return {
@@ -211,6 +243,9 @@ class Views:
             "objectives": [a.to_json() for a in self.objectives],
             "pareto": [list(pair) for pair in self.pareto],
             "focus": list(self.focus),
+            "solution": self.solution,
+            "outcomes": list(self.outcomes),
+            "steps": [c.to_json() for c in self.steps],
         }
 
 
@@ -255,6 +290,21 @@ class Reward:
         return 0.0, True
 
 
+def spread_pairs(names: list[str], most: int = 4) -> tuple[tuple[str, str], ...]:
+    """Up to `most` objective pairs in which every objective appears about as often (four
+    objectives: f1-f2, f3-f4, f1-f3, f2-f4), not every projection against the first."""
+    left = list(itertools.combinations(range(len(names)), 2))
+    used = [0] * len(names)
+    out: list[tuple[int, int]] = []
+    while left and len(out) < most:
+        pair = min(left, key=lambda p: (max(used[p[0]], used[p[1]]), used[p[0]] + used[p[1]]))
+        left.remove(pair)
+        out.append(pair)
+        used[pair[0]] += 1
+        used[pair[1]] += 1
+    return tuple((names[i], names[j]) for i, j in out)
+
+
 class Kind(ABC):
     """Base class of the kinds: the methods the runner, CLI, sinks and server call. Defaults
     cover a kind with no pictures of its own, no lock-step and no summary table."""
@@ -280,8 +330,7 @@ class Kind(ABC):
         if self.pareto_axes is not None:
             pairs: tuple[tuple[str, str], ...] = (self.pareto_axes,)
         else:
-            names = [o.name for o in objectives]
-            pairs = tuple(itertools.combinations(names, 2))[:3]
+            pairs = spread_pairs([o.name for o in objectives])
         return Views(objectives=tuple(Axis.of(o) for o in objectives), pareto=pairs)
 
     def static_frames(self) -> list[Frame]:

@@ -358,10 +358,11 @@ def _rows(path: Path, entity: str, component: str) -> list:
     return [v for _, v in sorted(rows, key=lambda r: r[0])]
 
 
-def test_a_plot_of_more_than_a_dozen_series_is_split(tmp_path: Path):
+def test_a_plot_of_more_than_four_series_is_split(tmp_path: Path):
+    """Six wheels: two plots of three, each legend whole (a plot tall enough for it)."""
     views = Views(plots=(Plot("wheel speeds [rad/s]", ("x/state/w/*",)),))
     frames = [Frame("/views", "cosim.Views", 0, views.to_json())]
-    frames += [Frame("/x/state", "cosim.State", 1000 * i, {"w": [float(i)] * 16}) for i in range(5)]
+    frames += [Frame("/x/state", "cosim.State", 1000 * i, {"w": [float(i)] * 6}) for i in range(5)]
     found, _ = check_blueprint(_write(tmp_path / "x.rrd", frames))
     assert sorted(v.name for v in found if v.kind == "TimeSeries") == [
         "wheel speeds [rad/s] (1/2)",
@@ -400,7 +401,7 @@ def test_pareto_chart_axes_stages_and_the_exact_front(tmp_path: Path):
     assert len(exact["Points2D:positions"]) == 21
     assert exact["Points2D:colors"] != static[f"{chart}/refined"]["Points2D:colors"]
     legend = static[f"{chart}/legend"]["Points2D:labels"]
-    assert "exact Pareto set" in legend and "refined (IPOPT)" in legend
+    assert "exact Pareto set" in legend and "refined (IPOPT), not simulated" in legend
     # degrees on x (0..57.3 deg) and metres on y, each mapped onto the box
     every_x = [math.degrees(x) for x, _ in ga] + [math.degrees(0.25), math.degrees(0.75)]
     every_y = [y for _, y in ga] + [0.5, 0.2] + [(1 - x / 20) ** 2 for x in range(21)]

@@ -83,7 +83,8 @@ def walk_views(state_topic: str, base: Views) -> Views:
             (Series(f"{root}/cop_error", "|CoP - ZMP|"),),
         ),
     )
-    return replace(base, scene="3d", plots=plots)
+    words = ("walked", "failed")
+    return replace(base, scene="3d", plots=plots, solution=f"{root}/solution", outcomes=words)
 
 
 class BipedKind(Kind):

@@ -92,7 +92,8 @@ class GraspKind(Kind):
                 ),
             ),
         )
-        return replace(super().views(), plots=plots)
+        solution, words = f"{root}/solution", ("held", "slipped")
+        return replace(super().views(), plots=plots, solution=solution, outcomes=words)
 
     def describe(self) -> dict[str, Any]:
         """Kind-level facts for result.json: the polygon actually used."""

@@ -82,7 +82,10 @@ class RoverKind(Kind):
             wheels("normal", "normal forces [N]"),
             wheels("torque", "motor torques [N m]"),
         )
-        return replace(super().views(), scene="3d", plots=plots)
+        words = ("reached the goal", "failed")
+        return replace(
+            super().views(), scene="3d", plots=plots, solution=f"{root}/solution", outcomes=words
+        )
 
     def _ground(self, xy: np.ndarray) -> np.ndarray:
         """Terrain height at points (k, 2), rocks included."""

@@ -10,6 +10,7 @@ coloured by arrival time, both with the path and the footsteps; the walking skel
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -18,7 +19,7 @@ import numpy as np
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
 from sim.core.heightmap import height_colours, mesh
-from sim.core.kind import Cell, Kind, Simulated, Table, Views
+from sim.core.kind import Cell, Kind, Simulated, StepChart, Table, Views
 from sim.kinds.biped import energy as we
 from sim.kinds.biped.kind import BipedKind, outcome_scene, walk_views
 from sim.kinds.biped.walk import footsteps as fs
@@ -82,7 +83,8 @@ class WalkKind(Kind):
 
     # -- frames ----------------------------------------------------------------------------
     def views(self) -> Views:
-        return walk_views(self.state_topic, super().views())
+        steps = StepChart("steps", "work", "work of the footstep's NLP", "J", "footstep")
+        return replace(walk_views(self.state_topic, super().views()), steps=(steps,))
 
     def _display_mesh(self):
         g = self.ground
