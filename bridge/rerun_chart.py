@@ -211,7 +211,7 @@ class ChartFrame:
         right = 0.5 * self.char * len(x_texts[-1]) + 4.0 / self.px
         top = HEIGHT + (1.7 if titles else 0.6) * self.line
         rows = len(self._legend_rows(legend)) if legend else 0
-        lines = 0.7 + 1.9 * rows if rows else (1.3 if titles else 0.0)
+        lines = 1.0 + 1.9 * rows if rows else (1.9 if titles else 0.3)
         bottom = -self._below(lines)
         return (-left, self.width + right), (-top, bottom)
 

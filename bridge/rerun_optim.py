@@ -46,10 +46,10 @@ GRID = (50, 50, 55)
 TEXT = (215, 215, 215)
 CURSOR = (235, 235, 235)
 _LEGEND = {
-    "front": "generation's front",
+    "front": "front at the cursor",
     "final": "final front",
     "population": "final population",
-    "refined": "refined (IPOPT), not simulated",
+    "refined": "refined, not simulated",
     "exact": "exact Pareto set",
     "single": "one objective alone",
 }
@@ -58,7 +58,7 @@ PARETO_WIDTH = 1.6
 # charts in the rest (the whole width without Pareto charts); a region of several charts has
 # rows of two (the last alone when their number is odd: no empty cell)
 _TAB_W, _TAB_H, _TITLE_H = 1600.0, 900.0, 30.0
-_MARGIN_W, _MARGIN_H = 230.0, 90.0  # px of tick labels, titles, end values, legend
+_MARGIN_W, _MARGIN_H = 120.0, 100.0  # px of tick labels and titles beside and above/below
 
 
 def cells(n: int, width: float) -> tuple[int, float, float]:
@@ -196,7 +196,7 @@ class OptimCharts:
         if not state.isdigit() or int(state) not in self.outcomes:
             return label, None
         word, colour = self.word(int(state))
-        return f"{label}: {word}", colour
+        return f"{label} ({word})", colour
 
     # -- what is shown ------------------------------------------------------------------------
 
@@ -229,6 +229,13 @@ class OptimCharts:
                 out.append((float(value) * a.scale, f"#{index} {word}", colour))
             elif stage == "refined":
                 out.append((float(value) * a.scale, f"#{index}", STAGE_COLOURS["refined"]))
+        best = [b.get(name) for b in self.best]
+        if not any(_finite(v) for v in best):  # no feasible curve: the GA's best is still shown
+            for stage, first, sols in self.stages:
+                value = (sols[0].get("objectives") or {}).get(name) if sols else None
+                if stage in ("ga", "warm") and first not in self.outcomes and _finite(value):
+                    how = "" if sols[0].get("feasible", True) else ", infeasible"
+                    out.append((float(value) * a.scale, f"#{first} GA best{how}", POPULATION))
         return out
 
     def _convergence(self) -> list[tuple[str, str, str, np.ndarray, np.ndarray]]:
@@ -378,9 +385,14 @@ class OptimCharts:
         layers = self._layers(x, y)
         every = np.vstack([*fronts, *(p for p, _ in layers.values()), np.zeros((0, 2))])
         _, w, h = cells(len(self.shown_pairs()), _TAB_W * 0.6)
-        box_w, box_h = w - _MARGIN_W, h - _MARGIN_H - 40.0  # and two rows of legend
-        px = max(100.0, min(box_h, box_w / PARETO_WIDTH, 480.0))
-        frame = chart.chart_frame(every[:, 0], every[:, 1], PARETO_WIDTH, px=px)
+        entries = 1 + int(any(len(f) for f in fronts)) + len(layers)
+        per_row = max(1, int((w - _MARGIN_W) // 150))
+        legend_px = 34.0 * -(-entries // per_row)
+        width, px = fit(w, h, _MARGIN_H + legend_px)
+        # one chart: the classic 1.6 box; several: each filling its cell, not much wider than tall
+        width = PARETO_WIDTH if len(self.shown_pairs()) == 1 else min(width, 2.2)
+        px = min(px, (w - _MARGIN_W) / width, 520.0)
+        frame = chart.chart_frame(every[:, 0], every[:, 1], width, px=px)
         root, start = self._start(f"pareto/{x}-{y}", frame)
         self._titles(root, frame, ax.title, ay.title)
         legend: list[tuple[str, tuple[int, int, int]]] = [(_LEGEND["front"], FRONT)]
@@ -491,6 +503,9 @@ class OptimCharts:
         ys = np.concatenate([values, [m[1] for m in marks]])
         frame = chart.chart_frame(gens, ys, width, px=px, x_integer=True, y_integer=counts)
         root, start = self._start(f"convergence/{key}", frame)
+        if len(y_title) * frame.char > frame.width * 0.9:  # the view's name says it in full
+            a = self.axis(key)
+            y_title = f"[{a.unit}] ({a.sense})" if key in self.names and a.unit else y_title[:30]
         self._titles(root, frame, "generation", y_title)
         self._draw_marks(root, frame, marks)
         ok = np.isfinite(values)

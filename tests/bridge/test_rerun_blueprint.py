@@ -401,7 +401,7 @@ def test_pareto_chart_axes_stages_and_the_exact_front(tmp_path: Path):
     assert len(exact["Points2D:positions"]) == 21
     assert exact["Points2D:colors"] != static[f"{chart}/refined"]["Points2D:colors"]
     legend = static[f"{chart}/legend"]["Points2D:labels"]
-    assert "exact Pareto set" in legend and "refined (IPOPT), not simulated" in legend
+    assert "exact Pareto set" in legend and "refined, not simulated" in legend
     # degrees on x (0..57.3 deg) and metres on y, each mapped onto the box
     every_x = [math.degrees(x) for x, _ in ga] + [math.degrees(0.25), math.degrees(0.75)]
     every_y = [y for _, y in ga] + [0.5, 0.2] + [(1 - x / 20) ** 2 for x in range(21)]

@@ -64,7 +64,7 @@ def _check_run(run_dir: Path, lane: str, words: tuple[str, str]) -> None:
         strict=True,
     ):
         passed = simulated[int(value)]["passed"]
-        assert label.endswith(f"{value}: {words[0] if passed else words[1]}"), label
+        assert label.endswith(f"{value} ({words[0] if passed else words[1]})"), label
         assert colour == _rgba(PASSED if passed else FAILED)
 
     # the log names the same solutions
