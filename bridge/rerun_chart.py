@@ -170,10 +170,11 @@ class ChartFrame:
         return np.array([x + 6.0 / self.px + 0.5 * self.char * len(text), y + 0.5 * self.line])
 
     def left_of(self, xy: np.ndarray, text: str) -> np.ndarray:
-        """An anchor that puts `text` just left of the point `xy` (inside the box when the
-        point is on its right edge)."""
+        """An anchor that puts `text` left of and just below the point `xy` (inside the box
+        when the point is on its right edge; an end value goes above it, see `above_left`)."""
         x, y = float(xy[0]), float(xy[1])
-        return np.array([x - 8.0 / self.px - 0.5 * self.char * len(text), y + 0.5 * self.line])
+        below = y - 0.2 * self.line if y - 1.2 * self.line >= 0 else y + 1.2 * self.line
+        return np.array([x - 8.0 / self.px - 0.5 * self.char * len(text), below])
 
     def above_left(self, xy: np.ndarray, text: str) -> np.ndarray:
         """An anchor that puts `text` above the point `xy` and ending at it (below it near
@@ -211,7 +212,7 @@ class ChartFrame:
         right = 0.5 * self.char * len(x_texts[-1]) + 4.0 / self.px
         top = HEIGHT + (1.7 if titles else 0.6) * self.line
         rows = len(self._legend_rows(legend)) if legend else 0
-        lines = 1.0 + 1.9 * rows if rows else (1.9 if titles else 0.3)
+        lines = 1.6 + 1.9 * rows if rows else (1.9 if titles else 0.3)
         bottom = -self._below(lines)
         return (-left, self.width + right), (-top, bottom)
 

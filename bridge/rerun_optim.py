@@ -86,6 +86,7 @@ def arrange(views: list[rrb.View]) -> rrb.Container:
 
 
 _PT = rr.Radius.ui_points
+_STAGE_WORDS = {"warm": "warm start", "ga": "GA", "refined": "refined (IPOPT)"}
 
 
 @dataclass
@@ -572,29 +573,30 @@ class OptimCharts:
         root, _ = self._start(f"steps/{key}", frame)
         unit = f" [{spec['unit']}]" if spec.get("unit") else ""
         self._titles(root, frame, str(spec.get("step") or "step"), f"{spec['label']}{unit}")
-        strips, points, colours = [], [], []
+        colours, entries = [], []
         for index, xs, ys, bad in lines:
             ok = np.isfinite(ys)
-            strips.append(frame.place(np.column_stack([xs[ok], ys[ok]])))
-            for x, y, b in zip(xs[ok], ys[ok], np.asarray(bad)[ok], strict=True):
-                points.append((x, y))
-                colours.append(FAILED if b else FRONT)
+            stage = next((st for st, i, _ in self._index_of() if i == index), "")
+            colour = FINAL if stage == "refined" else POPULATION
+            line = frame.place(np.column_stack([xs[ok], ys[ok]]))
+            self.rec.log(
+                f"{root}/solution_{index}",
+                rr.LineStrips2D([line], colors=colour, radii=_PT(1.25)),
+                rr.Points2D(
+                    line,
+                    colors=[FAILED if b else FRONT for b in np.asarray(bad)[ok]],
+                    radii=_PT(3.0),
+                ),
+                static=True,
+            )
+            colours += [FAILED if b else FRONT for b in np.asarray(bad)[ok]]
+            entries.append((f"#{index} {_STAGE_WORDS.get(stage, stage)}", colour))
             if ok.any():
-                word, colour = self.word(index) if index in self.outcomes else ("", FINAL)
+                word, mark = self.word(index) if index in self.outcomes else ("", colour)
                 text = f"#{index} {word}".strip()
-                marks.append((float(xs[ok][-1]), float(ys[ok][-1]), text, colour))
-        self.rec.log(
-            f"{root}/line", rr.LineStrips2D(strips, colors=FINAL, radii=_PT(1.25)), static=True
-        )
-        self.rec.log(
-            f"{root}/points",
-            rr.Points2D(
-                frame.place(np.array(points, float).reshape(-1, 2)), colors=colours, radii=_PT(3.0)
-            ),
-            static=True,
-        )
+                marks.append((float(xs[ok][-1]), float(ys[ok][-1]), text, mark))
         self._draw_marks(root, frame, marks)
-        entries = [(f"each {spec.get('step') or 'step'}: constraints met", FRONT)]
+        entries.append((f"{spec.get('step') or 'step'}: constraints met", FRONT))
         if any(c == FAILED for c in colours):
             entries.append(("constraints violated", FAILED))
         self._legend(root, frame, entries)

@@ -107,7 +107,15 @@ class SwarmKindBase(Kind):
             State("*", "{value}"),
         )
         title = "mission phase, robots pushing" if goal else "mission phase"
-        plots = [Plot(title, tuple(lanes), states=states)]
+        solution = f"{root}/solution"
+        plots = [
+            Plot(
+                "solution simulated",
+                (Series(solution, "solution"),),
+                states=(State("*", "#{value}"),),
+            ),
+            Plot(title, tuple(lanes), states=states),
+        ]
         if goal:
             plots.append(
                 Plot("distance to goal [m]", (Series(f"{root}/distance_to_goal", "distance"),))
@@ -122,7 +130,7 @@ class SwarmKindBase(Kind):
             Plot("wheel energy used [J]", (Series(f"{root}/energy", "energy"),)),
         ]
         focus = ("object", "expanded_boundary", "robots", "projected_images", "obstacles", "goal")
-        return replace(super().views(), plots=tuple(plots), focus=focus)
+        return replace(super().views(), plots=tuple(plots), focus=focus, solution=solution)
 
     def static_frames(self) -> list[Frame]:
         """The arena outline at t = 0; its metadata carries the object's outline (object frame,
