@@ -218,9 +218,12 @@ class OptimCharts:
 
     def _marks(self, name: str) -> list[tuple[float, str, tuple[int, int, int]]]:
         """(value, label, colour) of the solutions a convergence chart marks at its end: the
-        simulated ones (in their outcome's colour) and the refined ones."""
+        simulated ones (in their outcome's colour) and the refined ones; only where no Pareto
+        chart shows them (one objective, or a GA that found nothing feasible)."""
         a = self.axis(name)
-        out = []
+        out: list[tuple[float, str, tuple[int, int, int]]] = []
+        if self.shown_pairs():
+            return out
         for stage, index, sol in self._index_of():
             value = (sol.get("objectives") or {}).get(name)
             if not _finite(value):
