@@ -197,6 +197,8 @@ class OptimCharts:
         if not state.isdigit() or int(state) not in self.outcomes:
             return label, None
         word, colour = self.word(int(state))
+        if int(state) % 2:  # neighbours in the lane told apart: odd ones a shade darker
+            colour = (round(colour[0] * 0.7), round(colour[1] * 0.7), round(colour[2] * 0.7))
         return f"{label} ({word})", colour
 
     # -- what is shown ------------------------------------------------------------------------

@@ -42,8 +42,8 @@ def _log_lines(rrd: Path) -> list[str]:
     return lines
 
 
-def _rgba(rgb: tuple[int, int, int]) -> int:
-    r, g, b = rgb
+def _rgba(rgb: tuple[int, int, int], darker: bool = False) -> int:
+    r, g, b = (round(c * 0.7) for c in rgb) if darker else rgb
     return (r << 24) | (g << 16) | (b << 8) | 0xFF
 
 
@@ -65,7 +65,7 @@ def _check_run(run_dir: Path, lane: str, words: tuple[str, str]) -> None:
     ):
         passed = simulated[int(value)]["passed"]
         assert label.endswith(f"{value} ({words[0] if passed else words[1]})"), label
-        assert colour == _rgba(PASSED if passed else FAILED)
+        assert colour == _rgba(PASSED if passed else FAILED, int(value) % 2 == 1)
 
     # the log names the same solutions
     logged = {int(n) for line in _log_lines(run_dir / "recording.rrd") for n in

@@ -14,8 +14,9 @@ from tests.bridge.test_rerun_blueprint import _static, _write, blueprint, check_
 from tools import synthetic
 
 
-def _rgba(rgb: tuple[int, int, int]) -> int:
-    return (rgb[0] << 24) | (rgb[1] << 16) | (rgb[2] << 8) | 0xFF
+def _rgba(rgb: tuple[int, int, int], darker: bool = False) -> int:
+    r, g, b = (round(c * 0.7) for c in rgb) if darker else rgb
+    return (r << 24) | (g << 16) | (b << 8) | 0xFF
 
 
 def _views(**kw) -> Frame:
@@ -79,7 +80,7 @@ def test_outcomes_colour_the_lane_and_the_points_numbered_by_first(tmp_path: Pat
     config = static["k/state/solution"]
     assert config["StateConfiguration:values"] == ["7", "8"]
     assert config["StateConfiguration:labels"] == ["s7 (held)", "s8 (slipped)"]
-    assert config["StateConfiguration:colors"] == [_rgba(PASSED), _rgba(FAILED)]
+    assert config["StateConfiguration:colors"] == [_rgba(PASSED, True), _rgba(FAILED)]
     chart = "optim/pareto/force-effort/chart"
     assert static[f"{chart}/passed"]["Points2D:labels"] == ["#7 held"]
     assert static[f"{chart}/failed"]["Points2D:labels"] == ["#8 slipped"]
