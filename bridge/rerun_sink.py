@@ -35,7 +35,7 @@ _PALETTE = (
     (174, 199, 232), (255, 187, 120),
 )  # fmt: skip
 #: a sim_time plot of more series is split; a page of the plot column shows at most this many
-PAGE_SERIES, PAGE_VIEWS = 4, 4
+PAGE_SERIES, PAGE_VIEWS = 4, 3
 _COLUMN_PX = 880.0  # about the height of the simulation tab's column in a 1000 px window
 _FOCUS_PAD = 0.08  # share of the focused extent added on each side of the scene view
 
