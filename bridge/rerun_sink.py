@@ -5,6 +5,7 @@ simulation (`sim_time`) and one for the optimisation (`generation`)."""
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -645,6 +646,9 @@ class RerunSink(ClosesOnExit):
             names = []
             for view, _ in page:
                 base = str(view.name).split(" (", 1)[0] if view.name else ""
+                base = re.sub(
+                    r"\s*\[[^\]]*\]", "", base
+                )  # a tab names quantities; units are on the plots
                 if base not in names:
                     names.append(base)
             shares = [share for _, share in page]
