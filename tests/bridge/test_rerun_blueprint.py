@@ -252,8 +252,8 @@ def test_every_scenario_blueprint_shows_data_in_readable_views(
             gx, gy = config.goal.position
             assert x0 < gx < x1 and y0 < gy < y1
     if scenario.stem in ("push_to_goal", "capture_and_push"):
-        lanes = next(v for v in views if v.kind == "StateTimeline")
-        active = [q for q in lanes.queries if q.endswith("/active")]
+        lanes = [v for v in views if v.kind == "StateTimeline"]  # the solution's, the phase's
+        active = [q for v in lanes for q in v.queries if q.endswith("/active")]
         assert len(active) >= 3  # one lane per robot, however many the placement chose
 
 
