@@ -176,12 +176,14 @@ class ChartFrame:
         below = y - 0.2 * self.line if y - 1.2 * self.line >= 0 else y + 1.2 * self.line
         return np.array([x - 8.0 / self.px - 0.5 * self.char * len(text), below])
 
-    def above_left(self, xy: np.ndarray, text: str) -> np.ndarray:
+    def above_left(self, xy: np.ndarray, text: str, up: bool = True) -> np.ndarray:
         """An anchor that puts `text` above the point `xy` and ending at it (below it near
-        the top of the box), never left of the box: an end value that is not cut off."""
+        the top of the box, or when `up` is false and there is room), never left of the box:
+        an end value that is not cut off."""
         x, y = float(xy[0]), float(xy[1])
         half = 0.5 * self.char * len(text)
-        up = y + 1.5 * self.line <= HEIGHT
+        room_up, room_down = y + 1.5 * self.line <= HEIGHT, y - 1.4 * self.line >= 0
+        up = room_up and (up or not room_down)
         return np.array([max(x - half, half), y + 1.5 * self.line if up else y - 0.4 * self.line])
 
     def _legend_rows(self, texts: Sequence[str]) -> list[list[int]]:

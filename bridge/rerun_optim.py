@@ -540,7 +540,9 @@ class OptimCharts:
             if math.isfinite(v):
                 at = frame.place(np.array([[g, v]]))[0]
                 text = f"{chart.tick_text(v, step)} (gen. {int(g)})"
-                positions += [at, frame.above_left(at, text)]
+                # the value on the side away from the solutions marked at the end
+                up = not any(m[1] > v for m in marks) if marks else True
+                positions += [at, frame.above_left(at, text, up)]
                 labels += ["", text]
                 lengths.append(2)
             else:
