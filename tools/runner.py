@@ -246,9 +246,7 @@ def _generation_frame(problem: Problem, rep: GenerationReport) -> Frame:
     return Frame("/optim/generation", "cosim.Generation", rep.generation, data)
 
 
-def _solutions_frame(
-    stage: str, first: int, rows: list[dict[str, Any]], generation: int
-) -> Frame:
+def _solutions_frame(stage: str, first: int, rows: list[dict[str, Any]], generation: int) -> Frame:
     """A stage's solutions, `first` the result.json index of the first (the one number every
     view names a solution by). A copy: sinks may encode it later (the Rerun writer batches),
     after the runner has appended to the list or added a solution's verification."""
