@@ -169,6 +169,23 @@ class ChartFrame:
         x, y = float(xy[0]), float(xy[1])
         return np.array([x + 6.0 / self.px + 0.5 * self.char * len(text), y + 0.5 * self.line])
 
+    def left_of(self, xy: np.ndarray, text: str) -> np.ndarray:
+        """An anchor that puts `text` left of and just below the point `xy` (inside the box
+        when the point is on its right edge; an end value goes above it, see `above_left`)."""
+        x, y = float(xy[0]), float(xy[1])
+        below = y - 0.2 * self.line if y - 1.2 * self.line >= 0 else y + 1.2 * self.line
+        return np.array([x - 8.0 / self.px - 0.5 * self.char * len(text), below])
+
+    def above_left(self, xy: np.ndarray, text: str, up: bool = True) -> np.ndarray:
+        """An anchor that puts `text` above the point `xy` and ending at it (below it near
+        the top of the box, or when `up` is false and there is room), never left of the box:
+        an end value that is not cut off."""
+        x, y = float(xy[0]), float(xy[1])
+        half = 0.5 * self.char * len(text)
+        room_up, room_down = y + 1.5 * self.line <= HEIGHT, y - 1.4 * self.line >= 0
+        up = room_up and (up or not room_down)
+        return np.array([max(x - half, half), y + 1.5 * self.line if up else y - 0.4 * self.line])
+
     def _legend_rows(self, texts: Sequence[str]) -> list[list[int]]:
         """Indices of the legend entries on each row: as many per row as fit the width."""
         widest = max((len(t) for t in texts), default=0) * self.char + 16.0 / self.px
@@ -197,7 +214,7 @@ class ChartFrame:
         right = 0.5 * self.char * len(x_texts[-1]) + 4.0 / self.px
         top = HEIGHT + (1.7 if titles else 0.6) * self.line
         rows = len(self._legend_rows(legend)) if legend else 0
-        lines = 0.7 + 1.9 * rows if rows else (1.3 if titles else 0.0)
+        lines = 1.6 + 1.9 * rows if rows else (1.9 if titles else 0.3)
         bottom = -self._below(lines)
         return (-left, self.width + right), (-top, bottom)
 

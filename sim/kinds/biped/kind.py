@@ -129,12 +129,15 @@ def walk_views(state_topic: str, base: Views) -> Views:
             (Series(f"{root}/cop_error", "|CoP - ZMP|"),),
         ),
     )
+    words = ("walked", "failed")
     return replace(
         base,
         scene="3d",
         plots=plots,
         camera=Camera("skeleton", span=1.3, azimuth=65.0, elevation=20.0),
         legend=LEGEND,
+        solution=f"{root}/solution",
+        outcomes=words,
     )
 
 

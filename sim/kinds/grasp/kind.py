@@ -101,7 +101,10 @@ class GraspKind(Kind):
                 ),
             ),
         )
-        return replace(super().views(), plots=plots, legend=LEGEND)
+        solution, words = f"{root}/solution", ("held", "slipped")
+        return replace(
+            super().views(), plots=plots, legend=LEGEND, solution=solution, outcomes=words
+        )
 
     def describe(self) -> dict[str, Any]:
         """Kind-level facts for result.json: the polygon actually used."""

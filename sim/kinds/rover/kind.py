@@ -99,8 +99,15 @@ class RoverKind(Kind):
             wheels("normal", "normal forces [N]"),
             wheels("torque", "motor torques [N m]"),
         )
+        words = ("reached the goal", "failed")
         return replace(
-            super().views(), scene="3d", plots=plots, camera=Camera("body", span=9.0), legend=LEGEND
+            super().views(),
+            scene="3d",
+            plots=plots,
+            camera=Camera("body", span=9.0),
+            legend=LEGEND,
+            solution=f"{root}/solution",
+            outcomes=words,
         )
 
     def _ground(self, xy: np.ndarray) -> np.ndarray:

@@ -20,7 +20,7 @@ import numpy as np
 from sim.core import foxglove as fg
 from sim.core.frames import Frame, seconds_to_ns
 from sim.core.heightmap import height_colours, mesh
-from sim.core.kind import Cell, Kind, Simulated, Table, Views
+from sim.core.kind import Cell, Kind, Simulated, StepChart, Table, Views
 from sim.kinds.biped import energy as we
 from sim.kinds.biped.kind import BipedKind, outcome_scene, walk_views
 from sim.kinds.biped.walk import footsteps as fs
@@ -93,10 +93,12 @@ class WalkKind(Kind):
     # -- frames ----------------------------------------------------------------------------
     def views(self) -> Views:
         """The biped's views; the arrival-time copy of the plan starts hidden (it stands
-        beside the terrain and would halve the scene)."""
+        beside the terrain and would halve the scene); the footstep NLPs' work per step."""
         base = walk_views(self.state_topic, super().views())
         legend = (*LEGEND, *base.legend)
-        return replace(base, hidden=("arrival_time", "plan_on_arrival_time"), legend=legend)
+        steps = StepChart("steps", "work", "work of the footstep's NLP", "J", "footstep")
+        hidden = ("arrival_time", "plan_on_arrival_time")
+        return replace(base, hidden=hidden, legend=legend, steps=(steps,))
 
     def _display_mesh(self):
         g = self.ground
