@@ -247,6 +247,12 @@ class WalkConfig(VerifyBase):
         "at the stance foot, see verification.chatter_share)",
     )
     sphere_radius: float = Field(default=0.01, gt=0, le=0.1, description="m, foot spheres")
+    contact_parking: bool = Field(
+        default=True,
+        description="switch a foot's contact off for a control step when it cannot reach the "
+        "ground in it (each foot sphere costs Exudyn a pass over the whole tree per step; "
+        "checked: verification.parked_touching counts steps a parked foot touched)",
+    )
     bandwidth: float = Field(
         default=10.0, gt=0, le=500, description="rad/s, joint PD bandwidth (gains from inertia)"
     )

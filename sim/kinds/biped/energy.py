@@ -227,6 +227,12 @@ def doubts(summary: dict[str, Any]) -> list[str]:
             f"the integration chatters at {summary['chatter_joint']} ({share:.0%} of steps "
             "flip; use verify.integrator=rk44, a smaller step or a larger friction_zone)"
         )
+    touching = summary.get("parked_touching")
+    if touching:
+        why.append(
+            f"a foot whose contact was switched off reached into the ground at {touching} "
+            "steps (verify.contact_parking=false walks without switching)"
+        )
     energy = summary.get("energy")
     if energy is not None and energy["residual_share"] > ENERGY_TOLERANCE:
         why.append(

@@ -373,6 +373,63 @@ def make_ground(config: BipedConfig, steps: int) -> Ground:
     return Ground(pts, np.array([[0, 1, 2], [0, 2, 3]]), "slope" if slope else "flat", slope)
 
 
+class TerrainTop:
+    """The highest ground point over an x-y box, from the terrain's triangles (conservative:
+    each triangle meeting the box counts with its plane's highest value over the box, a
+    vertical one with its highest corner). What decides that a foot cannot touch the ground."""
+
+    def __init__(self, points: np.ndarray, triangles: np.ndarray):
+        tri = np.asarray(points, float)[np.asarray(triangles, int)]  # (m, 3 corners, 3)
+        self.lo, self.hi = tri[:, :, :2].min(axis=1), tri[:, :, :2].max(axis=1)
+        self.zmax = tri[:, :, 2].max(axis=1)
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        self.steep = np.abs(n[:, 2]) < 1e-9 * np.maximum(np.linalg.norm(n, axis=1), 1e-300)
+        nz = np.where(self.steep, 1.0, n[:, 2])
+        self.gx, self.gy = -n[:, 0] / nz, -n[:, 1] / nz  # z = z0 + gx (x - x0) + gy (y - y0)
+        self.origin = tri[:, 0]
+        self.lowest = float(tri[:, :, 2].min())
+
+    def highest(self, lo: np.ndarray, hi: np.ndarray) -> float:
+        """Highest ground over the box [lo, hi] (x-y); -inf where no triangle meets it."""
+        hit = np.all((self.lo <= hi) & (self.hi >= lo), axis=1)
+        if not hit.any():
+            return -math.inf
+        a = np.maximum(self.lo[hit], lo)
+        b = np.minimum(self.hi[hit], hi)
+        gx, gy, o = self.gx[hit], self.gy[hit], self.origin[hit]
+        x = np.where(gx > 0, b[:, 0], a[:, 0])
+        y = np.where(gy > 0, b[:, 1], a[:, 1])
+        z = o[:, 2] + gx * (x - o[:, 0]) + gy * (y - o[:, 1])
+        z = np.where(self.steep[hit], self.zmax[hit], np.minimum(z, self.zmax[hit]))
+        return float(z.max())
+
+
+#: clearance (m) a foot keeps from the ground, beyond its reach in a control step, to be parked
+PARK_MARGIN = 0.003
+
+
+def parked_feet(
+    top: TerrainTop, centres: np.ndarray, velocities: np.ndarray, radius: float, dt: float
+) -> list[bool]:
+    """Per foot (spheres (8, 3), left foot first): can it not touch the ground within the next
+    `dt`? Its spheres' bottoms stay above the highest ground under them by `PARK_MARGIN` and
+    twice the way down their present sinking speed takes them; under them is the box they
+    sweep at twice their present speed."""
+    out = []
+    for f in range(2):
+        c, v = centres[4 * f : 4 * f + 4], velocities[4 * f : 4 * f + 4]
+        if c[:, 2].min() - radius < PARK_MARGIN + top.lowest:  # near the lowest ground
+            out.append(False)
+            continue
+        sweep = PARK_MARGIN + 2.0 * float(np.max(np.linalg.norm(v[:, :2], axis=1))) * dt
+        lo = c[:, :2].min(axis=0) - radius - sweep
+        hi = c[:, :2].max(axis=0) + radius + sweep
+        bottom = float(c[:, 2].min()) - radius
+        drop = PARK_MARGIN + 2.0 * max(0.0, -float(v[:, 2].min())) * dt
+        out.append(bool(bottom - drop > top.highest(lo, hi)))
+    return out
+
+
 # -- the Exudyn model ---------------------------------------------------------------------------
 def mass_matrix(model: BipedModel, q: np.ndarray) -> np.ndarray:
     """Generalised mass matrix of the floating robot (pelvis linear and angular acceleration,
@@ -431,6 +488,9 @@ class World:
     radius: float
     sensors: we.Sensors | None = None
     push_load: int | None = None  # a force on the pelvis, set while `verify.push` lasts
+    contacts: dict[str, Any] = field(default_factory=dict)  # one GeneralContact per foot
+    sphere_local: np.ndarray = field(default_factory=lambda: np.zeros((4, 3)))  # on the foot
+    top: TerrainTop | None = None
 
 
 def build_world(
@@ -493,29 +553,32 @@ def build_world(
     ground = ground if ground is not None else make_ground(config, steps)
     g_node = mbs.AddNode(eii.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
     m_ground = mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=g_node))
-    gc = mbs.AddGeneralContact()
-    gc.sphereSphereContact = False
-    gc.frictionProportionalZone = v.friction_zone
-    gc.SetFrictionPairings(config.terrain.mu * np.eye(1))
     lo = ground.points.min(axis=0) - 1.0
     hi = ground.points.max(axis=0) + 1.0
     hi[2] = max(hi[2], lo[2] + 2.0)
-    gc.SetSearchTreeBox(pMin=lo, pMax=hi)
     cells = max(1, min(64, int((hi[0] - lo[0]) / 0.25)))
     cells_y = max(4, min(64, int((hi[1] - lo[1]) / 0.25))) if ground.kind == "mesh" else 4
-    gc.SetSearchTreeCellSize(numberOfCells=[cells, cells_y, 1])
-    gc.AddTrianglesRigidBodyBased(
-        rigidBodyMarkerIndex=m_ground,
-        contactStiffness=v.contact_stiffness,
-        contactDamping=v.contact_damping,
-        frictionMaterialIndex=0,
-        pointList=ground.points.tolist(),
-        triangleList=ground.triangles.tolist(),
-        staticTriangles=True,
-    )
     r = v.sphere_radius
     spheres: dict[str, list[int]] = {}
+    contacts: dict[str, Any] = {}
     for side, link in FEET.items():
+        # a contact of its own per foot, so that a foot in the air can be switched off
+        gc = mbs.AddGeneralContact()
+        gc.sphereSphereContact = False
+        gc.frictionProportionalZone = v.friction_zone
+        gc.SetFrictionPairings(config.terrain.mu * np.eye(1))
+        gc.SetSearchTreeBox(pMin=lo, pMax=hi)
+        gc.SetSearchTreeCellSize(numberOfCells=[cells, cells_y, 1])
+        gc.AddTrianglesRigidBodyBased(
+            rigidBodyMarkerIndex=m_ground,
+            contactStiffness=v.contact_stiffness,
+            contactDamping=v.contact_damping,
+            frictionMaterialIndex=0,
+            pointList=ground.points.tolist(),
+            triangleList=ground.triangles.tolist(),
+            staticTriangles=True,
+        )
+        contacts[side] = gc
         spheres[side] = []
         for corner in model.sole_corners():
             local = (corner + np.array([0.0, 0.0, r])).tolist()
@@ -556,6 +619,9 @@ def build_world(
         radius=r,
         sensors=sensors,
         push_load=push,
+        contacts=contacts,
+        sphere_local=model.sole_corners() + np.array([0.0, 0.0, r]),
+        top=TerrainTop(ground.points, ground.triangles),
     )
 
 
@@ -636,6 +702,7 @@ class _Raw:
     fz: list[np.ndarray] = field(default_factory=list)  # (8,) normal forces
     pen: list[np.ndarray] = field(default_factory=list)  # (8,) penetrations
     action: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
+    parked: list[list[bool]] = field(default_factory=list)  # per foot: its contact off
 
 
 def walk(
@@ -678,7 +745,7 @@ def walk(
         t = k * dt
         u = np.asarray(mbs.GetNodeOutput(world.node, exu.OutputVariableType.Coordinates), float)
         ud = np.asarray(mbs.GetNodeOutput(world.node, exu.OutputVariableType.Coordinates_t), float)
-        pts, fz, pen = _spheres(world)
+        pts, fz, pen, centres, velocities = _spheres(world)
         height = u[2] - world.ground.height_at(u[0], u[1])
         upright = abs(u[4]) < 0.8 and abs(u[5]) < 0.8
         if state["fell"] is None and (not np.isfinite(u).all() or height < z_fall or not upright):
@@ -715,6 +782,12 @@ def walk(
         raw.fz.append(fz)
         raw.pen.append(pen)
         raw.action.append((target, rates, torques))
+        parked = [False, False]
+        if v.contact_parking and world.top is not None and world.contacts:
+            parked = parked_feet(world.top, centres, velocities, world.radius, dt)
+            for side, off in zip(FEET, parked, strict=True):
+                world.contacts[side].isActive = not off
+        raw.parked.append(parked)
         if len(raw.t) - state["done"] >= batch:
             flush()
         state["step"] = k + 1
@@ -763,21 +836,32 @@ def _hold(raw: _Raw) -> dict[str, Any]:
     return {"joint_targets": target, "joint_velocities": rates, "joint_torques": torques}
 
 
-def _spheres(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _spheres(world: World) -> tuple[np.ndarray, ...]:
     """Sphere contact points, the vertical part of their normal forces (GeneralContact's
     penalty law: stiffness and damping of sphere and ground in series, as Exudyn does not keep
-    contact forces for explicit solvers) and penetrations; left foot first."""
+    contact forces for explicit solvers), penetrations, centres and velocities; left foot
+    first."""
     mbs = world.mbs
-    markers = world.spheres["left"] + world.spheres["right"]
-    Position, Velocity = exu.OutputVariableType.Position, exu.OutputVariableType.Velocity
-    c = np.array([mbs.GetMarkerOutput(mk, Position) for mk in markers], float)
-    vel = np.array([mbs.GetMarkerOutput(mk, Velocity) for mk in markers], float)
+    O = exu.OutputVariableType
+    c, vel = [], []
+    for side in FEET:  # one marker per foot: its frame and twist give all four spheres
+        mk = world.spheres[side][0]
+        p0 = np.asarray(mbs.GetMarkerOutput(mk, O.Position), float)
+        R = np.asarray(mbs.GetMarkerOutput(mk, O.RotationMatrix), float).reshape(3, 3)
+        v0 = np.asarray(mbs.GetMarkerOutput(mk, O.Velocity), float)
+        w = np.asarray(mbs.GetMarkerOutput(mk, O.AngularVelocity), float)
+        arm = (world.sphere_local - world.sphere_local[0]) @ R.T
+        c.append(p0 + arm)
+        x, y, z = arm[:, 0], arm[:, 1], arm[:, 2]  # w x arm (np.cross costs 10x on 4 rows)
+        twist = np.stack([w[1] * z - w[2] * y, w[2] * x - w[0] * z, w[0] * y - w[1] * x], 1)
+        vel.append(v0 + twist)
+    c, vel = np.concatenate(c), np.concatenate(vel)
     pen, n = world.ground.contacts(c, world.radius)
     pts = c - world.radius * n
     vn = np.einsum("ij,ij->i", vel, n)
     # normal force along n where touching; its vertical part (friction is not seen here)
     fz = np.where(pen > 0, np.maximum(0.0, world.k_eff * pen - world.d_eff * vn) * n[:, 2], 0.0)
-    return pts, fz, pen
+    return pts, fz, pen, c, vel
 
 
 def _apply(world: World, action: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -1039,7 +1123,8 @@ def _measured(
         9.81,
         _push_work(config, trace),
     )
-    return {
+    parked = _parked_touching(world, trace, raw.parked, v.control_dt)
+    return parked | {
         "work_per_step": float(per_joint.sum()) / steps,
         "work_per_step_by_joint": {
             name: float(w) / steps for name, w in zip(JOINTS, per_joint, strict=True)
@@ -1049,6 +1134,24 @@ def _measured(
         "chatter_joint": JOINTS[worst],
         "energy": energy,
         "foot_slip_mean": we.foot_slip(trace, forces),
+    }
+
+
+def _parked_touching(
+    world: World, trace: we.Trace, parked: list[list[bool]], dt: float
+) -> dict[str, Any]:
+    """How often a foot was parked (its contact off), and at how many integration steps a
+    parked foot reached into the ground (must be none: there it would have met the ground)."""
+    if not parked:
+        return {}
+    flags = np.array(parked, bool)  # (control steps, 2)
+    k = np.clip(np.floor(trace.t / dt + 1e-9).astype(int), 0, len(flags) - 1)
+    off = flags[k]  # (n, 2) in force at each stored step
+    pen, _ = world.ground.contacts(trace.sphere_p.reshape(-1, 3), world.radius)
+    deepest = pen.reshape(len(trace.t), 2, -1).max(axis=2)
+    return {
+        "parked_share": float(off.mean()),
+        "parked_touching": int(np.sum((deepest > 0) & off)),
     }
 
 
