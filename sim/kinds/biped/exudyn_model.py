@@ -842,14 +842,14 @@ def _spheres(world: World) -> tuple[np.ndarray, ...]:
     contact forces for explicit solvers), penetrations, centres and velocities; left foot
     first."""
     mbs = world.mbs
-    O = exu.OutputVariableType
+    ovt = exu.OutputVariableType
     c, vel = [], []
     for side in FEET:  # one marker per foot: its frame and twist give all four spheres
         mk = world.spheres[side][0]
-        p0 = np.asarray(mbs.GetMarkerOutput(mk, O.Position), float)
-        R = np.asarray(mbs.GetMarkerOutput(mk, O.RotationMatrix), float).reshape(3, 3)
-        v0 = np.asarray(mbs.GetMarkerOutput(mk, O.Velocity), float)
-        w = np.asarray(mbs.GetMarkerOutput(mk, O.AngularVelocity), float)
+        p0 = np.asarray(mbs.GetMarkerOutput(mk, ovt.Position), float)
+        R = np.asarray(mbs.GetMarkerOutput(mk, ovt.RotationMatrix), float).reshape(3, 3)
+        v0 = np.asarray(mbs.GetMarkerOutput(mk, ovt.Velocity), float)
+        w = np.asarray(mbs.GetMarkerOutput(mk, ovt.AngularVelocity), float)
         arm = (world.sphere_local - world.sphere_local[0]) @ R.T
         c.append(p0 + arm)
         x, y, z = arm[:, 0], arm[:, 1], arm[:, 2]  # w x arm (np.cross costs 10x on 4 rows)
