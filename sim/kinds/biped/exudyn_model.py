@@ -389,19 +389,22 @@ class TerrainTop:
         self.origin = tri[:, 0]
         self.lowest = float(tri[:, :, 2].min())
 
-    def highest(self, lo: np.ndarray, hi: np.ndarray) -> float:
-        """Highest ground over the box [lo, hi] (x-y); -inf where no triangle meets it."""
-        hit = np.all((self.lo <= hi) & (self.hi >= lo), axis=1)
-        if not hit.any():
-            return -math.inf
-        a = np.maximum(self.lo[hit], lo)
-        b = np.minimum(self.hi[hit], hi)
-        gx, gy, o = self.gx[hit], self.gy[hit], self.origin[hit]
-        x = np.where(gx > 0, b[:, 0], a[:, 0])
-        y = np.where(gy > 0, b[:, 1], a[:, 1])
-        z = o[:, 2] + gx * (x - o[:, 0]) + gy * (y - o[:, 1])
-        z = np.where(self.steep[hit], self.zmax[hit], np.minimum(z, self.zmax[hit]))
-        return float(z.max())
+    def highest(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | float:
+        """Highest ground over the box [lo, hi] (x-y), or over each of the boxes (k, 2);
+        -inf where no triangle meets it."""
+        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+        if lo.ndim == 1:
+            return float(self.highest(lo[None], hi[None])[0])
+        a = np.maximum(self.lo[:, None], lo[None])  # (triangles, boxes, 2)
+        b = np.minimum(self.hi[:, None], hi[None])
+        hit = np.all(a <= b, axis=2)
+        gx, gy, o = self.gx[:, None], self.gy[:, None], self.origin[:, None]
+        x = np.where(gx > 0, b[..., 0], a[..., 0])
+        y = np.where(gy > 0, b[..., 1], a[..., 1])
+        z = o[..., 2] + gx * (x - o[..., 0]) + gy * (y - o[..., 1])
+        zmax = self.zmax[:, None]
+        z = np.where(self.steep[:, None], zmax, np.minimum(z, zmax))
+        return np.where(hit, z, -np.inf).max(axis=0)
 
 
 #: clearance (m) a foot keeps from the ground, beyond its reach in a control step, to be parked
@@ -412,22 +415,19 @@ def parked_feet(
     top: TerrainTop, centres: np.ndarray, velocities: np.ndarray, radius: float, dt: float
 ) -> list[bool]:
     """Per foot (spheres (8, 3), left foot first): can it not touch the ground within the next
-    `dt`? Its spheres' bottoms stay above the highest ground under them by `PARK_MARGIN` and
-    twice the way down their present sinking speed takes them; under them is the box they
-    sweep at twice their present speed."""
-    out = []
-    for f in range(2):
-        c, v = centres[4 * f : 4 * f + 4], velocities[4 * f : 4 * f + 4]
-        if c[:, 2].min() - radius < PARK_MARGIN + top.lowest:  # near the lowest ground
-            out.append(False)
-            continue
-        sweep = PARK_MARGIN + 2.0 * float(np.max(np.linalg.norm(v[:, :2], axis=1))) * dt
-        lo = c[:, :2].min(axis=0) - radius - sweep
-        hi = c[:, :2].max(axis=0) + radius + sweep
-        bottom = float(c[:, 2].min()) - radius
-        drop = PARK_MARGIN + 2.0 * max(0.0, -float(v[:, 2].min())) * dt
-        out.append(bool(bottom - drop > top.highest(lo, hi)))
-    return out
+    `dt`? Each sphere's bottom stays above the highest ground under it by `PARK_MARGIN` and
+    twice the way down its present sinking speed takes it; under it is the box it sweeps at
+    twice its present speed."""
+    bottom = centres[:, 2] - radius
+    near = bottom < PARK_MARGIN + top.lowest  # near the lowest ground: not parked anyway
+    sweep = PARK_MARGIN + 2.0 * np.linalg.norm(velocities[:, :2], axis=1) * dt
+    drop = PARK_MARGIN + 2.0 * np.maximum(0.0, -velocities[:, 2]) * dt
+    clear = np.zeros(len(centres), bool)
+    if not near.all():
+        reach = (radius + sweep)[:, None]
+        ground = top.highest(centres[:, :2] - reach, centres[:, :2] + reach)
+        clear = ~near & (bottom - drop > ground)
+    return [bool(clear[4 * f : 4 * f + 4].all()) for f in range(2)]
 
 
 # -- the Exudyn model ---------------------------------------------------------------------------
