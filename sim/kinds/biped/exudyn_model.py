@@ -378,7 +378,17 @@ class TerrainTop:
     each triangle meeting the box counts with its plane's highest value over the box, a
     vertical one with its highest corner). What decides that a foot cannot touch the ground."""
 
-    def __init__(self, points: np.ndarray, triangles: np.ndarray):
+    #: boxes up to this many grid vertices a side are looked up on the grid of a heightmap
+    GRID_WINDOW = 6
+
+    def __init__(self, points: np.ndarray, triangles: np.ndarray, grid: Any = None):
+        """`grid`: (xs, ys) when the triangles are a heightmap's (`sim.core.heightmap.Mesh`,
+        vertices row by row): then a box's highest point is its grid vertices' highest, found
+        without a pass over every triangle."""
+        self.grid = None
+        if grid is not None:
+            xs, ys = (np.asarray(a, float) for a in grid)
+            self.grid = (xs, ys, np.asarray(points, float)[:, 2].reshape(len(ys), len(xs)))
         tri = np.asarray(points, float)[np.asarray(triangles, int)]  # (m, 3 corners, 3)
         self.lo, self.hi = tri[:, :, :2].min(axis=1), tri[:, :, :2].max(axis=1)
         self.zmax = tri[:, :, 2].max(axis=1)
@@ -395,6 +405,31 @@ class TerrainTop:
         lo, hi = np.asarray(lo, float), np.asarray(hi, float)
         if lo.ndim == 1:
             return float(self.highest(lo[None], hi[None])[0])
+        if self.grid is not None:
+            return self._on_grid(lo, hi)
+        return self._over_triangles(lo, hi)
+
+    def _on_grid(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """The highest vertex of the grid cells that meet each box (the surface is linear on
+        each cell's two triangles, so it is no higher); larger boxes over the triangles."""
+        xs, ys, z = self.grid
+        i0 = np.clip(np.searchsorted(xs, lo[:, 0], side="right") - 1, 0, len(xs) - 1)
+        i1 = np.clip(np.searchsorted(xs, hi[:, 0], side="left"), 0, len(xs) - 1)
+        j0 = np.clip(np.searchsorted(ys, lo[:, 1], side="right") - 1, 0, len(ys) - 1)
+        j1 = np.clip(np.searchsorted(ys, hi[:, 1], side="left"), 0, len(ys) - 1)
+        k = np.arange(self.GRID_WINDOW)
+        ii, jj = i0[:, None] + k, j0[:, None] + k  # (boxes, K)
+        inside = (ii[:, None, :] <= i1[:, None, None]) & (jj[:, :, None] <= j1[:, None, None])
+        zz = z[np.minimum(jj, len(ys) - 1)[:, :, None], np.minimum(ii, len(xs) - 1)[:, None, :]]
+        out = np.where(inside, zz, -np.inf).max(axis=(1, 2))
+        off = (hi[:, 0] < xs[0]) | (lo[:, 0] > xs[-1]) | (hi[:, 1] < ys[0]) | (lo[:, 1] > ys[-1])
+        out[off] = -np.inf
+        big = ~off & ((i1 - i0 >= self.GRID_WINDOW) | (j1 - j0 >= self.GRID_WINDOW))
+        if big.any():
+            out[big] = self._over_triangles(lo[big], hi[big])
+        return out
+
+    def _over_triangles(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         a = np.maximum(self.lo[:, None], lo[None])  # (triangles, boxes, 2)
         b = np.minimum(self.hi[:, None], hi[None])
         hit = np.all(a <= b, axis=2)
@@ -621,7 +656,11 @@ def build_world(
         push_load=push,
         contacts=contacts,
         sphere_local=model.sole_corners() + np.array([0.0, 0.0, r]),
-        top=TerrainTop(ground.points, ground.triangles),
+        top=TerrainTop(
+            ground.points,
+            ground.triangles,
+            (ground.mesh.xs, ground.mesh.ys) if isinstance(ground, MeshGround) else None,
+        ),
     )
 
 
@@ -1141,17 +1180,24 @@ def _parked_touching(
     world: World, trace: we.Trace, parked: list[list[bool]], dt: float
 ) -> dict[str, Any]:
     """How often a foot was parked (its contact off), and at how many integration steps a
-    parked foot reached into the ground (must be none: there it would have met the ground)."""
+    parked foot could have touched the ground (a sphere's bottom below the highest ground
+    under it, `TerrainTop`: none, or the walk met less ground than it should have)."""
     if not parked:
         return {}
     flags = np.array(parked, bool)  # (control steps, 2)
     k = np.clip(np.floor(trace.t / dt + 1e-9).astype(int), 0, len(flags) - 1)
     off = flags[k]  # (n, 2) in force at each stored step
-    pen, _ = world.ground.contacts(trace.sphere_p.reshape(-1, 3), world.radius)
-    deepest = pen.reshape(len(trace.t), 2, -1).max(axis=2)
+    touching = np.zeros_like(off)
+    if off.any() and world.top is not None:
+        steps, feet = np.nonzero(off)
+        c = trace.sphere_p.reshape(len(trace.t), 2, -1, 3)[steps, feet].reshape(-1, 3)
+        r = world.radius
+        # could the sphere touch? its bottom below the highest ground under its footprint
+        below = c[:, 2] - r < world.top.highest(c[:, :2] - r, c[:, :2] + r)
+        touching[steps, feet] = below.reshape(len(steps), -1).any(axis=1)
     return {
         "parked_share": float(off.mean()),
-        "parked_touching": int(np.sum((deepest > 0) & off)),
+        "parked_touching": int(np.sum(touching)),
     }
 
 

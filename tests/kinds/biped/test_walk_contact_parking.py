@@ -107,3 +107,27 @@ def test_parking_a_foot_within_reach_of_the_ground_is_caught(gait, monkeypatch):
     s = walk(config, P).summary
     assert s["parked_touching"] > 0
     assert any("switched off" in w for w in we.doubts(s))
+
+
+def test_on_a_heightmap_the_highest_ground_bounds_the_surface_and_the_grid_agrees():
+    """Random boxes on a random heightmap: the surface sampled inside each box is never above
+    the highest ground (grid look-up or the pass over triangles), and the grid is no lower
+    than the triangles."""
+    from types import SimpleNamespace
+
+    from sim.core.heightmap import mesh
+
+    rng = np.random.default_rng(3)
+    terrain = SimpleNamespace(heights=rng.uniform(0.0, 0.1, (30, 40)), resolution=0.02)
+    m = mesh(terrain, 0.04)
+    grid = TerrainTop(m.points, m.triangles, (m.xs, m.ys))
+    plain = TerrainTop(m.points, m.triangles)
+    lo = rng.uniform([0.0, 0.0], [0.7, 0.5], (200, 2))
+    hi = lo + rng.uniform(0.005, 0.15, (200, 2))
+    top_grid, top_tri = grid.highest(lo, hi), plain.highest(lo, hi)
+    assert np.all(top_grid >= top_tri - 1e-12)
+    for b in range(len(lo)):
+        pts = rng.uniform(lo[b], np.minimum(hi[b], [m.xs[-1], m.ys[-1]]), (50, 2))
+        h, _ = m.height(pts)
+        assert h.max() <= top_tri[b] + 1e-12
+    assert grid.highest(np.array([5.0, 5.0]), np.array([6.0, 6.0])) == -math.inf
