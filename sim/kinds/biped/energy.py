@@ -80,13 +80,18 @@ def read_trace(mbs: Any, sensors: Sensors, spheres: Callable[[np.ndarray], np.nd
     q = np.asarray(mbs.GetSensorStoredData(sensors.q), float)
     qd = np.asarray(mbs.GetSensorStoredData(sensors.qd), float)
     n = min(len(q), len(qd))
-    t, u = q[:n, 0], q[:n, 1:]
+    q, qd = q[:n], qd[:n]
+    # a solver run in parts stores each part's first state again: one row per time
+    keep = np.concatenate([[True], np.diff(q[:, 0]) > 0]) if n else np.zeros(0, bool)
+    q, qd = q[keep], qd[keep]
+    n = len(q)
+    t, u = q[:, 0], q[:, 1:]
     p = spheres(u)
     v = np.zeros_like(p)
     if n > 1:
         v[:-1] = np.diff(p, axis=0) / np.diff(t)[:, None, None]
         v[-1] = v[-2]
-    return Trace(t=t, u=u, ud=qd[:n, 1:], sphere_p=p, sphere_v=v)
+    return Trace(t=t, u=u, ud=qd[:, 1:], sphere_p=p, sphere_v=v)
 
 
 def joint_torques(

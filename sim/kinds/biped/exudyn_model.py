@@ -28,7 +28,7 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from sim.core.exudyn_solve import solve_dynamic
+from sim.core import interrupt
 from sim.kinds.biped import dynamics as dy
 from sim.kinds.biped import energy as we
 from sim.kinds.biped import gait
@@ -768,7 +768,7 @@ def walk(
     every = max(1, round(dt / h))
     raw = _Raw()
     records: list[dict[str, Any]] = []
-    state = {"step": 0, "calls": 0, "fell": None, "done": 0}
+    state = {"step": 0, "fell": None, "done": 0}
     p0 = plan.pelvis[0]
     z_fall = v.fall_height * float(p0[2] - world.ground.height_at(p0[0], p0[1]))
 
@@ -832,12 +832,6 @@ def walk(
         state["step"] = k + 1
         return not stop
 
-    def pre_step(mbs_, t_end: float) -> bool:
-        state["calls"] += 1
-        if (state["calls"] - 1) % every:
-            return True
-        return control()
-
     ss = exu.SimulationSettings()
     ss.solution.file.write = False
     ss.solution.sensors.writePeriod = 0.5 * h  # every step: the work is summed over them
@@ -854,7 +848,7 @@ def walk(
         else exu.DynamicSolverType.RK44
     )
     wall, cpu = time.perf_counter(), time.process_time()
-    ok = solve_dynamic(mbs, ss, solver, pre_step)  # exceptions and Ctrl-C after it stops
+    ok = _solve_in_control_steps(mbs, ss, solver, control, every, h, n_ctrl)
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     flush()
     summary = _summary(model, plan, config, records, raw, ok, state["fell"])
@@ -868,6 +862,38 @@ def walk(
         wall_s=wall,
         cpu_s=cpu,
     )
+
+
+def _solve_in_control_steps(
+    mbs: Any,
+    ss: Any,
+    solver_type: Any,
+    control: Callable[[], bool],
+    every: int,
+    h: float,
+    n_ctrl: int,
+) -> bool:
+    """Exudyn's explicit solver one control step (`every` integration steps) at a time,
+    `control()` before each (False: stop). A pre-step function would bring Python in at
+    every integration step (about 8 % of the walk's time) only to count to `every`.
+    Ctrl-C is taken between control steps; returns the solver's success flag."""
+    ss.timeIntegration.solverType = solver_type
+    solver = exu.MainSolverExplicit()
+    ok = True
+    with interrupt.deferred():
+        solver.InitializeSolver(mbs, ss)
+        try:
+            for k in range(n_ctrl + 1):
+                interrupt.check("simulation")
+                if not control():
+                    break
+                solver.it.endTime = (k + 1) * every * h
+                if not solver.SolveSteps(mbs, ss):
+                    ok = False
+                    break
+        finally:
+            solver.FinalizeSolver(mbs, ss)
+    return ok
 
 
 def _hold(raw: _Raw) -> dict[str, Any]:
