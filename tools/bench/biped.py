@@ -82,9 +82,19 @@ def main() -> None:
     rng = np.random.default_rng(0)
     span = problem.xu - problem.xl
     near = np.clip(sol.P + 0.02 * span * rng.standard_normal(len(span)), problem.xl, problem.xu)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     warm = optimise_step(config, warm_start=near, problem=problem)
-    warm_s = time.perf_counter() - t0
+    warm_s, warm_cpu = time.perf_counter() - t0, time.process_time() - c0
+    # issue 25's figure: a step from the learned gait (gait.warm_start) and IPOPT, its problem
+    # built before (as for every step after the first of a run), median of --repeats
+    learned_cfg = load_scenario(SCENARIO, ["gait.warm_start=mlp"])
+    learned_problem = BipedProblem(learned_cfg)
+    _ = learned_problem.smooth
+    learned = []
+    for _ in range(args.repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        lw = optimise_step(learned_cfg, problem=learned_problem)
+        learned.append((time.process_time() - c0, time.perf_counter() - t0, lw))
     walk_cfg = load_scenario(SCENARIO, [f"verify.steps={args.steps}"])
     result = walk(walk_cfg, sol.P)
     walked = result.summary
@@ -104,7 +114,15 @@ def main() -> None:
         "feasible": sol.feasible,
         "zmp_margin_mm": round(1e3 * sol.decoded["zmp_margin"], 2),
         "warm_start_s": round(warm_s, 3),
+        "warm_start_cpu_s": round(warm_cpu, 3),
         "W_warm": round(warm.work, 4),
+        "learned_warm_start": {
+            "cpu_s_median": round(statistics.median(x[0] for x in learned), 3),
+            "wall_s_median": round(statistics.median(x[1] for x in learned), 3),
+            "W": round(learned[0][2].work, 4),
+            "ipopt_iterations": learned[0][2].ipopt.get("iterations"),
+            "target_cpu_s": 0.5,
+        },
         "target_s": 2.0,
         "walk": {
             "steps": args.steps,
