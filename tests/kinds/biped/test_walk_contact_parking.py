@@ -131,3 +131,49 @@ def test_on_a_heightmap_the_highest_ground_bounds_the_surface_and_the_grid_agree
         h, _ = m.height(pts)
         assert h.max() <= top_tri[b] + 1e-12
     assert grid.highest(np.array([5.0, 5.0]), np.array([6.0, 6.0])) == -math.inf
+
+
+def _falling_point():
+    import exudyn as exu
+    import exudyn.itemInterface as eii
+
+    sc = exu.SystemContainer()
+    mbs = sc.AddSystem()
+    node = mbs.AddNode(eii.NodePoint(referenceCoordinates=[0, 0, 0], initialVelocities=[1, 0, 2]))
+    mbs.AddObject(eii.MassPoint(nodeNumber=node, mass=2.0))
+    mk = mbs.AddMarker(eii.MarkerNodePosition(nodeNumber=node))
+    mbs.AddLoad(eii.LoadForceVector(markerNumber=mk, loadVector=[0, 0, -19.62]))
+    sensors = we.add_sensors(mbs, node)
+    mbs.Assemble()
+    ss = exu.SimulationSettings()
+    ss.solution.file.write = False
+    ss.solution.sensors.writePeriod = 0.5e-3
+    ss.timeIntegration.numberOfSteps = 100
+    ss.timeIntegration.endTime = 0.1
+    ss.timeIntegration.verboseMode = 0
+    return sc, mbs, sensors, ss
+
+
+def test_the_walk_solved_a_control_step_at_a_time_equals_one_solve():
+    """The explicit solver run in ten parts (`control()` before each) stores what one run
+    stores, once per step (each part's first row repeats the last: the trace drops it), and
+    a control that says stop ends the run there: Euler by hand, v(t) = v0 - g t."""
+    import exudyn as exu
+
+    euler = exu.DynamicSolverType.ExplicitEuler
+    _, mbs, sensors, ss = _falling_point()
+    mbs.SolveDynamic(ss, solverType=euler)
+    whole = we.read_trace(mbs, sensors, lambda u: np.zeros((len(u), 8, 3)))
+    _, mbs, sensors, ss = _falling_point()
+    calls = []
+    assert em._solve_in_control_steps(mbs, ss, euler, lambda: calls.append(1) or True, 10, 1e-3, 9)
+    parts = we.read_trace(mbs, sensors, lambda u: np.zeros((len(u), 8, 3)))
+    assert len(calls) == 10 and len(parts.t) == 101 and np.all(np.diff(parts.t) > 0)
+    assert np.allclose(parts.u, whole.u, atol=1e-12) and np.allclose(parts.ud, whole.ud)
+    assert parts.ud[-1, 2] == pytest.approx(2.0 - 9.81 * 0.1, abs=1e-9)
+    _, mbs, sensors, ss = _falling_point()
+    assert em._solve_in_control_steps(
+        mbs, ss, euler, lambda: len(calls) < 15 and calls.append(1) is None, 10, 1e-3, 9
+    )
+    stopped = we.read_trace(mbs, sensors, lambda u: np.zeros((len(u), 8, 3)))
+    assert stopped.t[-1] == pytest.approx(0.05)
