@@ -251,7 +251,8 @@ class WalkConfig(VerifyBase):
         default=True,
         description="switch a foot's contact off for a control step when it cannot reach the "
         "ground in it (each foot sphere costs Exudyn a pass over the whole tree per step; "
-        "checked: verification.parked_touching counts steps a parked foot touched)",
+        "checked: verification.parked_touching counts control steps a parked foot could "
+        "have touched in)",
     )
     bandwidth: float = Field(
         default=10.0, gt=0, le=500, description="rad/s, joint PD bandwidth (gains from inertia)"

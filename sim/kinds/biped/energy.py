@@ -235,8 +235,8 @@ def doubts(summary: dict[str, Any]) -> list[str]:
     touching = summary.get("parked_touching")
     if touching:
         why.append(
-            f"a foot whose contact was switched off reached into the ground at {touching} "
-            "steps (verify.contact_parking=false walks without switching)"
+            f"a foot whose contact was switched off could have touched the ground in "
+            f"{touching} control steps (verify.contact_parking=false walks without switching)"
         )
     energy = summary.get("energy")
     if energy is not None and energy["residual_share"] > ENERGY_TOLERANCE:

@@ -1205,26 +1205,29 @@ def _measured(
 def _parked_touching(
     world: World, trace: we.Trace, parked: list[list[bool]], dt: float
 ) -> dict[str, Any]:
-    """How often a foot was parked (its contact off), and at how many integration steps a
-    parked foot could have touched the ground (a sphere's bottom below the highest ground
-    under it, `TerrainTop`: none, or the walk met less ground than it should have)."""
+    """How often a foot was parked (its contact off), and in how many control steps a parked
+    foot could have touched the ground: a sphere's lowest point over the step below the
+    highest ground under all the places it was in that step (`TerrainTop`). None, or the
+    walk met less ground than it should have."""
     if not parked:
         return {}
     flags = np.array(parked, bool)  # (control steps, 2)
     k = np.clip(np.floor(trace.t / dt + 1e-9).astype(int), 0, len(flags) - 1)
     off = flags[k]  # (n, 2) in force at each stored step
-    touching = np.zeros_like(off)
-    if off.any() and world.top is not None:
-        steps, feet = np.nonzero(off)
-        c = trace.sphere_p.reshape(len(trace.t), 2, -1, 3)[steps, feet].reshape(-1, 3)
-        r = world.radius
-        # could the sphere touch? its bottom below the highest ground under its footprint
-        below = c[:, 2] - r < world.top.highest(c[:, :2] - r, c[:, :2] + r)
-        touching[steps, feet] = below.reshape(len(steps), -1).any(axis=1)
-    return {
-        "parked_share": float(off.mean()),
-        "parked_touching": int(np.sum(touching)),
-    }
+    touching = 0
+    steps, first = np.unique(k, return_index=True)  # the rows of each control step
+    groups = flags[steps]
+    if groups.any() and world.top is not None:
+        p, r = trace.sphere_p, world.radius
+        lo = np.minimum.reduceat(p[..., :2], first, axis=0) - r  # (groups, 8, 2)
+        hi = np.maximum.reduceat(p[..., :2], first, axis=0) + r
+        bottom = np.minimum.reduceat(p[..., 2], first, axis=0) - r  # (groups, 8)
+        g, f = np.nonzero(groups)
+        rows = (4 * f[:, None] + np.arange(4)).ravel()
+        cols = np.repeat(g, 4)
+        ground = world.top.highest(lo[cols, rows], hi[cols, rows])
+        touching = int(np.sum((bottom[cols, rows] < ground).reshape(-1, 4).any(axis=1)))
+    return {"parked_share": float(off.mean()), "parked_touching": touching}
 
 
 def _push_work(config: BipedConfig, trace: we.Trace) -> float:

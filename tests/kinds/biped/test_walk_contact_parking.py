@@ -71,7 +71,7 @@ def test_a_foot_is_parked_only_when_it_cannot_reach_the_ground_in_the_control_st
 
 def test_a_parked_foot_that_touched_is_a_doubt():
     why = we.doubts({"parked_touching": 3})
-    assert len(why) == 1 and "switched off" in why[0] and "3 steps" in why[0]
+    assert len(why) == 1 and "switched off" in why[0] and "3 control steps" in why[0]
     assert we.doubts({"parked_touching": 0}) == []
 
 
