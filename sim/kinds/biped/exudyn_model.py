@@ -100,10 +100,13 @@ def make_plan(config: BipedConfig, P: np.ndarray, steps: int, dt: float) -> Plan
         {"side": "left", "sole": [0.0, 0.0, 0.0], "yaw": 0.0},
     ]
     v0, yaw_rate0 = np.zeros(3), 0.0
+    evaluated: dict[int, dict[str, Any]] = {}  # every step walks one of the (two) setups
     for k in range(steps):
         mirrored = k % 2 == 1
         s = setups[-1.0] if (mirrored and -1.0 in setups) else setups[1.0]
-        ev = gait.evaluate_at(s, P, local_t)
+        if id(s) not in evaluated:
+            evaluated[id(s)] = gait.evaluate_at(s, P, local_t)
+        ev = evaluated[id(s)]
         c, sn = math.cos(heading), math.sin(heading)
         rz = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]])
         m = np.diag([1.0, -1.0, 1.0]) if mirrored else np.eye(3)
