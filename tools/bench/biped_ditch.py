@@ -2,6 +2,7 @@
 
     python -m tools.bench.biped_ditch                 # the refinement, both ways, back to back
     python -m tools.bench.biped_ditch --run           # and the whole run (MCAP, Rerun, plots)
+    python -m tools.bench.biped_ditch --no-refinement --run --baseline ../main   # against main
 
 The refinement of the walk's footsteps from the learned gaits, as the runner does it
 (`refine_stages(problem.refinement(x))`: every step in one NLP) against solving each step's
@@ -130,6 +131,50 @@ def whole_run(path: Path, sets: list[str]) -> dict:
     }
 
 
+_BASELINE = """
+import json, sys, tempfile, time
+from pathlib import Path
+from tools.runner import RunOptions, run_scenario
+path, sets = json.loads(sys.argv[1])
+with tempfile.TemporaryDirectory() as tmp:
+    t = time.process_time()
+    res = run_scenario(Path(path), RunOptions(out=Path(tmp) / "run", overrides=sets))
+    print(json.dumps({"cpu_s": time.process_time() - t, "timing": res.result["timing"]}))
+"""
+
+
+def baseline_run(checkout: Path, path: Path, sets: list[str]) -> dict:
+    """The whole run with another checkout's code (e.g. the main branch), a process of its
+    own: its CPU time, its children's (the Rerun writer) and its stages' times."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, PYTHONPATH=str(checkout))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    wall = time.perf_counter()
+    out = subprocess.run(
+        [sys.executable, "-c", _BASELINE, json.dumps([str(path), sets])],
+        cwd=checkout,
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    wall = time.perf_counter() - wall
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    total = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    return {
+        "bench": "biped_ditch_run_baseline",
+        "checkout": checkout.name,
+        "cpu_s": round(got["cpu_s"], 2),
+        "children_cpu_s": round(total - got["cpu_s"], 2),
+        "wall_s": round(wall, 2),
+        "timing": {k: round(t, 2) for k, t in got["timing"].items() if isinstance(t, float)},
+    }
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("scenario", nargs="?", type=Path, default=SCENARIO)
@@ -137,10 +182,14 @@ def main() -> None:
     parser.add_argument("--run", action="store_true", help="also the whole run")
     parser.add_argument("--old", action="store_true", help="with --run: also without parking")
     parser.add_argument("--no-refinement", action="store_true", help="skip the NLP comparison")
+    parser.add_argument("--baseline", type=Path, help="with --run: also another checkout's run")
     args = parser.parse_args()
     if not args.no_refinement:
         print(json.dumps(refinement(args.scenario, args.sets)), flush=True)
     if args.run:
+        if args.baseline is not None:
+            scenario = args.scenario.resolve()
+            print(json.dumps(baseline_run(args.baseline, scenario, args.sets)), flush=True)
         if args.old:
             old = [*args.sets, "verify.contact_parking=false"]
             print(json.dumps(whole_run(args.scenario, old)), flush=True)
