@@ -28,7 +28,7 @@ import exudyn as exu
 import exudyn.itemInterface as eii
 import numpy as np
 
-from sim.core.exudyn_solve import solve_dynamic
+from sim.core import interrupt
 from sim.kinds.biped import dynamics as dy
 from sim.kinds.biped import energy as we
 from sim.kinds.biped import gait
@@ -100,10 +100,13 @@ def make_plan(config: BipedConfig, P: np.ndarray, steps: int, dt: float) -> Plan
         {"side": "left", "sole": [0.0, 0.0, 0.0], "yaw": 0.0},
     ]
     v0, yaw_rate0 = np.zeros(3), 0.0
+    evaluated: dict[int, dict[str, Any]] = {}  # every step walks one of the (two) setups
     for k in range(steps):
         mirrored = k % 2 == 1
         s = setups[-1.0] if (mirrored and -1.0 in setups) else setups[1.0]
-        ev = gait.evaluate_at(s, P, local_t)
+        if id(s) not in evaluated:
+            evaluated[id(s)] = gait.evaluate_at(s, P, local_t)
+        ev = evaluated[id(s)]
         c, sn = math.cos(heading), math.sin(heading)
         rz = np.array([[c, -sn, 0.0], [sn, c, 0.0], [0.0, 0.0, 1.0]])
         m = np.diag([1.0, -1.0, 1.0]) if mirrored else np.eye(3)
@@ -373,6 +376,98 @@ def make_ground(config: BipedConfig, steps: int) -> Ground:
     return Ground(pts, np.array([[0, 1, 2], [0, 2, 3]]), "slope" if slope else "flat", slope)
 
 
+class TerrainTop:
+    """The highest ground point over an x-y box, from the terrain's triangles (conservative:
+    each triangle meeting the box counts with its plane's highest value over the box, a
+    vertical one with its highest corner). What decides that a foot cannot touch the ground."""
+
+    #: boxes up to this many grid vertices a side are looked up on the grid of a heightmap
+    GRID_WINDOW = 6
+
+    def __init__(self, points: np.ndarray, triangles: np.ndarray, grid: Any = None):
+        """`grid`: (xs, ys) when the triangles are a heightmap's (`sim.core.heightmap.Mesh`,
+        vertices row by row): then a box's highest point is its grid vertices' highest, found
+        without a pass over every triangle."""
+        self.grid = None
+        if grid is not None:
+            xs, ys = (np.asarray(a, float) for a in grid)
+            self.grid = (xs, ys, np.asarray(points, float)[:, 2].reshape(len(ys), len(xs)))
+        tri = np.asarray(points, float)[np.asarray(triangles, int)]  # (m, 3 corners, 3)
+        self.lo, self.hi = tri[:, :, :2].min(axis=1), tri[:, :, :2].max(axis=1)
+        self.zmax = tri[:, :, 2].max(axis=1)
+        n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+        self.steep = np.abs(n[:, 2]) < 1e-9 * np.maximum(np.linalg.norm(n, axis=1), 1e-300)
+        nz = np.where(self.steep, 1.0, n[:, 2])
+        self.gx, self.gy = -n[:, 0] / nz, -n[:, 1] / nz  # z = z0 + gx (x - x0) + gy (y - y0)
+        self.origin = tri[:, 0]
+        self.lowest = float(tri[:, :, 2].min())
+
+    def highest(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray | float:
+        """Highest ground over the box [lo, hi] (x-y), or over each of the boxes (k, 2);
+        -inf where no triangle meets it."""
+        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+        if lo.ndim == 1:
+            return float(self.highest(lo[None], hi[None])[0])
+        if self.grid is not None:
+            return self._on_grid(lo, hi)
+        return self._over_triangles(lo, hi)
+
+    def _on_grid(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """The highest vertex of the grid cells that meet each box (the surface is linear on
+        each cell's two triangles, so it is no higher); larger boxes over the triangles."""
+        xs, ys, z = self.grid
+        i0 = np.clip(np.searchsorted(xs, lo[:, 0], side="right") - 1, 0, len(xs) - 1)
+        i1 = np.clip(np.searchsorted(xs, hi[:, 0], side="left"), 0, len(xs) - 1)
+        j0 = np.clip(np.searchsorted(ys, lo[:, 1], side="right") - 1, 0, len(ys) - 1)
+        j1 = np.clip(np.searchsorted(ys, hi[:, 1], side="left"), 0, len(ys) - 1)
+        k = np.arange(self.GRID_WINDOW)
+        ii, jj = i0[:, None] + k, j0[:, None] + k  # (boxes, K)
+        inside = (ii[:, None, :] <= i1[:, None, None]) & (jj[:, :, None] <= j1[:, None, None])
+        zz = z[np.minimum(jj, len(ys) - 1)[:, :, None], np.minimum(ii, len(xs) - 1)[:, None, :]]
+        out = np.where(inside, zz, -np.inf).max(axis=(1, 2))
+        off = (hi[:, 0] < xs[0]) | (lo[:, 0] > xs[-1]) | (hi[:, 1] < ys[0]) | (lo[:, 1] > ys[-1])
+        out[off] = -np.inf
+        big = ~off & ((i1 - i0 >= self.GRID_WINDOW) | (j1 - j0 >= self.GRID_WINDOW))
+        if big.any():
+            out[big] = self._over_triangles(lo[big], hi[big])
+        return out
+
+    def _over_triangles(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        a = np.maximum(self.lo[:, None], lo[None])  # (triangles, boxes, 2)
+        b = np.minimum(self.hi[:, None], hi[None])
+        hit = np.all(a <= b, axis=2)
+        gx, gy, o = self.gx[:, None], self.gy[:, None], self.origin[:, None]
+        x = np.where(gx > 0, b[..., 0], a[..., 0])
+        y = np.where(gy > 0, b[..., 1], a[..., 1])
+        z = o[..., 2] + gx * (x - o[..., 0]) + gy * (y - o[..., 1])
+        zmax = self.zmax[:, None]
+        z = np.where(self.steep[:, None], zmax, np.minimum(z, zmax))
+        return np.where(hit, z, -np.inf).max(axis=0)
+
+
+#: clearance (m) a foot keeps from the ground, beyond its reach in a control step, to be parked
+PARK_MARGIN = 0.003
+
+
+def parked_feet(
+    top: TerrainTop, centres: np.ndarray, velocities: np.ndarray, radius: float, dt: float
+) -> list[bool]:
+    """Per foot (spheres (8, 3), left foot first): can it not touch the ground within the next
+    `dt`? Each sphere's bottom stays above the highest ground under it by `PARK_MARGIN` and
+    twice the way down its present sinking speed takes it; under it is the box it sweeps at
+    twice its present speed."""
+    bottom = centres[:, 2] - radius
+    near = bottom < PARK_MARGIN + top.lowest  # near the lowest ground: not parked anyway
+    sweep = PARK_MARGIN + 2.0 * np.linalg.norm(velocities[:, :2], axis=1) * dt
+    drop = PARK_MARGIN + 2.0 * np.maximum(0.0, -velocities[:, 2]) * dt
+    clear = np.zeros(len(centres), bool)
+    if not near.all():
+        reach = (radius + sweep)[:, None]
+        ground = top.highest(centres[:, :2] - reach, centres[:, :2] + reach)
+        clear = ~near & (bottom - drop > ground)
+    return [bool(clear[4 * f : 4 * f + 4].all()) for f in range(2)]
+
+
 # -- the Exudyn model ---------------------------------------------------------------------------
 def mass_matrix(model: BipedModel, q: np.ndarray) -> np.ndarray:
     """Generalised mass matrix of the floating robot (pelvis linear and angular acceleration,
@@ -431,6 +526,9 @@ class World:
     radius: float
     sensors: we.Sensors | None = None
     push_load: int | None = None  # a force on the pelvis, set while `verify.push` lasts
+    contacts: dict[str, Any] = field(default_factory=dict)  # one GeneralContact per foot
+    sphere_local: np.ndarray = field(default_factory=lambda: np.zeros((4, 3)))  # on the foot
+    top: TerrainTop | None = None
 
 
 def build_world(
@@ -493,29 +591,32 @@ def build_world(
     ground = ground if ground is not None else make_ground(config, steps)
     g_node = mbs.AddNode(eii.NodePointGround(referenceCoordinates=[0.0, 0.0, 0.0]))
     m_ground = mbs.AddMarker(eii.MarkerNodeRigid(nodeNumber=g_node))
-    gc = mbs.AddGeneralContact()
-    gc.sphereSphereContact = False
-    gc.frictionProportionalZone = v.friction_zone
-    gc.SetFrictionPairings(config.terrain.mu * np.eye(1))
     lo = ground.points.min(axis=0) - 1.0
     hi = ground.points.max(axis=0) + 1.0
     hi[2] = max(hi[2], lo[2] + 2.0)
-    gc.SetSearchTreeBox(pMin=lo, pMax=hi)
     cells = max(1, min(64, int((hi[0] - lo[0]) / 0.25)))
     cells_y = max(4, min(64, int((hi[1] - lo[1]) / 0.25))) if ground.kind == "mesh" else 4
-    gc.SetSearchTreeCellSize(numberOfCells=[cells, cells_y, 1])
-    gc.AddTrianglesRigidBodyBased(
-        rigidBodyMarkerIndex=m_ground,
-        contactStiffness=v.contact_stiffness,
-        contactDamping=v.contact_damping,
-        frictionMaterialIndex=0,
-        pointList=ground.points.tolist(),
-        triangleList=ground.triangles.tolist(),
-        staticTriangles=True,
-    )
     r = v.sphere_radius
     spheres: dict[str, list[int]] = {}
+    contacts: dict[str, Any] = {}
     for side, link in FEET.items():
+        # a contact of its own per foot, so that a foot in the air can be switched off
+        gc = mbs.AddGeneralContact()
+        gc.sphereSphereContact = False
+        gc.frictionProportionalZone = v.friction_zone
+        gc.SetFrictionPairings(config.terrain.mu * np.eye(1))
+        gc.SetSearchTreeBox(pMin=lo, pMax=hi)
+        gc.SetSearchTreeCellSize(numberOfCells=[cells, cells_y, 1])
+        gc.AddTrianglesRigidBodyBased(
+            rigidBodyMarkerIndex=m_ground,
+            contactStiffness=v.contact_stiffness,
+            contactDamping=v.contact_damping,
+            frictionMaterialIndex=0,
+            pointList=ground.points.tolist(),
+            triangleList=ground.triangles.tolist(),
+            staticTriangles=True,
+        )
+        contacts[side] = gc
         spheres[side] = []
         for corner in model.sole_corners():
             local = (corner + np.array([0.0, 0.0, r])).tolist()
@@ -556,6 +657,13 @@ def build_world(
         radius=r,
         sensors=sensors,
         push_load=push,
+        contacts=contacts,
+        sphere_local=model.sole_corners() + np.array([0.0, 0.0, r]),
+        top=TerrainTop(
+            ground.points,
+            ground.triangles,
+            (ground.mesh.xs, ground.mesh.ys) if isinstance(ground, MeshGround) else None,
+        ),
     )
 
 
@@ -636,6 +744,7 @@ class _Raw:
     fz: list[np.ndarray] = field(default_factory=list)  # (8,) normal forces
     pen: list[np.ndarray] = field(default_factory=list)  # (8,) penetrations
     action: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=list)
+    parked: list[list[bool]] = field(default_factory=list)  # per foot: its contact off
 
 
 def walk(
@@ -662,7 +771,7 @@ def walk(
     every = max(1, round(dt / h))
     raw = _Raw()
     records: list[dict[str, Any]] = []
-    state = {"step": 0, "calls": 0, "fell": None, "done": 0}
+    state = {"step": 0, "fell": None, "done": 0}
     p0 = plan.pelvis[0]
     z_fall = v.fall_height * float(p0[2] - world.ground.height_at(p0[0], p0[1]))
 
@@ -678,7 +787,7 @@ def walk(
         t = k * dt
         u = np.asarray(mbs.GetNodeOutput(world.node, exu.OutputVariableType.Coordinates), float)
         ud = np.asarray(mbs.GetNodeOutput(world.node, exu.OutputVariableType.Coordinates_t), float)
-        pts, fz, pen = _spheres(world)
+        pts, fz, pen, centres, velocities = _spheres(world)
         height = u[2] - world.ground.height_at(u[0], u[1])
         upright = abs(u[4]) < 0.8 and abs(u[5]) < 0.8
         if state["fell"] is None and (not np.isfinite(u).all() or height < z_fall or not upright):
@@ -715,16 +824,16 @@ def walk(
         raw.fz.append(fz)
         raw.pen.append(pen)
         raw.action.append((target, rates, torques))
+        parked = [False, False]
+        if v.contact_parking and world.top is not None and world.contacts:
+            parked = parked_feet(world.top, centres, velocities, world.radius, dt)
+            for side, off in zip(FEET, parked, strict=True):
+                world.contacts[side].isActive = not off
+        raw.parked.append(parked)
         if len(raw.t) - state["done"] >= batch:
             flush()
         state["step"] = k + 1
         return not stop
-
-    def pre_step(mbs_, t_end: float) -> bool:
-        state["calls"] += 1
-        if (state["calls"] - 1) % every:
-            return True
-        return control()
 
     ss = exu.SimulationSettings()
     ss.solution.file.write = False
@@ -742,7 +851,7 @@ def walk(
         else exu.DynamicSolverType.RK44
     )
     wall, cpu = time.perf_counter(), time.process_time()
-    ok = solve_dynamic(mbs, ss, solver, pre_step)  # exceptions and Ctrl-C after it stops
+    ok = _solve_in_control_steps(mbs, ss, solver, control, every, h, n_ctrl)
     wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     flush()
     summary = _summary(model, plan, config, records, raw, ok, state["fell"])
@@ -758,26 +867,69 @@ def walk(
     )
 
 
+def _solve_in_control_steps(
+    mbs: Any,
+    ss: Any,
+    solver_type: Any,
+    control: Callable[[], bool],
+    every: int,
+    h: float,
+    n_ctrl: int,
+) -> bool:
+    """Exudyn's explicit solver one control step (`every` integration steps) at a time,
+    `control()` before each (False: stop). A pre-step function would bring Python in at
+    every integration step (about 8 % of the walk's time) only to count to `every`.
+    Ctrl-C is taken between control steps; returns the solver's success flag."""
+    ss.timeIntegration.solverType = solver_type
+    solver = exu.MainSolverExplicit()
+    ok = True
+    with interrupt.deferred():
+        solver.InitializeSolver(mbs, ss)
+        try:
+            for k in range(n_ctrl + 1):
+                interrupt.check("simulation")
+                if not control():
+                    break
+                solver.it.endTime = (k + 1) * every * h
+                if not solver.SolveSteps(mbs, ss):
+                    ok = False
+                    break
+        finally:
+            solver.FinalizeSolver(mbs, ss)
+    return ok
+
+
 def _hold(raw: _Raw) -> dict[str, Any]:
     target, rates, torques = raw.action[-1] if raw.action else (np.zeros(N_JOINTS),) * 3
     return {"joint_targets": target, "joint_velocities": rates, "joint_torques": torques}
 
 
-def _spheres(world: World) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _spheres(world: World) -> tuple[np.ndarray, ...]:
     """Sphere contact points, the vertical part of their normal forces (GeneralContact's
     penalty law: stiffness and damping of sphere and ground in series, as Exudyn does not keep
-    contact forces for explicit solvers) and penetrations; left foot first."""
+    contact forces for explicit solvers), penetrations, centres and velocities; left foot
+    first."""
     mbs = world.mbs
-    markers = world.spheres["left"] + world.spheres["right"]
-    Position, Velocity = exu.OutputVariableType.Position, exu.OutputVariableType.Velocity
-    c = np.array([mbs.GetMarkerOutput(mk, Position) for mk in markers], float)
-    vel = np.array([mbs.GetMarkerOutput(mk, Velocity) for mk in markers], float)
+    ovt = exu.OutputVariableType
+    c, vel = [], []
+    for side in FEET:  # one marker per foot: its frame and twist give all four spheres
+        mk = world.spheres[side][0]
+        p0 = np.asarray(mbs.GetMarkerOutput(mk, ovt.Position), float)
+        R = np.asarray(mbs.GetMarkerOutput(mk, ovt.RotationMatrix), float).reshape(3, 3)
+        v0 = np.asarray(mbs.GetMarkerOutput(mk, ovt.Velocity), float)
+        w = np.asarray(mbs.GetMarkerOutput(mk, ovt.AngularVelocity), float)
+        arm = (world.sphere_local - world.sphere_local[0]) @ R.T
+        c.append(p0 + arm)
+        x, y, z = arm[:, 0], arm[:, 1], arm[:, 2]  # w x arm (np.cross costs 10x on 4 rows)
+        twist = np.stack([w[1] * z - w[2] * y, w[2] * x - w[0] * z, w[0] * y - w[1] * x], 1)
+        vel.append(v0 + twist)
+    c, vel = np.concatenate(c), np.concatenate(vel)
     pen, n = world.ground.contacts(c, world.radius)
     pts = c - world.radius * n
     vn = np.einsum("ij,ij->i", vel, n)
     # normal force along n where touching; its vertical part (friction is not seen here)
     fz = np.where(pen > 0, np.maximum(0.0, world.k_eff * pen - world.d_eff * vn) * n[:, 2], 0.0)
-    return pts, fz, pen
+    return pts, fz, pen, c, vel
 
 
 def _apply(world: World, action: dict[str, Any]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -1039,7 +1191,8 @@ def _measured(
         9.81,
         _push_work(config, trace),
     )
-    return {
+    parked = _parked_touching(world, trace, raw.parked, v.control_dt)
+    return parked | {
         "work_per_step": float(per_joint.sum()) / steps,
         "work_per_step_by_joint": {
             name: float(w) / steps for name, w in zip(JOINTS, per_joint, strict=True)
@@ -1050,6 +1203,34 @@ def _measured(
         "energy": energy,
         "foot_slip_mean": we.foot_slip(trace, forces),
     }
+
+
+def _parked_touching(
+    world: World, trace: we.Trace, parked: list[list[bool]], dt: float
+) -> dict[str, Any]:
+    """How often a foot was parked (its contact off), and in how many control steps a parked
+    foot could have touched the ground: a sphere's lowest point over the step below the
+    highest ground under all the places it was in that step (`TerrainTop`). None, or the
+    walk met less ground than it should have."""
+    if not parked:
+        return {}
+    flags = np.array(parked, bool)  # (control steps, 2)
+    k = np.clip(np.floor(trace.t / dt + 1e-9).astype(int), 0, len(flags) - 1)
+    off = flags[k]  # (n, 2) in force at each stored step
+    touching = 0
+    steps, first = np.unique(k, return_index=True)  # the rows of each control step
+    groups = flags[steps]
+    if groups.any() and world.top is not None:
+        p, r = trace.sphere_p, world.radius
+        lo = np.minimum.reduceat(p[..., :2], first, axis=0) - r  # (groups, 8, 2)
+        hi = np.maximum.reduceat(p[..., :2], first, axis=0) + r
+        bottom = np.minimum.reduceat(p[..., 2], first, axis=0) - r  # (groups, 8)
+        g, f = np.nonzero(groups)
+        rows = (4 * f[:, None] + np.arange(4)).ravel()
+        cols = np.repeat(g, 4)
+        ground = world.top.highest(lo[cols, rows], hi[cols, rows])
+        touching = int(np.sum((bottom[cols, rows] < ground).reshape(-1, 4).any(axis=1)))
+    return {"parked_share": float(off.mean()), "parked_touching": touching}
 
 
 def _push_work(config: BipedConfig, trace: we.Trace) -> float:
