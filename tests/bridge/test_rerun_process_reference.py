@@ -75,11 +75,12 @@ def at_run_priority(sink: RerunProcessSink) -> RerunProcessSink:
     where a niced child took 40 s instead of 2. Needs the right to raise priority (root);
     without it the test only waits longer."""
     pid = sink._proc.pid
+    niced = min(19, os.getpriority(os.PRIO_PROCESS, 0) + 10)  # os.nice is relative to ours
 
     def lowered() -> bool:
         try:
             group = Path(f"/proc/{pid}/autogroup").read_text()
-            return "nice 10" in group and os.getpriority(os.PRIO_PROCESS, pid) == 10
+            return "nice 10" in group and os.getpriority(os.PRIO_PROCESS, pid) == niced
         except (OSError, ProcessLookupError):
             return True  # no autogroup here, or the child already ended
 
