@@ -159,13 +159,38 @@ def _quiet():
         yield
 
 
+def dataset_range(data: Dataset) -> np.ndarray:
+    """Box of the descriptors the dataset covers, one per ground class: (2, 2, 4) as
+    [class][lo, hi][FEATURES], class 0 the ground rows (no stair), 1 the stair rows. One box
+    over all rows would call a 0.27 m step on flat ground covered because the stair rows go
+    to 0.29 m, while the flat and turning rows end at 0.22 m."""
+    out = np.zeros((2, 2, len(FEATURES)))
+    stairs = data.X[:, 1] != 0.0
+    for c, rows in enumerate((~stairs, stairs)):
+        X = data.X[rows] if rows.any() else data.X
+        out[c] = X.min(axis=0), X.max(axis=0)
+    return out
+
+
 @dataclass
 class GaitModel:
-    """A trained model: terrain descriptors -> P1..P9 and W."""
+    """A trained model: terrain descriptors -> P1..P9 and W; `span` the dataset's
+    `dataset_range` (None for a model file saved without it: then nothing is clamped)."""
 
     name: ModelName
     estimator: Any
     source: str = ""
+    span: np.ndarray | None = None
+
+    def clamp(self, X: np.ndarray) -> np.ndarray:
+        """Descriptors (n, 4) moved into the dataset's box of their ground class: the model
+        is asked only where it was trained (outside it an RBF SVR falls back towards the mean
+        gait); the refinement then solves the step as it is."""
+        X = np.atleast_2d(np.asarray(X, float))
+        if self.span is None:
+            return X.copy()
+        box = self.span[(X[:, 1] != 0.0).astype(int)]
+        return np.clip(X, box[:, 0], box[:, 1])
 
     def predict(self, X: np.ndarray) -> np.ndarray:
         """(n, 10) TARGETS for descriptors (n, 4)."""
@@ -178,14 +203,17 @@ class GaitModel:
     def save(self, path: str | Path) -> None:
         import skops.io as sio
 
-        sio.dump({"name": self.name, "estimator": self.estimator, "source": self.source}, path)
+        obj = {"name": self.name, "estimator": self.estimator, "source": self.source}
+        if self.span is not None:
+            obj["span"] = self.span
+        sio.dump(obj, path)
 
 
 def train(data: Dataset, name: ModelName, seed: int = 0) -> GaitModel:
     """A model fitted to the whole dataset (deterministic for one seed)."""
     with _quiet():
         est = make_model(name, seed).fit(data.X, data.Y)
-    return GaitModel(name=name, estimator=est, source=data.source)
+    return GaitModel(name=name, estimator=est, source=data.source, span=dataset_range(data))
 
 
 def load(path: str | Path) -> GaitModel:
@@ -200,7 +228,13 @@ def load(path: str | Path) -> GaitModel:
     obj = sio.load(path, trusted=untrusted)
     if not isinstance(obj, dict) or obj.get("name") not in MODELS:
         raise ValueError(f"{path}: not a gait model saved by cosim")
-    return GaitModel(name=obj["name"], estimator=obj["estimator"], source=str(obj.get("source")))
+    span = obj.get("span")
+    return GaitModel(
+        name=obj["name"],
+        estimator=obj["estimator"],
+        source=str(obj.get("source")),
+        span=None if span is None else np.asarray(span, float),
+    )
 
 
 @cache

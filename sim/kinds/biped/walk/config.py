@@ -120,6 +120,11 @@ class FootstepConfig(BaseModel):
     )
     goal_tol: float = Field(default=0.2, gt=0, le=10, description="m, arrived within this")
     max_steps: int = Field(default=60, ge=1, le=400)
+    steer: bool = Field(
+        default=True,
+        description="re-anchor each step to the measured stance foot, aimed at its planned "
+        "foothold (sim.kinds.biped.walk.steering); off: the joint plan as laid out",
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> FootstepConfig:

@@ -278,3 +278,25 @@ def plan_footsteps(ground: WalkGround, config, path: np.ndarray) -> FootstepPlan
         rear=rear,
         rejected=rejected,
     )
+
+
+def distance_to_path(path: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Distance (m) of each point (n, 2) to the polyline `path` (k, 2)."""
+    pts = np.asarray(points, float).reshape(-1, 2)
+    a, b = path[:-1], path[1:]
+    ab = b - a
+    t = np.einsum("nkc,kc->nk", pts[:, None, :] - a[None], ab) / np.maximum(
+        np.einsum("kc,kc->k", ab, ab), 1e-18
+    )
+    foot = a[None] + np.clip(t, 0.0, 1.0)[..., None] * ab[None]
+    return np.linalg.norm(pts[:, None, :] - foot, axis=2).min(axis=1)
+
+
+def path_deviation(path: np.ndarray, feet: np.ndarray, name: str) -> dict[str, float | None]:
+    """How far the points between consecutive footholds (x-y, in walking order) lie from the
+    path: `{name}_deviation_mean` and `_max` (m), None with fewer than two feet."""
+    feet = np.asarray(feet, float).reshape(-1, 2)
+    if len(feet) < 2:
+        return {f"{name}_deviation_mean": None, f"{name}_deviation_max": None}
+    d = distance_to_path(np.asarray(path, float), 0.5 * (feet[1:] + feet[:-1]))
+    return {f"{name}_deviation_mean": float(d.mean()), f"{name}_deviation_max": float(d.max())}

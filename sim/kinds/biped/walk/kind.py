@@ -182,7 +182,13 @@ class WalkKind(Kind):
         controller: Any = None,
     ) -> Simulated:
         """Walk every planned step with its gait on the terrain's mesh in Exudyn."""
-        from sim.kinds.biped.exudyn_model import MeshGround, make_walk_plan, walk
+        from sim.kinds.biped.exudyn_model import (
+            MeshGround,
+            PlannedController,
+            make_walk_plan,
+            walk,
+        )
+        from sim.kinds.biped.walk.steering import Steering
 
         c = self.config
         x = np.asarray(solution["P_vector"], float)
@@ -196,9 +202,29 @@ class WalkKind(Kind):
         out = emit if emit is not None else frames.append
         self.walked: list[list[float]] = []
         record = self._recorder(index, t0, out)
+        steering = None
+        if controller is None and c.footsteps.steer:
+            v = c.verify
+            steering = Steering(
+                plan,
+                self.step_configs,
+                Ps,
+                self.footsteps.steps,
+                self.problem.model,
+                PlannedController(plan, v.balance_gain, v.balance_rate_gain),
+                (c.footsteps.min_step, c.footsteps.max_step),
+                c.footsteps.max_turn,
+                v.control_dt,
+            )
+            controller = steering
+        n_per = round(c.gait.step_time / c.verify.control_dt)
+        stance_feet: list[list[float]] = []
 
         def on_records(batch: list[dict[str, Any]]) -> None:
             self.walked.extend(rec["com"][:2] for rec in batch)
+            for rec in batch:  # the stance foot at each step's middle (single support)
+                if round(rec["t"] / c.verify.control_dt) % n_per == n_per // 2:
+                    stance_feet.append(sole_centre(rec["soles"][rec["stance"]], c.robot.foot))
             record(batch)
 
         res = walk(
@@ -213,6 +239,16 @@ class WalkKind(Kind):
         goal = np.asarray(c.goal, float)
         com = np.asarray(self.walked[-1]) if self.walked else np.asarray(c.start)
         s = s | {"final_distance_to_goal": float(np.linalg.norm(com - goal))}
+        s |= fs.path_deviation(self.path, np.asarray(stance_feet), "walked_midpoint")
+        if steering is not None and steering.log:
+            errs = [e["stance_error"] for e in steering.log]
+            s |= {
+                "steering": {
+                    "stance_error_mean": float(np.mean(errs)),
+                    "stance_error_max": float(np.max(errs)),
+                    "steps": steering.log,
+                }
+            }
         duration = float(s["sim_time"])
         ns = seconds_to_ns(t0 + duration)
         verdict = f"fell at {s['fall_time']:.2f} s" if s["fell"] else f"walked {s['steps']} steps"
@@ -234,6 +270,8 @@ class WalkKind(Kind):
 
     def describe(self) -> dict[str, Any]:
         seg = np.linalg.norm(np.diff(self.path, axis=0), axis=1)
+        feet = [self.footsteps.start_pose] + [s.landing for s in self.footsteps.steps]
+        deviation = fs.path_deviation(self.path, np.array(feet)[:, :2], "midpoint")
         t = np.ma.filled(self.arrival, np.nan)
         return {
             "terrain": {
@@ -246,7 +284,9 @@ class WalkKind(Kind):
                 "arrival_time_at_start": float(t[self.ground.cell(self.config.start)]),
                 "steps": len(self.footsteps.steps),
                 "footholds_refused": self.footsteps.rejected,
+                **deviation,
                 "learned_model": self.problem.model.name,
+                "steps_outside_dataset": self.problem.outside_dataset(),
                 "footsteps": [
                     {
                         "side": s.side,
@@ -297,6 +337,15 @@ class WalkKind(Kind):
             rows.append(["to the goal", f"{walked['final_distance_to_goal']:.2f} m"])
             rows.extend(we.summary_rows(walked))
         return [Table(title=f"{result['scenario']} (seed {result['seed']})", rows=rows)]
+
+
+def sole_centre(corners, foot) -> list[float]:
+    """x-y of the sole point under the ankle from the sole's corners (toe-left, toe-right,
+    heel-right, heel-left)."""
+    c = np.asarray(corners, float)
+    heel, toe = 0.5 * (c[2] + c[3]), 0.5 * (c[0] + c[1])
+    p = heel + (toe - heel) * foot.l_ab / (foot.l_ab + foot.l_af)
+    return [float(p[0]), float(p[1])]
 
 
 def _walk_verdict(s: dict[str, Any], tol: float) -> dict[str, Any]:

@@ -1,8 +1,8 @@
 """The walk's optimisation: every footstep's gait at once (9 parameters a step), total work
 W = sum of the steps' W, each constraint the worst over the steps. Its warm start is the
 learned model's gait for each step's terrain descriptors, so the runner refines those and
-runs no GA (`Problem.warm_start`); the refinement is the steps' IPOPT problems side by side
-(block-diagonal: one NLP, W summed)."""
+runs no GA (`Problem.warm_start`); the refinement solves each step's IPOPT problem on its own,
+then confirms them side by side (block-diagonal: one NLP, W summed), see `refinement`."""
 
 from __future__ import annotations
 
@@ -111,25 +111,55 @@ class WalkProblem(Problem):
         }
 
     @cached_property
+    def descriptors(self) -> np.ndarray:
+        """Every step's terrain descriptors (n_steps, 4) as the steps ask for them."""
+        return np.array([s.descriptors for s in self.steps], float).reshape(-1, 4)
+
+    @cached_property
     def learned(self) -> np.ndarray:
-        """The learned gait of every step (n_steps, 9), one batched prediction."""
-        X = np.array([s.descriptors for s in self.steps], float)
-        return self.model.gait(X)
+        """The learned gait of every step (n_steps, 9), one batched prediction, asked at the
+        step's descriptors moved into the dataset's range (`GaitModel.clamp`): a step
+        outside it (the ditch's 0.27 m step over the crack; flat steps end at 0.22 m in
+        the dataset) starts from the nearest gait the model knows, and IPOPT solves it at
+        its own length."""
+        return self.model.gait(self.model.clamp(self.descriptors))
+
+    def outside_dataset(self) -> list[dict[str, Any]]:
+        """The steps whose descriptors the model was not trained on: index, asked, used."""
+        used = self.model.clamp(self.descriptors)
+        return [
+            {"step": k, "asked": [float(v) for v in a], "used": [float(v) for v in u]}
+            for k, (a, u) in enumerate(zip(self.descriptors, used, strict=True))
+            if not np.allclose(a, u)
+        ]
 
     def warm_start(self) -> np.ndarray:
         return self.learned.reshape(1, -1)
 
     def refinement(self, x: np.ndarray) -> NLP:
-        """The steps' NLPs (on the GA's samples) side by side, W summed."""
+        """Each step's NLP solved on its own first (`BipedProblem.refinement`: its own IPOPT
+        iterations, line search and dense polish), then the steps side by side as one NLP
+        (W summed) started from those optima, which IPOPT is left only to confirm (no
+        iterations: the exact judge, the walk's evaluation, re-checks every step). Why: one
+        NLP of all the steps at once did not converge on biped_rough at the 15 mm ZMP margin
+        (30 and 100 iterations, every step still 10-28 mm outside it: the learned warm start,
+        made at 5 mm), while each step alone becomes feasible within 30 iterations (2-4 s a
+        step). The block-diagonal NLP shares one barrier and one line search, so one hard
+        step held back all of them."""
         import casadi as ca
 
-        from sim.kinds.biped.refine import IPOPT_OPTIONS, build_nlp
+        from optim.refine import refine_stages
+        from sim.kinds.biped.refine import IPOPT_OPTIONS, parameters
 
-        nlps = []
+        nlps, solved, alone = [], [], []
         report("steps", 0, len(self.problems))
         for k, (p, xk) in enumerate(zip(self.problems, self.split(x), strict=True)):
-            nlps.append(build_nlp(p, xk[0], 1))
-            report("steps", k + 1, len(self.problems))  # about 0.8 s a step
+            nlp = p.refinement(xk[0])  # on the GA's samples, then the dense polish
+            nlps.append(nlp)
+            r = refine_stages(nlp, p.objectives, max_iter=p.config.refine.max_iter)
+            solved.append(parameters(p, r.w))
+            alone.append({"feasible": r.feasible, "status": r.status, "iterations": r.iterations})
+            report("steps", k + 1, len(self.problems))
         w = ca.MX.sym("w", self.n_var)
         work, g = 0, []
         for k, n in enumerate(nlps):
@@ -148,7 +178,9 @@ class WalkProblem(Problem):
 
         return NLP(
             w=w,
-            w0=np.concatenate([n.w0 for n in nlps]),
+            w0=np.concatenate(
+                [(P - p.xl) / (p.xu - p.xl) for P, p in zip(solved, self.problems, strict=True)]
+            ),
             lbw=np.zeros(self.n_var),
             ubw=np.ones(self.n_var),
             objectives=[work],
@@ -157,5 +189,5 @@ class WalkProblem(Problem):
             ubg=np.concatenate([n.ubg for n in nlps]),
             exact=exact,
             decode=decode,
-            info={"steps": len(nlps), "ipopt": IPOPT_OPTIONS},
+            info={"steps": len(nlps), "ipopt": IPOPT_OPTIONS | {"max_iter": 0}, "alone": alone},
         )
