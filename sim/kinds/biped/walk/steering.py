@@ -9,14 +9,16 @@ change (capture of the plan's footholds, not of the path): at the start of step 
 down) the stance foot's pose and the rear foot's are measured (forward kinematics of the
 measured joints and base), the step's length L and turn psi are solved so that the swing foot
 lands on the PLANNED foothold of step k (least squares over the landing's x, y and, lightly,
-its yaw, within the footstep limits), its rear foot is set where it is measured, its gait P
-moves by the learned model's change between the planned and the new descriptors (a first-order
-move of the optimum; no IPOPT in the loop, which would stop the walk 2-4 s a step), and its
-plan rows (joints, rates, torques, planned ZMP, pelvis, centre of mass, stance sole) are
-rebuilt by `make_walk_plan` from the measured stance pose, with the joints blended from the
-step before as the plan does. Chosen over a ZMP/whole-body QP because the drift is kinematic
-(the steps are walked, just not where planned) and this keeps the optimised gaits; the ankle
-strategy of `PlannedController` still runs inside each step.
+its yaw, within the footstep limits; aimed against the learned bias of the landings: the robot
+lands 2-4 cm short of a step on the rough mesh, so the miss of each landing against where it
+was sent, in its own frame, is integrated with gain `bias_gain`), its rear foot is set where it
+is measured, its gait P moves by the learned model's change between the planned and the new
+descriptors (a first-order move of the optimum; no IPOPT in the loop, which would stop the walk
+2-4 s a step), and its plan rows (joints, rates, torques, planned ZMP, pelvis, centre of mass,
+stance sole) are rebuilt by `make_walk_plan` from the measured stance pose, with the joints
+blended from the step before as the plan does. Chosen over a ZMP/whole-body QP because the
+drift is kinematic (the steps are walked, just not where planned) and this keeps the optimised
+gaits; the ankle strategy of `PlannedController` still runs inside each step.
 
 The controller mutates the walk's `Plan` in place (rows of the steps to come only), so the
 walk's records and summary compare the walk with the plan it was actually given.
@@ -41,6 +43,8 @@ YAW_WEIGHT = 0.05
 #: most change of a step's length (m) and turn (rad) from its plan
 MAX_LENGTH_CHANGE = 0.05
 MAX_TURN_CHANGE = 0.1
+#: most learned landing bias: forward, outward (m), yaw (rad)
+BIAS_LIMIT = np.array([0.04, 0.03, 0.1])
 PLAN_FIELDS = ("q", "qd", "tau", "zmp", "pelvis", "pelvis_yaw", "com", "stance_sole", "stance_yaw")
 
 
@@ -122,6 +126,7 @@ class Steering:
         length_range: tuple[float, float],
         max_turn: float,
         dt: float,
+        bias_gain: float = 0.5,
     ) -> None:
         self.plan, self.inner = plan, inner
         self.configs = list(configs)
@@ -135,6 +140,9 @@ class Steering:
         self.targets = [np.array([*f["sole"], f["yaw"]], float) for f in plan.footholds]
         #: per step change: measured stance pose, its error to the plan, the chosen L and turn
         self.log: list[dict[str, Any]] = []
+        #: how the walked landings miss the commanded ones (forward, outward, yaw), learned
+        self.bias = np.zeros(3)
+        self.bias_gain = bias_gain
 
     def __call__(self, step: int, t: float, obs: dict[str, Any]) -> dict[str, Any]:
         k, r = divmod(step, self.n_per)
@@ -158,7 +166,22 @@ class Steering:
         feet = foot_poses(self._robot(), obs)
         stance, rear = feet[side], feet[other]
         planned_stance = self.targets[k + 1]
-        target = self.targets[k + 2]
+        # the last landing's miss (the foot now in stance against where it was sent), in
+        # that landing's frame, outward positive, updates the bias each step aims against
+        sent = np.array([*self.plan.footholds[k + 1]["sole"], self.plan.footholds[k + 1]["yaw"]])
+        out = 1.0 if side == "left" else -1.0  # the landed foot's outward side
+        cs, sn = math.cos(sent[3]), math.sin(sent[3])
+        ex, ey = stance[0] - sent[0], stance[1] - sent[1]
+        miss = np.array([cs * ex + sn * ey, out * (-sn * ex + cs * ey), wrap(stance[3] - sent[3])])
+        # clipped: a step held at its length or turn limit misses again, and an unbounded
+        # integral would wind up
+        self.bias = np.clip(self.bias + self.bias_gain * miss, -BIAS_LIMIT, BIAS_LIMIT)
+        target = self.targets[k + 2].copy()
+        ct, st_ = math.cos(target[3]), math.sin(target[3])
+        b_out = -out * self.bias[1]  # the foot landing now is the other one
+        target[0] -= ct * self.bias[0] - st_ * b_out
+        target[1] -= st_ * self.bias[0] + ct * b_out
+        target[3] -= self.bias[2]
         step, cfg = self.steps[k], self.configs[k]
         d = 0.5 * cfg.spacing
         flat = step.terrain == "flat"
@@ -236,6 +259,8 @@ class Steering:
                 "stance": [float(v) for v in stance],
                 "stance_error": float(np.linalg.norm(stance[:2] - planned_stance[:2])),
                 "stance_yaw_error": wrap(float(stance[3] - planned_stance[3])),
+                "miss": [float(v) for v in miss],
+                "bias": [float(v) for v in self.bias],
                 "length": L,
                 "turn": turn,
                 "planned_length": step.length,
