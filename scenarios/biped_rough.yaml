@@ -10,7 +10,7 @@ terrain:
   roughness: {amplitude: 0.006, wavelength: 0.6}         # m rms, m
 start: [0.4, 0.8]
 goal: [2.2, 0.8]
-footsteps: {step_length: 0.16, max_turn: 0.3, goal_tol: 0.2}   # turns within the gait dataset (0.3 rad)
+footsteps: {step_length: 0.16, max_turn: 0.2, goal_tol: 0.2, choose: path}
 gait: {model: svr, step_time: 0.6}
 refine: {solutions: 1, max_iter: 30}
 verify: {solutions: 1}

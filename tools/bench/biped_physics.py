@@ -8,9 +8,11 @@ Each scenario runs through the real runner (MCAP recorded, no Rerun, no pictures
 are read back from result.json (the walked solution's `verification`) and the MCAP (the
 state frames' stamps): walked work per step against the plan, the energy account, chatter,
 CoP against the planned ZMP (all contact and single support), fell or not, steps walked,
-distance to the goal (walk scenarios), and the walk's real-time factor (simulated time over
-the walk stage's wall time). Targets: walked/planned within 10 %, CoP-ZMP <= 5 mm mean in
-single support, no fall, ditch and rough within 0.25 m of the goal, real-time factor >= 1.
+distance to the goal (walk scenarios), the footstep midpoints' distance to the path (planned
+and walked, mean and max), the steering's stance-foot error, and the walk's real-time factor
+(simulated time over the walk stage's wall time). Targets: walked/planned within 10 %,
+CoP-ZMP <= 5 mm mean in single support, no fall, ditch and rough within 0.25 m of the goal,
+midpoints within 5 cm of the path on average, real-time factor >= 1.
 """
 
 from __future__ import annotations
@@ -29,6 +31,19 @@ DEFAULT = [ROOT / "scenarios" / f"biped_{n}.yaml" for n in ("flat", "slope", "st
 
 def _mm(x: float | None) -> float | None:
     return None if x is None else round(1e3 * x, 1)
+
+
+def _pair(d: dict, name: str) -> list[float | None] | None:
+    """[mean, max] of `name` in d (walk kinds), rounded to mm."""
+    if f"{name}_mean" not in d:
+        return None
+    return [
+        None if d[f"{name}_{k}"] is None else round(d[f"{name}_{k}"], 3) for k in ("mean", "max")
+    ]
+
+
+def _walk_plan(result: dict, name: str) -> list[float | None] | None:
+    return _pair(result.get("plan") or {}, name)
 
 
 def measure(path: Path, sets: list[str]) -> dict:
@@ -67,6 +82,10 @@ def measure(path: Path, sets: list[str]) -> dict:
         "cop_vs_zmp_single_support_mm_max": _mm(v.get("cop_vs_zmp_single_support_max")),
         "foot_slip_mm_s": _mm(v.get("foot_slip_mean")),
         "final_distance_to_goal_m": v.get("final_distance_to_goal"),
+        "plan_midpoint_deviation_m": _walk_plan(result, "midpoint_deviation"),
+        "walked_midpoint_deviation_m": _pair(v, "walked_midpoint_deviation"),
+        "steering_stance_error_m": _pair(v.get("steering") or {}, "stance_error"),
+        "steps_outside_dataset": (result.get("plan") or {}).get("steps_outside_dataset"),
         "push": v.get("push"),
         "sim_time_s": v["sim_time"],
         "walk_wall_s": round(walk_s, 2),

@@ -14,6 +14,7 @@ from sim.core.scenario import load_scenario
 from sim.kinds.biped import learned
 from sim.kinds.biped.exudyn_model import PlannedController, make_walk_plan
 from sim.kinds.biped.model import build_model
+from sim.kinds.biped.problem import BipedProblem
 from sim.kinds.biped.walk import footsteps as fs
 from sim.kinds.biped.walk.problem import step_config
 from sim.kinds.biped.walk.steering import Steering, foot_poses, solve_step
@@ -25,7 +26,7 @@ DT = 0.01
 
 def _walk(n: int = 4, turns=(0.0, 0.1, -0.1, 0.0)):
     """n flat steps (lengths 0.16..0.19, the given world turns) from the origin, heading 0.3,
-    as the footstep planner lays them, with the learned gait of each."""
+    as the footstep planner lays them, with the learned gait of each (in its box)."""
     cfg = load_scenario(ROUGH)
     d = 0.5 * cfg.robot.hip_width
     stance, steps = (0.0, 0.0, 0.0, 0.3), []
@@ -37,7 +38,12 @@ def _walk(n: int = 4, turns=(0.0, 0.1, -0.1, 0.0)):
         stance = land
     configs = [step_config(cfg, s, n, steps[i - 1] if i else None) for i, s in enumerate(steps)]
     model = learned.shipped("svr")
-    Ps = list(model.gait(np.array([s.descriptors for s in steps])))
+    # inside the box IPOPT searches, as the walk's refined gaits are
+    boxes = [BipedProblem(c) for c in configs]
+    Ps = [
+        np.clip(P, b.xl, b.xu)
+        for P, b in zip(model.gait(np.array([s.descriptors for s in steps])), boxes, strict=True)
+    ]
     return cfg, steps, configs, Ps, model
 
 
@@ -71,8 +77,7 @@ def _steering(plan, configs, Ps, steps, model, gain=0.0):
         steps,
         model,
         PlannedController(plan),
-        (cfg.footsteps.min_step, cfg.footsteps.max_step),
-        cfg.footsteps.max_turn,
+        cfg.footsteps,
         DT,
         bias_gain=gain,
     )
@@ -175,3 +180,37 @@ def test_the_learned_gait_is_asked_only_inside_its_datasets_range():
     np.testing.assert_allclose(
         model.clamp(asked), [[0, 0, 0, 0.22], [0, 0.04, 0, 0.27], [0.15, 0, 0.3, 0.1]]
     )
+
+
+def test_the_turn_limit_falls_with_the_length_by_hand():
+    cfg = load_scenario(ROUGH, ["footsteps.long_turn=0.1", "footsteps.max_turn=0.2"])
+    f = cfg.footsteps
+    assert fs.turn_limit(f, 0.16, 0.16) == pytest.approx(0.2)
+    assert fs.turn_limit(f, 0.21, 0.16) == pytest.approx(0.1)  # 0.05 m over: half
+    assert fs.turn_limit(f, 0.16, 0.24) == pytest.approx(0.04)  # after a long step too
+    assert fs.turn_limit(f, 0.12, 0.27) == 0.0
+    off = load_scenario(ROUGH, ["footsteps.max_turn=0.2"]).footsteps
+    assert fs.turn_limit(off, 0.27, 0.27) == pytest.approx(0.2)
+
+
+@pytest.mark.parametrize("scenario", ["biped_rough", "biped_ditch", "biped_ditch_moved"])
+def test_footstep_midpoints_follow_the_path(scenario):
+    """The nearest-path choice keeps the point between the feet within 5 cm of the path on
+    average (the aim rule, the lecture's, cuts the bends: over 5 cm on these)."""
+    from sim.kinds.biped.walk import terrain as walk_terrain
+
+    def deviation(*sets):
+        cfg = load_scenario(ROOT / "scenarios" / f"{scenario}.yaml", list(sets))
+        g = walk_terrain.build(cfg)
+        path = fs.descend(fs.arrival_time(g, cfg), g, cfg.start, cfg.goal, 0.1)
+        plan = fs.plan_footsteps(g, cfg, path)
+        feet = np.array([plan.start_pose] + [s.landing for s in plan.steps])[:, :2]
+        for s in plan.steps:
+            assert abs(s.turn) <= fs.turn_limit(cfg.footsteps, s.length, s.length) + 1e-9
+        return fs.path_deviation(path, feet, "m")["m_deviation_mean"], cfg
+
+    near, cfg = deviation()
+    assert cfg.footsteps.choose == "path"
+    assert near <= 0.05
+    aimed, _ = deviation("footsteps.choose=aim", "footsteps.max_turn=0.15")
+    assert aimed > 0.05

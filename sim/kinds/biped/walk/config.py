@@ -111,7 +111,20 @@ class FootstepConfig(BaseModel):
     max_step: float = Field(default=0.26, gt=0, le=1, description="m, longest step")
     max_change: float = Field(default=0.06, gt=0, le=1, description="m, step length change")
     max_turn: float = Field(default=0.2, gt=0, le=0.6, description="rad per step")
+    long_turn: float | None = Field(
+        default=None,
+        gt=0,
+        le=1,
+        description="m beyond step_length over which the turn limit falls to 0, on a long "
+        "step and the one after it (footsteps.turn_limit); none: max_turn at every length",
+    )
     lookahead: float = Field(default=0.35, gt=0, le=10, description="m along the path")
+    choose: Literal["aim", "path"] = Field(
+        default="aim",
+        description="each step: 'aim' turns towards the path point `lookahead` ahead (the "
+        "first steppable of a few turns); 'path' takes the steppable step whose midpoint "
+        "between the feet lies nearest the path (footsteps._nearest_path_first)",
+    )
     flat_tol: float = Field(
         default=0.008, ge=0, le=0.2, description="m of rise below which a step is flat (turns)"
     )

@@ -229,36 +229,41 @@ def plan_footsteps(ground: WalkGround, config, path: np.ndarray) -> FootstepPlan
             np.arange(lo, hi + 1e-9, 0.01),
             key=lambda L_: (abs(L_ - last_L) > fs.max_change + 1e-9, abs(L_ - nominal), L_),
         )
-        chosen, why_first = None, ""
-        for L in lengths:
+        if fs.choose == "path":
+            candidates = _nearest_path_first(
+                stance, side, lengths, last_L, nominal, d, path, arc, ground, config
+            )
+        else:
             aim = float(np.clip(want, -fs.max_turn, fs.max_turn))
-            turns = dict.fromkeys([aim, 0.0, 0.5 * aim, fs.max_turn, -fs.max_turn])
-            for turn in turns:
-                land = landing_of(stance, side, L, turn, d, 0.0)
-                z = float(ground.height(np.array([land[:2]]))[0])
-                rise = z - stance[2]
-                flat = abs(rise) <= fs.flat_tol
-                if not flat and turn != 0.0:
-                    continue  # the gait turns on flat ground only
-                land = (land[0], land[1], z, land[3])
-                why = sole_ok(ground, foot, land, fs.sole_tol)
-                if why:
-                    rejected += 1
-                    why_first = why_first or f"{L:.2f} m: {why}"
-                    continue
-                chosen = Step(
-                    index=k,
-                    side=side,
-                    stance=stance,
-                    landing=land,
-                    length=float(L),
-                    turn=float(turn),
-                    rise=float(rise if not flat else 0.0),
-                    terrain="flat" if flat else "slope",
-                )
-                break
-            if chosen is not None:
-                break
+            turns = list(dict.fromkeys([aim, 0.0, 0.5 * aim, fs.max_turn, -fs.max_turn]))
+            candidates = ((float(L), t) for L in lengths for t in turns)
+        chosen, why_first = None, ""
+        for L, turn in candidates:
+            if abs(turn) > turn_limit(fs, L, last_L) + 1e-12:
+                continue
+            land = landing_of(stance, side, L, turn, d, 0.0)
+            z = float(ground.height(np.array([land[:2]]))[0])
+            rise = z - stance[2]
+            flat = abs(rise) <= fs.flat_tol
+            if not flat and turn != 0.0:
+                continue  # the gait turns on flat ground only
+            land = (land[0], land[1], z, land[3])
+            why = sole_ok(ground, foot, land, fs.sole_tol)
+            if why:
+                rejected += 1
+                why_first = why_first or f"{L:.2f} m: {why}"
+                continue
+            chosen = Step(
+                index=k,
+                side=side,
+                stance=stance,
+                landing=land,
+                length=float(L),
+                turn=float(turn),
+                rise=float(rise if not flat else 0.0),
+                terrain="flat" if flat else "slope",
+            )
+            break
         if chosen is None:
             raise PlanningError(
                 f"step {k}: no steppable foothold within reach of ({stance[0]:.2f}, "
@@ -300,3 +305,72 @@ def path_deviation(path: np.ndarray, feet: np.ndarray, name: str) -> dict[str, f
         return {f"{name}_deviation_mean": None, f"{name}_deviation_max": None}
     d = distance_to_path(np.asarray(path, float), 0.5 * (feet[1:] + feet[:-1]))
     return {f"{name}_deviation_mean": float(d.mean()), f"{name}_deviation_max": float(d.max())}
+
+
+#: turns tried per step by `footsteps.choose: path` (evenly over [-max_turn, max_turn])
+PATH_TURNS = 13
+#: m of midpoint distance worth one rad of heading error, and one m of length change
+HEADING_WEIGHT = 0.1
+LENGTH_WEIGHT = 0.2
+
+
+def turn_limit(fs, L: float, last_L: float) -> float:
+    """The most turn (rad) of a step of length L after one of `last_L`: `max_turn`, falling
+    linearly to 0 as the longer of the two exceeds the nominal length by `long_turn` (m;
+    None: no fall). Why: on biped_ditch the step after the 0.27 m step over the crack, 0.21 m
+    turning 0.2 rad, landed 0.19 m and 0.27 rad off and the walker fell; long steps walk
+    straight."""
+    if fs.long_turn is None:
+        return fs.max_turn
+    over = max(L, last_L) - fs.step_length
+    return fs.max_turn * float(np.clip(1.0 - over / fs.long_turn, 0.0, 1.0))
+
+
+def _nearest_path_first(stance, side, lengths, last_L, nominal, d, path, arc, ground, config):
+    """Every (length, turn) of the step, in the order `footsteps.choose: path` tries them:
+    first those within `max_change` of the last length, each group by the point between the
+    two feet after the step, its distance to the path, plus `HEADING_WEIGHT` times the heading
+    error against the path `lookahead` further on from there, plus `LENGTH_WEIGHT` times the
+    length's distance from the nominal one; steps that do not move that point forward along
+    the path come last. Why: aiming at a point ahead cuts the path's bends (the aim rule's
+    midpoints lie 0.14-0.17 m off the path on average on biped_ditch and biped_rough); this
+    keeps the walker on it and shortens steps where it bends more than the turn limit
+    follows at full length."""
+    fs = config.footsteps
+    turns = np.linspace(-fs.max_turn, fs.max_turn, PATH_TURNS)
+    grid = [(float(L), float(t)) for L in lengths for t in turns]
+    lands = np.array([landing_of(stance, side, L, t, d, 0.0) for L, t in grid])
+    mids = 0.5 * (lands[:, :2] + np.asarray(stance[:2]))
+    here = _arc_of(path, arc, 0.5 * (np.asarray(stance[:2]) + _other_foot(stance, side, d)))
+    s_mid = _arc_of(path, arc, mids)
+    ahead = np.clip(s_mid + fs.lookahead, 0.0, arc[-1])
+    tx, ty = np.interp(ahead, arc, path[:, 0]), np.interp(ahead, arc, path[:, 1])
+    want = np.arctan2(ty - mids[:, 1], tx - mids[:, 0])
+    err = np.abs((lands[:, 3] - want + np.pi) % (2 * np.pi) - np.pi)
+    L = np.array([g[0] for g in grid])
+    cost = distance_to_path(path, mids) + HEADING_WEIGHT * err + LENGTH_WEIGHT * np.abs(L - nominal)
+    far = np.abs(L - last_L) > fs.max_change + 1e-9
+    back = s_mid <= here + 1e-6
+    order = np.lexsort((cost, far, back))
+    return [grid[i] for i in order]
+
+
+def _other_foot(stance, side: str, d: float) -> np.ndarray:
+    """The x-y of the foot beside the stance foot in a standing pose (2d to its side)."""
+    x, y, _, yaw = stance
+    s = -1.0 if side == "left" else 1.0  # the right foot is to the left foot's right
+    return np.array([x - s * 2 * d * math.sin(yaw), y + s * 2 * d * math.cos(yaw)])
+
+
+def _arc_of(path: np.ndarray, arc: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """Arc length (m) along the path of each point's nearest path point (segment-wise)."""
+    pts = np.asarray(points, float).reshape(-1, 2)
+    a, ab = path[:-1], np.diff(path, axis=0)
+    t = np.einsum("nkc,kc->nk", pts[:, None, :] - a[None], ab) / np.maximum(
+        np.einsum("kc,kc->k", ab, ab), 1e-18
+    )
+    t = np.clip(t, 0.0, 1.0)
+    foot = a[None] + t[..., None] * ab[None]
+    j = np.argmin(np.linalg.norm(pts[:, None, :] - foot, axis=2), axis=1)
+    seg = np.linalg.norm(ab, axis=1)
+    return arc[j] + t[np.arange(len(pts)), j] * seg[j]

@@ -212,9 +212,11 @@ class WalkKind(Kind):
                 self.footsteps.steps,
                 self.problem.model,
                 PlannedController(plan, v.balance_gain, v.balance_rate_gain),
-                (c.footsteps.min_step, c.footsteps.max_step),
-                c.footsteps.max_turn,
+                c.footsteps,
                 v.control_dt,
+                steppable=lambda pose: fs.sole_ok(
+                    self.ground, c.robot.foot, pose, c.footsteps.sole_tol
+                ),
             )
             controller = steering
         n_per = round(c.gait.step_time / c.verify.control_dt)

@@ -27,6 +27,7 @@ walk's records and summary compare the walk with the plan it was actually given.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -36,7 +37,7 @@ from sim.kinds.biped import dynamics as dy
 from sim.kinds.biped import spatial as sp
 from sim.kinds.biped.config import BipedConfig
 from sim.kinds.biped.model import LEFT_FOOT_LINK, RIGHT_FOOT_LINK, BipedModel
-from sim.kinds.biped.walk.footsteps import landing_of
+from sim.kinds.biped.walk.footsteps import landing_of, turn_limit
 
 #: m of landing position error worth one rad of landing yaw error in the fit
 YAW_WEIGHT = 0.05
@@ -123,10 +124,10 @@ class Steering:
         steps: list[Any],
         model: Any,
         inner: Any,
-        length_range: tuple[float, float],
-        max_turn: float,
+        footsteps: Any,
         dt: float,
         bias_gain: float = 0.5,
+        steppable: Callable[[tuple[float, float, float, float]], str] | None = None,
     ) -> None:
         self.plan, self.inner = plan, inner
         self.configs = list(configs)
@@ -134,13 +135,16 @@ class Steering:
         self.steps = steps
         self.model = model  # the learned gait model
         self.robot = None
-        self.length_range, self.max_turn, self.dt = length_range, max_turn, dt
+        self.footsteps, self.dt, self.steppable = footsteps, dt, steppable
+        self.length_range = (footsteps.min_step, footsteps.max_step)
         self.n_per = round(configs[0].gait.step_time / dt)
         #: the planned footholds (the targets; the plan's own list follows the walk)
         self.targets = [np.array([*f["sole"], f["yaw"]], float) for f in plan.footholds]
         #: per step change: measured stance pose, its error to the plan, the chosen L and turn
         self.log: list[dict[str, Any]] = []
-        #: how the walked landings miss the commanded ones (forward, outward, yaw), learned
+        #: how the walked landings miss the commanded ones (forward, outward, toe-out yaw:
+        #: mirrored between the feet, on biped_rough the left lands turned left and the
+        #: right turned right by up to 0.25 rad), learned
         self.bias = np.zeros(3)
         self.bias_gain = bias_gain
 
@@ -172,7 +176,9 @@ class Steering:
         out = 1.0 if side == "left" else -1.0  # the landed foot's outward side
         cs, sn = math.cos(sent[3]), math.sin(sent[3])
         ex, ey = stance[0] - sent[0], stance[1] - sent[1]
-        miss = np.array([cs * ex + sn * ey, out * (-sn * ex + cs * ey), wrap(stance[3] - sent[3])])
+        miss = np.array(
+            [cs * ex + sn * ey, out * (-sn * ex + cs * ey), out * wrap(stance[3] - sent[3])]
+        )
         # clipped: a step held at its length or turn limit misses again, and an unbounded
         # integral would wind up
         self.bias = np.clip(self.bias + self.bias_gain * miss, -BIAS_LIMIT, BIAS_LIMIT)
@@ -181,10 +187,11 @@ class Steering:
         b_out = -out * self.bias[1]  # the foot landing now is the other one
         target[0] -= ct * self.bias[0] - st_ * b_out
         target[1] -= st_ * self.bias[0] + ct * b_out
-        target[3] -= self.bias[2]
+        target[3] -= -out * self.bias[2]
         step, cfg = self.steps[k], self.configs[k]
         d = 0.5 * cfg.spacing
         flat = step.terrain == "flat"
+        last_L = self.configs[k - 1].gait.step_length
         L, turn = solve_step(
             stance,
             side,
@@ -192,33 +199,27 @@ class Steering:
             d,
             (step.length, step.turn),
             self.length_range,
-            self.max_turn,
+            turn_limit(self.footsteps, step.length, max(last_L, step.length)),
             turn_free=flat,
         )
+        if self.steppable is not None:
+            # the new landing must rest on steppable ground (a crack beside it), else the
+            # planned step from where the stance foot is
+            land = landing_of(tuple(float(v) for v in stance), side, L, turn, d, 0.0)
+            if self.steppable(land):
+                L, turn = step.length, step.turn
         # the rear foot in the step's own frame (mirrored on a right-foot stance)
         sign = 1.0 if side == "left" else -1.0
         c, s = math.cos(stance[3]), math.sin(stance[3])
         dx, dy_ = rear[0] - stance[0], rear[1] - stance[1]
         x_r = c * dx + s * dy_
-        rear_turn = -sign * wrap(rear[3] - stance[3])
+        # (within the gait's bounds: a robot about to fall can have its feet 0.6 rad apart)
+        rear_turn = float(np.clip(-sign * wrap(rear[3] - stance[3]), -0.5, 0.5))
         cr, sr = math.cos(-rear_turn / 2), math.sin(-rear_turn / 2)
         rear_length = float(np.clip((sr * 2 * d - x_r) / max(cr, 1e-6), 0.02, 0.4))
         rise = float(target[2] - stance[2])
-        gait = cfg.gait.model_dump() | {
-            "step_length": L,
-            "turn": sign * turn,
-            "rear_length": rear_length,
-            "rear_turn": rear_turn,
-        }
-        terrain = cfg.terrain.model_dump()
-        if not flat:
-            terrain["angle"] = math.atan2(rise, L)
-        new = BipedConfig.model_validate(cfg.model_dump() | {"gait": gait, "terrain": terrain})
-        # the optimum moved by the learned model's change from the planned to the new step
-        slope = terrain.get("angle", 0.0) if not flat else 0.0
-        asked = np.array([[step.slope, 0.0, step.turn, step.length], [slope, 0.0, turn, L]])
-        gp = self.model.gait(self.model.clamp(asked))
-        P = self.Ps[k] + (gp[1] - gp[0])
+        new, P, how = self._gait(k, L, turn, rear_length, rear_turn, rise, flat)
+        L, turn = new.gait.step_length, sign * new.gait.turn
         self.configs[k] = new
         self.Ps[k] = P
         # lay step k after the step before it (the joints blend from its end), the list
@@ -265,5 +266,56 @@ class Steering:
                 "turn": turn,
                 "planned_length": step.length,
                 "planned_turn": step.turn,
+                "gait": how,
             }
         )
+
+    def _gait(
+        self,
+        k: int,
+        L: float,
+        turn: float,
+        rear_length: float,
+        rear_turn: float,
+        rise: float,
+        flat: bool,
+    ) -> tuple[BipedConfig, np.ndarray, str]:
+        """Step k's config and P at the new length and turn: P moved by the learned model's
+        change ("moved"), else the planned P as it is ("planned P"), else the planned length
+        and turn from the measured feet ("planned step"): the first whose gait the step's
+        own evaluation finds feasible (the ZMP margin, reach, joint limits, ground forces),
+        else the least violating. A step at its limits can move the learned P out of the
+        region where the gait is feasible (biped_rough: 185 J planned for one step)."""
+        from sim.kinds.biped.problem import BipedProblem
+
+        step, cfg = self.steps[k], self.configs[k]
+        sign = 1.0 if k % 2 == 0 else -1.0
+        asked = np.array([[step.slope, 0.0, step.turn, step.length], [0.0, 0.0, turn, L]])
+        options = []
+        for name, (L_, t_) in (
+            ("moved", (L, turn)),
+            ("planned P", (L, turn)),
+            ("planned step", (step.length, step.turn if flat else 0.0)),
+        ):
+            gait = cfg.gait.model_dump() | {
+                "step_length": L_,
+                "turn": sign * t_,
+                "rear_length": rear_length,
+                "rear_turn": rear_turn,
+            }
+            terrain = cfg.terrain.model_dump()
+            if not flat:
+                terrain["angle"] = math.atan2(rise, L_)
+                asked[1, 0] = terrain["angle"]
+            new = BipedConfig.model_validate(cfg.model_dump() | {"gait": gait, "terrain": terrain})
+            P = self.Ps[k]
+            problem = BipedProblem(new)
+            if name == "moved":  # kept inside the box IPOPT searched
+                gp = self.model.gait(self.model.clamp(asked))
+                P = np.clip(P + (gp[1] - gp[0]), problem.xl, problem.xu)
+            ev = problem.evaluate(P[None])
+            if bool(ev.feasible[0]):
+                return new, P, name
+            options.append((float(np.maximum(ev.G[0], 0).sum()), name, new, P))
+        violation, name, new, P = min(options, key=lambda o: o[0])
+        return new, P, f"{name} (infeasible by {violation:.3g})"
