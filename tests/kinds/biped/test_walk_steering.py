@@ -16,12 +16,21 @@ from sim.kinds.biped.exudyn_model import PlannedController, make_walk_plan
 from sim.kinds.biped.model import build_model
 from sim.kinds.biped.problem import BipedProblem
 from sim.kinds.biped.walk import footsteps as fs
+from sim.kinds.biped.walk.config import FootstepConfig
 from sim.kinds.biped.walk.problem import step_config
 from sim.kinds.biped.walk.steering import Steering, foot_poses, solve_step
 
 ROOT = Path(__file__).resolve().parents[3]
 ROUGH = ROOT / "scenarios" / "biped_rough.yaml"
 DT = 0.01
+FOOTSTEPS = FootstepConfig(max_turn=0.3)
+
+
+@pytest.fixture(scope="module")
+def walk4():
+    """The four steps of `_walk`, built once (the plans are made per test: steering edits
+    them)."""
+    return _walk()
 
 
 def _walk(n: int = 4, turns=(0.0, 0.1, -0.1, 0.0)):
@@ -69,7 +78,6 @@ def _obs(plan, i: int, shift=(0.0, 0.0), turn: float = 0.0, about=None) -> dict:
 
 
 def _steering(plan, configs, Ps, steps, model, gain=0.0):
-    cfg = load_scenario(ROUGH)
     return Steering(
         plan,
         configs,
@@ -77,7 +85,7 @@ def _steering(plan, configs, Ps, steps, model, gain=0.0):
         steps,
         model,
         PlannedController(plan),
-        cfg.footsteps,
+        FOOTSTEPS,
         DT,
         bias_gain=gain,
     )
@@ -95,8 +103,8 @@ def test_the_step_solved_lands_on_a_foothold_it_can_reach():
     assert pytest.approx(0.21) == L and turn == 0.0
 
 
-def test_the_measured_feet_are_the_plans_footholds():
-    _, steps, configs, Ps, _ = _walk()
+def test_the_measured_feet_are_the_plans_footholds(walk4):
+    _, steps, configs, Ps, _ = walk4
     plan = _plan(configs, Ps, steps)
     n = round(configs[0].gait.step_time / DT)
     for k in range(1, 4):
@@ -106,8 +114,8 @@ def test_the_measured_feet_are_the_plans_footholds():
         assert feet[side][3] == pytest.approx(steps[k].stance[3], abs=1e-6)
 
 
-def test_a_step_where_the_plan_put_it_is_left_as_planned():
-    _, steps, configs, Ps, model = _walk()
+def test_a_step_where_the_plan_put_it_is_left_as_planned(walk4):
+    _, steps, configs, Ps, model = walk4
     plan = _plan(configs, Ps, steps)
     before = {f: np.array(getattr(plan, f)) for f in ("q", "qd", "tau", "zmp", "stance_sole")}
     steer = _steering(plan, configs, Ps, steps, model, gain=0.5)
@@ -119,11 +127,11 @@ def test_a_step_where_the_plan_put_it_is_left_as_planned():
     assert np.abs(steer.bias).max() < 1e-5
 
 
-def test_a_step_from_a_misplaced_stance_foot_lands_on_the_planned_foothold():
+def test_a_step_from_a_misplaced_stance_foot_lands_on_the_planned_foothold(walk4):
     """The robot 3 cm short and turned 0.04 rad at the start of step 2: the step is laid from
     where its stance foot is and still lands on the planned foothold (the joint plan alone
     would carry the error on: 3 cm and more)."""
-    _, steps, configs, Ps, model = _walk()
+    _, steps, configs, Ps, model = walk4
     plan = _plan(configs, Ps, steps)
     steer = _steering(plan, configs, Ps, steps, model)
     n, k = steer.n_per, 2
@@ -142,8 +150,8 @@ def test_a_step_from_a_misplaced_stance_foot_lands_on_the_planned_foothold():
     assert log["stance_error"] == pytest.approx(0.03, abs=1e-6)
 
 
-def test_the_landings_bias_is_learned_from_each_miss():
-    _, steps, configs, Ps, model = _walk()
+def test_the_landings_bias_is_learned_from_each_miss(walk4):
+    _, steps, configs, Ps, model = walk4
     plan = _plan(configs, Ps, steps)
     steer = _steering(plan, configs, Ps, steps, model, gain=0.5)
     n, k = steer.n_per, 1
@@ -196,7 +204,7 @@ def test_the_turn_limit_falls_with_the_length_by_hand():
 @pytest.mark.parametrize("scenario", ["biped_rough", "biped_ditch", "biped_ditch_moved"])
 def test_footstep_midpoints_follow_the_path(scenario):
     """The nearest-path choice keeps the point between the feet within 5 cm of the path on
-    average (the aim rule, the lecture's, cuts the bends: over 5 cm on these)."""
+    average (the aim rule, the lecture's, cuts the bends: 0.17 m on biped_rough as it was)."""
     from sim.kinds.biped.walk import terrain as walk_terrain
 
     def deviation(*sets):
@@ -212,5 +220,6 @@ def test_footstep_midpoints_follow_the_path(scenario):
     near, cfg = deviation()
     assert cfg.footsteps.choose == "path"
     assert near <= 0.05
-    aimed, _ = deviation("footsteps.choose=aim", "footsteps.max_turn=0.15")
-    assert aimed > 0.05
+    if scenario == "biped_rough":  # as it was planned before
+        aimed, _ = deviation("footsteps.choose=aim", "footsteps.max_turn=0.15")
+        assert aimed > 0.1

@@ -236,11 +236,11 @@ def plan_footsteps(ground: WalkGround, config, path: np.ndarray) -> FootstepPlan
         else:
             aim = float(np.clip(want, -fs.max_turn, fs.max_turn))
             turns = list(dict.fromkeys([aim, 0.0, 0.5 * aim, fs.max_turn, -fs.max_turn]))
-            candidates = ((float(L), t) for L in lengths for t in turns)
+            candidates = [(float(L), t) for L in lengths for t in turns]
+        # the long-step turn limit first; where no step keeps it, any within max_turn
+        held = [c for c in candidates if abs(c[1]) <= turn_limit(fs, c[0], last_L) + 1e-12]
         chosen, why_first = None, ""
-        for L, turn in candidates:
-            if abs(turn) > turn_limit(fs, L, last_L) + 1e-12:
-                continue
+        for L, turn in held + [c for c in candidates if c not in held]:
             land = landing_of(stance, side, L, turn, d, 0.0)
             z = float(ground.height(np.array([land[:2]]))[0])
             rise = z - stance[2]
@@ -317,9 +317,9 @@ LENGTH_WEIGHT = 0.2
 def turn_limit(fs, L: float, last_L: float) -> float:
     """The most turn (rad) of a step of length L after one of `last_L`: `max_turn`, falling
     linearly to 0 as the longer of the two exceeds the nominal length by `long_turn` (m;
-    None: no fall). Why: on biped_ditch the step after the 0.27 m step over the crack, 0.21 m
-    turning 0.2 rad, landed 0.19 m and 0.27 rad off and the walker fell; long steps walk
-    straight."""
+    None: no fall); the planner keeps it where any steppable step does. Why: on biped_ditch
+    the step after the 0.27 m step over the crack, 0.21 m turning 0.2 rad, landed 0.19 m
+    and 0.27 rad off and the walker fell; long steps walk straight."""
     if fs.long_turn is None:
         return fs.max_turn
     over = max(L, last_L) - fs.step_length

@@ -142,9 +142,9 @@ class Steering:
         self.targets = [np.array([*f["sole"], f["yaw"]], float) for f in plan.footholds]
         #: per step change: measured stance pose, its error to the plan, the chosen L and turn
         self.log: list[dict[str, Any]] = []
-        #: how the walked landings miss the commanded ones (forward, outward, toe-out yaw:
-        #: mirrored between the feet, on biped_rough the left lands turned left and the
-        #: right turned right by up to 0.25 rad), learned
+        #: how the walked landings miss the commanded ones (forward, outward, yaw), learned;
+        #: the yaw in common (a mirrored, toe-out yaw bias made biped_rough fall at 5.5 s:
+        #: the alternating yaw misses there are the walk's own swing, not the feet's)
         self.bias = np.zeros(3)
         self.bias_gain = bias_gain
 
@@ -176,9 +176,7 @@ class Steering:
         out = 1.0 if side == "left" else -1.0  # the landed foot's outward side
         cs, sn = math.cos(sent[3]), math.sin(sent[3])
         ex, ey = stance[0] - sent[0], stance[1] - sent[1]
-        miss = np.array(
-            [cs * ex + sn * ey, out * (-sn * ex + cs * ey), out * wrap(stance[3] - sent[3])]
-        )
+        miss = np.array([cs * ex + sn * ey, out * (-sn * ex + cs * ey), wrap(stance[3] - sent[3])])
         # clipped: a step held at its length or turn limit misses again, and an unbounded
         # integral would wind up
         self.bias = np.clip(self.bias + self.bias_gain * miss, -BIAS_LIMIT, BIAS_LIMIT)
@@ -187,7 +185,7 @@ class Steering:
         b_out = -out * self.bias[1]  # the foot landing now is the other one
         target[0] -= ct * self.bias[0] - st_ * b_out
         target[1] -= st_ * self.bias[0] + ct * b_out
-        target[3] -= -out * self.bias[2]
+        target[3] -= self.bias[2]
         step, cfg = self.steps[k], self.configs[k]
         d = 0.5 * cfg.spacing
         flat = step.terrain == "flat"
