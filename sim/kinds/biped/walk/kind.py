@@ -337,6 +337,22 @@ class WalkKind(Kind):
                 ]
             )
             rows.append(["to the goal", f"{walked['final_distance_to_goal']:.2f} m"])
+            if walked.get("walked_midpoint_deviation_mean") is not None:
+                rows.append(
+                    [
+                        "midpoints off the path",
+                        f"planned {plan.get('midpoint_deviation_mean', float('nan')):.3f} m, "
+                        f"walked {walked['walked_midpoint_deviation_mean']:.3f} m mean",
+                    ]
+                )
+            if walked.get("steering"):
+                st = walked["steering"]
+                rows.append(
+                    [
+                        "stance feet off the plan",
+                        f"{st['stance_error_mean']:.3f} m mean, {st['stance_error_max']:.3f} max",
+                    ]
+                )
             rows.extend(we.summary_rows(walked))
         return [Table(title=f"{result['scenario']} (seed {result['seed']})", rows=rows)]
 
