@@ -11,6 +11,6 @@ terrain:
 start: [0.4, 0.8]
 goal: [2.2, 0.8]
 footsteps: {step_length: 0.16, max_turn: 0.2, goal_tol: 0.2, choose: path}
-gait: {model: svr, step_time: 0.6}
+gait: {model: svr, step_time: 0.75}   # slower than the flat walks: the walked feet land where planned
 refine: {solutions: 1, max_iter: 30}
 verify: {solutions: 1}

@@ -18,7 +18,7 @@ from sim.kinds.biped.problem import BipedProblem
 from sim.kinds.biped.walk import footsteps as fs
 from sim.kinds.biped.walk.config import FootstepConfig
 from sim.kinds.biped.walk.problem import step_config
-from sim.kinds.biped.walk.steering import Steering, foot_poses, solve_step
+from sim.kinds.biped.walk.steering import MAX_LENGTH_CHANGE, Steering, foot_poses, solve_step
 
 ROOT = Path(__file__).resolve().parents[3]
 ROUGH = ROOT / "scenarios" / "biped_rough.yaml"
@@ -100,7 +100,7 @@ def test_the_step_solved_lands_on_a_foothold_it_can_reach():
     # limits hold: a foothold 0.2 m further than planned is reached only MAX_LENGTH_CHANGE on
     target = np.array(fs.landing_of(tuple(stance), "left", 0.36, 0.0, 0.08, 0.0))
     L, turn = solve_step(stance, "left", target, 0.08, (0.16, 0.0), (0.08, 0.26), 0.3, False)
-    assert pytest.approx(0.21) == L and turn == 0.0
+    assert pytest.approx(0.16 + MAX_LENGTH_CHANGE) == L and turn == 0.0
 
 
 def test_the_measured_feet_are_the_plans_footholds(walk4):

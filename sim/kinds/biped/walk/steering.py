@@ -41,8 +41,9 @@ from sim.kinds.biped.walk.footsteps import landing_of, turn_limit
 
 #: m of landing position error worth one rad of landing yaw error in the fit
 YAW_WEIGHT = 0.05
-#: most change of a step's length (m) and turn (rad) from its plan
-MAX_LENGTH_CHANGE = 0.05
+#: most change of a step's length (m) and turn (rad) from its plan (0.05 m lengthened the
+#: step after biped_ditch's crack step to 0.21 m, and the walker fell on it)
+MAX_LENGTH_CHANGE = 0.03
 MAX_TURN_CHANGE = 0.1
 #: most learned landing bias: forward, outward (m), yaw (rad)
 BIAS_LIMIT = np.array([0.04, 0.03, 0.1])
