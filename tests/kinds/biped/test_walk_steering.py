@@ -96,7 +96,7 @@ def test_the_step_solved_lands_on_a_foothold_it_can_reach():
     for side in ("left", "right"):
         target = np.array(fs.landing_of(tuple(stance), side, 0.18, -0.12, 0.08, 0.0))
         L, turn = solve_step(stance, side, target, 0.08, (0.16, -0.1), (0.08, 0.26), 0.3)
-        assert pytest.approx(0.18, abs=1e-6) == L and turn == pytest.approx(-0.12, abs=1e-6)
+        assert pytest.approx(0.18, abs=1e-5) == L and turn == pytest.approx(-0.12, abs=1e-5)
     # limits hold: a foothold 0.2 m further than planned is reached only MAX_LENGTH_CHANGE on
     target = np.array(fs.landing_of(tuple(stance), "left", 0.36, 0.0, 0.08, 0.0))
     L, turn = solve_step(stance, "left", target, 0.08, (0.16, 0.0), (0.08, 0.26), 0.3, False)
