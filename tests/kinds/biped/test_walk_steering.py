@@ -223,3 +223,18 @@ def test_footstep_midpoints_follow_the_path(scenario):
     if scenario == "biped_rough":  # as it was planned before
         aimed, _ = deviation("footsteps.choose=aim", "footsteps.max_turn=0.15")
         assert aimed > 0.1
+
+
+def test_a_saved_model_keeps_its_datasets_range(tmp_path):
+    model = learned.shipped("svr")
+    model.save(tmp_path / "m.skops")
+    back = learned.load(tmp_path / "m.skops")
+    np.testing.assert_array_equal(back.span, model.span)
+    asked = np.array([[0.0, 0.0, 0.0, 0.27]])
+    np.testing.assert_allclose(back.clamp(asked), [[0, 0, 0, 0.22]])
+    # a file saved without a range (before it was kept): nothing is clamped
+    bare = learned.GaitModel(model.name, model.estimator, model.source)
+    bare.save(tmp_path / "bare.skops")
+    old = learned.load(tmp_path / "bare.skops")
+    assert old.span is None
+    np.testing.assert_array_equal(old.clamp(asked), asked)
