@@ -177,9 +177,29 @@ class MotorConfig(BaseModel):
 
 
 class SuspensionConfig(BaseModel):
+    """Each wheel on a sprung vertical leg; with `kind: rocker_bogie` the legs hang from a
+    rocker per side (front wheel on it, a bogie with the middle and rear wheels at its rear
+    end), the two rockers joined by a differential bar (the chassis pitches by their mean).
+    `rover.suspension: rocker_bogie` alone is short for `{kind: rocker_bogie}`."""
+
     model_config = Strict
+    kind: Literal["rigid", "rocker_bogie"] = Field(
+        default="rigid",
+        description="rigid (legs on the chassis) or rocker_bogie (legs on rockers and bogies)",
+    )
     stiffness: float = Field(default=1500.0, gt=0, le=1e7, description="N/m per wheel")
     damping: float = Field(default=150.0, ge=0, le=1e6, description="N s/m per wheel")
+    differential_stiffness: float = Field(
+        default=2e4,
+        gt=0,
+        le=1e7,
+        description="N m/rad, the differential bar holding the rockers at opposite angles",
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _shorthand(cls, v: object) -> object:
+        return {"kind": v} if isinstance(v, str) else v
 
 
 class RoverSpec(BaseModel):
@@ -221,6 +241,14 @@ class RoverSpec(BaseModel):
         description="m of path over which a change of heading counts as the rover's turn "
         "(a follower rounds corners over about this length); with yaw_model: path",
     )
+    steering: Literal["skid", "corner"] = Field(
+        default="skid",
+        description="skid (the sides' wheel speeds differ to turn) or corner (the four corner "
+        "wheels steer about vertical axes, Ackermann-like, about a centre on the middle axle)",
+    )
+    max_steer: float = Field(
+        default=1.0, gt=0, le=1.5, description="rad, largest corner-wheel steering angle"
+    )
     yaw_model: Literal["follower", "path"] = Field(
         default="follower",
         description="how the model drives a candidate path: follower (a kinematic rollout of "
@@ -246,6 +274,15 @@ class RoverSpec(BaseModel):
         """m, radius about the centre that holds every wheel."""
         x = max(abs(a) for a in self.axles)
         return math.hypot(x, 0.5 * self.track) + self.wheel_radius
+
+    @property
+    def rocker_pivots(self) -> tuple[float, float]:
+        """m, x of the rocker pivot and of the bogie pivot (body frame): the bogie's halfway
+        between the middle and rear axles, the rocker's where a level rover's wheels carry
+        equal loads (the front wheel's load against the bogie's two at their arms)."""
+        f, m, r = self.axles
+        bogie = 0.5 * (m + r)
+        return (f + 2.0 * bogie) / 3.0, bogie
 
     @property
     def wheel_xy(self) -> np.ndarray:

@@ -66,6 +66,19 @@ def wheel_speeds(action: Any) -> np.ndarray:
     return w
 
 
+def steering_angles(action: Any) -> np.ndarray | None:
+    """The action's corner-wheel steering angles (4,), rad, or None if it gives none."""
+    if not isinstance(action, dict) or action.get("steer") is None:
+        return None
+    try:
+        a = np.asarray(action["steer"], dtype=float)
+    except (TypeError, ValueError) as exc:
+        raise ActionError(f"action steer must be four numbers, got {action!r}") from exc
+    if a.shape != (4,) or not np.all(np.isfinite(a)):
+        raise ActionError(f"action steer must be four finite numbers, got {action!r}")
+    return a
+
+
 def heading_of(path: np.ndarray, span: float = 1.0) -> float:
     """Heading (rad) from the path's start to its point `span` m along."""
     s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path[:, :2], axis=0), axis=1))])
@@ -106,6 +119,9 @@ def simulate(
         action = ctrl(step[0], s.t, obs)
         measured = s.v[world.wheel_idx]
         w = world.set_wheels(wheel_speeds(action), measured, meter.normals)
+        steer = steering_angles(action)
+        if steer is not None and world.corner:
+            world.set_steering(steer)
         rec = meter.record(s, w)
         if on_record is not None:
             on_record(rec)

@@ -47,6 +47,15 @@ from sim.kinds.rover.terrain import Mesh, Terrain, mesh
 
 JT = exu.JointType
 BASE = 6  # floating-base coordinates: x, y, z, yaw, pitch, roll
+#: mass of a rocker and of a bogie (rocker_bogie), share of the chassis mass (taken from it;
+#: small, as the quasi-static model lumps it into the chassis)
+ARM_MASS_SHARE = 0.003
+#: kg m^2, a rocker's and a bogie's own inertia
+ARM_INERTIA = 0.1
+#: s, the differential bar's damping over its stiffness
+DIFFERENTIAL_DAMPING = 1e-3
+#: N m/rad, the corner wheels' steering servos
+STEER_STIFFNESS = 150.0
 #: largest mesh side (vertices) when `sim.mesh` is not given
 MAX_MESH_SIDE = 256
 
@@ -117,26 +126,63 @@ class RoverWorld:
         types.append(JT.RevoluteX)
         parents = [-1, 0, 1, 2, 3, 4]
         offsets = [[0.0, 0.0, 0.0]] * BASE
-        masses = [0.0] * 5 + [r.mass]
+        transforms = [np.eye(3)] * BASE
+        self.rocker_bogie = r.suspension.kind == "rocker_bogie"
+        self.corner = r.steering == "corner"
+        arm = ARM_MASS_SHARE * r.mass if self.rocker_bogie else 0.0
+        chassis = r.mass - 4.0 * arm  # the rockers' and bogies' mass is the chassis'
+        masses = [0.0] * 5 + [chassis]
         a, b, c = r.chassis_size
-        box = r.mass / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
+        box = chassis / 12.0 * np.diag([b * b + c * c, a * a + c * c, a * a + b * b])
         inertias = [np.zeros((3, 3))] * 5 + [box]
         J = r.wheel_inertia
         jw = 0.5 * J  # about a diameter, for a disc-like wheel
-        self.leg_idx, self.wheel_idx = [], []
-        for wx, wy in self.wheel_xy:
-            types.append(JT.PrismaticZ)
-            parents.append(5)
-            offsets.append([float(wx), float(wy), -r.hub_depth])
-            masses.append(self.m_leg)
-            inertias.append(np.eye(3) * 1e-3)
-            self.leg_idx.append(len(types) - 1)
-            types.append(JT.RevoluteY)
-            parents.append(len(types) - 2)
-            offsets.append([0.0, 0.0, 0.0])
-            masses.append(r.wheel_mass)
-            inertias.append(np.diag([jw, J, jw]))
-            self.wheel_idx.append(len(types) - 1)
+        self.leg_idx, self.wheel_idx, self.steer_idx = [], [], []
+        self.rocker_idx, self.bogie_idx = [], []
+        self.steered = [i for i in range(6) if i // 2 != 1]  # front and rear axles
+
+        def link(kind, parent, offset, mass, inertia, transform=None) -> int:
+            types.append(kind)
+            parents.append(parent)
+            offsets.append([float(x) for x in offset])
+            masses.append(mass)
+            inertias.append(inertia)
+            transforms.append(np.eye(3) if transform is None else transform)
+            return len(types) - 1
+
+        flip = np.diag([1.0, -1.0, -1.0])  # R_x(pi): the right rocker turns the other way
+        # per wheel: the link its leg hangs from and the leg's offset there
+        mounts: list[tuple[int, list[float], np.ndarray | None]] = []
+        if self.rocker_bogie:
+            xp, xb = r.rocker_pivots
+            arm_i = np.eye(3) * ARM_INERTIA
+            for side, sy in ((0, 1.0), (1, -1.0)):
+                y = sy * 0.5 * r.track
+                tr = None if side == 0 else flip
+                rk = link(JT.RevoluteY, 5, [xp, y, -r.hub_depth], arm, arm_i, tr)
+                bg = link(JT.RevoluteY, rk, [xb - xp, 0.0, 0.0], arm, arm_i, tr)
+                self.rocker_idx.append(rk)
+                self.bogie_idx.append(bg)
+            for i, (wx, _) in enumerate(self.wheel_xy):
+                side, axle = i % 2, i // 2
+                tr = None if side == 0 else flip
+                if axle == 0:  # the front wheel on its rocker
+                    mounts.append((self.rocker_idx[side], [wx - xp, 0.0, 0.0], tr))
+                else:
+                    mounts.append((self.bogie_idx[side], [wx - xb, 0.0, 0.0], None))
+        else:
+            for wx, wy in self.wheel_xy:
+                mounts.append((5, [wx, wy, -r.hub_depth], None))
+        for i, (parent, offset, tr) in enumerate(mounts):
+            leg = link(JT.PrismaticZ, parent, offset, self.m_leg, np.eye(3) * 1e-3, tr)
+            self.leg_idx.append(leg)
+            hub = leg
+            if self.corner and i in self.steered:
+                hub = link(JT.RevoluteZ, leg, [0.0, 0.0, 0.0], 0.0, np.zeros((3, 3)))
+                self.steer_idx.append(hub)
+            self.wheel_idx.append(
+                link(JT.RevoluteY, hub, [0, 0, 0], r.wheel_mass, np.diag([jw, J, jw]))
+            )
         n = len(types)
         self.n = n
         P = np.zeros(n)
@@ -148,6 +194,10 @@ class RoverWorld:
         # the spring pushes the wheel down with a sixth of the chassis' weight at s = 0
         self.q_off[self.leg_idx] = -r.mass * G / 6.0 / k_s
         D[self.wheel_idx] = self.d_motor
+        # steering servos: stiff against the scrub's small moment about the steering axis,
+        # about critically damped on the wheel's inertia about its diameter
+        P[self.steer_idx] = STEER_STIFFNESS
+        D[self.steer_idx] = 2.0 * math.sqrt(STEER_STIFFNESS * jw)
         self.v_off = np.zeros(n)
         self.f_joint = np.zeros(n)
 
@@ -165,7 +215,7 @@ class RoverWorld:
                 nodeNumber=node,
                 jointTypes=types,
                 linkParents=parents,
-                jointTransformations=exu.Matrix3DList([np.eye(3)] * n),
+                jointTransformations=exu.Matrix3DList(transforms),
                 jointOffsets=exu.Vector3DList(offsets),
                 linkInertiasCOM=exu.Matrix3DList(inertias),
                 linkCOMs=exu.Vector3DList([[0.0, 0.0, 0.0]] * n),
@@ -192,6 +242,20 @@ class RoverWorld:
                 frictionMaterialIndex=0,
             )
         self.gc = gc
+        if self.rocker_bogie:
+            # the differential bar: q_left = q_right' (= -theta_right), a stiff torsion spring
+            # with a little damping (more makes explicit Euler diverge at once), in place of
+            # a closed loop the explicit solver cannot take
+            mk = [
+                mbs.AddMarker(eii.MarkerNodeCoordinate(nodeNumber=node, coordinate=i))
+                for i in self.rocker_idx
+            ]
+            k_d = r.suspension.differential_stiffness
+            mbs.AddObject(
+                eii.ObjectConnectorCoordinateSpringDamper(
+                    markerNumbers=mk, stiffness=k_d, damping=DIFFERENTIAL_DAMPING * k_d
+                )
+            )
         mbs.Assemble()
         self.i0 = mbs.GetNodeODE2Index(node)
         self.commands = np.zeros(6)
@@ -302,5 +366,42 @@ class RoverWorld:
     def hubs(self, q: np.ndarray) -> np.ndarray:
         """World positions (6, 3) of the wheel hubs."""
         R = self.rotation(q).as_matrix()
-        local = np.column_stack([self.wheel_xy, -self.config.rover.hub_depth + q[self.leg_idx]])
-        return q[:3] + local @ R.T
+        return q[:3] + self.hubs_local(q) @ R.T
+
+    def hubs_local(self, q: np.ndarray) -> np.ndarray:
+        """Hub positions (6, 3) in the chassis frame: under the chassis on their legs, or
+        with a rocker-bogie, on legs hanging from the rockers and bogies (the right rocker's
+        coordinate turns about -y: see the tree's flipped joint frame)."""
+        r = self.config.rover
+        legs = q[self.leg_idx]
+        if not self.rocker_bogie:
+            return np.column_stack([self.wheel_xy, -r.hub_depth + legs])
+        xp, xb = r.rocker_pivots
+        out = np.zeros((6, 3))
+        for i, (wx, wy) in enumerate(self.wheel_xy):
+            side, axle = i % 2, i // 2
+            sign = 1.0 if side == 0 else -1.0
+            rock = sign * q[self.rocker_idx[side]]
+            pivot = np.array([xp, wy, -r.hub_depth])
+            if axle == 0:
+                out[i] = pivot + _ry(rock) @ [wx - xp, 0.0, legs[i]]
+            else:
+                bogie = pivot + _ry(rock) @ [xb - xp, 0.0, 0.0]
+                turn = rock + q[self.bogie_idx[side]]
+                out[i] = bogie + _ry(turn) @ [wx - xb, 0.0, legs[i]]
+        return out
+
+    def set_steering(self, angles: np.ndarray) -> np.ndarray:
+        """Steering angles (4,) of the corner wheels (front left, front right, rear left,
+        rear right; rad, > 0 to the left), clipped to max_steer, as the servos' targets."""
+        lim = self.config.rover.max_steer
+        a = np.clip(np.asarray(angles, float), -lim, lim)
+        self.q_off[self.steer_idx] = a
+        self.mbs.SetObjectParameter(self.tree, "jointPositionOffsetVector", self.q_off.tolist())
+        return a
+
+
+def _ry(angle: float) -> np.ndarray:
+    """Rotation about y (Exudyn's RevoluteY joint)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])

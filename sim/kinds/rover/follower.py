@@ -26,7 +26,8 @@ class PathFollower:
     - forward speed cruise x max(0, cos alpha) (turning on the spot when facing away), at most
       0.8 x the distance to the goal, rising by at most ACCEL m/s^2; an integral on the
       measured forward speed makes up for the motors' droop under load;
-    - wheel speeds (v -+ yaw SKID B / 2) / r, B the track.
+    - wheel speeds (v -+ yaw SKID B / 2) / r, B the track; with `rover.steering: corner`
+      the corner wheels steer instead (`corner_commands`) and the yaw rate is asked as is.
     """
 
     SKID = 4.0
@@ -75,9 +76,30 @@ class PathFollower:
         v_cmd = v + self.KI * self.integral
         self.yaw_integral = float(np.clip(self.yaw_integral + alpha * self.dt, -1.0, 1.0))
         yaw_rate = 2.0 * r.speed / look * alpha + self.KI_YAW * self.yaw_integral
+        if r.steering == "corner":
+            wheels, steer = corner_commands(v_cmd, yaw_rate, self.cfg)
+            return {"wheels": wheels.tolist(), "steer": steer.tolist()}
         half = 0.5 * r.track * self.SKID * yaw_rate
         left, right = (v_cmd - half) / r.wheel_radius, (v_cmd + half) / r.wheel_radius
         return {"wheels": [left, right] * 3}
+
+
+def corner_commands(
+    v: float, yaw_rate: float, config: RoverConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """Wheel speeds (6,) rad/s and corner steering angles (4,) rad for forward speed v and
+    yaw rate w, turning about a centre on the middle axle's line (Ackermann-like): wheel i
+    at (x_i, y_i) moves at (v - w y_i, w x_i), so it steers to atan(w x_i / (v - w y_i))
+    (within +-max_steer) and rolls at that velocity's part along its heading. The middle
+    wheels (x = 0) do not steer."""
+    r = config.rover
+    xy = r.wheel_xy
+    vx, vy = v - yaw_rate * xy[:, 1], yaw_rate * xy[:, 0]
+    delta = np.arctan(vy / np.where(np.abs(vx) > 1e-9, vx, 1e-9))
+    delta = np.clip(delta, -r.max_steer, r.max_steer)
+    delta[2:4] = 0.0
+    wheels = (vx * np.cos(delta) + vy * np.sin(delta)) / r.wheel_radius
+    return wheels, delta[[0, 1, 4, 5]]
 
 
 @dataclass(frozen=True)
@@ -153,7 +175,9 @@ def rollout(
     )
     length = s[:, -1]
     last = pts[rows, last_i]
-    gain, w_sat, beyond = skid_turn(config)
+    corner = r.steering == "corner"
+    # steered, the rover turns as asked (no scrub to saturate) within a control step
+    gain, w_sat, beyond = (1.0, 1e9, 1.0) if corner else skid_turn(config)
     K = int(np.ceil((sim.timeout * float(length.max(initial=0.0)) / r.speed + 5.0) / dt))
     # heading at the start: towards the point 1 m along (as `drive.heading_of`)
     ahead = pts[rows, np.minimum(_index_at(s, np.minimum(1.0, length)) + 1, last_i)] - pts[:, 0]
@@ -172,7 +196,7 @@ def rollout(
     ahead_win = np.arange(min(S, int(np.ceil(look / shortest)) + 2))[None]
     a = np.nonzero(active)[0]  # the rows still driving
     rate_now = np.zeros(P)
-    tau_lin, tau_sat = yaw_lag(config)
+    tau_lin, tau_sat = (1.0 / sim.control_hz,) * 2 if corner else yaw_lag(config)
     fast, slow = 1.0 - math.exp(-dt / tau_lin), 1.0 - math.exp(-dt / tau_sat)
     for j in range(K):
         if len(a) == 0:

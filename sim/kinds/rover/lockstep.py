@@ -68,6 +68,14 @@ ACTION: dict[str, Any] = {
             "minItems": 6,
             "maxItems": 6,
             "description": "rad/s of the six wheels, A1..A6",
-        }
+        },
+        "steer": {
+            "type": "array",
+            "items": {"type": "number"},
+            "minItems": 4,
+            "maxItems": 4,
+            "description": "rad, > 0 to the left, of the corner wheels A1, A2, A5, A6 "
+            "(rover.steering: corner only; straight ahead when absent)",
+        },
     },
 }
