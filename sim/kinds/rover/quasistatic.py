@@ -73,6 +73,9 @@ class RoverStatics:
     power_coeff: float  # M_R g_m^2 r^2 / K_t^2, W / N^2
     motor: float = 1e9  # N s/m, a motor's drive force per m/s of rim speed lost (its droop)
     inertia: float = 0.0  # kg, the rover's mass and its six wheels' spin (6 J / r^2)
+    corner: bool = False  # corner wheels steered: no scrub, one command for all wheels
+    rocker: tuple[float, float] | None = None  # m, x of the rocker and bogie pivots
+    unsprung: float = 0.0  # kg per wheel that its own contact carries (wheel and leg link)
 
     @classmethod
     def from_config(cls, config: RoverConfig) -> RoverStatics:
@@ -100,6 +103,9 @@ class RoverStatics:
             / mot.torque_constant**2,
             inertia=mass + 6.0 * r.wheel_inertia / r.wheel_radius**2,
             motor=r.max_wheel_torque / r.max_wheel_speed / r.wheel_radius**2,
+            corner=r.steering == "corner",
+            rocker=r.rocker_pivots if r.suspension.kind == "rocker_bogie" else None,
+            unsprung=r.wheel_mass + m_link,
         )
 
 
@@ -144,6 +150,8 @@ class QuasiStatic:
         self.A = A
         self.pinv = np.linalg.pinv(A)  # (3, 6)
         self.AtA_inv = np.linalg.inv(A.T @ A)
+        if statics.rocker is not None:
+            self.rocker_inv = np.linalg.inv(rocker_bogie_matrix(statics))
 
     def wheels(self, xy: np.ndarray, e: np.ndarray) -> np.ndarray:
         """World positions (M, 6, 2) of the wheel contacts at poses xy (M, 2), headings e."""
@@ -171,10 +179,15 @@ class QuasiStatic:
         h, g = surf[..., 0], surf[..., 1:]
         hub = h + s.radius * np.sqrt(1.0 + g[..., 0] ** 2 + g[..., 1] ** 2)
         wx, wy = s.wheel_xy[:, 0], s.wheel_xy[:, 1]
-        c = hub @ self.pinv.T  # (M, 3)
-        N = self._normals(hub, c, np.ones((M, 6)), self.AtA_inv[None])
-        lifted = N < 0.0
-        rows = np.nonzero(lifted.any(axis=1))[0]
+        if s.rocker is not None:
+            c = rocker_plane(hub, s)
+            N, lifted = self._rocker_normals(c, np.zeros((M, 6)))
+            rows = np.zeros(0, int)
+        else:
+            c = hub @ self.pinv.T  # (M, 3)
+            N = self._normals(hub, c, np.ones((M, 6)), self.AtA_inv[None])
+            lifted = N < 0.0
+            rows = np.nonzero(lifted.any(axis=1))[0]
         # a wheel pushed below zero by the re-solve lifts too: solve again without it
         for _ in range(5):
             if len(rows) == 0:
@@ -198,38 +211,34 @@ class QuasiStatic:
         share = on / np.maximum(on.sum(axis=1), 1.0)[:, None]
         base = total[:, None] * share
         yaw = kappa * v
-        u = yaw[:, None] * wx[None]  # lateral slip of each wheel, m/s
-        cap = s.mu * N
-        # a side's wheels share one command: each gives the traction of its tyre (secant
-        # stiffness k = mu N / max(zone, |w|), w its slip vector) in series with its motor's
-        # droop, so a light or scrubbing wheel takes less of its side's traction; |w| from
-        # the lateral slip first, then once more with the tyre's slip for those tractions
-        left = wy > 0
-
-        def grips(w_abs: np.ndarray, r: slice | np.ndarray) -> tuple[np.ndarray, ...]:
-            k = cap[r] / np.maximum(s.zone, w_abs)
-            grip = on[r] * k * s.motor / (k + s.motor)
-            return k, grip, grip / np.maximum(_side_sums(grip, left), 1e-12)
-
-        every = slice(None)
-        k, grip, within = grips(np.abs(u), every)
-        T = _balance(base, share, on, within, cap, u, s.zone, wx, wy, left)
-        w_abs = np.hypot(friction_circle(T, u, cap, s.zone)[1], u)
-        # the second pass changes only the rows where a slip vector left the zone
-        r2 = np.nonzero(np.any(np.maximum(s.zone, w_abs) != np.maximum(s.zone, np.abs(u)), 1))[0]
-        if len(r2):
-            k[r2], grip[r2], within[r2] = grips(w_abs[r2], r2)
-            T[r2] = _balance(
-                base[r2], share[r2], on[r2], within[r2], cap[r2], u[r2], s.zone, wx, wy, left
-            )
-        S, _ = friction_circle(T, u, cap, s.zone)
+        # lateral slip of each wheel, m/s; steered corner wheels roll where they go
+        u = np.zeros((M, 6)) if s.corner else yaw[:, None] * wx[None]
+        if s.rocker is not None:  # the loads with the tractions' moments on the bogies
+            T0 = self._tractions(N, on, base, share, total, u)[0]
+            N, lifted = self._rocker_normals(c, T0)
+            on = (~lifted).astype(float)
+            share = on / np.maximum(on.sum(axis=1), 1.0)[:, None]
+            base = total[:, None] * share
+        T, k, grip = self._tractions(N, on, base, share, total, u)
+        S, _ = friction_circle(T, u, s.mu * N, s.zone)
         slope = g[..., 0] * e[:, None, 0] + g[..., 1] * e[:, None, 1]
-        rolling = (1.0 - kappa[:, None] * wy[None]) * np.sqrt(1.0 + slope**2)
+        # the wheels' ground speeds in a turn about a centre on the middle axle's line:
+        # across the track only when skidding, along the steered heading when steered
+        plan = 1.0 - kappa[:, None] * wy[None]
+        if s.corner:
+            plan = np.sqrt(plan**2 + (kappa[:, None] * wx[None]) ** 2)
+        rolling = plan * np.sqrt(1.0 + slope**2)
         drive = T + s.crr * N
-        # rim speeds: the side's command less each motor's droop drive / motor; the command
-        # is what the gripping wheels need (ground speed + tyre slip T / k + droop)
+        # rim speeds: the command less each motor's droop drive / motor; the command is
+        # what the gripping wheels need (ground speed + tyre slip T / k + droop), one per
+        # side when skidding, one for the rover (times each wheel's plan speed) when steered
         need = rolling * v[:, None] + T / np.maximum(k, 1e-12) + drive / s.motor
-        command = _side_sums(grip * need, left) / np.maximum(_side_sums(grip, left), 1e-12)
+        if s.corner:
+            scale = np.sum(grip * need * plan, 1) / np.maximum(np.sum(grip * plan**2, 1), 1e-12)
+            command = scale[:, None] * plan
+        else:
+            left = wy > 0
+            command = _side_sums(grip * need, left) / np.maximum(_side_sums(grip, left), 1e-12)
         omega = (command - drive / s.motor) / np.where(np.abs(v) > 1e-6, v, 1e-6)[:, None]
         return Stance(
             N=N,
@@ -245,6 +254,64 @@ class QuasiStatic:
             lifted=lifted,
         )
 
+    def _tractions(
+        self,
+        N: np.ndarray,
+        on: np.ndarray,
+        base: np.ndarray,
+        share: np.ndarray,
+        total: np.ndarray,
+        u: np.ndarray,
+    ) -> tuple[np.ndarray, ...]:
+        """Tractions (M, 6) for loads N and lateral slips u, with each wheel's tyre
+        stiffness k and its grip (tyre in series with motor) that shares them."""
+        s = self.s
+        wx, wy = s.wheel_xy[:, 0], s.wheel_xy[:, 1]
+        cap = s.mu * N
+        # a side's wheels share one command: each gives the traction of its tyre (secant
+        # stiffness k = mu N / max(zone, |w|), w its slip vector) in series with its motor's
+        # droop, so a light or scrubbing wheel takes less of its side's traction; |w| from
+        # the lateral slip first, then once more with the tyre's slip for those tractions
+        left = wy > 0
+
+        def grips(w_abs: np.ndarray, r: slice | np.ndarray) -> tuple[np.ndarray, ...]:
+            k = cap[r] / np.maximum(s.zone, w_abs)
+            grip = on[r] * k * s.motor / (k + s.motor)
+            # one command per side when skidding, one for all six when steered
+            sums = grip.sum(1, keepdims=True) if s.corner else _side_sums(grip, left)
+            return k, grip, grip / np.maximum(sums, 1e-12)
+
+        every = slice(None)
+        k, grip, within = grips(np.abs(u), every)
+        if s.corner:  # no scrub to balance: the climb shared by grip
+            T = _friction_limited(total[:, None] * within, cap, on)
+            return T, k, grip
+        T = _balance(base, share, on, within, cap, u, s.zone, wx, wy, left)
+        w_abs = np.hypot(friction_circle(T, u, cap, s.zone)[1], u)
+        # the second pass changes only the rows where a slip vector left the zone
+        r2 = np.nonzero(np.any(np.maximum(s.zone, w_abs) != np.maximum(s.zone, np.abs(u)), 1))[0]
+        if len(r2):
+            k[r2], grip[r2], within[r2] = grips(w_abs[r2], r2)
+            T[r2] = _balance(
+                base[r2], share[r2], on[r2], within[r2], cap[r2], u[r2], s.zone, wx, wy, left
+            )
+        return T, k, grip
+
+    def _rocker_normals(self, c: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Loads (M, 6) of the rocker-bogie on the chassis plane c holding tractions T, and
+        which wheels lift (a negative load, set to 0: the mechanism then sags onto the
+        others, which this statics does not follow)."""
+        s = self.s
+        c1, c2 = c[:, 1], c[:, 2]
+        q = np.sqrt(1.0 + c1**2 + c2**2)
+        Gn = s.mass * G / q
+        Gx = s.mass * G * c1 / np.sqrt(1.0 + c1**2)
+        Gy = s.mass * G * c2 / q
+        rhs = rocker_bogie_rhs(s, Gn, Gx, Gy, T, s.unsprung * G / q)
+        N = rhs @ self.rocker_inv.T
+        lifted = N < 0.0
+        return np.maximum(N, 0.0), lifted
+
     def _normals(self, hub: np.ndarray, c: np.ndarray, mask: np.ndarray, inv: np.ndarray):
         """Normal forces of the wheels in `mask` for hub heights and a fitted plane c."""
         s = self.s
@@ -257,6 +324,66 @@ class QuasiStatic:
         a = np.einsum("mjk,mk->mj", np.broadcast_to(inv, (len(hub), 3, 3)), rhs)
         resid = hub - c @ self.A.T
         return (a @ self.A.T + s.k * resid) * mask
+
+
+def rocker_plane(hub: np.ndarray, s: RoverStatics) -> np.ndarray:
+    """The chassis plane z = c0 + c1 x + c2 y (M, 3) a rocker-bogie takes on hubs at heights
+    hub (M, 6): each bogie's pivot on the line through its two hubs, each rocker on the line
+    through its front hub and its bogie's pivot, the chassis pitched by the rockers' mean
+    slope (the differential) and rolled by their pivots' heights."""
+    assert s.rocker is not None
+    xp, xb = s.rocker
+    (xf, yl), (xm, _), (xr, _) = s.wheel_xy[0], s.wheel_xy[2], s.wheel_xy[4]
+    yr = s.wheel_xy[1, 1]
+    zf, zm, zr = hub[:, 0:2], hub[:, 2:4], hub[:, 4:6]  # (M, 2) each: left, right
+    zb = zm + (zr - zm) * (xb - xm) / (xr - xm)
+    slope = (zb - zf) / (xb - xf)  # (M, 2): left, right
+    zp = zf + slope * (xp - xf)
+    c1 = slope.mean(axis=1)
+    c2 = (zp[:, 0] - zp[:, 1]) / (yl - yr)
+    c0 = zp.mean(axis=1) - c1 * xp
+    return np.column_stack([c0, c1, c2])
+
+
+def rocker_bogie_matrix(s: RoverStatics) -> np.ndarray:
+    """The rocker-bogie's statics A N = b (6 x 6), rows: the loads' sum, their moments about
+    the body's y and x axes, each bogie's moment about its pivot, and the differential (the
+    two rockers' moments equal). Pivots at the hubs' height, tractions at the contacts one
+    radius below. Statically determinate: the loads do not depend on the terrain's unevenness,
+    only on the plane's tilt and the tractions."""
+    assert s.rocker is not None
+    xp, xb = s.rocker
+    x, y = s.wheel_xy[:, 0], s.wheel_xy[:, 1]
+    A = np.zeros((6, 6))
+    A[0] = 1.0
+    A[1] = x
+    A[2] = y
+    for row, (m, r) in ((3, (2, 4)), (4, (3, 5))):
+        A[row, m], A[row, r] = -(x[m] - xb), -(x[r] - xb)
+    A[5, 0], A[5, 1] = -(x[0] - xp), x[1] - xp
+    A[5, [2, 4]] = -(xb - xp)
+    A[5, [3, 5]] = xb - xp
+    return A
+
+
+def rocker_bogie_rhs(
+    s: RoverStatics, Gn: np.ndarray, Gx: np.ndarray, Gy: np.ndarray, T: np.ndarray, W: np.ndarray
+) -> np.ndarray:
+    """The right-hand side b (M, 6) of `rocker_bogie_matrix` for the load normal to the
+    plane Gn, the pulls along it Gx, Gy (at `cg`), tractions T (M, 6) and each wheel's own
+    weight normal to the plane W (it bears on its contact directly, not through the arms)."""
+    assert s.rocker is not None
+    _, xb = s.rocker
+    x = s.wheel_xy[:, 0]
+    r = s.radius
+    b = np.zeros((len(Gn), 6))
+    b[:, 0] = Gn
+    b[:, 1] = -Gx * s.cg
+    b[:, 2] = -Gy * s.cg
+    for row, (m, rr) in ((3, (2, 4)), (4, (3, 5))):
+        b[:, row] = r * (T[:, m] + T[:, rr]) - W * ((x[m] - xb) + (x[rr] - xb))
+    b[:, 5] = r * (T[:, 0] - T[:, 1])
+    return b
 
 
 def _balance(
