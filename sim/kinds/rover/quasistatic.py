@@ -220,6 +220,8 @@ class QuasiStatic:
             share = on / np.maximum(on.sum(axis=1), 1.0)[:, None]
             base = total[:, None] * share
         T, k, grip = self._tractions(N, on, base, share, total, u)
+        if s.rocker is not None:  # the loads that hold these tractions (they barely move)
+            N = np.where(lifted, 0.0, self._rocker_normals(c, T)[0])
         S, _ = friction_circle(T, u, s.mu * N, s.zone)
         slope = g[..., 0] * e[:, None, 0] + g[..., 1] * e[:, None, 1]
         # the wheels' ground speeds in a turn about a centre on the middle axle's line:
