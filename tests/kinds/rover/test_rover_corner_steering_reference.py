@@ -114,6 +114,22 @@ def test_the_rollout_turns_at_the_rate_asked(corner) -> None:
     assert float(np.mean(rate[steady])) == pytest.approx(1.0 / math.sqrt(R**2 - 1.2**2), rel=0.02)
 
 
+def test_the_rollouts_first_step_turns_as_commanded(corner) -> None:
+    """A corner 1.1 m ahead (east from (0, 0) in 0.275 m steps, then north to (1.1, 5)),
+    starting east: the target 1.2 m along is (1.1, 0.1), alpha = atan(0.1 / 1.1); the
+    command 2 / 1.2 alpha + 0.5 alpha 0.2 (yaw PI, dt = 0.2 s) is reached but for the lag
+    of one control step, 1 - exp(-0.2 / 0.05); the speed ramps to 0.1 m/s, along the mean
+    heading of the step."""
+    path = np.array([[0.275 * i, 0.0] for i in range(5)] + [[1.1, 5.0]])
+    ro = rollout(path[None], np.array([6]), corner)
+    assert ro.yaw[0, 0] == 0.0
+    alpha = math.atan(0.1 / 1.1)
+    rate = (2.0 / 1.2 * alpha + 0.5 * alpha * 0.2) * (1.0 - math.exp(-4.0))
+    assert ro.yaw[0, 1] == pytest.approx(rate * 0.2, rel=1e-9)
+    mid = 0.5 * rate * 0.2
+    assert ro.xy[0, 1] == pytest.approx([0.02 * math.cos(mid), 0.02 * math.sin(mid)], rel=1e-9)
+
+
 @pytest.mark.parametrize(
     ("key", "value", "fragment"),
     [("steering", "tank", "skid"), ("suspension", "springy", "rocker_bogie")],
