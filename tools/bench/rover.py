@@ -24,6 +24,7 @@ so, and are given beside them.
   (w1 largest, then w4 the gradient weight, w2 and w3 smallest).
 
     python -m tools.bench.rover --agreement     # issue 21: the model against Exudyn
+    python -m tools.bench.rover --agreement --modes all --cases "rover_hills s3"
 
 `agreement` (alone, one JSON line per terrain, then a summary line): whole runs (MCAP on) of
 rover_hills, rover_craters, both at other seeds, and two terrains of other shapes (a ramp
@@ -31,7 +32,11 @@ among hills and craters; craters only, denser), each: Exudyn's f1..f4 against th
 quasi-static model's on the driven track (`verification.relative_difference`, targets
 |f1| <= 10 %, |f2|, |f3| <= 5 %), f3's parts {terrain, turning} of both, the planned
 (GA + refinement) f1..f4 against the driven ones, and the driven path length in result.json
-against the one recomputed from the poses read back from recording.mcap (target 5 %).
+against the one recomputed from the poses read back from recording.mcap (target 5 %), and
+the turning share of Exudyn's f3 (target <= 10 % with corner steering). `--modes` runs each
+terrain per rover mode (`rigid skid`, the default; `rigid corner`, `rocker_bogie skid`,
+`rocker_bogie corner`; `all`), `--cases` a subset of the terrains, `--set KEY=VALUE` any
+further override (also for the default run); the summary line has the worst gaps per mode.
 
     python -m tools.bench.rover --ga-seeds      # issue 21: the GA's spread over its seeds
 
@@ -125,7 +130,7 @@ def _exudyn(problem: RoverProblem, x: np.ndarray) -> dict[str, Any]:
     }
 
 
-def _default_run(scenario: Path, png: Path | None) -> dict[str, Any]:
+def _default_run(scenario: Path, png: Path | None, sets: list[str] | None = None) -> dict[str, Any]:
     """The whole default run as `cosim run` does it (no recordings): the lecture's table
     (one GA per objective), NSGA-II, IPOPT refinement, the Exudyn drive, the pictures."""
     import tempfile
@@ -135,7 +140,9 @@ def _default_run(scenario: Path, png: Path | None) -> dict[str, Any]:
     with tempfile.TemporaryDirectory() as tmp:
         out = (png / "run") if png is not None else Path(tmp) / "run"
         t0, c0 = time.perf_counter(), time.process_time()
-        run = run_scenario(scenario, RunOptions(out=out, mcap=False, rerun=False))
+        run = run_scenario(
+            scenario, RunOptions(out=out, mcap=False, rerun=False, overrides=list(sets or []))
+        )
         total, total_cpu = time.perf_counter() - t0, time.process_time() - c0
     result = run.result
     sols = result["solutions"]
@@ -216,47 +223,73 @@ def _recorded_length(mcap: Path) -> float:
     return float(np.sum(np.linalg.norm(np.diff(np.asarray(pos, float), axis=0), axis=1)))
 
 
-def _agreement() -> None:
+#: the rover's suspension and steering modes `--modes` compares (scenario overrides)
+MODES: dict[str, list[str]] = {
+    "rigid skid": [],
+    "rigid corner": ["rover.steering=corner"],
+    "rocker_bogie skid": ["rover.suspension=rocker_bogie"],
+    "rocker_bogie corner": ["rover.suspension=rocker_bogie", "rover.steering=corner"],
+}
+
+
+def _agreement(sets: list[str], modes: list[str], cases: list[str] | None) -> None:
+    worst: dict[str, dict[str, float]] = {}
+    for mode in modes:
+        worst[mode] = {}
+        for name, src, seed in CASES:
+            if cases is not None and name not in cases:
+                continue
+            row = _agreement_row(name, src, seed, [*MODES[mode], *sets])
+            row["mode"] = mode
+            for k, x in row["relative_difference"].items():
+                worst[mode][k] = max(worst[mode].get(k, 0.0), abs(x))
+            print(json.dumps(row, default=float), flush=True)
+    print(json.dumps({"worst_relative_difference": worst}))
+
+
+def _agreement_row(
+    name: str, src: str | Path, seed: int | None, overrides: list[str]
+) -> dict[str, Any]:
     import tempfile
 
     from tools.runner import RunOptions, run_scenario, run_text
 
-    worst: dict[str, float] = {}
-    for name, src, seed in CASES:
-        with tempfile.TemporaryDirectory() as tmp:
-            opts = RunOptions(seed=seed, out=Path(tmp) / "run", rerun=False, plots=False)
-            t0 = time.perf_counter()
-            is_file = isinstance(src, Path)
-            run = run_scenario(src, opts) if is_file else run_text(str(src), opts, name)
-            wall = time.perf_counter() - t0
-            sol = next(s for s in run.result["solutions"] if s.get("verification"))
-            recorded = _recorded_length(run.run_dir / "recording.mcap")
-        v = sol["verification"]
-        gap = v["relative_difference"]
-        for k, x in gap.items():
-            worst[k] = max(worst.get(k, 0.0), abs(x))
-        planned = sol.get("all_objectives") or sol["objectives"]
-        row = {
-            "terrain": name,
-            "reached": v["reached"],
-            "exudyn": v["objectives"],
-            "model_on_track": v["quasi_static_on_track"],
-            "relative_difference": gap,
-            "f3_parts": {"exudyn": v.get("f3_parts"), "model": v.get("quasi_static_f3_parts")},
-            "planned": planned,
-            "planned_vs_driven": {
-                k: (v["objectives"][k] - planned[k]) / max(abs(planned[k]), 1e-9) for k in planned
-            },
-            "path_length": {
-                "result_json": v.get("path_length", v["objectives"]["f4"]),
-                "recorded_poses": recorded,
-                "relative": (v.get("path_length", v["objectives"]["f4"]) - recorded)
-                / max(recorded, 1e-9),
-            },
-            "run_s": wall,
-        }
-        print(json.dumps(row, default=float), flush=True)
-    print(json.dumps({"worst_relative_difference": worst}))
+    with tempfile.TemporaryDirectory() as tmp:
+        opts = RunOptions(
+            seed=seed, out=Path(tmp) / "run", rerun=False, plots=False, overrides=overrides
+        )
+        t0 = time.perf_counter()
+        is_file = isinstance(src, Path)
+        run = run_scenario(src, opts) if is_file else run_text(str(src), opts, name)
+        wall = time.perf_counter() - t0
+        sol = next(s for s in run.result["solutions"] if s.get("verification"))
+        recorded = _recorded_length(run.run_dir / "recording.mcap")
+    v = sol["verification"]
+    gap = v["relative_difference"]
+    parts = v.get("f3_parts") or {"terrain": 0.0, "turning": 0.0}
+    planned = sol.get("all_objectives") or sol["objectives"]
+    row = {
+        "terrain": name,
+        "reached": v["reached"],
+        "exudyn": v["objectives"],
+        "model_on_track": v["quasi_static_on_track"],
+        "relative_difference": gap,
+        "f3_parts": {"exudyn": v.get("f3_parts"), "model": v.get("quasi_static_f3_parts")},
+        "turning_share_of_f3": parts["turning"] / max(parts["turning"] + parts["terrain"], 1e-9),
+        "planned": planned,
+        "planned_vs_driven": {
+            k: (v["objectives"][k] - planned[k]) / max(abs(planned[k]), 1e-9) for k in planned
+        },
+        "path_length": {
+            "result_json": v.get("path_length", v["objectives"]["f4"]),
+            "recorded_poses": recorded,
+            "relative": (v.get("path_length", v["objectives"]["f4"]) - recorded)
+            / max(recorded, 1e-9),
+        },
+        "run_s": wall,
+        "overrides": overrides,
+    }
+    return row
 
 
 def _polish(problem: RoverProblem, x0: np.ndarray, budget: int = 80) -> tuple[np.ndarray, float]:
@@ -317,17 +350,33 @@ def main() -> None:
         "--agreement", action="store_true", help="the model against Exudyn (issue 21) only"
     )
     ap.add_argument("--ga-seeds", action="store_true", help="the GA's spread over seeds only")
+    ap.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE", help="scenario override"
+    )
+    ap.add_argument(
+        "--modes",
+        default="rigid skid",
+        help=f"with --agreement: comma-separated modes of {sorted(MODES)} or 'all'",
+    )
+    ap.add_argument(
+        "--cases", default=None, help="with --agreement: comma-separated terrains (default all)"
+    )
     args = ap.parse_args()
     if args.ga_seeds:
         _ga_seeds()
         return
     if args.agreement:
-        _agreement()
+        modes = list(MODES) if args.modes == "all" else [m.strip() for m in args.modes.split(",")]
+        unknown = [m for m in modes if m not in MODES]
+        if unknown:
+            ap.error(f"unknown mode(s) {unknown}; choose from {sorted(MODES)} or 'all'")
+        cases = None if args.cases is None else [c.strip() for c in args.cases.split(",")]
+        _agreement(args.set, modes, cases)
         return
     ga = _ga_512()
     problem, x = ga.pop("problem"), ga.pop("x")
     exu = _exudyn(problem, x)
-    run = _default_run(args.scenario, args.png)
+    run = _default_run(args.scenario, args.png, args.set)
     rows = run.pop("table")
     table = [
         {"objective": r["optimised"], "value": r["objectives"][r["optimised"]]}

@@ -55,6 +55,8 @@ LEG_MASS_SHARE = 0.5
 ROOT_STEPS = 30
 #: the balance is solved to this share of the tractions' yaw moment (N m)
 ROOT_TOL = 1e-10
+#: or to a bracket of this relative width on the sides' opposite share
+BRACKET_TOL = 1e-4
 
 
 @dataclass(frozen=True)
@@ -456,7 +458,10 @@ def _balance(
         hi[act] = np.where(new_lo, hi[act], x)
         f_hi[act] = np.where(new_lo, f_hi[act], f)
         last[act] = np.where(new_lo, 1.0, -1.0)
-        act = act[np.abs(f) > ROOT_TOL * (1.0 + np.abs(x) * y2[act])]
+        # a row is done once balanced, or once its bracket is this narrow (where the
+        # moment jumps across zero, a wheel reaching its friction limit, it never balances)
+        wide_open = np.abs(hi[act] - lo[act]) > BRACKET_TOL * (np.abs(lo[act]) + np.abs(hi[act]))
+        act = act[(np.abs(f) > ROOT_TOL * (1.0 + np.abs(x) * y2[act])) & wide_open]
     T = tractions(b)
     return T
 
