@@ -28,7 +28,7 @@ from sim.core.kind import (
     Table,
     Views,
 )
-from sim.core.transforms import quat_from_rpy, quat_multiply
+from sim.core.transforms import quat_between, quat_from_rpy, quat_multiply
 from sim.kinds.rover.config import OBJECTIVE_NAMES, RoverConfig
 from sim.kinds.rover.problem import WEIGHT_NAMES, RoverProblem
 from sim.kinds.rover.table import trend
@@ -51,6 +51,8 @@ LIFT = 0.05
 FORCE_SCALE = 0.01
 #: wheel axles: a cylinder's axis (z) turned onto the chassis' y axis
 AXLE = quat_from_rpy(np.pi / 2, 0.0, 0.0)
+#: an arrow's orientation (along +x) turned straight up or down, for the normal forces
+UP, DOWN = quat_between((1, 0, 0), (0, 0, 1)), quat_between((1, 0, 0), (0, 0, -1))
 
 
 class RoverKind(Kind):
@@ -142,13 +144,13 @@ class RoverKind(Kind):
             wheels.append(
                 fg.cylinder(hub, r.wheel_radius, 0.08, rgba=WHEEL_RGBA, orientation=wheel_q)
             )
-            if abs(n) > 1e-3:
-                arrows.append(
-                    fg.arrow(
-                        contact, (0.0, 0.0, n * FORCE_SCALE), rgba=NORMAL_RGBA, shaft_diameter=0.02
-                    )
+            if abs(n) > 1e-3:  # vertical: one of two fixed turns (no rotation solved per arrow)
+                up = fg.arrow(
+                    contact, (abs(n) * FORCE_SCALE, 0.0), rgba=NORMAL_RGBA, shaft_diameter=0.02
                 )
-            if abs(tr) > 1e-3:
+                up["pose"] = fg.pose3(contact, UP if n > 0 else DOWN)
+                arrows.append(up)
+            if abs(tr) > 1e-3:  # horizontal, along the heading
                 yaw = np.arctan2(
                     2 * (quat[3] * quat[2] + quat[0] * quat[1]),
                     1 - 2 * (quat[1] ** 2 + quat[2] ** 2),
@@ -157,7 +159,7 @@ class RoverKind(Kind):
                 arrows.append(
                     fg.arrow(
                         contact,
-                        (d * np.cos(yaw), d * np.sin(yaw), 0.0),
+                        (d * np.cos(yaw), d * np.sin(yaw)),
                         rgba=TRACTION_RGBA,
                         shaft_diameter=0.02,
                     )
