@@ -506,12 +506,18 @@ def _friction_limited(T: np.ndarray, cap: np.ndarray, on: np.ndarray) -> np.ndar
     """Tractions held within the friction limit |T_i| <= mu N_i: a wheel asked for more
     slips and gives only that, the rest going to the wheels with grip to spare (two passes
     settle it but for the rarest stances)."""
+    over = np.nonzero(np.any(np.abs(T) > cap, axis=1))[0]  # the other rows hold as asked
+    if len(over) == 0:
+        return T
+    T = T.copy()
+    t, c, o = T[over], cap[over], on[over]
     for _ in range(2):
-        held = np.clip(T, -cap, cap)
-        excess = np.sum(T - held, axis=1)
-        free = (np.abs(T) < cap * (1.0 - 1e-9)) & (on > 0)  # at the cap within rounding
-        T = held + free * (excess / np.maximum(free.sum(axis=1), 1))[:, None]
-    return np.clip(T, -cap, cap)
+        held = np.clip(t, -c, c)
+        excess = np.sum(t - held, axis=1)
+        free = (np.abs(t) < c * (1.0 - 1e-9)) & (o > 0)  # at the cap within rounding
+        t = held + free * (excess / np.maximum(free.sum(axis=1), 1))[:, None]
+    T[over] = np.clip(t, -c, c)
+    return T
 
 
 def wheel_ratio(omega: np.ndarray) -> np.ndarray:
