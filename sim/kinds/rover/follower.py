@@ -204,21 +204,18 @@ def rollout(
             break
         moving[a, j] = True
         pa, ya, la = p[a], yaw[a], last_i[a]
+        ra = np.arange(len(a))
         w = np.minimum(idx[a, None] + win, la[:, None])
         q = pts[a[:, None], w] - pa[:, None]
-        ia = w[np.arange(len(a)), np.argmin(q[..., 0] ** 2 + q[..., 1] ** 2, axis=1)]
+        ia = w[ra, np.argmin(q[..., 0] ** 2 + q[..., 1] ** 2, axis=1)]
         idx[a] = ia
-        sa = s[a]
-        s_look = sa[np.arange(len(a)), ia] + look
+        s_look = s[a, ia] + look
         # the last point at or before s_look, searched ahead of the closest one
         k = np.minimum(ia[:, None] + ahead_win, la[:, None])
-        i0 = np.take_along_axis(
-            k, (np.take_along_axis(sa, k, 1) <= s_look[:, None]).sum(1)[:, None] - 1, 1
-        )[:, 0]
+        i0 = k[ra, (s[a[:, None], k] <= s_look[:, None]).sum(1) - 1]
         i0 = np.minimum(i0, np.maximum(la - 1, 0))
         i1 = np.minimum(i0 + 1, la)
-        ra = np.arange(len(a))
-        s0, s1 = sa[ra, i0], sa[ra, i1]
+        s0, s1 = s[a, i0], s[a, i1]
         f = np.clip((s_look - s0) / np.where(s1 > s0, s1 - s0, 1.0), 0.0, 1.0)
         p0, p1 = pts[a, i0], pts[a, i1]
         target = np.where((s_look >= length[a])[:, None], last[a], p0 + f[:, None] * (p1 - p0))
