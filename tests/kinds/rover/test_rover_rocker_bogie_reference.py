@@ -98,6 +98,37 @@ def test_a_bump_under_one_wheel_barely_moves_the_loads(rocker, flat) -> None:
     assert rigid.N[0, 2] > 1.3 * W / 6, rigid.N[0]
 
 
+def test_a_bump_tilts_the_chassis_as_the_linkage_says(rocker) -> None:
+    """A plateau delta = 0.06 m high under the middle left wheel (a 0.125 m grid, the wheel
+    on a grid point, the slope zero there): the left bogie's pivot (halfway to the rear
+    wheel) rises delta / 2, the left rocker (front hub at 0.5, bogie pivot at -0.25) turns by
+    a slope of -delta / 1.5 and its pivot (x = 0) rises delta / 3. The differential pitches
+    the chassis by half the left rocker's slope, -delta / 3, and the pivots' heights roll it
+    by delta / 3 over the 0.8 m track."""
+    delta = 0.06
+    z = np.full((81, 81), 0.3)
+    z[43:46, 39:42] += delta  # around (5.0, 5.5): x = 40 x 0.125, y = 44 x 0.125
+    t = derive(z, 0.125, np.zeros((0, 3)), np.zeros(0), 1.0)
+    qs = QuasiStatic(t, RoverStatics.from_config(rocker))
+    st = qs.stance(np.array([[5.0, 5.1]]), np.array([[1.0, 0.0]]), np.zeros(1))
+    assert st.hub_z[0, 2] - st.hub_z[0, 3] == pytest.approx(delta, abs=1e-12)
+    assert st.pitch[0] == pytest.approx(math.atan(-delta / 3), abs=1e-9)
+    assert st.roll[0] == pytest.approx(math.atan(delta / 3 / 0.8), abs=1e-9)
+
+
+def test_the_uphill_side_lifts_on_a_steep_roll(rocker) -> None:
+    """c2 = 1.2 (50 deg): (G_n - G_y cg / 0.4) / 6 < 0 on the uphill (left) side, so those
+    wheels lift (load 0, flagged); the right ones keep theirs."""
+    c2 = 1.2
+    qs = QuasiStatic(_plane(0.0, c2), RoverStatics.from_config(rocker))
+    st = qs.stance(np.array([[5.0, 5.0]]), np.array([[1.0, 0.0]]), np.zeros(1))
+    q = math.sqrt(1 + c2 * c2)
+    assert (W / q - W * c2 / q * CG / 0.4) < 0
+    assert st.lifted[0].tolist() == [True, False] * 3
+    np.testing.assert_allclose(st.N[0, 0::2], 0.0)
+    np.testing.assert_allclose(st.N[0, 1::2], (W / q + W * c2 / q * CG / 0.4) / 6, rtol=1e-9)
+
+
 def test_exudyn_rocker_bogie_at_rest_on_a_slope_matches_the_closed_form(rocker) -> None:
     """The Exudyn tree (rockers, bogies, the differential bar) standing on a 0.15 grade with
     its wheels held: its contact loads against the closed form with its own tractions."""
