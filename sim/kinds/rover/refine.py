@@ -29,7 +29,7 @@ import numpy as np
 
 from sim.core.problem import NLP, Evaluation
 from sim.kinds.rover.objectives import UNLOADED, resample
-from sim.kinds.rover.quasistatic import G
+from sim.kinds.rover.quasistatic import G, RoverStatics, rocker_bogie_matrix, rocker_plane
 
 if TYPE_CHECKING:
     from sim.kinds.rover.problem import RoverProblem
@@ -209,6 +209,11 @@ def _geometry(P, wheel_xy: np.ndarray, turn_length: float, piece: float):
     return ca.reshape(blocks, 2, 6 * m), e, kappa, lxy  # column 6 j + i: wheel i, segment j
 
 
+def _rocker_plane_matrix(st: RoverStatics) -> np.ndarray:
+    """The (3, 6) matrix of `quasistatic.rocker_plane` (linear in the hub heights)."""
+    return rocker_plane(np.eye(6), st).T
+
+
 def _segment_function(st) -> ca.Function:
     """One segment's smooth objective terms (4,) and squared chassis tilt from the terrain
     (h, dh/dx, dh/dy) at its six wheels (18,), its rise dz, heading e, curvature and plane
@@ -225,16 +230,31 @@ def _segment_function(st) -> ca.Function:
     wx, wy = st.wheel_xy[:, 0], st.wheel_xy[:, 1]
     hub = h + st.radius * ca.sqrt(1 + gx**2 + gy**2)
     A = np.column_stack([np.ones(6), st.wheel_xy])
-    c = ca.mtimes(ca.DM(np.linalg.pinv(A)), hub)
+    if st.rocker is None:
+        c = ca.mtimes(ca.DM(np.linalg.pinv(A)), hub)
+    else:  # the linkage's plane (linear in the hubs, as `quasistatic.rocker_plane`)
+        c = ca.mtimes(ca.DM(_rocker_plane_matrix(st)), hub)
     c1, c2 = c[1], c[2]
     q = ca.sqrt(1 + c1**2 + c2**2)
     Gn = st.mass * G / q
     Gx = st.mass * G * c1 / ca.sqrt(1 + c1**2)
     Gy = st.mass * G * c2 / q
-    a = ca.mtimes(ca.DM(np.linalg.inv(A.T @ A)), ca.vertcat(Gn, -Gx * st.cg, -Gy * st.cg))
-    N = ca.mtimes(ca.DM(A), a) + st.k * (hub - ca.mtimes(ca.DM(A), c))
+    if st.rocker is None:
+        a = ca.mtimes(ca.DM(np.linalg.inv(A.T @ A)), ca.vertcat(Gn, -Gx * st.cg, -Gy * st.cg))
+        N = ca.mtimes(ca.DM(A), a) + st.k * (hub - ca.mtimes(ca.DM(A), c))
+    else:  # the linkage's statics with equal tractions (linear in its right-hand side)
+        inv = ca.DM(np.linalg.inv(rocker_bogie_matrix(st)))
+        xb = st.rocker[1]
+        W = st.unsprung * G / q
+        Tb = Gx / 6.0
+        b = [Gn, -Gx * st.cg, -Gy * st.cg]
+        for m_, r_ in ((2, 4), (3, 5)):
+            b.append(st.radius * 2 * Tb - W * ((wx[m_] - xb) + (wx[r_] - xb)))
+        b.append(0.0 * Tb)
+        N = ca.mtimes(inv, ca.vertcat(*b))
     share = 1.0 / 6.0  # every wheel on the ground
-    u = ca.DM(wx) * (kappa * st.speed)
+    # lateral slip; steered corner wheels roll where they go
+    u = ca.DM.zeros(6) if st.corner else ca.DM(wx) * (kappa * st.speed)
     slip = ca.tanh(u / st.zone)
     moment = st.mu * ca.sum1(N * ca.DM(wx) * slip)
     dT = -moment / float(np.sum(wy**2)) * ca.DM(wy)  # sums to zero
@@ -252,13 +272,19 @@ def _segment_function(st) -> ca.Function:
     grip = k * st.motor / (k + st.motor)
     L_, R_ = [0, 2, 4], [1, 3, 5]
     sides = []
-    for idx in (L_, R_):
+    for idx in ([0, 1, 2, 3, 4, 5], []) if st.corner else (L_, R_):  # one command if steered
+        if not idx:
+            sides.append(sides[0])
+            continue
         tot = sum(T[i] for i in idx)
         g = sum(grip[i] for i in idx)
         sides.append({i: tot * grip[i] / g for i in idx})
     T = ca.vertcat(*[sides[i % 2][i] for i in range(6)])
     slope = gx * e[0] + gy * e[1]
-    omega = (1 - ca.DM(wy) * kappa) * ca.sqrt(1 + slope**2)
+    plan = 1 - ca.DM(wy) * kappa
+    if st.corner:  # each wheel's distance from the turn's centre
+        plan = ca.sqrt(plan**2 + (ca.DM(wx) * kappa) ** 2)
+    omega = plan * ca.sqrt(1 + slope**2)
     w2 = omega**2 + EPS  # squared speeds, kept off zero
     left = (w2[2] + w2[4]) / w2[0]
     right = (w2[3] + w2[5]) / w2[1]

@@ -163,3 +163,50 @@ def test_exudyn_corner_steering_turns_without_opposite_drives(corner) -> None:
     parts = s["f3_parts"]
     assert parts["turning"] <= 0.1 * (parts["turning"] + parts["terrain"]), parts
     assert s["physics"]["wheel_off_ground_share"] < 0.05
+
+
+def test_the_casadi_twin_takes_the_rocker_bogies_loads() -> None:
+    """One segment of IPOPT's twin on a 0.25 grade, heading uphill, not turning: its f2 per
+    metre is the smoothed max over the wheels of sqrt(T^2 + 0.5^2) / N (log-sum-exp, beta 20)
+    with the rocker-bogie's loads N in closed form for equal tractions G_x / 6 (see
+    test_rover_rocker_bogie_reference), each side's G_x / 2 then shared by grip: tyre
+    0.8 N / 0.1 in series with the motor 18 / 13 / 0.15^2; the loads kept off zero as
+    (N + sqrt(N^2 + (1e-3 m g)^2)) / 2."""
+    from sim.kinds.rover.refine import _segment_function
+    from tests.kinds.rover.test_rover_rocker_bogie_reference import W, _pitch_closed_form
+
+    cfg = rover(FLAT, **{"rover.suspension": "rocker_bogie"})
+    grade = 0.25
+    surf = np.array([[0.3 + grade * x, grade, 0.0] for x in X]).reshape(-1)
+    out = _segment_function(RoverStatics.from_config(cfg))(surf, 0.0, [1.0, 0.0], 0.0, 1.0)
+    f = np.asarray(out[0]).reshape(-1)
+    T = W * grade / math.sqrt(1 + grade**2) / 6
+    N = _pitch_closed_form(grade, np.full(6, T))
+    k = 0.8 * N / 0.1
+    motor = 18.0 / 13.0 / 0.15**2
+    g = k * motor / (k + motor)
+    side = np.where(np.arange(6) % 2 == 0, g[0::2].sum(), g[1::2].sum())
+    n_pos = 0.5 * (N + np.sqrt(N**2 + (1e-3 * W) ** 2))  # kept off zero, smoothly
+    r = np.sqrt((3 * T * g / side) ** 2 + 0.25) / n_pos
+    top = r.max()
+    assert f[1] == pytest.approx(top + math.log(np.exp(20 * (r - top)).sum()) / 20, rel=1e-9)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("over", "rel_f3"),
+    [({"rover.suspension": "rocker_bogie"}, 0.1), ({"rover.steering": "corner"}, 0.45)],
+    ids=["rocker_bogie", "corner"],
+)
+def test_the_casadi_twin_follows_the_mode(over: dict, rel_f3: float) -> None:
+    """IPOPT's smooth twin of the model takes the rocker-bogie's statics and corner steering
+    too: its f3 at the GA's path near the model's (rocker-bogie within 10 %; corner, where
+    f3 is small and the twin drives at cruise speed without the rollout's speed ramp, within
+    45 %), far from what scrub would add."""
+    from sim.kinds.rover.problem import RoverProblem
+    from tests.kinds.rover.rover_cases import HILLY
+
+    p = RoverProblem(rover(HILLY, **over))
+    x = np.array([6.0, 2.0, 3.0, 6.0])
+    smooth = p.single("f3").refinement(x).info["smooth_seed"]["f3"]
+    assert smooth == pytest.approx(p.evaluate(x[None]).F[0, 2], rel=rel_f3)
