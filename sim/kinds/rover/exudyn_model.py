@@ -7,9 +7,15 @@ Model
   chassis on the last; per wheel a prismatic leg along the chassis z axis (the suspension,
   spring and damper as the tree's built-in joint PD about a preload offset that carries a
   sixth of the chassis at rest) and the wheel on it, a revolute joint about the axle (y). So
-  18 coordinates. It is a *suspended rigid chassis*, not a rocker-bogie: a rocker-bogie
-  needs a closed loop (the differential) that an explicit solver cannot take as a
-  constraint, and free rockers without one leave the chassis pitch unsupported.
+  18 coordinates. With `rover.suspension: rocker_bogie` the legs hang from the linkage
+  instead: per side a rocker (revolute about y at `rocker_pivots`, hub height) carrying the
+  front leg and a bogie (revolute at its rear end) carrying the middle and rear legs; the
+  right rocker's joint frame is turned half a turn about x, so the differential (the two
+  rockers at opposite angles) is q_left = q_right, held by a stiff torsion spring between the
+  two coordinates (`ObjectConnectorCoordinateSpringDamper`): a closed loop as a constraint
+  is what the explicit solver cannot take. With `rover.steering: corner` a revolute joint
+  about z between each corner leg and its wheel steers it, held by the tree's PD at the
+  commanded angle (a servo).
 * Wheels are spheres (`MarkerKinematicTreeRigid` on the wheel links) in one `GeneralContact`
   with the terrain's triangles: penalty normal force, regularised Coulomb friction
   (`friction_zone`), so traction and skid-steering scrub come from the contact itself.
@@ -20,7 +26,8 @@ Model
   max_wheel_torque there; between control steps it follows the motor law.
 * Stepping: one `SolveDynamic` (ExplicitEuler, `sim.step`) for the whole run; a pre-step
   function that only compares times except at control instants, where it reads the state,
-  calls `controller(step, t, obs) -> {"wheels": [w1..w6]}` (rad/s) and sets the speeds.
+  calls `controller(step, t, obs) -> {"wheels": [w1..w6]}` (rad/s; with corner steering
+  also "steer": four angles) and sets the speeds.
 
 Measurements per control step: the contact's generalised forces on the tree coordinates
 (`GetSystemODE2RhsContactForces`) give each wheel's traction T = -Q_axle / r and its normal

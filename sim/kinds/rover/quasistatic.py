@@ -37,6 +37,18 @@ kappa v:
    side's command must give its gripping wheels plus their slip T_i / k_i and droop
    D_i / motor; each wheel runs at that command less its own droop, so wheels on one side
    differ by how hard each drives (and f1 differs from f4).
+
+The suspension and steering modes (`rover.suspension`, `rover.steering`):
+
+- rocker_bogie: the chassis plane is the linkage's (`rocker_plane`) and the loads come from
+  its statics (`rocker_bogie_matrix`: the whole rover's balance, each bogie's moment, the
+  differential), which are determinate: no springs, so a bump does not load its wheel; the
+  tractions' moments about the pivots (one radius above the contacts) enter, so the loads
+  are solved again for the tractions found.
+- corner: the corner wheels steer about a centre on the middle axle's line, so no wheel
+  slips sideways (no scrub, nothing to balance); all six share one command, the climb
+  shared by grip across the rover, and each wheel's no-slip speed is its distance from the
+  turn's centre, sqrt((1 - kappa y_i)^2 + (kappa x_i)^2).
 """
 
 from __future__ import annotations
