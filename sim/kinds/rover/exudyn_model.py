@@ -72,9 +72,9 @@ Controller = Callable[[int, float, dict[str, Any]], dict[str, Any]]
 @dataclass
 class TreeState:
     t: float
-    q: np.ndarray  # (18,) tree coordinates
-    v: np.ndarray  # (18,)
-    Q: np.ndarray  # (18,) generalised contact forces
+    q: np.ndarray  # tree coordinates (18; +4 with corner steering, +4 with a rocker-bogie)
+    v: np.ndarray
+    Q: np.ndarray  # generalised contact forces on them
 
 
 class RoverWorld:
