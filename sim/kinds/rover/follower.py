@@ -105,7 +105,8 @@ def corner_commands(
 @dataclass(frozen=True)
 class Rollout:
     """Kinematic drives of padded paths by the follower's law: poses every `dt` s, K + 1 per
-    path; segment j (pose j to j + 1) is driven where `moving[:, j]`."""
+    path (K up to the time budget's steps, one beyond the last path's arrival); segment j
+    (pose j to j + 1) is driven where `moving[:, j]`."""
 
     xy: np.ndarray  # (P, K + 1, 2) m
     yaw: np.ndarray  # (P, K + 1) rad
@@ -200,8 +201,13 @@ def rollout(
     fast, slow = 1.0 - math.exp(-dt / tau_lin), 1.0 - math.exp(-dt / tau_sat)
     for j in range(K):
         if len(a) == 0:
+            # every path driven: keep one step standing (the speeds' differences see it)
+            # and drop the rest of the time budget
             xy_out[:, j + 1 :], yaw_out[:, j + 1 :] = p[:, None], yaw[:, None]
-            break
+            keep = min(j + 1, K)
+            return Rollout(
+                xy=xy_out[:, : keep + 1], yaw=yaw_out[:, : keep + 1], dt=dt, moving=moving[:, :keep]
+            )
         moving[a, j] = True
         pa, ya, la = p[a], yaw[a], last_i[a]
         ra = np.arange(len(a))
