@@ -39,6 +39,7 @@ terrain per rover mode (`rigid skid`, the default; `rigid corner`, `rocker_bogie
 further override (also for the default run); the summary line has the worst gaps per mode.
 
     python -m tools.bench.rover --ga-seeds      # issue 21: the GA's spread over its seeds
+    python -m tools.bench.rover --weights       # issue 21: the weight table over GA seeds
 
 `ga_seeds`: on rover_hills' terrain, the single-objective GA's best feasible f2 for GA seeds
 1..5 at three budgets (population x generations 40 x 30, the scenario's, 40 x 60, 80 x 60)
@@ -351,6 +352,11 @@ def main() -> None:
     )
     ap.add_argument("--ga-seeds", action="store_true", help="the GA's spread over seeds only")
     ap.add_argument(
+        "--weights", action="store_true", help="the lecture's weight table over GA seeds 1-5"
+    )
+    ap.add_argument("--weights-scenarios", default="rover_hills", help="with --weights")
+    ap.add_argument("--objectives", default="f1,f2,f3,f4", help="with --weights")
+    ap.add_argument(
         "--set", action="append", default=[], metavar="KEY=VALUE", help="scenario override"
     )
     ap.add_argument(
@@ -364,6 +370,12 @@ def main() -> None:
     args = ap.parse_args()
     if args.ga_seeds:
         _ga_seeds()
+        return
+    if args.weights:
+        from tools.bench.rover_weights import run as weights_run
+
+        split = lambda s: [x.strip() for x in s.split(",")]  # noqa: E731
+        weights_run(split(args.weights_scenarios), split(args.objectives))
         return
     if args.agreement:
         modes = list(MODES) if args.modes == "all" else [m.strip() for m in args.modes.split(",")]
