@@ -71,6 +71,11 @@ def _stats(rows: list[dict[str, float]]) -> dict[str, dict[str, float]]:
     }
 
 
+def _share(w: dict[str, float]) -> dict[str, float]:
+    total = sum(w.values())
+    return {k: v / total for k, v in w.items()}
+
+
 def weight_table(scenario: str, seeds: range, objectives: list[str]) -> dict[str, Any]:
     """Per objective and GA seed (the scenario's own budget, no Exudyn): the best weights, raw
     and normalised, the objective's value, feasibility, the order checks; then mean and std."""
@@ -114,6 +119,8 @@ def weight_table(scenario: str, seeds: range, objectives: list[str]) -> dict[str
         out["objectives"][name] = {
             "rows": rows,
             "raw": _stats([r["raw"] for r in rows]),
+            # the path follows F / |F|: only the weights' ratios matter, so their scale is free
+            "raw_share": _stats([_share(r["raw"]) for r in rows]),
             "normalised": _stats([r["normalised"] for r in rows]),
             "mean_force": _stats([r["mean_force"] for r in rows]),
             "full_order_raw": sum(r["order_raw"]["full"] for r in rows),
