@@ -75,18 +75,20 @@ def at_run_priority(sink: RerunProcessSink) -> RerunProcessSink:
     where a niced child took 40 s instead of 2. Needs the right to raise priority (root);
     without it the test only waits longer."""
     pid = sink._proc.pid
+    # os.nice is relative: under a niced test run (`nice -n 5 pytest`) the child is at 15
+    want = min(19, os.getpriority(os.PRIO_PROCESS, 0) + 10)
 
     def lowered() -> bool:
         try:
             group = Path(f"/proc/{pid}/autogroup").read_text()
-            return "nice 10" in group and os.getpriority(os.PRIO_PROCESS, pid) == 10
+            return "nice 10" in group and os.getpriority(os.PRIO_PROCESS, pid) == want
         except (OSError, ProcessLookupError):
             return True  # no autogroup here, or the child already ended
 
     assert wait_until(lowered)
     try:
         Path(f"/proc/{pid}/autogroup").write_text("0")
-        os.setpriority(os.PRIO_PROCESS, pid, 0)
+        os.setpriority(os.PRIO_PROCESS, pid, os.getpriority(os.PRIO_PROCESS, 0))
     except OSError:
         pass
     return sink
