@@ -212,7 +212,9 @@ def test_zenoh_commands_without_a_router_fail_clearly(tmp_path):
 
 @pytest.mark.slow
 def test_router_restart_while_a_run_publishes(tmp_path):
-    """The run completes with a complete local MCAP, and frames reach the restarted router."""
+    """The run outlives its router: frames reach the restarted router, and the run, stopped
+    with Ctrl-C once they do (its GA would go on for long), ends cleanly with a complete
+    local MCAP that holds every frame the new router got."""
     port = free_port()
     endpoint = f"tcp/127.0.0.1:{port}"
     serve = start("serve", "--listen", endpoint, "--runs-dir", str(tmp_path / "served"))
@@ -228,33 +230,40 @@ def test_router_restart_while_a_run_publishes(tmp_path):
         "--set=ga.generations=1500",
         "--set=verify.solutions=4",
     )
+    partial = run_dir.with_name("run.partial")
+    bag = tmp_path / "after.mcap"
     try:
         wait_for_file_text(run, "streaming to")
-        partial = run_dir.with_name("run.partial") / "recording.mcap"
         # the run is publishing generations when the router dies
-        assert wait_until(lambda: run_frames_in(partial) > 0, 120)
+        assert wait_until(lambda: run_frames_in(partial / "recording.mcap") > 0, 120)
         stop(serve, signal.SIGKILL)
         serve = start("serve", "--listen", endpoint, "--runs-dir", str(tmp_path / "served"))
         wait_for_router(endpoint)
-        bag = tmp_path / "after.mcap"
         rec = start("record", "--connect", endpoint, "--out", str(bag))
         wait_for_file_text(rec, "recording")
-        _, run_err = run.communicate(timeout=180)
-        assert run.returncode == 0, run_err
-        drain(bag, run_dir / "recording.mcap", endpoint, want=1)  # publishing resumed
+        # publishing resumed: the recorder writes a frame when the next one arrives, and the
+        # GA publishes one per generation
+        assert wait_until(lambda: run_frames_in(bag) > 0 or run.poll() is not None, 180)
+        _, run_err = stop(run)  # Ctrl-C: the run stops at its next safe point
         stop(rec)
     finally:
         for p in (run, serve):
             if p.poll() is None:
                 p.kill()
                 p.communicate()
-    assert is_complete(run_dir / "recording.mcap")
-    assert json.loads((run_dir / "result.json").read_text())["status"] == "ok"
+    assert "Traceback" not in run_err, run_err
+    if run.returncode == 0:  # the GA had ended before the signal: the run completed
+        folder, status = run_dir, "ok"
+    else:
+        assert run.returncode == 130, run_err
+        folder, status = partial, "interrupted"
+    assert is_complete(folder / "recording.mcap")
+    assert json.loads((folder / "result.json").read_text())["status"] == status
     after = [f for f in read_frames(bag) if f.topic != SENTINEL]
     assert after, "publishing did not resume after the router restarted"
     own = {
         (f.topic, f.log_time_ns, json.dumps(f.data, sort_keys=True))
-        for f in read_frames(run_dir / "recording.mcap")
+        for f in read_frames(folder / "recording.mcap")
     }
     assert all((f.topic, f.log_time_ns, json.dumps(f.data, sort_keys=True)) in own for f in after)
 
