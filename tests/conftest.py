@@ -96,3 +96,39 @@ def wait_routed(session, key: str, timeout_s: float = 120.0) -> bool:
         return wait_until(lambda: probe.matching_status.matching, timeout_s)
     finally:
         probe.undeclare()
+
+
+#: the modules whose tests take longest (whole runs in child processes, several at once):
+#: handed out first, heaviest first, so that no worker is left with one of them at the end
+FIRST = (
+    "tests/tools/test_interrupt.py",
+    "tests/test_kinds.py",
+    "tests/tools/test_sweep_dask_faults.py",
+    "tests/tools/test_ctrl_c_twice.py",
+    "tests/bridge/test_cosim_schemas.py",
+    "tests/tools/test_cli_zenoh.py",
+    "tests/tools/test_sweep_failures.py",
+    "tests/tools/test_sweep.py",
+    "tests/test_kinds_lockstep.py",
+)
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Order the tests for pytest-xdist, which hands them out in collection order
+    (`--no-loadscope-reorder` in addopts): the modules of FIRST, then every other module with
+    a slow test, then the rest, so the fast tests fill the end of every worker evenly. A
+    module's tests stay together and in order (its module fixtures are made once)."""
+    first: dict[str, int] = {}
+    slow: set[str] = set()
+    for item in items:
+        module = item.nodeid.split("::", 1)[0]
+        first.setdefault(module, len(first))
+        if item.get_closest_marker("slow") is not None:
+            slow.add(module)
+
+    def rank(module: str) -> tuple[int, int]:
+        if module in FIRST:
+            return (0, FIRST.index(module))
+        return (1 if module in slow else 2, first[module])
+
+    items.sort(key=lambda item: rank(item.nodeid.split("::", 1)[0]))
