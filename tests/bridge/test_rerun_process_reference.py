@@ -87,7 +87,7 @@ def at_run_priority(sink: RerunProcessSink) -> RerunProcessSink:
     assert wait_until(lowered)
     try:
         Path(f"/proc/{pid}/autogroup").write_text("0")
-        os.setpriority(os.PRIO_PROCESS, pid, 0)
+        os.setpriority(os.PRIO_PROCESS, pid, os.getpriority(os.PRIO_PROCESS, 0))
     except OSError:
         pass
     return sink
