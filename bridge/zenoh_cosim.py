@@ -26,6 +26,7 @@ import time
 from collections.abc import Callable, Sequence
 from typing import Any, Literal
 
+import jsonschema_rs
 import zenoh
 from jsonschema import Draft202012Validator
 from jsonschema.exceptions import best_match
@@ -267,12 +268,19 @@ class RemoteAgent:
         )
         Draft202012Validator.check_schema(spec.action_schema)
         self._validator = Draft202012Validator(spec.action_schema)
+        # the per-step check: jsonschema takes ~0.3-0.8 ms for the swarm's 8 wheel pairs, more
+        # than the rest of the lock-step round trip; the compiled one ~10 us. jsonschema stays
+        # the judge of a rejected action (its verdict and its message, as before)
+        self._fast = jsonschema_rs.validator_for(spec.action_schema)
 
     def wait_for_agent(self) -> bool:
         return self.lockstep.wait_for_agents(self.wait_s)
 
     def __call__(self, step: int, t: float, obs: dict[str, Any]) -> Any:
         action = self.lockstep(step, t, obs)[self.agent]
+        with contextlib.suppress(Exception):  # what it cannot take (a huge int), jsonschema does
+            if self._fast.is_valid(action):
+                return action
         error = best_match(self._validator.iter_errors(action))
         if error is not None:
             where = "/".join(str(p) for p in error.absolute_path) or "<action>"

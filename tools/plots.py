@@ -159,6 +159,29 @@ def convergence(path: Path, *args: Any, **kwargs: Any) -> None:
         plt.close(fig)
 
 
+def early_pictures(
+    run_dir: Path, objectives: Sequence[Objective], history: list[dict[str, Any]]
+) -> list[Callable[[], None]]:
+    """The pictures drawn from the GA alone (convergence): `tools.pictures` draws them while
+    the run refines and simulates."""
+    return [lambda: convergence(run_dir / "convergence.png", objectives, history)]
+
+
+def late_pictures(
+    run_dir: Path, kind: Kind, solutions: list[dict[str, Any]], history: list[dict[str, Any]]
+) -> list[Callable[[], None]]:
+    """The pictures that need the simulated solutions: the front (two or more objectives)
+    and the kind's own (`Kind.figures`)."""
+    problem = kind.problem
+    jobs: list[Callable[[], None]] = []
+    if problem is not None and len(problem.objectives) >= 2:
+        jobs.append(
+            lambda: pareto(run_dir / "pareto.png", problem.objectives, solutions, kind.pareto_axes)
+        )
+    jobs.append(lambda: kind.figures(run_dir, solutions, history))
+    return jobs
+
+
 def write_all(
     run_dir: Path,
     kind: Kind,
@@ -171,14 +194,8 @@ def write_all(
     problem = kind.problem
     jobs: list[Callable[[], None]] = []
     if problem is not None:
-        if len(problem.objectives) >= 2:
-            jobs.append(
-                lambda: pareto(
-                    run_dir / "pareto.png", problem.objectives, solutions, kind.pareto_axes
-                )
-            )
-        jobs.append(lambda: convergence(run_dir / "convergence.png", problem.objectives, history))
-    jobs.append(lambda: kind.figures(run_dir, solutions, history))
+        jobs += early_pictures(run_dir, problem.objectives, history)
+    jobs += late_pictures(run_dir, kind, solutions, history)
     report = progress or (lambda stage, done, total: None)
     report("plots", 0, len(jobs))
     for n, job in enumerate(jobs):

@@ -36,6 +36,7 @@ from sim.core.problem import Problem
 from sim.core.progress import reporting
 from sim.core.scenario import Override, dump_scenario, load_scenario, parse_scenario
 from sim.core.verdict import verdict_of
+from tools.pictures import PicturesBeside
 from tools.yardstick import ExactBeside
 
 Progress = Callable[[str, int, int], None]
@@ -127,6 +128,8 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     problem = kind.problem
     wanted = _exact_wanted(config, problem) if problem is not None else None
     beside = ExactBeside(config) if wanted == "yardstick" else None
+    # the pictures' child too: it imports matplotlib while the GA runs
+    pictures = PicturesBeside(config.kind, work_dir) if options.plots else None
 
     meta = {"scenario": config.name, "kind": config.kind, "seed": str(config.seed)}
     meta |= {"version": cosim_version(), "run_id": run_id}
@@ -145,6 +148,8 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
         FanOut(sinks).close()
         if beside is not None:
             beside.close()
+        if pictures is not None:
+            pictures.close()
         raise
     out = FanOut(sinks)
     result: dict[str, Any] = {
@@ -156,7 +161,7 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
     }
     try:
         out.announce(meta, attachments)  # live streams carry the scenario too (bags keep it)
-        data, history = _execute(config, kind, out, options, wanted, beside)
+        data, history = _execute(config, kind, out, options, wanted, beside, pictures)
         result["verdict"] = verdict_of(data["solutions"])
         if problem is not None:  # what the numbers in `objectives` are, in SI units
             result["objectives"] = [
@@ -165,11 +170,18 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
             ]
         result |= data
         out.end()  # every frame is written: the Rerun process finishes beside the pictures
-        if options.plots:
-            from tools import plots
-
+        if pictures is not None:
             t = time.perf_counter()
-            plots.write_all(work_dir, kind, data["solutions"], history, _progress(options))
+            if not pictures.late(kind, data["solutions"], history, _progress(options)):
+                from tools import plots  # a kind that does not pickle: drawn here
+
+                jobs = plots.late_pictures(work_dir, kind, data["solutions"], history)
+                for n, job in enumerate(jobs):
+                    _progress(options)("plots", n, len(jobs))
+                    interrupt.check("pictures")
+                    job()
+                pictures.wait()
+                _progress(options)("plots", len(jobs), len(jobs))
             data["timing"]["plots_s"] = time.perf_counter() - t
         _progress(options)("record", 0, 1)
         out.close()  # in the try: a Ctrl-C while the recordings close still counts
@@ -197,6 +209,8 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
                     raise  # an interrupted run's recordings closed as well as they could
             if beside is not None:
                 beside.close()
+            if pictures is not None:
+                pictures.close()
         finally:
             _write_json(work_dir / "result.json", result)
             if result["status"] == "ok":
@@ -505,6 +519,7 @@ def _execute(
     options: RunOptions,
     wanted: str | None,
     beside: ExactBeside | None,
+    pictures: PicturesBeside | None = None,
 ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """Everything that writes frames: the optimisation, the yardstick, the simulations.
     Gives result.json's entries and the per-generation history (for the pictures)."""
@@ -557,6 +572,8 @@ def _execute(
             data = {"stage": "exact", "solutions": yardstick}
             out.write(Frame("/optim/solutions", "cosim.Solutions", config.ga.generations, data))
     singles = _single_objective(config, problem, out, progress, timing)
+    if pictures is not None and problem is not None:
+        pictures.early(problem.objectives, history)  # drawn while the solutions are simulated
 
     # simulate the chosen solutions in Exudyn: the refined ones, else a spread of the front
     t = time.perf_counter()

@@ -6,12 +6,20 @@ swarm_capture.yaml (8 robots, 30 s of simulated time at 20 Hz control, the run c
 the capture) simulated once with the built-in planner and once with `tools.agent`'s
 planner answering over an in-process router on loopback (the agent in a second session, as an
 external process would be). Reports control steps per second of wall time for both, the
-per-step lock-step overhead, and whether both runs gave the same records.
+per-step lock-step overhead, and whether both runs gave the same records. The overhead two
+ways: the missions' wall-time difference per step (noisy under load: it carries the whole
+integration's variance), and measured at the step itself (`*_direct`): the wall time the
+simulation spends in the lock-step call less the time the agent spends in its policy. Each
+mission runs
+`REPEAT` times, interleaved (machine load drifts alike over all), medians reported; also the
+lock-step with the action checked by jsonschema alone, as before issue 25 (`*_jsonschema`).
 """
 
 from __future__ import annotations
 
 import json
+import os
+import statistics
 import time
 from pathlib import Path
 
@@ -28,6 +36,31 @@ from sim.kinds.swarm.mission import Mission
 ROOT = Path(__file__).resolve().parents[2]
 SCENARIO = ROOT / "scenarios" / "swarm_capture.yaml"
 EIGHT = ["robots.min=8", "robots.max=8", "sim.duration=30", "sim.stop_when_done=false"]
+REPEAT = 3
+
+
+class _SlowCheck:
+    """The action check as before issue 25: jsonschema on every step (no compiled fast path)."""
+
+    def is_valid(self, action) -> bool:
+        raise NotImplementedError  # RemoteAgent falls back to jsonschema
+
+
+class _Timed:
+    """Adds up the wall seconds spent in the wrapped callable."""
+
+    def __init__(self, fn) -> None:
+        self.fn, self.seconds = fn, 0.0
+
+    def __call__(self, *args):
+        t = time.perf_counter()
+        try:
+            return self.fn(*args)
+        finally:
+            self.seconds += time.perf_counter() - t
+
+    def __getattr__(self, name):
+        return getattr(self.fn, name)
 
 
 def _mission(config, places, controller=None):
@@ -43,22 +76,44 @@ def main() -> None:
     ga = run_ga(kind.problem, population=60, generations=60, seed=config.seed)
     places = places_from_solution(kind.problem.decode(ga.X[0]))
 
-    local, local_s = _mission(config, places)
     router = open_router()
     sim, other = open_client(router.endpoint), open_client(router.endpoint)
     remote_cfg = load_scenario(SCENARIO, [*EIGHT, "controller.kind=zenoh"])
-    agent = AgentClient(other.session, "bench-lockstep", "swarm", make_policy=kind.agent_policy)
+    policies: list[_Timed] = []
+
+    def make_policy():
+        policies.append(_Timed(kind.agent_policy()))
+        return policies[-1]
+
+    agent = AgentClient(other.session, "bench-lockstep", "swarm", make_policy=make_policy)
     ctl = lockstep_for(remote_cfg, sim.session, "bench-lockstep")
     assert ctl is not None and ctl.wait_for_agent()
+    fast = ctl._fast
     time.sleep(0.2)
+    times: dict[str, list[float]] = {"local": [], "remote": [], "slow": []}
+    direct: dict[str, list[float]] = {"remote": [], "slow": []}
+    same = True
     try:
-        remote, remote_s = _mission(remote_cfg, places, RemoteWheels(ctl))
+        for _ in range(REPEAT):  # interleaved: load drifts hit all three alike
+            local, s = _mission(config, places)
+            times["local"].append(s)
+            runs = {}
+            for key, check in (("remote", fast), ("slow", _SlowCheck())):
+                ctl._fast = check
+                timed, first = _Timed(ctl), len(policies)
+                runs[key], s = _mission(remote_cfg, places, RemoteWheels(timed))
+                times[key].append(s)
+                in_policy = sum(p.seconds for p in policies[first:])
+                direct[key].append((timed.seconds - in_policy) / len(runs[key].records))
+            remote, slow = runs["remote"], runs["slow"]
+            same = same and local.records == remote.records == slow.records
     finally:
         ctl.close()
         agent.close()
         sim.close()
         other.close()
         router.close()
+    local_s, remote_s, slow_s = (statistics.median(times[k]) for k in ("local", "remote", "slow"))
     steps = len(local.records)
     print(
         json.dumps(
@@ -71,7 +126,19 @@ def main() -> None:
                 "lockstep_steps_per_s": round(len(remote.records) / remote_s),
                 "lockstep_overhead_ms_per_step": round(1e3 * (remote_s - local_s) / steps, 3),
                 "lockstep_real_time_factor": round(remote.duration / remote_s, 1),
-                "same_records": local.records == remote.records,
+                "target_lockstep_overhead_ms_per_step": 0.5,
+                "lockstep_overhead_ms_per_step_jsonschema": round(
+                    1e3 * (slow_s - local_s) / steps, 3
+                ),
+                "lockstep_overhead_ms_per_step_direct": round(
+                    1e3 * statistics.median(direct["remote"]), 3
+                ),
+                "lockstep_overhead_ms_per_step_direct_jsonschema": round(
+                    1e3 * statistics.median(direct["slow"]), 3
+                ),
+                "samples_s": {k: [round(v, 3) for v in vs] for k, vs in times.items()},
+                "load_avg_1min": round(os.getloadavg()[0], 2),
+                "same_records": same,
             }
         )
     )
