@@ -10,6 +10,7 @@ Ctrl-C at the terminal reaches only the run, which closes this sink like any oth
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pickle
 import queue
@@ -27,6 +28,26 @@ from sim.core.frames import Frame
 BATCH = 64  # frames per pickle: one write per batch, not per frame
 HURRY = "hurry"  # in place of a batch: finish the file soon, drop what is not encoded by then
 HURRY_S = 2.0  # s the child goes on encoding after HURRY before it closes the file
+PIPE_BYTES = 16 << 20  # the pipe to the child: a run's frames, so a starved child never blocks it
+
+
+def _widen(pipe: BinaryIO) -> int:
+    """Make the pipe hold up to PIPE_BYTES (the default 64 kB filled while the child, at low
+    priority on a loaded machine, got no CPU: the swarm's run then waited 11 s of its 54 s
+    simulate stage in the pipe write); without the privilege to exceed the system's
+    pipe-max-size, that size. Returns the size set (0: left as it was, e.g. not Linux)."""
+    import fcntl
+
+    size_op = getattr(fcntl, "F_SETPIPE_SZ", None)
+    if size_op is None:
+        return 0
+    sizes = [PIPE_BYTES]
+    with contextlib.suppress(OSError, ValueError):
+        sizes.append(int(Path("/proc/sys/fs/pipe-max-size").read_text()))
+    for size in sizes:
+        with contextlib.suppress(OSError):
+            return fcntl.fcntl(pipe.fileno(), size_op, size)
+    return 0
 
 
 class RerunProcessSink(ClosesOnExit):
@@ -36,6 +57,8 @@ class RerunProcessSink(ClosesOnExit):
     def __init__(self, path: str | Path, *, recording_id: str) -> None:
         self.path = Path(path)
         self._proc, self._log = start("bridge.rerun_process", str(self.path), recording_id)
+        assert self._proc.stdin is not None
+        _widen(self._proc.stdin)
         self._batch: list[Frame] = []
         self._broken = False
         self._closed = False
