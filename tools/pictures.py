@@ -16,11 +16,14 @@ from __future__ import annotations
 
 import contextlib
 import pickle
+import queue
+import struct
 import sys
+import threading
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 from bridge.background import last_words, lower_priority, restore_priority, start
 from sim.core import interrupt
@@ -28,6 +31,7 @@ from sim.core.kind import Kind
 from sim.core.problem import Objective
 
 Progress = Callable[[str, int, int], None]
+_LENGTH = struct.Struct("<Q")
 
 
 class PicturesBeside:
@@ -36,15 +40,28 @@ class PicturesBeside:
     def __init__(self, kind: str, run_dir: Path) -> None:
         self._proc, self._err = start("tools.pictures", kind, str(run_dir))
         self._broken = False
+        # writes go through a thread: the child reads only once matplotlib is imported (at
+        # low priority, seconds on a loaded machine), and a message larger than the pipe
+        # must not hold the run up until then
+        self._queue: queue.SimpleQueue[bytes | None] = queue.SimpleQueue()
+        self._writer = threading.Thread(target=self._write_all, daemon=True)
+        self._writer.start()
+
+    def _write_all(self) -> None:
+        stdin = self._proc.stdin
+        assert stdin is not None
+        while (data := self._queue.get()) is not None:
+            try:
+                stdin.write(data)
+                stdin.flush()
+            except (BrokenPipeError, OSError, ValueError):
+                self._broken = True  # the child is gone (or was stopped): wait() says why
+                break
+        with contextlib.suppress(BrokenPipeError, OSError):
+            stdin.close()
 
     def _send(self, message: tuple[Any, ...] | bytes) -> None:
-        data = message if isinstance(message, bytes) else pickle.dumps(message, protocol=5)
-        assert self._proc.stdin is not None
-        try:
-            self._proc.stdin.write(data)
-            self._proc.stdin.flush()
-        except (BrokenPipeError, OSError):
-            self._broken = True  # the child is gone: late() says why
+        self._queue.put(message if isinstance(message, bytes) else packed(message))
 
     def early(self, objectives: Sequence[Objective], history: list[dict[str, Any]]) -> None:
         """The GA has ended: the convergence picture can be drawn."""
@@ -60,7 +77,7 @@ class PicturesBeside:
         """Hand over the rest and wait until every picture is written; False (nothing sent)
         when the kind does not pickle: the caller draws the late pictures itself."""
         try:
-            data = pickle.dumps(("late", kind, solutions, history), protocol=5)
+            data = packed(("late", kind, solutions, history))
         except Exception:  # the kind holds something unpicklable (a solver, a handle)
             return False
         progress("plots", 0, 1)
@@ -71,13 +88,8 @@ class PicturesBeside:
 
     def wait(self) -> None:
         """Until the child has ended (its input closed); Ctrl-C is taken while waiting."""
-        assert self._proc.stdin is not None
-        if not self._proc.stdin.closed:
-            try:
-                self._proc.stdin.close()
-            except (BrokenPipeError, OSError):
-                self._broken = True
-        while self._proc.poll() is None:
+        self._queue.put(None)  # the writer closes the child's input after the last message
+        while self._writer.is_alive() or self._proc.poll() is None:
             interrupt.check("pictures")
             time.sleep(0.01)
         code = self._proc.returncode
@@ -89,9 +101,8 @@ class PicturesBeside:
         if self._proc.poll() is None:
             self._proc.kill()
             self._proc.wait()
-        if self._proc.stdin is not None and not self._proc.stdin.closed:
-            with contextlib.suppress(BrokenPipeError, OSError):
-                self._proc.stdin.close()
+        self._queue.put(None)
+        self._writer.join(5)  # the pipe is broken now: the writer ends at once
         self._err.close()
 
 
@@ -110,26 +121,47 @@ def _warm() -> None:
     plt.close(fig)
 
 
-def serve(source: Any, kind_name: str, run_dir: Path) -> None:
+def packed(message: tuple[Any, ...]) -> bytes:
+    """A message as the child reads it: its length (8 bytes, little-endian), then its pickle."""
+    data = pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL)
+    return _LENGTH.pack(len(data)) + data
+
+
+def _read_all(source: BinaryIO, messages: queue.SimpleQueue) -> None:
+    """Raw messages as they come, then None. The first one means the GA has ended (the other
+    core is free) or the run waits for the pictures: from then on the child has the run's
+    share of the CPUs, even while it still imports (lowered, a loaded machine left it none)."""
+    restored = False
+    try:
+        while len(head := source.read(_LENGTH.size)) == _LENGTH.size:
+            (size,) = _LENGTH.unpack(head)
+            data = source.read(size)
+            if len(data) < size:
+                break  # cut short: the run died
+            restored = restored or restore_priority() or True
+            messages.put(data)
+    finally:
+        messages.put(None)
+
+
+def serve(source: BinaryIO, kind_name: str, run_dir: Path) -> None:
     """Draw what the messages on `source` ask for, until it ends."""
+    import numpy  # noqa: F401 (before the reader thread: two threads importing numpy fail)
+
+    messages: queue.SimpleQueue = queue.SimpleQueue()
+    threading.Thread(target=_read_all, args=(source, messages), daemon=True).start()
     from sim.core import registry
 
     registry.kind_class(kind_name)  # its package imported now, not when the kind arrives
     _warm()
     from tools import plots
 
-    while True:
-        try:
-            message = pickle.load(source)
-        except EOFError:
-            return
-        # the GA has ended (the other core is free) or the run waits for these: from now on
-        # the run's share of the CPUs (lowered, a loaded machine left this child none)
-        restore_priority()
-        if message[0] == "early":
-            jobs = plots.early_pictures(run_dir, *message[1:])
+    while (data := messages.get()) is not None:
+        what, *args = pickle.loads(data)
+        if what == "early":
+            jobs = plots.early_pictures(run_dir, *args)
         else:
-            jobs = plots.late_pictures(run_dir, *message[1:])
+            jobs = plots.late_pictures(run_dir, *args)
         for job in jobs:
             job()
 

@@ -5,7 +5,6 @@ child named in the run's error."""
 from __future__ import annotations
 
 import io
-import pickle
 from pathlib import Path
 
 import pytest
@@ -30,7 +29,7 @@ def test_serve_draws_the_early_picture_then_the_late_ones(tmp_path: Path) -> Non
         {"generation": g, "best": {"moment_sum": 1.0 / g, "angle_sum": 2.0 / g}, "hypervolume": g}
         for g in range(1, 6)
     ]
-    early = io.BytesIO(pickle.dumps(("early", list(kind.problem.objectives), history)))
+    early = io.BytesIO(pictures.packed(("early", list(kind.problem.objectives), history)))
     pictures.serve(early, "grasp", tmp_path)
     assert [p.name for p in tmp_path.iterdir()] == ["convergence.png"]
     sol = {
@@ -45,7 +44,7 @@ def test_serve_draws_the_early_picture_then_the_late_ones(tmp_path: Path) -> Non
         ],
         "verification": {"passed": True, "max_displacement": 0.0, "max_rotation": 0.0},
     }
-    late = io.BytesIO(pickle.dumps(("late", kind, [sol], history)))
+    late = io.BytesIO(pictures.packed(("late", kind, [sol], history)))
     pictures.serve(late, "grasp", tmp_path)
     names = sorted(p.name for p in tmp_path.iterdir())
     assert names == ["convergence.png", "grasps.png", "pareto.png"]
