@@ -54,7 +54,8 @@ class ZenohSink(ClosesOnExit):
         self.run_id = zenoh_wire.check_run_id(run_id)
         self._owns_session = owns_session
         self._warn = warn
-        self._publishers: dict[str, tuple[zenoh.Publisher, str]] = {}
+        # per topic: its publisher, its schema and the attachment's schema part (encoded once)
+        self._publishers: dict[str, tuple[zenoh.Publisher, str, bytes]] = {}
         self._token = (
             session.liveliness().declare_token(zenoh_wire.live_key(run_id)) if liveliness else None
         )
@@ -65,30 +66,34 @@ class ZenohSink(ClosesOnExit):
         self.errors = 0
         self.last_error: str | None = None
 
-    def _publisher(self, frame: Frame) -> zenoh.Publisher:
+    def _publisher(self, frame: Frame) -> tuple[zenoh.Publisher, str, bytes]:
         found = self._publishers.get(frame.topic)
         if found is not None:
-            publisher, schema = found
-            if schema != frame.schema:
+            if found[1] != frame.schema:
                 raise ValueError(
-                    f"topic {frame.topic} carries {schema}, got a frame of {frame.schema}"
+                    f"topic {frame.topic} carries {found[1]}, got a frame of {frame.schema}"
                 )
-            return publisher
+            return found
         publisher = self.session.declare_publisher(
             zenoh_wire.key_for(self.run_id, frame.topic),
             encoding=zenoh_wire.encoding_for(frame.schema),
             congestion_control=zenoh.CongestionControl.BLOCK,
             reliability=zenoh.Reliability.RELIABLE,
         )
-        self._publishers[frame.topic] = (publisher, frame.schema)
-        return publisher
+        found = (publisher, frame.schema, zenoh_wire.attachment_schema(frame.schema))
+        self._publishers[frame.topic] = found
+        return found
 
     def write(self, frame: Frame) -> None:
         if self._closed:
             raise ValueError(f"ZenohSink for run {self.run_id} is closed")
         payload = codec.encode(frame)  # a bad frame raises, like every other sink
+        found = self._publishers.get(frame.topic)
+        if found is None or found[1] != frame.schema:
+            found = self._publisher(frame)
+        publisher, _, schema = found
         try:
-            self._publisher(frame).put(payload, attachment=zenoh_wire.attachment_for(frame))
+            publisher.put(payload, attachment=zenoh_wire.attachment_with(frame, schema))
         except Exception as exc:  # any Zenoh failure: counted, the run goes on
             self.errors += 1
             self.last_error = zenoh_reason(exc)
@@ -139,7 +144,7 @@ class ZenohSink(ClosesOnExit):
             if self._facts_queryable is not None:
                 with contextlib.suppress(zenoh.ZError):
                     self._facts_queryable.undeclare()
-            for publisher, _ in self._publishers.values():
+            for publisher, _, _ in self._publishers.values():
                 with contextlib.suppress(zenoh.ZError):  # the session may already be closed
                     publisher.undeclare()
             if self._token is not None:

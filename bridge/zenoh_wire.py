@@ -128,7 +128,17 @@ def fact_encoding(name: str) -> zenoh.Encoding:
 
 
 def attachment_for(frame: Frame) -> bytes:
-    return _LOG_TIME.pack(frame.log_time_ns) + frame.schema.encode("utf-8")
+    return attachment_with(frame, attachment_schema(frame.schema))
+
+
+def attachment_schema(schema: str) -> bytes:
+    """The attachment's schema part, which a sink encodes once per topic."""
+    return schema.encode("utf-8")
+
+
+def attachment_with(frame: Frame, schema: bytes) -> bytes:
+    """`attachment_for(frame)` with its schema part already encoded."""
+    return _LOG_TIME.pack(frame.log_time_ns) + schema
 
 
 def parse_attachment(data: bytes) -> tuple[int, str]:

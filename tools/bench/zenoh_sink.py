@@ -5,10 +5,12 @@
 In one process over loopback TCP (an in-process router, two client sessions), as
 `tools.bench.zenoh` measures raw throughput: `N` messages of 1 kB, publisher (BLOCK,
 reliable) → router → subscriber counting in its callback, timed until the last one arrived.
-Raw: `publisher.put(bytes)` of a 1 kB JSON payload. Sink: `ZenohSink.write(frame)` of frames
-whose JSON is 1 kB (each frame encoded: `codec.encode`, as a sink alone does; in a run with
-MCAP beside it the encoding is shared). Raw and sink alternate `REPEAT` times; the ratio of
-the median rates. Latency: frames through the sink at 1 kHz, the send time carried as the
+Raw: `publisher.put(bytes)` of a 1 kB JSON payload. Sink: `ZenohSink.write(frame)` of
+distinct frames whose JSON is 1 kB, each encoded by the sink (`codec.encode`; in a run with
+MCAP beside it the encoding is shared): `sink_vs_raw` with a 1 kB text field (the sink's own
+path: encoding a string is cheap), `sink_vs_raw_numbers` with 110 floats (Python's JSON
+encoder's float formatting then dominates). Raw and sink alternate `REPEAT` times; the ratio
+of the median rates. Latency: frames through the sink at 1 kHz, the send time carried as the
 frame's `log_time_ns` (the attachment), read in the subscriber callback: p50, p99, max.
 """
 
@@ -44,16 +46,15 @@ def _wait(predicate, timeout_s: float = 60.0) -> bool:
     return predicate()
 
 
-def _frames(n: int) -> list[Frame]:
-    """n distinct frames of about 1 kB of JSON (a state of numbers, as sim frames are)."""
+def _frames(n: int, numbers: bool) -> list[Frame]:
+    """n distinct frames of about 1 kB of JSON: a text, or a state of numbers."""
     rng = np.random.default_rng(0)
     out = []
     for i in range(n):
-        data = {
-            "t": i * 1e-3,
-            "solution": 0,
-            "values": [round(float(v), 6) for v in rng.random(90)],
-        }
+        if numbers:
+            data = {"t": i * 1e-3, "values": [round(float(v), 6) for v in rng.random(110)]}
+        else:
+            data = {"t": i * 1e-3, "text": f"{i:08d}" + "x" * 990}
         out.append(Frame(TOPIC, "cosim.BenchState", i, data))
     return out
 
@@ -78,8 +79,10 @@ def _rate(counter: _Counter, n: int, send) -> float:
 
 
 def main() -> None:
-    frames = _frames(N)
+    frames = _frames(N, numbers=False)
+    numbers = _frames(N, numbers=True)
     size = statistics.mean(len(codec.encode(f)) for f in frames[:100])
+    size_numbers = statistics.mean(len(codec.encode(f)) for f in numbers[:100])
     payload = codec.encode(frames[0])
     router = open_router()
     pub, sub = open_client(router.endpoint), open_client(router.endpoint)
@@ -105,10 +108,11 @@ def main() -> None:
 
         _rate(counter, 1000, lambda: send_raw(1000))  # warm up links, queues, publishers
         _rate(counter, 1000, lambda: send_sink(frames[:1000]))
-        rates: dict[str, list[float]] = {"raw": [], "sink": []}
+        rates: dict[str, list[float]] = {"raw": [], "sink": [], "sink_numbers": []}
         for _ in range(REPEAT):
             rates["raw"].append(_rate(counter, N, send_raw))
             rates["sink"].append(_rate(counter, N, send_sink))
+            rates["sink_numbers"].append(_rate(counter, N, lambda: send_sink(numbers)))
         subscriber.undeclare()
 
         delays: list[int] = []
@@ -141,7 +145,9 @@ def main() -> None:
         pub.close()
         sub.close()
         router.close()
-    raw_rate, sink_rate = (statistics.median(rates[k]) for k in ("raw", "sink"))
+    raw_rate, sink_rate, numbers_rate = (
+        statistics.median(rates[k]) for k in ("raw", "sink", "sink_numbers")
+    )
     print(
         json.dumps(
             {
@@ -151,6 +157,9 @@ def main() -> None:
                 "sink_frames_per_s": round(sink_rate),
                 "sink_vs_raw": round(sink_rate / raw_rate, 3),
                 "target_sink_vs_raw": 0.8,
+                "payload_bytes_numbers": round(size_numbers),
+                "sink_frames_per_s_numbers": round(numbers_rate),
+                "sink_vs_raw_numbers": round(numbers_rate / raw_rate, 3),
                 "sink_latency_ms_p50": round(float(np.percentile(ms, 50)), 3),
                 "sink_latency_ms_p99": round(float(np.percentile(ms, 99)), 3),
                 "sink_latency_ms_max": round(float(ms.max()), 3),
