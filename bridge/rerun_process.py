@@ -11,9 +11,11 @@ Ctrl-C at the terminal reaches only the run, which closes this sink like any oth
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
 import pickle
 import queue
+import select
 import sys
 import threading
 import time
@@ -36,8 +38,6 @@ def _widen(pipe: BinaryIO) -> int:
     priority on a loaded machine, got no CPU: the swarm's run then waited 11 s of its 54 s
     simulate stage in the pipe write); without the privilege to exceed the system's
     pipe-max-size, that size. Returns the size set (0: left as it was, e.g. not Linux)."""
-    import fcntl
-
     size_op = getattr(fcntl, "F_SETPIPE_SZ", None)
     if size_op is None:
         return 0
@@ -59,9 +59,16 @@ class RerunProcessSink(ClosesOnExit):
         self._proc, self._log = start("bridge.rerun_process", str(self.path), recording_id)
         assert self._proc.stdin is not None
         _widen(self._proc.stdin)
+        self._fd = self._proc.stdin.fileno()
+        os.set_blocking(self._fd, False)
         self._batch: list[Frame] = []
         self._broken = False
         self._closed = False
+        # what the pipe cannot take now goes to a thread that writes it as the child reads:
+        # the child runs at low priority and, on a loaded machine, may not read for seconds
+        self._backlog: queue.SimpleQueue[bytes | None] | None = None
+        self._writer: threading.Thread | None = None
+        self._ended = False  # the backlog's end (None) is queued
 
     def write(self, frame: Frame) -> None:
         self._batch.append(frame)
@@ -72,16 +79,57 @@ class RerunProcessSink(ClosesOnExit):
         batch, self._batch = self._batch, []
         if self._broken or not batch:
             return
+        self._put(pickle.dumps(batch, protocol=pickle.HIGHEST_PROTOCOL))
+
+    def _put(self, data: bytes) -> None:
+        """Into the pipe at once as far as it takes it (and nothing waits before it), the
+        rest behind the backlog, in order either way."""
+        if self._backlog is None:
+            try:
+                n = os.write(self._fd, data)  # the pipe is non-blocking: never waits
+            except BlockingIOError:
+                n = 0
+            except OSError:  # BrokenPipeError: the child is gone, close() says why
+                self._broken = True
+                return
+            if n == len(data):
+                return
+            self._backlog = backlog = queue.SimpleQueue()
+            rest = memoryview(data)[n:]  # begun: written whole even if hurried
+            args = (rest, backlog)
+            self._writer = threading.Thread(target=self._write_backlog, args=args, daemon=True)
+            self._writer.start()
+            return
+        self._backlog.put(data)
+
+    def _write_backlog(self, first: memoryview, backlog: queue.SimpleQueue) -> None:
+        """The backlog into the pipe as the child reads it, then the pipe closed."""
         assert self._proc.stdin is not None
-        try:
-            pickle.dump(batch, self._proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-        except (BrokenPipeError, OSError):
-            self._broken = True  # the child is gone: close() says why
+        data: bytes | memoryview | None = first
+        while data is not None:
+            view = memoryview(data)
+            while len(view) and not self._broken:
+                select.select([], [self._fd], [], 1.0)
+                try:
+                    view = view[os.write(self._fd, view) :]
+                except BlockingIOError:
+                    continue
+                except OSError:
+                    self._broken = True
+            data = backlog.get()
+        with contextlib.suppress(BrokenPipeError, OSError):
+            self._proc.stdin.close()
 
     def end(self) -> None:
         """No more frames: the child finishes the .rrd while the run goes on (`close()`
-        waits for it)."""
+        waits for it). With a backlog, its thread closes the pipe after the last of it."""
         if self._proc.stdin is None or self._proc.stdin.closed:
+            return
+        if self._backlog is not None:
+            if not self._ended:
+                self._send()
+                self._backlog.put(None)
+            self._ended = True
             return
         self._send()
         try:
@@ -97,11 +145,13 @@ class RerunProcessSink(ClosesOnExit):
         if self._proc.stdin is None or self._proc.stdin.closed:
             return
         self._batch = []
+        if self._backlog is not None:  # what the child has not begun to get is dropped too
+            with contextlib.suppress(queue.Empty):
+                while True:
+                    self._backlog.get_nowait()
+            self._ended = False  # the end of input was dropped with it: sent again below
         if not self._broken:
-            try:
-                pickle.dump(HURRY, self._proc.stdin, protocol=pickle.HIGHEST_PROTOCOL)
-            except (BrokenPipeError, OSError):
-                self._broken = True
+            self._put(pickle.dumps(HURRY, protocol=pickle.HIGHEST_PROTOCOL))
         self.end()
 
     def close(self) -> None:
@@ -111,6 +161,8 @@ class RerunProcessSink(ClosesOnExit):
         try:
             self.end()
             try:
+                if self._writer is not None:
+                    self._writer.join()  # the backlog into the pipe, then the pipe closed
                 code = self._proc.wait()
             except KeyboardInterrupt:  # Ctrl-C while waiting: stop now, leave nothing behind
                 self._proc.kill()
