@@ -17,13 +17,16 @@ lock-step with the action checked by jsonschema alone, as before issue 25 (`*_js
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import statistics
 import time
+import timeit
 from pathlib import Path
 
 import numpy as np
+from jsonschema.exceptions import best_match
 
 from bridge.zenoh_cosim import AgentClient, lockstep_for
 from bridge.zenoh_session import open_client, open_router
@@ -61,6 +64,23 @@ class _Timed:
 
     def __getattr__(self, name):
         return getattr(self.fn, name)
+
+
+def _us(fn, n: int = 500) -> float:
+    return 1e6 * timeit.timeit(fn, number=n) / n
+
+
+def _first_obs(config, places) -> dict:
+    """The observation of a mission's first control step (what the agent answers)."""
+    seen: list[dict] = []
+
+    def grab(step, t, obs):
+        seen.append(obs)
+        raise StopIteration
+
+    with contextlib.suppress(StopIteration):
+        _mission(config, places, RemoteWheels(grab))
+    return seen[0]
 
 
 def _mission(config, places, controller=None):
@@ -114,6 +134,12 @@ def main() -> None:
         other.close()
         router.close()
     local_s, remote_s, slow_s = (statistics.median(times[k]) for k in ("local", "remote", "slow"))
+    # the per-step action check alone, on the agent's first answer (CPU-bound: load-proof)
+    action = kind.agent_policy()(0, 0.0, _first_obs(remote_cfg, places))
+    check_us = {
+        "compiled": _us(lambda: fast.is_valid(action)),
+        "jsonschema": _us(lambda: best_match(ctl._validator.iter_errors(action))),
+    }
     steps = len(local.records)
     print(
         json.dumps(
@@ -136,6 +162,8 @@ def main() -> None:
                 "lockstep_overhead_ms_per_step_direct_jsonschema": round(
                     1e3 * statistics.median(direct["slow"]), 3
                 ),
+                "action_check_us_compiled": round(check_us["compiled"], 1),
+                "action_check_us_jsonschema": round(check_us["jsonschema"], 1),
                 "samples_s": {k: [round(v, 3) for v in vs] for k, vs in times.items()},
                 "load_avg_1min": round(os.getloadavg()[0], 2),
                 "same_records": same,
