@@ -10,7 +10,12 @@ import threading
 from pathlib import Path
 
 from bridge.rerun_process import RerunProcessSink
-from tests.bridge.test_rerun_process_reference import at_run_priority, check_recording, probe_frames
+from tests.bridge.test_rerun_process_reference import (
+    at_run_priority,
+    check_recording,
+    probe_frames,
+    timed_rows,
+)
 from tests.conftest import wait_until
 
 
@@ -37,3 +42,29 @@ def test_writes_to_a_stopped_child_return_and_every_frame_lands(tmp_path: Path) 
     sink.close()
     assert sink._proc.returncode == 0 and not sink._broken
     check_recording(tmp_path / "b.rrd", 30_000, x, z, "backlog")
+
+
+def test_hurry_drops_the_backlog_and_the_child_still_ends(tmp_path: Path) -> None:
+    """Interrupted with a backlog: what the child has not begun to get is dropped, HURRY and
+    the end of input still reach it, and close() returns with a readable file."""
+    frames, _, _ = probe_frames(30_000, seed=22)
+    sink = at_run_priority(RerunProcessSink(tmp_path / "h.rrd", recording_id="hurried"))
+    os.kill(sink._proc.pid, signal.SIGSTOP)
+    try:
+        for frame in frames:
+            sink.write(frame)
+        assert sink._backlog is not None
+        sink.hurry()
+    finally:
+        os.kill(sink._proc.pid, signal.SIGCONT)
+    closed = threading.Event()
+
+    def close() -> None:
+        sink.close()
+        closed.set()
+
+    threading.Thread(target=close, daemon=True).start()
+    assert wait_until(closed.is_set, 120), "the child never saw the end of its input"
+    assert sink._proc.returncode == 0 and not sink._broken
+    rows = timed_rows(tmp_path / "h.rrd")
+    assert 10 <= len(rows["/probe/x"]) <= 30_000
