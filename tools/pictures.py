@@ -2,8 +2,9 @@
 
 Why: matplotlib's import and the drawing took a fifth of the rectangle's run (2-3.5 s of
 its 10-17 s), all after the GA, on the run's one core while the other was idle. The child
-starts with the run and imports matplotlib while the GA runs (at the run's priority, as the
-yardstick: lowered, a loaded machine gave it no CPU until the run waited for it); it draws
+starts with the run at lowered priority (the GA and the yardstick have both cores: at the
+run's priority its import slowed the GA) and imports matplotlib in what time they leave; the
+GA's end restores its priority (a loaded machine gives a lowered child none); it draws
 the convergence picture as soon as the GA has ended (while the run refines and simulates),
 and the front and the kind's own pictures (`Kind.figures`, on an unpickled copy of the kind
 taken after its simulations) once the run sends them. A kind that does not pickle is drawn
@@ -26,7 +27,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any, BinaryIO
 
-from bridge.background import last_words, start
+from bridge.background import last_words, lower_priority, restore_priority, start
 from sim.core import interrupt
 from sim.core.kind import Kind
 from sim.core.problem import Objective
@@ -130,13 +131,17 @@ def packed(message: tuple[Any, ...]) -> bytes:
 
 def _read_all(source: BinaryIO, messages: queue.SimpleQueue) -> None:
     """Raw messages as they come, then None: the run never waits on a full pipe while this
-    process imports matplotlib."""
+    process imports matplotlib. The first one means the GA has ended (the other core is
+    free) or the run waits for the pictures: from then on the child has the run's share of
+    the CPUs, even while it still imports."""
+    restored = False
     try:
         while len(head := source.read(_LENGTH.size)) == _LENGTH.size:
             (size,) = _LENGTH.unpack(head)
             data = source.read(size)
             if len(data) < size:
                 break  # cut short: the run died
+            restored = restored or restore_priority() or True
             messages.put(data)
     finally:
         messages.put(None)
@@ -165,6 +170,7 @@ def serve(source: BinaryIO, kind_name: str, run_dir: Path) -> None:
 
 
 def main(argv: list[str]) -> None:  # pragma: no mutate block (the child's side)
+    lower_priority()  # the GA and the yardstick have both cores; the import waits for one
     serve(sys.stdin.buffer, argv[1], Path(argv[2]))
 
 
