@@ -118,6 +118,14 @@ class FootstepConfig(BaseModel):
         description="m beyond step_length over which the turn limit falls to 0, on a long "
         "step and the one after it (footsteps.turn_limit); none: max_turn at every length",
     )
+    max_travel: float | None = Field(
+        default=None,
+        gt=0,
+        le=2,
+        description="m, most swing-foot travel (the last step's length plus this one's): "
+        "the step after a long one is shortened to keep it where any steppable step does "
+        "(footsteps.travel_ok); none: no limit",
+    )
     lookahead: float = Field(default=0.35, gt=0, le=10, description="m along the path")
     choose: Literal["aim", "path"] = Field(
         default="aim",

@@ -237,10 +237,13 @@ def plan_footsteps(ground: WalkGround, config, path: np.ndarray) -> FootstepPlan
             aim = float(np.clip(want, -fs.max_turn, fs.max_turn))
             turns = list(dict.fromkeys([aim, 0.0, 0.5 * aim, fs.max_turn, -fs.max_turn]))
             candidates = [(float(L), t) for L in lengths for t in turns]
-        # the long-step turn limit first; where no step keeps it, any within max_turn
+        # the long-step turn limit and the swing travel first; then the turn limit alone;
+        # where no step keeps it, any within max_turn
         held = [c for c in candidates if abs(c[1]) <= turn_limit(fs, c[0], last_L) + 1e-12]
+        short = [c for c in held if travel_ok(fs, c[0], last_L)]
+        order = short + [c for c in held if c not in short]
         chosen, why_first = None, ""
-        for L, turn in held + [c for c in candidates if c not in held]:
+        for L, turn in order + [c for c in candidates if c not in held]:
             land = landing_of(stance, side, L, turn, d, 0.0)
             z = float(ground.height(np.array([land[:2]]))[0])
             rise = z - stance[2]
@@ -324,6 +327,15 @@ def turn_limit(fs, L: float, last_L: float) -> float:
         return fs.max_turn
     over = max(L, last_L) - fs.step_length
     return fs.max_turn * float(np.clip(1.0 - over / fs.long_turn, 0.0, 1.0))
+
+
+def travel_ok(fs, L: float, last_L: float) -> bool:
+    """Whether the swing foot of a step of length L after one of `last_L` travels (from one
+    step behind the stance foot to L ahead of it) at most `max_travel` (None: always). Why:
+    on biped_ditch the step after the long step over the crack, 0.17 m after 0.23 m, swung
+    its foot 0.40 m (the gait's dataset walks at most 0.32 m at its nominal length), landed
+    7-8 cm off and the walker fell a step later; a short step there keeps the travel."""
+    return fs.max_travel is None or L + last_L <= fs.max_travel + 1e-9
 
 
 def _nearest_path_first(stance, side, lengths, last_L, nominal, d, path, arc, ground, config):
