@@ -12,7 +12,7 @@ terrain:
       wall:   [0.04, 0.04, 0.04, 0.04, 0.02, 0.02, 0.02, 0.04, 0.04]  # m, banks
 start: [0.5, 1.75]      # m
 goal: [2.5, 1.5]        # m
-footsteps: {step_length: 0.16, max_step: 0.28, max_turn: 0.2, long_turn: 0.1, max_travel: 0.34, goal_tol: 0.2, choose: path}
+footsteps: {step_length: 0.16, max_step: 0.28, max_turn: 0.2, long_turn: 0.1, goal_tol: 0.2, choose: path}
 gait: {model: svr, step_time: 0.75}   # slower than the flat walks: the walked feet land where planned
 refine: {solutions: 1, max_iter: 30}
 verify: {solutions: 1}
