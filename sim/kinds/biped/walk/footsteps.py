@@ -333,8 +333,10 @@ def travel_ok(fs, L: float, last_L: float) -> bool:
     """Whether the swing foot of a step of length L after one of `last_L` travels (from one
     step behind the stance foot to L ahead of it) at most `max_travel` (None: always). Why:
     on biped_ditch the step after the long step over the crack, 0.17 m after 0.23 m, swung
-    its foot 0.40 m (the gait's dataset walks at most 0.32 m at its nominal length), landed
-    7-8 cm off and the walker fell a step later; a short step there keeps the travel."""
+    its foot 0.40 m (the nominal walk swings 0.32 m), landed 7-8 cm off and the walker fell
+    a step later. Measured: at 0.34 m there (0.11 m after 0.23 m) that step still lands
+    10-14 cm short (its swing foot touches down 0.2 s early) and the walk falls as before,
+    so the ditch scenarios leave it off."""
     return fs.max_travel is None or L + last_L <= fs.max_travel + 1e-9
 
 
