@@ -20,8 +20,11 @@ Why these choices:
   connected can answer that client's subscribe with "Unknown channel ID" and never deliver
   (issue 23), channels created before it connects were always complete. A topic nobody
   announced still gets a channel at its first frame; while a client watches, that first
-  message waits up to `grace_s` for it to subscribe (the fallback for plug-ins and for
-  `cosim view --foxglove`, which learns a run's topics as they come).
+  message waits up to `grace_s` for it to subscribe (the fallback for plug-ins).
+- `cosim view --foxglove` serves runs that appear while clients are connected: each run puts
+  its topic list on Zenoh (`cosim/@run/<run_id>/topics.json`) before its first frame, and the
+  viewer `advertise`s them all when it arrives, waiting (up to ADVERTISE_WAIT_S) for a
+  watching client to subscribe before any frame of the run is sent.
 - Live viewing drops nothing on the run's side: a slow client loses its oldest messages in
   the server's per-client backlog, the run is never held up by it.
 """
@@ -46,6 +49,8 @@ DEFAULT_PORT = 8765
 BACKLOG = 16384
 #: s a new topic's first message waits for a watching client to subscribe to it
 GRACE_S = 0.5
+#: s announced topics wait, together, for a watching client to subscribe to them
+ADVERTISE_WAIT_S = 5.0
 #: s without a new subscription after which a client has subscribed to what it wants
 SETTLE_S = 0.3
 #: topics every run writes, whatever its kind (advertised by `cosim view` before any run)
@@ -137,7 +142,7 @@ class FoxgloveLiveSink(ClosesOnExit):
         self._closed = False
         self.frames_written = 0
         for topic, schema in advertise:
-            self._channel(topic, schema)
+            self._create(topic, schema)
 
     @property
     def url(self) -> str:
@@ -156,6 +161,43 @@ class FoxgloveLiveSink(ClosesOnExit):
         self._subscriptions.settle(SETTLE_S, at_most_s=5.0)
         return True
 
+    def advertise(
+        self, topics: Iterable[tuple[str, str]], wait_s: float = ADVERTISE_WAIT_S
+    ) -> None:
+        """Announce (topic, schema) channels before their first frame (`cosim view`: when a
+        run's topic list arrives); while a client watches, wait up to `wait_s` for it to
+        subscribe to each new one, so the topic's first message is not sent before."""
+        new = [topic for topic, schema in topics if self._create(topic, schema)]
+        if new and self._subscriptions.active:
+            deadline = time.monotonic() + wait_s
+            for topic in new:
+                if not self._subscriptions.wait_for_topic(topic, deadline - time.monotonic()):
+                    break
+
+    def announce_topics(self, topics: dict[str, str]) -> None:
+        """The run's topics (`FanOut.announce_topics`): advertised as in `advertise`."""
+        self.advertise(topics.items())
+
+    def _create(self, topic: str, schema: str) -> bool:
+        """Create the topic's channel; False when it exists (with the same schema)."""
+        found = self._channels.get(topic)
+        if found is not None:
+            if found[1] != schema:
+                raise ValueError(f"topic {topic} carries {found[1]}, got {schema}")
+            return False
+        self._channels[topic] = (
+            foxglove.Channel(
+                topic,
+                schema=foxglove.Schema(
+                    name=schema, encoding="jsonschema", data=schemas.schema_bytes(schema)
+                ),
+                message_encoding="json",
+                context=self._context,
+            ),
+            schema,
+        )
+        return True
+
     def _channel(self, topic: str, schema: str) -> foxglove.Channel:
         found = self._channels.get(topic)
         if found is not None:
@@ -163,15 +205,8 @@ class FoxgloveLiveSink(ClosesOnExit):
             if known != schema:
                 raise ValueError(f"topic {topic} carries {known}, got a frame of {schema}")
             return channel
-        channel = foxglove.Channel(
-            topic,
-            schema=foxglove.Schema(
-                name=schema, encoding="jsonschema", data=schemas.schema_bytes(schema)
-            ),
-            message_encoding="json",
-            context=self._context,
-        )
-        self._channels[topic] = (channel, schema)
+        self._create(topic, schema)
+        channel = self._channels[topic][0]
         if self._subscriptions.active:  # someone watches: let them subscribe to the new topic
             self._subscriptions.wait_for_topic(topic, self.grace_s)
         return channel

@@ -59,6 +59,14 @@ class FanOut(ClosesOnExit):
             if announce is not None:
                 announce(metadata, attachments)
 
+    def announce_topics(self, topics: dict[str, str]) -> None:
+        """Tell the live sinks (Zenoh, Foxglove) every topic the run will write, with its
+        schema, before its first frame, so viewers can announce them all in advance."""
+        for sink in self.sinks:
+            announce = getattr(sink, "announce_topics", None)
+            if announce is not None:
+                announce(topics)
+
     def end(self) -> None:
         """No more frames will come: sinks that finish in the background (the Rerun process)
         start finishing now, while the run does other work; `close()` waits for them."""

@@ -155,6 +155,8 @@ class ZenohRecorder(ClosesOnExit):
         if found is None or sample.kind != zenoh.SampleKind.PUT:
             return
         run_id, name = found
+        if name == zenoh_wire.TOPICS_FACT:  # for live viewers: not in the run's own MCAP
+            return
         with self._lock:
             if self._closed:
                 return

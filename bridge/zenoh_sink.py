@@ -105,7 +105,17 @@ class ZenohSink(ClosesOnExit):
         recorder that joins late still gets them (see `bridge.zenoh_wire`)."""
         facts = dict(attachments)
         facts[zenoh_wire.METADATA_FACT] = json.dumps(metadata, sort_keys=True).encode()
-        self._facts = facts
+        self._put_facts(facts)
+
+    def announce_topics(self, topics: dict[str, str]) -> None:
+        """Put every topic the run will write, with its schema, on
+        `cosim/@run/<run_id>/topics.json` (served like the other facts), before its first
+        frame: a live viewer (`cosim view --foxglove`) announces them all up front."""
+        data = json.dumps(dict(topics), sort_keys=True).encode()
+        self._put_facts({zenoh_wire.TOPICS_FACT: data})
+
+    def _put_facts(self, facts: dict[str, bytes]) -> None:
+        self._facts.update(facts)
         try:
             for name, data in facts.items():
                 self.session.put(

@@ -17,7 +17,9 @@ characters.
 
 Run facts: when a run starts, its sink puts what the run's own MCAP holds besides frames on
 `cosim/@run/<run_id>/<name>`: `scenario.yaml` (the resolved scenario), `object.json` (the
-kind's facts) and `metadata.json` (the MCAP's `cosim` metadata record, as a JSON object), and
+kind's facts), `metadata.json` (the MCAP's `cosim` metadata record, as a JSON object) and
+`topics.json` (every topic the run will write, `{"/grasp/state": "cosim.GraspState", ...}`:
+a live viewer announces them all before the first frame; a topic may stay empty), and
 answers queries on `cosim/@run/<run_id>/**` while it streams, for recorders that join late.
 So a bag recorded over Zenoh carries the scenario and can be verified by re-running it. Each
 fact is labelled with its encoding (`fact_encoding`: `application/yaml`, `application/json`).
@@ -30,6 +32,7 @@ explicitly.
 from __future__ import annotations
 
 import contextlib
+import json
 import re
 import struct
 from collections.abc import Callable
@@ -45,6 +48,8 @@ CTL = f"{PREFIX}/ctl"
 LIVE = f"{PREFIX}/@live"
 RUN_FACTS = f"{PREFIX}/@run"
 METADATA_FACT = "metadata.json"
+#: every topic the run will write with its schema (a JSON object), put before its first frame
+TOPICS_FACT = "topics.json"
 _LOG_TIME = struct.Struct("<q")
 _RUN_ID = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,199}$")
 _RESERVED = {"ctl"}
@@ -101,6 +106,22 @@ def watch_runs(
             (on_start if sample.kind == zenoh.SampleKind.PUT else on_end)(run_id)
 
     return session.liveliness().declare_subscriber(f"{LIVE}/*", changed, history=True)
+
+
+def topics_from_sample(sample: zenoh.Sample) -> tuple[str, dict[str, str]] | None:
+    """(run_id, {topic: schema}) of a run's `topics.json` fact; None for anything else."""
+    where = split_facts_key(str(sample.key_expr))
+    if where is None or where[1] != TOPICS_FACT or sample.kind != zenoh.SampleKind.PUT:
+        return None
+    try:
+        topics = json.loads(sample.payload.to_bytes())
+    except ValueError:
+        return None
+    if not isinstance(topics, dict) or not all(
+        isinstance(t, str) and isinstance(s, str) for t, s in topics.items()
+    ):
+        return None
+    return where[0], topics
 
 
 def split_key(key: str) -> tuple[str, str] | None:

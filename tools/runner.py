@@ -156,6 +156,7 @@ def _run_config(config: ScenarioBase, options: RunOptions) -> RunOutcome:
         "status": "running",
     }
     try:
+        out.announce_topics(run_topics(config, kind))  # live viewers announce them up front
         out.announce(meta, attachments)  # live streams carry the scenario too (bags keep it)
         data, history = _execute(config, kind, out, options, wanted, beside)
         result["verdict"] = verdict_of(data["solutions"])

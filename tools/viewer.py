@@ -186,6 +186,14 @@ def _signals(flag: threading.Event, reason: list[str]):
             signal.signal(s, h)
 
 
+def _ask(session: zenoh.Session, key: str, on_reply: Callable[[zenoh.Sample], None]) -> None:
+    """Query `key` and hand every answer to `on_reply` (a thread of its own: it waits)."""
+    with contextlib.suppress(Exception):
+        for reply in session.get(key, timeout=5.0):
+            if reply.ok is not None:
+                on_reply(reply.ok)
+
+
 def view(
     endpoint: str,
     keyexpr: str = DEFAULT_KEYEXPR,
@@ -213,7 +221,7 @@ def view(
     targets = _Targets(Path(save) if save is not None else None, connect, spawn, stats, foxglove)
     started = time.monotonic()
     deadline = None if duration_s is None else started + duration_s
-    frames: queue.Queue[tuple[str, Frame]] = queue.Queue(maxsize=QUEUE_FRAMES)
+    frames: queue.Queue[tuple[str, Frame | dict[str, str]]] = queue.Queue(maxsize=QUEUE_FRAMES)
     closing = threading.Event()
     counts = threading.Lock()  # skipped/dropped are counted on Zenoh threads
     signalled = threading.Event()
@@ -238,8 +246,28 @@ def view(
         with counts:
             stats.dropped += 1
 
-    def write(item: tuple[str, Frame]) -> None:
+    def on_topics(sample: zenoh.Sample) -> None:
+        # a run's topic list (Zenoh thread): queued with the frames, so it is advertised
+        # before the run's first frame, which the run publishes after it
+        with contextlib.suppress(Exception):
+            found = zenoh_wire.topics_from_sample(sample)
+            if found is not None and not closing.is_set():
+                frames.put(found, timeout=5.0)
+
+    def write(item: tuple[str, Frame | dict[str, str]]) -> None:
         run_id, frame = item
+        if isinstance(frame, dict):  # the run's topics: advertised before its frames
+            wanted = zenoh.KeyExpr(keyexpr)
+            topics = [
+                (topic, schema)
+                for topic, schema in sorted(frame.items())
+                if wanted.intersects(zenoh.KeyExpr(zenoh_wire.key_for(run_id, topic)))
+            ]
+            try:
+                targets.foxglove.advertise(topics)
+            except Exception as exc:
+                stats.errors.append(f"{run_id} topics: {type(exc).__name__}: {exc}")
+            return
         try:
             targets.sink(run_id).write(frame)
             stats.frames[run_id] += 1
@@ -250,6 +278,14 @@ def view(
     opened = open_client(endpoint, config_file)
     try:
         subscriber = opened.session.declare_subscriber(keyexpr, on_sample)
+        topic_lists = []
+        if foxglove is not None:  # each run's topics, announced to Foxglove before its frames
+            topics_key = f"{zenoh_wire.RUN_FACTS}/*/{zenoh_wire.TOPICS_FACT}"
+            topic_lists.append(opened.session.declare_subscriber(topics_key, on_topics))
+            # runs already streaming answer for theirs
+            threading.Thread(
+                target=_ask, args=(opened.session, topics_key, on_topics), daemon=True
+            ).start()
         watch = None
         if say is not None:
 
@@ -290,8 +326,9 @@ def view(
                     targets.flush()
                     last_flush = time.monotonic()
             closing.set()
-            with contextlib.suppress(Exception):
-                subscriber.undeclare()
+            for declared in (subscriber, *topic_lists):
+                with contextlib.suppress(Exception):
+                    declared.undeclare()
             if watch is not None:
                 with contextlib.suppress(Exception):
                     watch.undeclare()
