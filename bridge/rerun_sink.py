@@ -174,6 +174,11 @@ class RerunSink(ClosesOnExit):
     Pareto pairs, the entities the scene frames), resolved against the paths that have data;
     the sink never names a kind. The optimisation charts and the series styles are drawn at
     `flush()` and `close()`, the blueprint is sent at `close()`, once everything is known.
+    With `early_blueprint` (live viewers, `tools/viewer.py`) one is also sent as soon as the
+    kind's `/views` and the scene (the robot, when the kind names a camera target) are
+    known, so a live viewer gets the camera and layout at the start; the viewer makes the
+    last one sent active, and the one at `close()` completes it (a run's own .rrd, opened
+    after the run, keeps the single blueprint).
     The .rrd is not crash-safe (a truncated one cannot be read back): it is a view, the MCAP
     is the record.
 
@@ -190,8 +195,11 @@ class RerunSink(ClosesOnExit):
         application_id: str = "cosim",
         max_pending: int = 200_000,
         target: Callable[[rr.RecordingStream], None] | None = None,
+        early_blueprint: bool = False,
     ) -> None:
         self.path = Path(path)
+        self._early_blueprint = early_blueprint  # also send one once the scene is known
+        self._views_seen = False
         self.rec = rr.RecordingStream(application_id, recording_id=recording_id)
         self.rec.set_log_time_enabled(False)
         if target is None:
@@ -251,6 +259,17 @@ class RerunSink(ClosesOnExit):
         self._timelines.add(frame.timeline)
         self._handlers.get(frame.schema, self._generic)(frame)
         self.frames_written += 1
+        if self._early_blueprint and self._scene_known():
+            self._early_blueprint = False
+            self.flush()
+            self.rec.send_blueprint(self.blueprint())
+
+    def _scene_known(self) -> bool:
+        """The kind's /views and the scene are known (and the robot, if the camera follows
+        one): enough for a blueprint worth sending early."""
+        if not (self._views_seen and self._has_world):
+            return False
+        return self._camera.spec is None or self._camera.eye() is not None
 
     def _set_time(self, frame: Frame) -> None:
         self._set_time_of(frame.timeline, frame.log_time_ns)
@@ -483,6 +502,7 @@ class RerunSink(ClosesOnExit):
 
     def _views(self, frame: Frame) -> None:
         """The kind's presentation: scene kind, plots, objective axes, Pareto pairs, focus."""
+        self._views_seen = True
         self._specs = rplots.parse(frame.data.get("plots") or [])
         self._solution_leaf = str(frame.data.get("solution") or "").strip("/")
         self._lane_of.clear()

@@ -22,7 +22,8 @@ How it works and why:
 - Stops on the `stop` event, after `duration_s`, on SIGTERM or Ctrl-C (the last two only
   when `view()` runs in the main thread: signal handlers cannot be installed elsewhere). The
   subscription is undeclared first, frames still queued are written, then every sink is
-  closed (blueprint sent, file flushed), so each .rrd is complete and readable.
+  closed (blueprint sent, file flushed), so each .rrd is complete and readable. A blueprint
+  is also sent early, once a run's `/views` and scene are known (`early_blueprint`).
 - Samples that are not cosim frames (control replies, lock-step obs/act) are counted in
   `skipped`; frames arriving after the stop began are counted in `dropped`.
 """
@@ -134,13 +135,17 @@ class _Targets:
             return found
         if self.save is not None:
             path = self._file_for(run_id)
-            sink = RerunSink(path, recording_id=run_id)
+            sink = RerunSink(path, recording_id=run_id, early_blueprint=True)
             self.stats.paths[run_id] = path
         else:
             label = Path(f"{run_id}.live")  # RerunSink's name in messages; nothing is written
             target = self._target()
             sink = RerunSink(
-                label, recording_id=run_id, max_pending=LIVE_MAX_PENDING, target=target
+                label,
+                recording_id=run_id,
+                max_pending=LIVE_MAX_PENDING,
+                target=target,
+                early_blueprint=True,  # the camera and layout at the start, not at the end
             )
         self.sinks[run_id] = sink
         self.stats.frames.setdefault(run_id, 0)
