@@ -108,20 +108,28 @@ def watch_runs(
     return session.liveliness().declare_subscriber(f"{LIVE}/*", changed, history=True)
 
 
-def topics_from_sample(sample: zenoh.Sample) -> tuple[str, dict[str, str]] | None:
-    """(run_id, {topic: schema}) of a run's `topics.json` fact; None for anything else."""
-    where = split_facts_key(str(sample.key_expr))
-    if where is None or where[1] != TOPICS_FACT or sample.kind != zenoh.SampleKind.PUT:
+def parse_topics(key: str, payload: bytes) -> tuple[str, dict[str, str]] | None:
+    """(run_id, {topic: schema}) of a run's `topics.json` fact at `key`; None for any other
+    key, or a payload that is not a JSON object of strings."""
+    where = split_facts_key(key)
+    if where is None or where[1] != TOPICS_FACT:
         return None
     try:
-        topics = json.loads(sample.payload.to_bytes())
-    except ValueError:
+        topics = json.loads(payload)
+    except ValueError:  # bad UTF-8 is a ValueError too
         return None
-    if not isinstance(topics, dict) or not all(
-        isinstance(t, str) and isinstance(s, str) for t, s in topics.items()
-    ):
+    if not isinstance(topics, dict):
+        return None
+    if not all(isinstance(t, str) and isinstance(s, str) for t, s in topics.items()):
         return None
     return where[0], topics
+
+
+def topics_from_sample(sample: zenoh.Sample) -> tuple[str, dict[str, str]] | None:
+    """`parse_topics` of a put sample; None for a delete or any other sample."""
+    if sample.kind != zenoh.SampleKind.PUT:
+        return None
+    return parse_topics(str(sample.key_expr), sample.payload.to_bytes())
 
 
 def split_key(key: str) -> tuple[str, str] | None:

@@ -770,6 +770,7 @@ def replay(
 def _replay_to_zenoh(
     path: Path, endpoint: str, config_file: Path | None, speed: float, complete: bool
 ) -> int:
+    from bridge.mcap_read import inspect as inspect_mcap
     from bridge.mcap_read import read_attachments
     from bridge.zenoh_replay import replay as replay_frames
     from bridge.zenoh_session import open_session
@@ -785,6 +786,7 @@ def _replay_to_zenoh(
         )
         with ZenohSink(opened.session, run_id) as sink:
             sink.announce(_metadata_of(path), read_attachments(path))  # recorders keep them
+            sink.announce_topics({t.topic: t.schema for t in inspect_mcap(path).topics})
             n = replay_frames(path, sink, speed=speed, allow_truncated=not complete)
     except KeyboardInterrupt:
         return EXIT_INTERRUPTED

@@ -68,6 +68,25 @@ class OrderedClient:
         assert self.error is None, self.error
 
 
+@pytest.mark.parametrize(
+    ("key", "payload", "expected"),
+    [
+        ("cosim/@run/r-1/topics.json", b'{"/a": "cosim.A", "/log": "foxglove.Log"}', True),
+        ("cosim/@run/r-1/topics.json", b"{}", ("r-1", {})),  # a run with no topics
+        ("cosim/@run/r-1/metadata.json", b'{"/a": "cosim.A"}', None),  # another fact
+        ("cosim/r-1/topics.json", b'{"/a": "cosim.A"}', None),  # a frame key, not a fact
+        ("cosim/@run/r-1/topics.json", b'{"/a": 3}', None),  # a schema that is no name
+        ("cosim/@run/r-1/topics.json", b'["/a"]', None),  # not an object
+        ("cosim/@run/r-1/topics.json", b"{not json", None),
+        ("cosim/@run/r-1/topics.json", b"\xff\xfe", None),  # not UTF-8
+    ],
+)
+def test_a_topic_list_is_read_only_from_its_fact(key: str, payload: bytes, expected) -> None:
+    if expected is True:
+        expected = ("r-1", {"/a": "cosim.A", "/log": "foxglove.Log"})
+    assert zenoh_wire.parse_topics(key, payload) == expected
+
+
 def test_a_runs_topic_list_is_served_as_a_fact(router) -> None:
     """The list is put on `cosim/@run/<run_id>/topics.json` and answered to a late query."""
     pub = open_client(router.endpoint)
