@@ -92,6 +92,21 @@ class _Subscriptions:
                 if not self._changed.wait(min(quiet_s, max(0.0, deadline - time.monotonic()))):
                     return
 
+    def wait_for_topics(self, topics: list[str], timeout_s: float, quiet_s: float) -> bool:
+        """Wait until a client subscribes to every one of `topics`, at most `timeout_s`; once
+        it has subscribed to some, stop after `quiet_s` without another (it wants no more)."""
+        deadline = time.monotonic() + timeout_s
+        with self._changed:
+            while True:
+                missing = [t for t in topics if self.topics.get(t, 0) == 0]
+                remaining = deadline - time.monotonic()
+                if not missing or remaining <= 0:
+                    return not missing
+                some = len(missing) < len(topics)
+                woken = self._changed.wait(min(quiet_s, remaining) if some else remaining)
+                if some and not woken:
+                    return False
+
     def wait_for_topic(self, topic: str, timeout_s: float) -> bool:
         """Wait until a client subscribes to `topic`, at most `timeout_s`."""
         with self._changed:
@@ -163,16 +178,17 @@ class FoxgloveLiveSink(ClosesOnExit):
 
     def advertise(
         self, topics: Iterable[tuple[str, str]], wait_s: float = ADVERTISE_WAIT_S
-    ) -> None:
+    ) -> bool:
         """Announce (topic, schema) channels before their first frame (`cosim view`: when a
         run's topic list arrives); while a client watches, wait up to `wait_s` for it to
-        subscribe to each new one, so the topic's first message is not sent before."""
+        subscribe to each new one, so the topic's first message is not sent before (a client
+        that subscribes to some only, like the Foxglove app for its panels' topics, is
+        waited for until it has gone SETTLE_S without subscribing more). True when every new
+        topic was subscribed to, or no client watches."""
         new = [topic for topic, schema in topics if self._create(topic, schema)]
         if new and self._subscriptions.active:
-            deadline = time.monotonic() + wait_s
-            for topic in new:
-                if not self._subscriptions.wait_for_topic(topic, deadline - time.monotonic()):
-                    break
+            return self._subscriptions.wait_for_topics(new, wait_s, quiet_s=SETTLE_S)
+        return True
 
     def announce_topics(self, topics: dict[str, str]) -> None:
         """The run's topics (`FanOut.announce_topics`): advertised as in `advertise`."""

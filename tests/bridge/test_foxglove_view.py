@@ -87,6 +87,35 @@ def test_a_topic_list_is_read_only_from_its_fact(key: str, payload: bytes, expec
     assert zenoh_wire.parse_topics(key, payload) == expected
 
 
+@pytest.mark.parametrize("wanted", [{"/a", "/b"}, {"/a"}])
+def test_announced_topics_wait_for_the_watching_clients_subscribes(wanted: set[str]) -> None:
+    """`advertise` returns once the client has subscribed to every new topic, or to the ones
+    it wants (then quiet), not at the end of its wait."""
+    with (
+        FoxgloveLiveSink(port=0, advertise=[("/views", "cosim.Views")]) as live,
+        connect(live.url, subprotocols=[SPEC], open_timeout=60) as ws,
+    ):
+        ids: dict[str, int] = {}
+
+        def subscribe_to(topics: set[str]) -> None:
+            while not topics <= set(ids):
+                msg = json.loads(ws.recv(timeout=60))
+                ids.update({ch["topic"]: ch["id"] for ch in msg.get("channels", [])})
+            subs = [{"id": ids[t], "channelId": ids[t]} for t in sorted(topics)]
+            ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+
+        subscribe_to({"/views"})
+        assert live.wait_for_subscriber(60)
+        result: list[bool] = []
+        new = [("/a", "cosim.Views"), ("/b", "cosim.Views")]
+        waiting = threading.Thread(target=lambda: result.append(live.advertise(new, 600)))
+        waiting.start()
+        subscribe_to(wanted)
+        waiting.join(120)
+        assert not waiting.is_alive(), "advertise waited on after the client had subscribed"
+        assert result == [wanted == {"/a", "/b"}]
+
+
 def test_a_runs_topic_list_is_served_as_a_fact(router) -> None:
     """The list is put on `cosim/@run/<run_id>/topics.json` and answered to a late query."""
     pub = open_client(router.endpoint)
