@@ -117,13 +117,14 @@ def test_live_run_viewed_and_saved_per_run(router, tmp_path: Path) -> None:
     assert any(p.startswith("/world") for p in paths)
     assert any(p.startswith("/optim/objectives") for p in paths)
     assert any(p.startswith("/grasp/state") for p in paths)
-    # the solutions are drawn in the Pareto chart
-    assert any(p.startswith("/optim/pareto/") and p.endswith("/refined") for p in paths)
+    # the solutions are drawn in the Pareto chart (simulated ones in their outcome's layer)
+    layers = ("/refined", "/passed", "/failed", "/simulated")
+    assert any(p.startswith("/optim/pareto/") and p.endswith(layers) for p in paths)
 
     rid, paths, timelines = rrd_summary(second)
     assert rid == "synthetic-2"
     assert "/world/fingers/spheres" in paths
-    assert not any(p.endswith("/refined") for p in paths)  # only the real run has them
+    assert not any(p.endswith(layers) for p in paths)  # only the real run has them
 
 
 def test_duration_stop_with_nothing_published(router, tmp_path: Path) -> None:
