@@ -7,16 +7,24 @@ connection is relayed message by message (text as text, binary as binary) to one
 connection that offers `foxglove.sdk.v1`; the client is answered with the subprotocol it
 offered. The proxy runs its own asyncio loop in a daemon thread (the `websockets` package).
 
-Why relayed and not rewritten: the proxy parses nothing of the protocol, so subscriptions,
-advertisements and the server's per-client backlog (a slow client loses its oldest messages,
-the run is never held up) behave as without it.
+Why relayed and not rewritten: the proxy parses nothing of the protocol but one message, so
+subscriptions, advertisements and the server's per-client backlog (a slow client loses its
+oldest messages, the run is never held up) behave as without it. The one: foxglove-sdk can
+advertise a channel to a client a moment before it accepts subscriptions to it (a client that
+subscribes at once is answered "Unknown channel ID: N" about once in twenty, and its topic is
+lost for the whole run). The proxy keeps each client's subscribe messages and, on that
+answer, sends the subscription again a little later instead of passing the error on
+(`RETRY_S`, at most `RETRIES` times; after that the error reaches the client).
 """
 
 from __future__ import annotations
 
 import asyncio
+import contextlib
+import json
+import re
 import threading
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from http import HTTPStatus
 
 from websockets.asyncio.client import ClientConnection, connect
@@ -30,6 +38,10 @@ SDK_SUBPROTOCOL = "foxglove.sdk.v1"
 SUBPROTOCOLS = (SDK_SUBPROTOCOL, "foxglove.websocket.v1")
 #: s the proxy waits at close for its connections to pass on the server's last messages
 DRAIN_S = 5.0
+#: a subscription the server did not know yet is sent again after RETRY_S, RETRIES times
+RETRY_S = 0.05
+RETRIES = 40
+_UNKNOWN = re.compile(r"Unknown channel ID:? *(\d+)")
 
 
 def _choose(connection: ServerConnection, offered: Sequence[str]) -> str | None:
@@ -113,9 +125,10 @@ class SubprotocolProxy:
                 max_size=None,
                 ping_interval=None,  # loopback to a server that does not go quiet
             ) as upstream:
+                subscriptions = _Subscriptions(upstream)
                 pumps = [
-                    asyncio.create_task(_pump(client, upstream)),
-                    asyncio.create_task(_pump(upstream, client)),
+                    asyncio.create_task(_pump(client, upstream, subscriptions.sent)),
+                    asyncio.create_task(_pump(upstream, client, subscriptions.answered)),
                 ]
                 _, pending = await asyncio.wait(pumps, return_when=asyncio.FIRST_COMPLETED)
                 for pump in pending:
@@ -145,10 +158,62 @@ class SubprotocolProxy:
 Connection = ServerConnection | ClientConnection
 
 
-async def _pump(source: Connection, sink: Connection) -> None:
-    """Every message from `source` to `sink`, in order, until `source` closes."""
+class _Subscriptions:
+    """One client's subscribe messages by channel id, to send again when the server answers
+    that it does not know the channel yet (see the module's docstring)."""
+
+    def __init__(self, upstream: Connection) -> None:
+        self.upstream = upstream
+        self.by_channel: dict[int, list[dict]] = {}
+        self.retries: dict[int, int] = {}
+
+    def sent(self, message: str | bytes) -> bool:
+        """A client message on its way up: remember its subscriptions; always passed on."""
+        if isinstance(message, str) and '"subscribe"' in message:
+            try:
+                msg = json.loads(message)
+            except ValueError:
+                return True
+            if msg.get("op") == "subscribe":
+                for sub in msg.get("subscriptions", []):
+                    if isinstance(sub, dict) and isinstance(sub.get("channelId"), int):
+                        self.by_channel.setdefault(sub["channelId"], []).append(sub)
+        return True
+
+    def answered(self, message: str | bytes) -> bool:
+        """A server message on its way down: False (held back) for an "Unknown channel ID"
+        status about a channel the client subscribed to, whose subscription is sent again."""
+        if not isinstance(message, str) or "Unknown channel" not in message:
+            return True
+        try:
+            status = json.loads(message).get("message", "")
+        except ValueError:
+            return True
+        found = _UNKNOWN.search(str(status))
+        if found is None:
+            return True
+        channel = int(found.group(1))
+        subs = self.by_channel.get(channel)
+        if not subs or self.retries.get(channel, 0) >= RETRIES:
+            return True
+        self.retries[channel] = self.retries.get(channel, 0) + 1
+        again = json.dumps({"op": "subscribe", "subscriptions": subs})
+        asyncio.get_running_loop().create_task(self._send_later(again))
+        return False
+
+    async def _send_later(self, message: str) -> None:
+        await asyncio.sleep(RETRY_S)
+        with contextlib.suppress(ConnectionClosed):
+            await self.upstream.send(message)
+
+
+async def _pump(
+    source: Connection, sink: Connection, passes: Callable[[str | bytes], bool]
+) -> None:
+    """Every message from `source` to `sink` that `passes`, in order, until `source` closes."""
     try:
         async for message in source:
-            await sink.send(message)
+            if passes(message):
+                await sink.send(message)
     except ConnectionClosed:
         return
