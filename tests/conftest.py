@@ -32,12 +32,15 @@ def tiny_overrides(path: Path) -> list[str]:
 
 
 @pytest.fixture(scope="session")
-def tiny_run(tmp_path_factory):
-    """`tiny_run(path)`: one complete run of a scenario (MCAP, .rrd, pictures) at the tiny
-    budget, made the first time a test asks and shared by every test that only reads it
-    (the run contract, replay --verify, the Rerun blueprint). Tests that change a run folder
-    copy it first."""
-    from tools.runner import RunOptions, run_scenario
+def tiny_watched(tmp_path_factory):
+    """`tiny_watched(path)`: one complete run of a scenario (MCAP, .rrd, pictures) at the tiny
+    budget, with every `simulate()` watched as `cosim check` does
+    (`tools.kind_check.WatchedRun`), made the first time a test asks. The registry's
+    contract test checks each kind's example on it; `tiny_run` hands it to the tests that
+    only read a run."""
+    from sim.core.scenario import load_scenario
+    from tools.kind_check import watched_run
+    from tools.runner import RunOptions
 
     runs: dict[Path, object] = {}
 
@@ -45,8 +48,24 @@ def tiny_run(tmp_path_factory):
         path = Path(path)
         if path not in runs:
             out = tmp_path_factory.mktemp(path.stem) / "run"
-            runs[path] = run_scenario(path, RunOptions(out=out, overrides=tiny_overrides(path)))
+            config = load_scenario(path, tiny_overrides(path))
+            runs[path] = watched_run(config, RunOptions(out=out, overrides=tiny_overrides(path)))
         return runs[path]
+
+    return get
+
+
+@pytest.fixture(scope="session")
+def tiny_run(tiny_watched):
+    """`tiny_run(path)`: the `tiny_watched` run's `RunOutcome`, shared by every test that
+    only reads it (the run contract, replay --verify, the Rerun blueprint). Tests that change
+    a run folder copy it first."""
+
+    def get(path: Path):
+        run = tiny_watched(path)
+        if run.error is not None:
+            raise run.error
+        return run.outcome
 
     return get
 

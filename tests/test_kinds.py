@@ -28,14 +28,39 @@ def test_every_kind_has_an_example_scenario_of_its_own(kind):
     assert parse_scenario(text, where).kind == kind
 
 
+def _example_file(kind: str) -> Path | None:
+    """The kind's example when it is one of cosim's scenario files (a tiny run of it is
+    shared), else None."""
+    example = registry.spec(kind).example
+    if example and example.startswith("scenarios/"):
+        return ROOT / example
+    return None
+
+
+def _by_example() -> list:
+    """KINDS as parameters, each in the xdist group of its example's file, so its contract
+    test runs on the worker that records that file's shared tiny run."""
+    params = []
+    for kind in KINDS:
+        file = _example_file(kind)
+        marks = [pytest.mark.xdist_group(file.stem)] if file else []
+        params.append(pytest.param(kind, id=kind, marks=marks))
+    return params
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("kind", KINDS)
-def test_every_kind_keeps_the_contract(kind):
-    """`cosim check` on every registered kind, one recorded run each: that a second run of
-    the same scenario gives the same result and frames is tested for every scenario file
-    (each kind's example among them) by test_replay_every_scenario.py, and the checker's
-    own determinism check by tests/tools/test_kind_check*.py."""
-    report = check_kind(kind, twice=False)
+@pytest.mark.parametrize("kind", _by_example())
+def test_every_kind_keeps_the_contract(kind, tiny_watched):
+    """`cosim check` on every registered kind, on one recorded run each: the example's
+    shared tiny run (conftest's `tiny_watched`: its `simulate()` calls watched as the
+    checker does), or a run of the checker's own for a kind whose example is no file of
+    cosim's. That a second run of the same scenario gives the same result and frames is
+    tested for every scenario file (each kind's example among them) by
+    test_replay_every_scenario.py, and the checker's own determinism check by
+    tests/tools/test_kind_check*.py."""
+    file = _example_file(kind)
+    recorded = tiny_watched(file) if file else None
+    report = check_kind(kind, twice=False, recorded=recorded)
     assert report.ok, report.problems
     assert "a recorded run" in report.passed
 

@@ -34,6 +34,9 @@ from sim.core.kind import Kind, LockStepSpec, Simulated, Table, Views
 from sim.core.problem import Evaluation, Problem
 from sim.core.scenario import ScenarioError
 
+if typing.TYPE_CHECKING:
+    from tools.runner import RunOptions, RunOutcome
+
 
 @dataclass
 class CheckReport:
@@ -54,6 +57,36 @@ class _Failed(Exception):
     pass
 
 
+@dataclass
+class WatchedRun:
+    """A recorded run made with every `simulate()` watched (`watched_run`). `check_kind` can
+    check it in place of a run of its own, so a test suite that records a kind's example
+    anyway checks the contract on that one run."""
+
+    config: ScenarioBase
+    outcome: RunOutcome | None
+    #: the `simulate()` calls that returned
+    calls: int
+    #: what stopped the run: the watch's finding or the kind's own exception
+    error: Exception | None = None
+
+
+def watched_run(config: ScenarioBase, options: RunOptions) -> WatchedRun:
+    """`run_config(config, options)` with every `simulate()` watched as `cosim check` does;
+    a failure is kept in the answer (`error`), not raised."""
+    import dataclasses
+
+    from tools.runner import run_config
+
+    kind = registry.kind_class(config.kind)(config)
+    watched = _Watched(kind)
+    try:
+        outcome = run_config(config, dataclasses.replace(options, kind=kind))
+    except Exception as exc:
+        return WatchedRun(config, None, watched.calls, exc)
+    return WatchedRun(config, outcome, watched.calls)
+
+
 def example_text(spec: registry.KindSpec) -> tuple[str, str] | None:
     """(text, where) of a kind's example scenario: packaged ("package:file.yaml"), or a path
     in cosim's own source tree ("scenarios/x.yaml", there in a checkout)."""
@@ -67,12 +100,18 @@ def example_text(spec: registry.KindSpec) -> tuple[str, str] | None:
 
 
 def check_kind(
-    name: str, scenario: Path | None = None, run: bool = True, twice: bool = True
+    name: str,
+    scenario: Path | None = None,
+    run: bool = True,
+    twice: bool = True,
+    recorded: WatchedRun | None = None,
 ) -> CheckReport:
     """Check kind `name`; with `run`, also a recorded run, and with `twice` its determinism
     and its replay (a second run from the scenario the recording carries).
 
-    The packaged example is checked even when `scenario` is given (users start from it)."""
+    The packaged example is checked even when `scenario` is given (users start from it).
+    `recorded`: a run of this kind already made by `watched_run`, checked in place of a new
+    run of the scenario (the test suite shares its runs so)."""
     report = CheckReport(name)
     roots: list[Path] = []
 
@@ -125,7 +164,7 @@ def check_kind(
         check("views() and static_frames()", lambda: _frames(kind))
         if run:
             what = "a recorded run, twice, and its replay" if twice else "a recorded run"
-            check(what, lambda: _runs(config, spec, twice))
+            check(what, lambda: _runs(config, spec, twice, recorded))
     except _Failed:
         pass
     return report
@@ -497,19 +536,33 @@ def _span(frames: list[Frame], t0: float, duration: float, state_topic: str, whe
         )
 
 
-def _runs(config: ScenarioBase, spec: registry.KindSpec, twice: bool = True) -> None:
+def _runs(
+    config: ScenarioBase,
+    spec: registry.KindSpec,
+    twice: bool = True,
+    recorded: WatchedRun | None = None,
+) -> None:
     from bridge.mcap_read import read_attachment, read_frames
     from bridge.replay import frames_equal
     from sim.core.scenario import parse_scenario
     from tools.runner import RunOptions, run_config
 
     with tempfile.TemporaryDirectory() as tmp:
-        kind = registry.load(spec.kind)(config)
-        watched = _Watched(kind)
-        first = run_config(config, RunOptions(out=Path(tmp) / "a", kind=kind))
+        if recorded is None:
+            kind = registry.load(spec.kind)(config)
+            watched = _Watched(kind)
+            first = run_config(config, RunOptions(out=Path(tmp) / "a", kind=kind))
+            calls = watched.calls
+        else:
+            if recorded.config.kind != spec.name:
+                raise _Failed(f"the run given is of kind {recorded.config.kind!r}, not this kind")
+            if recorded.error is not None or recorded.outcome is None:
+                raise recorded.error or _Failed("the run given has no outcome")
+            first, calls = recorded.outcome, recorded.calls
+            kind = first.kind
         frames = list(read_frames(first.run_dir / "recording.mcap"))
         topics = {f.topic for f in frames}
-        if watched.calls and kind.state_topic not in topics:
+        if calls and kind.state_topic not in topics:
             raise _Failed(f"the run recorded nothing on the state topic {kind.state_topic}")
         for frame in frames:
             _frame_ok(frame, "the recorded run")
