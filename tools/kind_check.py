@@ -72,14 +72,16 @@ class WatchedRun:
 
 
 def watched_run(config: ScenarioBase, options: RunOptions) -> WatchedRun:
-    """`run_config(config, options)` with every `simulate()` watched as `cosim check` does;
-    a failure is kept in the answer (`error`), not raised."""
+    """`run_config(config, options)` with every `simulate()` watched as `cosim check` does,
+    but for the frames' schemas: `check_kind` fits every recorded frame to its schema after
+    the run, and that check is most of a watched run's cost (jsonschema). A failure is kept
+    in the answer (`error`), not raised."""
     import dataclasses
 
     from tools.runner import run_config
 
     kind = registry.kind_class(config.kind)(config)
-    watched = _Watched(kind)
+    watched = _Watched(kind, schemas=False)
     try:
         outcome = run_config(config, dataclasses.replace(options, kind=kind))
     except Exception as exc:
@@ -431,7 +433,7 @@ def _announced(kind: Kind, frames: list[Frame], where: str) -> None:
         raise _Failed(f"{where}: {f.topic} ({f.schema}) is not announced{said}: {fix}")
 
 
-def _frame_ok(frame: Any, where: str) -> None:
+def _frame_ok(frame: Any, where: str, schema: bool = True) -> None:
     from bridge import schemas
 
     if not isinstance(frame, Frame):
@@ -441,6 +443,8 @@ def _frame_ok(frame: Any, where: str) -> None:
     error = _json_error(frame.data, f"{frame.topic} at {frame.log_time_ns} ns: data")
     if error:
         raise _Failed(f"{where}: {error}")
+    if not schema:
+        return
     # every frame against its schema: Foxglove's, cosim's, or the kind's own file (a kind
     # that ships none gets the permissive object schema, which any JSON object fits)
     errors = schemas.errors(frame.schema, frame.data)
@@ -454,8 +458,8 @@ class _Watched:
     plain JSON, stamped within [t0, t0 + duration] with the state starting at t0, and never
     both emitted and returned (the runner records both)."""
 
-    def __init__(self, kind: Kind) -> None:
-        self.kind, self.inner, self.calls = kind, kind.simulate, 0
+    def __init__(self, kind: Kind, schemas: bool = True) -> None:
+        self.kind, self.inner, self.calls, self.schemas = kind, kind.simulate, 0, schemas
         kind.simulate = self  # type: ignore[method-assign]
 
     def __call__(
@@ -469,7 +473,7 @@ class _Watched:
         emitted: list[Frame] = []
 
         def tap(frame: Frame) -> None:
-            _frame_ok(frame, f"simulation {index}: emit()")
+            _frame_ok(frame, f"simulation {index}: emit()", self.schemas)
             emitted.append(frame)
             if emit is not None:
                 emit(frame)
@@ -489,7 +493,7 @@ class _Watched:
         if sim.duration < 0:
             raise _Failed(f"{where}: Simulated.duration is negative ({sim.duration:g} s)")
         for frame in sim.frames:
-            _frame_ok(frame, f"{where}: Simulated.frames")
+            _frame_ok(frame, f"{where}: Simulated.frames", self.schemas)
         _both(emitted, list(sim.frames), where)
         _span(emitted + list(sim.frames), t0, float(sim.duration), self.kind.state_topic, where)
         _announced(self.kind, emitted + list(sim.frames), where)
