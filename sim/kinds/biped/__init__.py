@@ -20,6 +20,12 @@ SPEC = KindSpec(
     smoke=("ga.population=12", "ga.generations=3", "refine.max_iter=8", "verify.steps=1"),
 )
 
+#: biped_walk's smoke run: the planner is asked to come within 1.65 m of the goal, so its
+#: examples walk 2-4 steps (biped_rough 2, biped_ditch 3, biped_ditch_moved 4; at 1.5 m they
+#: walked one more each): the first step and the steered later ones, the learned gait and
+#: each step's NLP all still run
+_WALK_SMOKE = ("refine.max_iter=3", "footsteps.max_steps=6", "footsteps.goal_tol=1.65")
+
 #: the biped walking from a start to a goal over a heightmap: wavefront footstep planning,
 #: learned and refined gaits per step, the whole walk in Exudyn: the sub-package `walk`
 #: (config, terrain, footsteps, problem, kind, figures), which imports the biped's model
@@ -28,5 +34,5 @@ WALK = KindSpec(
     config="sim.kinds.biped.walk.config:BipedWalkConfig",
     kind="sim.kinds.biped.walk.kind:WalkKind",
     example="scenarios/biped_rough.yaml",
-    smoke=("refine.max_iter=3", "footsteps.max_steps=6", "footsteps.goal_tol=1.5"),
+    smoke=_WALK_SMOKE,
 )
