@@ -35,7 +35,8 @@ def _names_in_frame_calls() -> set[str]:
         for path in (ROOT / folder).rglob("*.py"):
             text = path.read_text(encoding="utf-8")
             found |= set(re.findall(r'Frame\([^()]*?"(cosim\.[A-Za-z]+)"', text, re.S))
-    return found - {"cosim.State"}  # tools.synthetic's test data: the plug-in fallback
+    # tools.synthetic's test data (the plug-in fallback) and tools/bench/zenoh_sink's payload
+    return found - {"cosim.State", "cosim.BenchState"}
 
 
 def _leaves_without_description(value: Any, where: str) -> list[str]:

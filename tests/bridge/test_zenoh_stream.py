@@ -124,6 +124,7 @@ def test_real_run_streamed_and_recorded_equals_its_own_mcap(router, tmp_path):
             "/optim/quality",
             "/optim/solutions",
             "/scene",
+            "/verification",
             "/views",
         }
     )
