@@ -205,8 +205,10 @@ def test_subscriber_killed_and_worker_killed_mid_run(server):
         # nothing else subscribes on this router: matching means the child has subscribed
         assert wait_routed(srv.opened.session, "cosim/probe/x", 60)
         run_id = submit_run(session, small(population=40, generations=60, name="victim"))
-        # the server's cap (50,000 evaluations): 20 times the victim's, alive when it is killed
-        doomed = submit_run(session, small(population=100, generations=500, name="doomed"))
+        # 60 times the victim's evaluations, so still running when it is killed (the GA is
+        # vectorised: 50,000 evaluations could end before the victim's checks were done)
+        srv.caps = Caps(max_evaluations=1_000_000)
+        doomed = submit_run(session, small(population=100, generations=1500, name="doomed"))
         assert sub.stdout.readline().strip() == "got"  # it is receiving frames mid-run
         sub.kill()  # SIGKILL: the router drops its link
         status = wait_for_run(session, run_id, timeout_s=300)
