@@ -28,6 +28,7 @@ from bridge import codec, zenoh_wire
 from bridge.zenoh_session import open_client, open_router
 from bridge.zenoh_sink import ZenohSink
 from sim.core.frames import Frame
+from tools.bench.zenoh import _Counter
 
 N = 20_000
 N_LATENCY = 2_000
@@ -57,16 +58,6 @@ def _frames(n: int, numbers: bool) -> list[Frame]:
             data = {"t": i * 1e-3, "text": f"{i:08d}" + "x" * 990}
         out.append(Frame(TOPIC, "cosim.BenchState", i, data))
     return out
-
-
-class _Counter:
-    def __init__(self) -> None:
-        self.n = 0
-        self.last_ns = 0
-
-    def __call__(self, _sample: zenoh.Sample) -> None:
-        self.n += 1
-        self.last_ns = time.perf_counter_ns()
 
 
 def _rate(counter: _Counter, n: int, send) -> float:

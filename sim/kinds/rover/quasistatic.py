@@ -313,16 +313,20 @@ class QuasiStatic:
             )
         return T, k, grip
 
+    def _gravity(self, c: np.ndarray) -> tuple[np.ndarray, ...]:
+        """For fitted planes c (slopes c1 along x, c2 along y): the plane's normal length q
+        and the weight's components normal to it (Gn) and down the slopes (Gx, Gy)."""
+        c1, c2 = c[:, 1], c[:, 2]
+        q = np.sqrt(1.0 + c1**2 + c2**2)
+        weight = self.s.mass * G
+        return q, weight / q, weight * c1 / np.sqrt(1.0 + c1**2), weight * c2 / q
+
     def _rocker_normals(self, c: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Loads (M, 6) of the rocker-bogie on the chassis plane c holding tractions T, and
         which wheels lift (a negative load, set to 0: the mechanism then sags onto the
         others, which this statics does not follow)."""
         s = self.s
-        c1, c2 = c[:, 1], c[:, 2]
-        q = np.sqrt(1.0 + c1**2 + c2**2)
-        Gn = s.mass * G / q
-        Gx = s.mass * G * c1 / np.sqrt(1.0 + c1**2)
-        Gy = s.mass * G * c2 / q
+        q, Gn, Gx, Gy = self._gravity(c)
         rhs = rocker_bogie_rhs(s, Gn, Gx, Gy, T, s.unsprung * G / q)
         N = rhs @ self.rocker_inv.T
         lifted = N < 0.0
@@ -331,11 +335,7 @@ class QuasiStatic:
     def _normals(self, hub: np.ndarray, c: np.ndarray, mask: np.ndarray, inv: np.ndarray):
         """Normal forces of the wheels in `mask` for hub heights and a fitted plane c."""
         s = self.s
-        c1, c2 = c[:, 1], c[:, 2]
-        q = np.sqrt(1.0 + c1**2 + c2**2)
-        Gn = s.mass * G / q
-        Gx = s.mass * G * c1 / np.sqrt(1.0 + c1**2)
-        Gy = s.mass * G * c2 / q
+        _, Gn, Gx, Gy = self._gravity(c)
         rhs = np.column_stack([Gn, -Gx * s.cg, -Gy * s.cg])
         a = np.einsum("mjk,mk->mj", np.broadcast_to(inv, (len(hub), 3, 3)), rhs)
         resid = hub - c @ self.A.T
